@@ -1,0 +1,77 @@
+//! Small geometric helpers shared by the kernel, BSDFs and emitters.
+
+pub use glam::{Mat3, Mat4, Vec2, Vec3};
+
+/// Linear RGB radiance / reflectance triple (Mitsuba's `*_rgb` variants).
+pub type Rgb = Vec3;
+
+pub const PI: f32 = std::f32::consts::PI;
+pub const INV_PI: f32 = std::f32::consts::FRAC_1_PI;
+pub const INV_TWO_PI: f32 = 0.5 * std::f32::consts::FRAC_1_PI;
+pub const INV_FOUR_PI: f32 = 0.25 * std::f32::consts::FRAC_1_PI;
+
+/// A ray with a parametric range `[0, tmax)`; the origin is already offset off the surface.
+#[derive(Clone, Copy, Debug)]
+pub struct Ray {
+    pub o: Vec3,
+    pub d: Vec3,
+    pub tmax: f32,
+}
+
+impl Ray {
+    pub fn new(o: Vec3, d: Vec3, tmax: f32) -> Self {
+        Ray { o, d, tmax }
+    }
+    pub fn at(&self, t: f32) -> Vec3 {
+        self.o + self.d * t
+    }
+}
+
+/// Orthonormal frame whose `n` is the local +Z axis, as Mitsuba's `Frame3f`: BSDFs work in
+/// this local frame, where `cos θ = v.z`.
+#[derive(Clone, Copy, Debug)]
+pub struct Frame {
+    pub s: Vec3,
+    pub t: Vec3,
+    pub n: Vec3,
+}
+
+impl Frame {
+    /// Builds a frame around a unit normal with Duff et al. 2017, "Building an Orthonormal
+    /// Basis, Revisited" (the construction Mitsuba's `coordinate_system` uses).
+    pub fn from_normal(n: Vec3) -> Self {
+        let sign = 1.0f32.copysign(n.z);
+        let a = -1.0 / (sign + n.z);
+        let b = n.x * n.y * a;
+        let s = Vec3::new(n.x * n.x * a * sign + 1.0, b * sign, -n.x * sign);
+        let t = Vec3::new(b, sign + n.y * n.y * a, -n.y);
+        Frame { s, t, n }
+    }
+    pub fn to_local(&self, v: Vec3) -> Vec3 {
+        Vec3::new(v.dot(self.s), v.dot(self.t), v.dot(self.n))
+    }
+    pub fn to_world(&self, v: Vec3) -> Vec3 {
+        self.s * v.x + self.t * v.y + self.n * v.z
+    }
+}
+
+/// Luminance of linear sRGB / Rec. 709 primaries (Mitsuba's `luminance()`).
+pub fn luminance(c: Rgb) -> f32 {
+    c.x * 0.212671 + c.y * 0.715160 + c.z * 0.072169
+}
+
+/// Power heuristic with β = 2 (Veach 1997, §9.2.4), as Mitsuba's `mis_weight`: non-finite
+/// results (both pdfs zero or infinite) give weight 0.
+pub fn mis_power(pdf_a: f32, pdf_b: f32) -> f32 {
+    let a = pdf_a * pdf_a;
+    let w = a / (a + pdf_b * pdf_b);
+    if w.is_finite() { w } else { 0.0 }
+}
+
+/// Offset distance for spawning rays from a surface point: scales with the magnitude of the
+/// point so that large and small scenes both avoid self-intersection (Mitsuba's
+/// `RayEpsilon * (1 + max|p|)`, pbrt-v4's error-bound idea in its simplest form).
+pub fn ray_offset_scale(p: Vec3) -> f32 {
+    const RAY_EPSILON: f32 = 89.0 * f32::EPSILON;
+    RAY_EPSILON * (1.0 + p.abs().max_element())
+}

@@ -1,0 +1,84 @@
+//! Independent uniform random numbers, counter-based: the value of `(pixel, index, dim)`
+//! is a hash of that tuple and the seed, so no generator state is shared between threads
+//! and any sample can be recomputed in isolation (Salmon et al. 2011, "Parallel random
+//! numbers: as easy as 1, 2, 3"). The seed itself is expanded with `rand`'s `SmallRng`, so
+//! nearby seeds give unrelated streams.
+
+use super::hash::{mix64, pixel_hash};
+use super::{SampleKey, Sampler, u32_to_unit_f32};
+use rand::{RngExt, SeedableRng, rngs::SmallRng};
+
+/// Mitsuba's `independent` sampler, reproducible per `(pixel, index, dim, seed)`.
+#[derive(Clone, Debug)]
+pub struct Independent {
+    key: u64,
+    seed: u64,
+}
+
+impl Independent {
+    pub fn new(seed: u64) -> Self {
+        let key = SmallRng::seed_from_u64(seed).random::<u64>();
+        Independent { key, seed }
+    }
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+    #[inline]
+    fn bits(&self, key: SampleKey, dim: u32) -> u32 {
+        let h = pixel_hash(key.pixel, self.key);
+        let c = mix64(h ^ (((key.index as u64) << 32) | dim as u64).wrapping_mul(0xd6e8_feb8_6659_fd93));
+        (c >> 32) as u32
+    }
+}
+
+impl Sampler for Independent {
+    fn name(&self) -> String {
+        "independent".into()
+    }
+    fn max_samples(&self) -> u64 {
+        1 << 32
+    }
+    fn max_dimensions(&self) -> u32 {
+        u32::MAX
+    }
+    #[inline]
+    fn sample_1d(&self, key: SampleKey, dim: u32) -> f32 {
+        u32_to_unit_f32(self.bits(key, dim))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Reproducibility: the same tuple gives the same value; different seeds differ.
+    #[test]
+    fn pure_function_of_tuple_and_seed() {
+        let a = Independent::new(1);
+        let b = Independent::new(1);
+        let c = Independent::new(2);
+        let k = SampleKey { pixel: [3, 4], index: 5 };
+        assert_eq!(a.sample_1d(k, 7).to_bits(), b.sample_1d(k, 7).to_bits());
+        assert_ne!(a.sample_1d(k, 7).to_bits(), c.sample_1d(k, 7).to_bits());
+    }
+
+    /// Uniformity: a χ² test over 64 bins of 64k values, each dimension of a few pixels
+    /// (critical value for 63 dof at p = 0.001 is 103.4).
+    #[test]
+    fn uniform_chi_square() {
+        let s = Independent::new(42);
+        for dim in [0u32, 1, 17] {
+            let mut bins = [0u32; 64];
+            let n = 1 << 16;
+            for i in 0..n {
+                let k = SampleKey { pixel: [i % 7, i / 7 % 5], index: i };
+                let u = s.sample_1d(k, dim);
+                assert!((0.0..1.0).contains(&u));
+                bins[(u * 64.0) as usize] += 1;
+            }
+            let e = n as f64 / 64.0;
+            let chi2: f64 = bins.iter().map(|&o| (o as f64 - e).powi(2) / e).sum();
+            assert!(chi2 < 103.4, "dim {dim}: chi2 = {chi2}");
+        }
+    }
+}

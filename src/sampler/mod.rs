@@ -1,0 +1,84 @@
+//! The `Sampler` seam: which numbers feed the kernel.
+//!
+//! A sampler is a pure function of `(pixel, sample index, dimension)` plus the seed it was
+//! built with — like Cycles' `path_rng_1D(rng_hash, sample, dimension)` and pbrt-v4's
+//! `StartPixelSample(p, index, dim)` — so a sample's numbers never depend on which thread or
+//! rank renders it, or in what order. Samplers hold no mutable state and never allocate.
+
+pub mod hash;
+pub mod independent;
+
+pub use independent::Independent;
+
+/// Identifies one sample of one pixel. `pixel` is in film coordinates (x right, y down).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SampleKey {
+    pub pixel: [u32; 2],
+    pub index: u32,
+}
+
+/// A stateless generator of sample values in `[0, 1)`.
+pub trait Sampler: Send + Sync {
+    /// Short name as used on the command line (`independent`, `sobol`, …).
+    fn name(&self) -> String;
+    /// Largest supported number of samples per pixel (exclusive bound on `index`).
+    fn max_samples(&self) -> u64;
+    /// Number of dimensions with the sampler's own structure; beyond it the sampler either
+    /// pads with independent values (documented per sampler) or [`Sampler::validate`] fails.
+    fn max_dimensions(&self) -> u32;
+    /// The value of dimension `dim` of sample `key`, in `[0, 1)`.
+    fn sample_1d(&self, key: SampleKey, dim: u32) -> f32;
+    /// Dimensions `dim` and `dim + 1` together (samplers with 2D structure override this).
+    fn sample_2d(&self, key: SampleKey, dim: u32) -> [f32; 2] {
+        [self.sample_1d(key, dim), self.sample_1d(key, dim + 1)]
+    }
+    /// Checks that a job with `spp` samples per pixel (indices `0..spp`) and `dims`
+    /// dimensions per sample is within this sampler's limits; a clear error otherwise.
+    fn validate(&self, spp: u64, dims: u32) -> crate::Result<()> {
+        if spp > self.max_samples() {
+            return Err(crate::Error::Invalid(format!(
+                "sampler `{}` supports at most {} samples per pixel, {} requested",
+                self.name(),
+                self.max_samples(),
+                spp
+            )));
+        }
+        if dims > self.max_dimensions() {
+            return Err(crate::Error::Invalid(format!(
+                "sampler `{}` supports at most {} dimensions, the job needs {}",
+                self.name(),
+                self.max_dimensions(),
+                dims
+            )));
+        }
+        Ok(())
+    }
+}
+
+impl<S: Sampler + ?Sized> Sampler for &S {
+    fn name(&self) -> String {
+        (**self).name()
+    }
+    fn max_samples(&self) -> u64 {
+        (**self).max_samples()
+    }
+    fn max_dimensions(&self) -> u32 {
+        (**self).max_dimensions()
+    }
+    fn sample_1d(&self, key: SampleKey, dim: u32) -> f32 {
+        (**self).sample_1d(key, dim)
+    }
+    fn sample_2d(&self, key: SampleKey, dim: u32) -> [f32; 2] {
+        (**self).sample_2d(key, dim)
+    }
+    fn validate(&self, spp: u64, dims: u32) -> crate::Result<()> {
+        (**self).validate(spp, dims)
+    }
+}
+
+/// Converts the top 24 bits of a 32-bit integer to a float in `[0, 1)` exactly
+/// (never rounds up to 1.0).
+#[inline]
+pub fn u32_to_unit_f32(x: u32) -> f32 {
+    (x >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
+}

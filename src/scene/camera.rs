@@ -1,0 +1,142 @@
+//! Mitsuba's `perspective` sensor (`src/sensors/perspective.cpp`).
+//!
+//! Camera space is Mitsuba's: +Z looks forward, +Y is up and +X points to the *left* of the
+//! image (its `lookat` builds `left = up × dir`), so film x grows towards camera −X.
+
+use crate::math::{Mat4, Ray, Vec2, Vec3};
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct Camera {
+    pub to_world: Mat4,
+    /// Horizontal field of view in degrees (already converted from `fov_axis`).
+    pub fov_x_deg: f32,
+    pub near_clip: f32,
+    pub far_clip: f32,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// Which axis Mitsuba's `fov` parameter refers to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FovAxis {
+    X,
+    Y,
+    Diagonal,
+    Smaller,
+    Larger,
+}
+
+impl FovAxis {
+    pub fn parse(s: &str) -> Option<Self> {
+        Some(match s {
+            "x" => FovAxis::X,
+            "y" => FovAxis::Y,
+            "diagonal" => FovAxis::Diagonal,
+            "smaller" => FovAxis::Smaller,
+            "larger" => FovAxis::Larger,
+            _ => return None,
+        })
+    }
+}
+
+/// Mitsuba's `parse_fov` (`include/mitsuba/render/sensor.h`): the horizontal field of view
+/// in degrees for `fov` measured along `axis` on a film of aspect `width / height`.
+pub fn fov_x_from_axis(fov_deg: f32, axis: FovAxis, aspect: f32) -> f32 {
+    let axis = match axis {
+        FovAxis::Smaller => {
+            if aspect > 1.0 {
+                FovAxis::Y
+            } else {
+                FovAxis::X
+            }
+        }
+        FovAxis::Larger => {
+            if aspect > 1.0 {
+                FovAxis::X
+            } else {
+                FovAxis::Y
+            }
+        }
+        a => a,
+    };
+    let half = (fov_deg as f64).to_radians() * 0.5;
+    let a = aspect as f64;
+    let fx = match axis {
+        FovAxis::X => return fov_deg,
+        FovAxis::Y => 2.0 * (half.tan() * a).atan(),
+        FovAxis::Diagonal => {
+            let diagonal = 2.0 * half.tan();
+            let width = diagonal / (1.0 + 1.0 / (a * a)).sqrt();
+            2.0 * (width * 0.5).atan()
+        }
+        _ => unreachable!("smaller/larger were resolved above"),
+    };
+    fx.to_degrees() as f32
+}
+
+impl Camera {
+    /// Primary ray through continuous film position `film` (pixels; x right, y down).
+    /// Like Mitsuba, the ray starts on the near plane and ends on the far plane.
+    #[inline]
+    pub fn generate_ray(&self, film: Vec2) -> Ray {
+        let aspect = self.width as f32 / self.height as f32;
+        let tan_half = (self.fov_x_deg.to_radians() * 0.5).tan();
+        let sx = film.x / self.width as f32;
+        let sy = film.y / self.height as f32;
+        let local = Vec3::new(
+            (1.0 - 2.0 * sx) * tan_half,
+            (1.0 - 2.0 * sy) * tan_half / aspect,
+            1.0,
+        );
+        let inv_len = 1.0 / local.length();
+        let d_local = local * inv_len;
+        let d = self.to_world.transform_vector3(d_local).normalize();
+        let o = self.to_world.transform_point3(Vec3::ZERO);
+        // Near/far planes are perpendicular to the view axis: distances along the ray are
+        // clip / cos θ = clip · |local| (local.z == 1).
+        let t_near = self.near_clip / inv_len;
+        let t_far = self.far_clip / inv_len;
+        Ray::new(o + d * t_near, d, t_far - t_near)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fov_axis_conversions_match_mitsuba() {
+        // Square film: every axis but diagonal is the same angle.
+        for a in [FovAxis::X, FovAxis::Y, FovAxis::Smaller, FovAxis::Larger] {
+            assert!((fov_x_from_axis(40.0, a, 1.0) - 40.0).abs() < 1e-4);
+        }
+        // 2:1 film, 90° vertical: tan(fx/2) = 2·tan(45°) = 2.
+        let fx = fov_x_from_axis(90.0, FovAxis::Y, 2.0);
+        assert!((fx - 2.0 * 2f32.atan().to_degrees()).abs() < 1e-3);
+        assert_eq!(fov_x_from_axis(90.0, FovAxis::Smaller, 2.0), fx);
+        // Diagonal of a square film: tan(fx/2) = tan(fd/2)/√2.
+        let fd = fov_x_from_axis(90.0, FovAxis::Diagonal, 1.0);
+        assert!((fd - 2.0 * (1.0f32 / 2f32.sqrt()).atan().to_degrees()).abs() < 1e-3);
+    }
+
+    #[test]
+    fn centre_ray_looks_forward_and_left_is_plus_x() {
+        let cam = Camera {
+            to_world: Mat4::IDENTITY,
+            fov_x_deg: 90.0,
+            near_clip: 0.01,
+            far_clip: 1000.0,
+            width: 64,
+            height: 64,
+        };
+        let r = cam.generate_ray(Vec2::new(32.0, 32.0));
+        assert!((r.d - Vec3::Z).length() < 1e-6);
+        let left = cam.generate_ray(Vec2::new(0.0, 32.0));
+        assert!(left.d.x > 0.0, "film left edge must map to camera +X");
+        let top = cam.generate_ray(Vec2::new(32.0, 0.0));
+        assert!(top.d.y > 0.0);
+        // 90° horizontal fov: the left edge ray is at 45°.
+        assert!((left.d.x - left.d.z).abs() < 1e-6);
+    }
+}

@@ -1,0 +1,130 @@
+//! Scenes: the Mitsuba 3 XML loader produces a [`SceneDesc`] (plain data, world space,
+//! serialisable so that MPI rank 0 can broadcast it); [`Scene::build`] turns it into the
+//! immutable, render-ready [`Scene`] (acceleration structure, light selection).
+
+pub mod camera;
+pub mod render;
+
+pub use camera::Camera;
+
+
+use crate::bsdf::Bsdf;
+use crate::emitter::Emitter;
+use crate::math::{Vec2, Vec3};
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// Mitsuba's `path` integrator parameters (`src/integrators/path.cpp`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct IntegratorDesc {
+    /// Longest path depth; −1 = unbounded, 1 = emitters seen directly, 2 = direct lighting.
+    pub max_depth: i32,
+    /// Depth from which Russian roulette starts (Mitsuba default 5).
+    pub rr_depth: i32,
+    /// Hide emitters seen directly by the camera.
+    pub hide_emitters: bool,
+}
+
+impl Default for IntegratorDesc {
+    fn default() -> Self {
+        IntegratorDesc {
+            max_depth: -1,
+            rr_depth: 5,
+            hide_emitters: false,
+        }
+    }
+}
+
+/// Reconstruction filter of the film.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Filter {
+    /// Mitsuba's `box` (radius 0.5 px): every sample counts for the pixel it falls in.
+    Box,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FilmDesc {
+    pub width: u32,
+    pub height: u32,
+    pub filter: Filter,
+}
+
+/// A triangle mesh in world space (OBJ, PLY, and Mitsuba's rectangle/cube/disk, which are
+/// triangulated exactly).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct Mesh {
+    /// Plugin and file it came from, for messages and statistics.
+    pub name: String,
+    pub positions: Vec<Vec3>,
+    /// Per-vertex shading normals (world space, unit length); empty when absent or when
+    /// `face_normals` is set, in which case the geometric normal shades.
+    pub normals: Vec<Vec3>,
+    /// Per-vertex texture coordinates; empty when absent (then uv = barycentrics, as Mitsuba).
+    pub uvs: Vec<Vec2>,
+    pub indices: Vec<[u32; 3]>,
+    /// Index into [`SceneDesc::bsdfs`].
+    pub bsdf: u32,
+    /// Index into [`SceneDesc::emitters`] when the shape carries an `area` emitter.
+    pub emitter: Option<u32>,
+    /// Mitsuba's `flip_normals`: geometric and shading normals are negated.
+    pub flip_normals: bool,
+}
+
+/// Mitsuba's analytic `sphere`.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct Sphere {
+    pub center: Vec3,
+    pub radius: f32,
+    pub bsdf: u32,
+    pub emitter: Option<u32>,
+    pub flip_normals: bool,
+}
+
+/// Everything a scene file says, in world space.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SceneDesc {
+    /// The scene file, when loaded from one.
+    pub source: Option<PathBuf>,
+    /// 64-bit FNV-1a hash over the bytes of every file read (XML, includes, meshes,
+    /// textures) and the `-D` overrides: the scene's identity in provenance records.
+    pub content_hash: u64,
+    pub camera: Camera,
+    pub film: FilmDesc,
+    pub integrator: IntegratorDesc,
+    /// `<sampler sample_count>`: the default samples per pixel.
+    pub spp: u32,
+    /// `<sampler type>` as written in the file (informational; `--sampler` chooses).
+    pub sampler: String,
+    pub meshes: Vec<Mesh>,
+    pub spheres: Vec<Sphere>,
+    pub bsdfs: Vec<Bsdf>,
+    pub emitters: Vec<Emitter>,
+}
+
+impl SceneDesc {
+    pub fn triangle_count(&self) -> usize {
+        self.meshes.iter().map(|m| m.indices.len()).sum()
+    }
+}
+
+/// 64-bit FNV-1a, used for content hashes (stable across platforms and versions).
+#[derive(Clone, Copy, Debug)]
+pub struct Fnv1a(pub u64);
+
+impl Default for Fnv1a {
+    fn default() -> Self {
+        Fnv1a(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv1a {
+    pub fn update(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 ^= b as u64;
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    pub fn finish(&self) -> u64 {
+        self.0
+    }
+}
