@@ -8,6 +8,7 @@
 //! INTERFACE — the bodies are filled in by the BSDF work.
 
 use crate::math::{Rgb, Vec2, Vec3};
+use crate::texture::Texture;
 use serde::{Deserialize, Serialize};
 
 /// What a BSDF needs of the surface besides directions.
@@ -31,10 +32,39 @@ pub struct BsdfSample {
     pub eta: f32,
 }
 
+/// Microfacet normal distribution (Mitsuba's `distribution` parameter).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum MicrofacetKind {
+    Beckmann,
+    Ggx,
+}
+
+/// Every BSDF the loader can produce. The loader fills in Mitsuba's defaults for omitted
+/// parameters; the BSDF code never guesses.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub enum Bsdf {
-    /// Placeholder variant so the interface compiles; replaced by the real variants.
-    Black,
+    /// `diffuse` (Lambertian).
+    Diffuse { reflectance: Texture },
+    /// `conductor`: smooth mirror with Fresnel of a conductor with complex IOR `eta + i k`.
+    Conductor {
+        eta: Rgb,
+        k: Rgb,
+        specular_reflectance: Texture,
+    },
+    /// `roughconductor` (Walter et al. 2007 microfacet model; Heitz 2018 visible-normal
+    /// sampling when `sample_visible`).
+    RoughConductor {
+        distribution: MicrofacetKind,
+        alpha_u: f32,
+        alpha_v: f32,
+        eta: Rgb,
+        k: Rgb,
+        specular_reflectance: Texture,
+        sample_visible: bool,
+    },
+    /// `twosided`: `front` on the side of the normal, `back` (evaluated with flipped
+    /// directions) on the other; Mitsuba uses the same BSDF twice when one is nested.
+    TwoSided { front: Box<Bsdf>, back: Box<Bsdf> },
 }
 
 impl Bsdf {

@@ -2,7 +2,8 @@
 //!
 //! INTERFACE — the bodies are filled in by the emitter work.
 
-use crate::math::{Rgb, Vec3};
+use crate::math::{Mat4, Rgb, Vec3};
+use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 /// A direction sampled towards an emitter from a reference point.
@@ -20,10 +21,68 @@ pub struct EmitterSample {
     pub delta: bool,
 }
 
+/// The surface of an area emitter, in world space, with what uniform-area (or solid-angle)
+/// sampling needs.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub enum AreaShape {
+    /// Triangles with an area-weighted discrete distribution (Mitsuba's mesh sampling).
+    Triangles {
+        tris: Vec<[Vec3; 3]>,
+        /// Normalised cumulative areas, `cdf.last() == 1`.
+        cdf: Vec<f32>,
+        area: f32,
+    },
+    Sphere { center: Vec3, radius: f32 },
+}
+
+impl AreaShape {
+    /// The area-sampling structure of a world-space triangle mesh.
+    pub fn triangles(positions: &[Vec3], indices: &[[u32; 3]]) -> AreaShape {
+        let _ = (positions, indices);
+        AreaShape::Triangles {
+            tris: Vec::new(),
+            cdf: Vec::new(),
+            area: 0.0,
+        }
+    }
+}
+
+/// Lat-long environment map (Mitsuba's `envmap`), importance-sampled.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Envmap {
+    pub width: u32,
+    pub height: u32,
+    pub scale: f32,
+    pub to_world: Mat4,
+}
+
+impl Envmap {
+    /// Loads a lat-long EXR (Mitsuba's lookup convention, +Y up).
+    pub fn load(path: &Path, scale: f32, to_world: Mat4) -> crate::Result<Envmap> {
+        let _ = (path, scale, to_world);
+        Err(crate::Error::Invalid("envmap: not yet built".into()))
+    }
+    /// Builds from linear RGB pixels, row-major, top row (θ = 0, +Y) first.
+    pub fn from_rgb(width: u32, height: u32, pixels: Vec<Rgb>, scale: f32, to_world: Mat4) -> Envmap {
+        let _ = pixels;
+        Envmap {
+            width,
+            height,
+            scale,
+            to_world,
+        }
+    }
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub enum Emitter {
-    /// Placeholder variant so the interface compiles; replaced by the real variants.
-    Off,
+    /// `area`, attached to a shape; emits on the side of the shading normal only.
+    Area { radiance: Rgb, shape: AreaShape },
+    /// `point` with `intensity` (W/sr).
+    Point { position: Vec3, intensity: Rgb },
+    /// `constant` environment.
+    Constant { radiance: Rgb },
+    Envmap(Envmap),
 }
 
 impl Emitter {
