@@ -68,10 +68,16 @@ pub fn mis_power(pdf_a: f32, pdf_b: f32) -> f32 {
     if w.is_finite() { w } else { 0.0 }
 }
 
+/// Mitsuba's `math::RayEpsilon<float>` = 1500 · 2⁻²⁴ (`include/mitsuba/core/math.h`).
+pub const RAY_EPSILON: f32 = 1500.0 / 16_777_216.0;
+/// Mitsuba's `math::ShadowEpsilon<float>` = 10 · RayEpsilon: shadow rays stop this
+/// fraction short of their target.
+pub const SHADOW_EPSILON: f32 = 10.0 * RAY_EPSILON;
+
 /// Offset distance for spawning rays from a surface point: scales with the magnitude of the
 /// point so that large and small scenes both avoid self-intersection (Mitsuba's
-/// `RayEpsilon * (1 + max|p|)`, pbrt-v4's error-bound idea in its simplest form).
+/// `offset_p`: `RayEpsilon · (1 + max|p|)` along the geometric normal).
+#[inline]
 pub fn ray_offset_scale(p: Vec3) -> f32 {
-    const RAY_EPSILON: f32 = 89.0 * f32::EPSILON;
     RAY_EPSILON * (1.0 + p.abs().max_element())
 }

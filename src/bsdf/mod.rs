@@ -69,7 +69,13 @@ pub enum Bsdf {
 
 impl Bsdf {
     /// Importance-samples `wo` given `wi`; `u_lobe` chooses among lobes, `u` the direction.
-    pub fn sample(&self, _sp: &ShadingPoint, _wi: Vec3, _u_lobe: f32, _u: [f32; 2]) -> Option<BsdfSample> {
+    pub fn sample(
+        &self,
+        _sp: &ShadingPoint,
+        _wi: Vec3,
+        _u_lobe: f32,
+        _u: [f32; 2],
+    ) -> Option<BsdfSample> {
         None
     }
     /// `f(wi, wo) · |cos θo|`.

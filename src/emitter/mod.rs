@@ -3,8 +3,8 @@
 //! INTERFACE — the bodies are filled in by the emitter work.
 
 use crate::math::{Mat4, Rgb, Vec3};
-use std::path::Path;
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 
 /// A direction sampled towards an emitter from a reference point.
 #[derive(Clone, Copy, Debug)]
@@ -32,7 +32,10 @@ pub enum AreaShape {
         cdf: Vec<f32>,
         area: f32,
     },
-    Sphere { center: Vec3, radius: f32 },
+    Sphere {
+        center: Vec3,
+        radius: f32,
+    },
 }
 
 impl AreaShape {
@@ -63,7 +66,13 @@ impl Envmap {
         Err(crate::Error::Invalid("envmap: not yet built".into()))
     }
     /// Builds from linear RGB pixels, row-major, top row (θ = 0, +Y) first.
-    pub fn from_rgb(width: u32, height: u32, pixels: Vec<Rgb>, scale: f32, to_world: Mat4) -> Envmap {
+    pub fn from_rgb(
+        width: u32,
+        height: u32,
+        pixels: Vec<Rgb>,
+        scale: f32,
+        to_world: Mat4,
+    ) -> Envmap {
         let _ = pixels;
         Envmap {
             width,
@@ -77,11 +86,19 @@ impl Envmap {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub enum Emitter {
     /// `area`, attached to a shape; emits on the side of the shading normal only.
-    Area { radiance: Rgb, shape: AreaShape },
+    Area {
+        radiance: Rgb,
+        shape: AreaShape,
+    },
     /// `point` with `intensity` (W/sr).
-    Point { position: Vec3, intensity: Rgb },
+    Point {
+        position: Vec3,
+        intensity: Rgb,
+    },
     /// `constant` environment.
-    Constant { radiance: Rgb },
+    Constant {
+        radiance: Rgb,
+    },
     Envmap(Envmap),
 }
 
@@ -92,7 +109,14 @@ impl Emitter {
     }
     /// Solid-angle pdf at reference `p` of sampling the point `p_light` with normal
     /// `n_light` on this (area) emitter, reached along unit direction `d` at distance `dist`.
-    pub fn pdf_surface(&self, _p: Vec3, _p_light: Vec3, _n_light: Vec3, _d: Vec3, _dist: f32) -> f32 {
+    pub fn pdf_surface(
+        &self,
+        _p: Vec3,
+        _p_light: Vec3,
+        _n_light: Vec3,
+        _d: Vec3,
+        _dist: f32,
+    ) -> f32 {
         0.0
     }
     /// Radiance leaving an area emitter's surface with normal `n` towards unit direction `w`

@@ -1,1 +1,241 @@
-//! (in progress)
+//! The film: per-pixel accumulation, and image output.
+//!
+//! Each pixel keeps f64 sums of its samples (and of their squares, for the per-pixel
+//! standard error). f64 keeps the sum exact enough for 10⁶ samples of f32 radiance
+//! (relative rounding ~1e-16 · 10⁶ ≪ f32's 6e-8), and samples are always added one at a
+//! time in index order, so an image built progressively (interactive frames, resumed
+//! checkpoints) is bit-identical to one built in a single pass.
+
+pub mod exr_io;
+pub mod png_io;
+
+use crate::math::Rgb;
+use serde::{Deserialize, Serialize};
+
+/// Sums of one pixel's samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PixelAccum {
+    pub sum: [f64; 3],
+    pub sum_sq: [f64; 3],
+    /// Finite samples added.
+    pub count: u32,
+    /// Non-finite (NaN/Inf) samples seen and dropped.
+    pub dropped: u32,
+}
+
+impl PixelAccum {
+    /// Adds one sample; a non-finite one is counted and dropped, never accumulated.
+    #[inline]
+    pub fn add(&mut self, l: Rgb) {
+        if !l.is_finite() {
+            self.dropped += 1;
+            return;
+        }
+        for c in 0..3 {
+            let v = l[c] as f64;
+            self.sum[c] += v;
+            self.sum_sq[c] += v * v;
+        }
+        self.count += 1;
+    }
+
+    /// The pixel estimate (box filter: mean of the finite samples).
+    pub fn mean(&self) -> [f64; 3] {
+        if self.count == 0 {
+            return [0.0; 3];
+        }
+        let n = self.count as f64;
+        [self.sum[0] / n, self.sum[1] / n, self.sum[2] / n]
+    }
+
+    /// Standard error of the mean per channel, from the sample variance (valid for
+    /// independent samples; correlated samplers need independent batches instead).
+    pub fn std_error(&self) -> [f64; 3] {
+        if self.count < 2 {
+            return [0.0; 3];
+        }
+        let n = self.count as f64;
+        let mut out = [0.0; 3];
+        for (c, o) in out.iter_mut().enumerate() {
+            let mean = self.sum[c] / n;
+            let var = ((self.sum_sq[c] - n * mean * mean) / (n - 1.0)).max(0.0);
+            *o = (var / n).sqrt();
+        }
+        out
+    }
+}
+
+/// An axis-aligned pixel rectangle `[x0, x1) × [y0, y1)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Rect {
+    pub x0: u32,
+    pub y0: u32,
+    pub x1: u32,
+    pub y1: u32,
+}
+
+impl Rect {
+    pub fn new(x0: u32, y0: u32, x1: u32, y1: u32) -> Self {
+        Rect { x0, y0, x1, y1 }
+    }
+    pub fn width(&self) -> u32 {
+        self.x1 - self.x0
+    }
+    pub fn height(&self) -> u32 {
+        self.y1 - self.y0
+    }
+    pub fn area(&self) -> u64 {
+        self.width() as u64 * self.height() as u64
+    }
+}
+
+/// Accumulated image.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Film {
+    pub width: u32,
+    pub height: u32,
+    /// Row-major, top row first.
+    pub pixels: Vec<PixelAccum>,
+}
+
+impl Film {
+    pub fn new(width: u32, height: u32) -> Self {
+        Film {
+            width,
+            height,
+            pixels: vec![PixelAccum::default(); width as usize * height as usize],
+        }
+    }
+
+    pub fn pixel(&self, x: u32, y: u32) -> &PixelAccum {
+        &self.pixels[y as usize * self.width as usize + x as usize]
+    }
+
+    /// Copies a rectangle's accumulators (row-major, `rect.area()` long) into the film.
+    pub fn write_rect(&mut self, rect: Rect, data: &[PixelAccum]) {
+        let w = rect.width() as usize;
+        for (row, y) in (rect.y0..rect.y1).enumerate() {
+            let start = y as usize * self.width as usize + rect.x0 as usize;
+            self.pixels[start..start + w].copy_from_slice(&data[row * w..(row + 1) * w]);
+        }
+    }
+
+    /// Copies a rectangle's accumulators out of the film (row-major).
+    pub fn read_rect(&self, rect: Rect, out: &mut Vec<PixelAccum>) {
+        out.clear();
+        for y in rect.y0..rect.y1 {
+            let start = y as usize * self.width as usize + rect.x0 as usize;
+            out.extend_from_slice(&self.pixels[start..start + rect.width() as usize]);
+        }
+    }
+
+    /// Pixel means as f32 RGB (what the EXR holds).
+    pub fn to_rgb(&self) -> Vec<[f32; 3]> {
+        self.pixels
+            .iter()
+            .map(|p| {
+                let m = p.mean();
+                [m[0] as f32, m[1] as f32, m[2] as f32]
+            })
+            .collect()
+    }
+
+    /// Per-pixel standard error of the mean as f32 RGB.
+    pub fn to_stderr_rgb(&self) -> Vec<[f32; 3]> {
+        self.pixels
+            .iter()
+            .map(|p| {
+                let s = p.std_error();
+                [s[0] as f32, s[1] as f32, s[2] as f32]
+            })
+            .collect()
+    }
+
+    /// Total non-finite samples dropped.
+    pub fn dropped(&self) -> u64 {
+        self.pixels.iter().map(|p| p.dropped as u64).sum()
+    }
+
+    /// FNV-1a hash of the exact accumulator bits: equal hashes ⇔ bit-identical images
+    /// (what the determinism tests compare).
+    pub fn hash(&self) -> u64 {
+        let mut h = crate::scene::Fnv1a::default();
+        for p in &self.pixels {
+            for c in 0..3 {
+                h.update(&p.sum[c].to_bits().to_le_bytes());
+                h.update(&p.sum_sq[c].to_bits().to_le_bytes());
+            }
+            h.update(&p.count.to_le_bytes());
+            h.update(&p.dropped.to_le_bytes());
+        }
+        h.finish()
+    }
+}
+
+/// Writes a file through a temporary sibling and renames it into place, so that an
+/// interrupted or failed write never leaves a half-written file under the final name.
+pub fn write_atomic(
+    path: &std::path::Path,
+    write: impl FnOnce(&std::path::Path) -> crate::Result<()>,
+) -> crate::Result<()> {
+    let file_name = path
+        .file_name()
+        .ok_or_else(|| crate::Error::Invalid(format!("{}: not a file path", path.display())))?;
+    let mut tmp_name = std::ffi::OsString::from(".");
+    tmp_name.push(file_name);
+    tmp_name.push(format!(".{}.tmp", std::process::id()));
+    let tmp = path.with_file_name(tmp_name);
+    match write(&tmp) {
+        Ok(()) => std::fs::rename(&tmp, path).map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            crate::Error::io(path, e)
+        }),
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nonfinite_samples_are_dropped_and_counted() {
+        let mut p = PixelAccum::default();
+        p.add(Rgb::splat(1.0));
+        p.add(Rgb::new(f32::NAN, 0.0, 0.0));
+        p.add(Rgb::new(f32::INFINITY, 0.0, 0.0));
+        p.add(Rgb::splat(3.0));
+        assert_eq!(p.count, 2);
+        assert_eq!(p.dropped, 2);
+        assert_eq!(p.mean(), [2.0; 3]);
+    }
+
+    /// Standard error of {1, 3}: sample variance 2, se = sqrt(2/2) = 1.
+    #[test]
+    fn std_error_of_two_samples() {
+        let mut p = PixelAccum::default();
+        p.add(Rgb::splat(1.0));
+        p.add(Rgb::splat(3.0));
+        assert!((p.std_error()[0] - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rect_round_trip() {
+        let mut f = Film::new(8, 6);
+        let r = Rect::new(2, 1, 5, 4);
+        let mut data = vec![PixelAccum::default(); r.area() as usize];
+        for (i, d) in data.iter_mut().enumerate() {
+            d.add(Rgb::splat(i as f32));
+        }
+        f.write_rect(r, &data);
+        let mut back = Vec::new();
+        f.read_rect(r, &mut back);
+        assert_eq!(back, data);
+        assert_eq!(f.pixel(2, 1).mean()[0], 0.0);
+        assert_eq!(f.pixel(4, 3).mean()[0], 8.0);
+        assert_eq!(f.pixel(0, 0).count, 0);
+    }
+}

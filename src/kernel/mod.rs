@@ -1,1 +1,103 @@
-//! (in progress)
+//! The one path-tracing kernel every sampler and scheduler feeds.
+//!
+//! The kernel knows nothing about threads: a scheduler calls [`render_rect`] (or
+//! [`render_pixel`]) for disjoint pixel sets and sample ranges. Each pixel adds its samples
+//! one at a time in index order into its own accumulator, so the result depends only on the
+//! job, never on who rendered what when.
+
+pub mod dims;
+pub mod path;
+
+use crate::film::{PixelAccum, Rect};
+use crate::math::Vec2;
+use crate::sampler::{SampleKey, Sampler};
+use crate::scene::Scene;
+use std::ops::Range;
+
+/// Counters a kernel call adds to; schedulers sum them per work unit.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct KernelStats {
+    /// Camera samples traced.
+    pub samples: u64,
+    /// Closest-hit rays.
+    pub rays: u64,
+    /// Shadow (occlusion) rays.
+    pub shadow_rays: u64,
+    /// Samples whose radiance was NaN or infinite (dropped from the image).
+    pub nonfinite: u64,
+}
+
+impl KernelStats {
+    pub fn add(&mut self, o: &KernelStats) {
+        self.samples += o.samples;
+        self.rays += o.rays;
+        self.shadow_rays += o.shadow_rays;
+        self.nonfinite += o.nonfinite;
+    }
+    pub fn total_rays(&self) -> u64 {
+        self.rays + self.shadow_rays
+    }
+}
+
+/// Checks that the sampler can serve this job (sample count, dimension count).
+pub fn validate_job<S: Sampler + ?Sized>(
+    scene: &Scene,
+    sampler: &S,
+    spp_end: u32,
+) -> crate::Result<()> {
+    sampler.validate(
+        spp_end as u64,
+        dims::dimensions_needed(scene.integrator().max_depth),
+    )
+}
+
+/// Renders samples `samples` of pixel `pixel`, adding them in order into `acc`.
+#[inline]
+pub fn render_pixel<S: Sampler + ?Sized>(
+    scene: &Scene,
+    sampler: &S,
+    pixel: [u32; 2],
+    samples: Range<u32>,
+    acc: &mut PixelAccum,
+    stats: &mut KernelStats,
+) {
+    let camera = scene.camera();
+    for index in samples {
+        let key = SampleKey { pixel, index };
+        let u = sampler.sample_2d(key, dims::FILM);
+        let film = Vec2::new(pixel[0] as f32 + u[0], pixel[1] as f32 + u[1]);
+        let ray = camera.generate_ray(film);
+        let l = path::radiance(scene, sampler, key, ray, stats);
+        stats.samples += 1;
+        if !l.is_finite() {
+            stats.nonfinite += 1;
+        }
+        acc.add(l);
+    }
+}
+
+/// Renders every pixel of `rect` (row-major into `out`, which holds `rect.area()`
+/// accumulators that may already contain earlier samples).
+pub fn render_rect<S: Sampler + ?Sized>(
+    scene: &Scene,
+    sampler: &S,
+    rect: Rect,
+    samples: Range<u32>,
+    out: &mut [PixelAccum],
+    stats: &mut KernelStats,
+) {
+    debug_assert_eq!(out.len() as u64, rect.area());
+    let w = rect.width() as usize;
+    for (row, y) in (rect.y0..rect.y1).enumerate() {
+        for (col, x) in (rect.x0..rect.x1).enumerate() {
+            render_pixel(
+                scene,
+                sampler,
+                [x, y],
+                samples.clone(),
+                &mut out[row * w + col],
+                stats,
+            );
+        }
+    }
+}

@@ -5,8 +5,9 @@
 pub mod camera;
 pub mod render;
 
-pub use camera::Camera;
+pub use render::{Scene, SurfaceHit};
 
+pub use camera::Camera;
 
 use crate::bsdf::Bsdf;
 use crate::emitter::Emitter;

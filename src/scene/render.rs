@@ -1,1 +1,237 @@
-//! (in progress)
+//! The render-ready scene: immutable, `Send + Sync`, built once from a [`SceneDesc`].
+
+use super::{Camera, IntegratorDesc, SceneDesc};
+use crate::accel::{Accel, Prim, sphere::SphereGeom};
+use crate::bsdf::Bsdf;
+use crate::emitter::Emitter;
+use crate::math::{Frame, INV_PI, INV_TWO_PI, Ray, Vec2, Vec3, ray_offset_scale};
+use crate::{Error, Result};
+use std::time::Duration;
+
+/// Everything the kernel needs about a surface point (Mitsuba's `SurfaceInteraction3f`).
+#[derive(Clone, Copy, Debug)]
+pub struct SurfaceHit {
+    pub t: f32,
+    pub p: Vec3,
+    /// Geometric normal (flipped with `flip_normals`), used to offset spawned rays.
+    pub ng: Vec3,
+    /// Shading frame (interpolated vertex normal, or `ng`).
+    pub frame: Frame,
+    pub uv: Vec2,
+    pub bsdf: u32,
+    pub emitter: Option<u32>,
+}
+
+impl SurfaceHit {
+    /// A ray leaving the surface along unit `d`, offset off the surface on `d`'s side of
+    /// the geometric normal (Mitsuba's `spawn_ray`).
+    #[inline]
+    pub fn spawn_ray(&self, d: Vec3) -> Ray {
+        let mag = ray_offset_scale(self.p).copysign(self.ng.dot(d));
+        Ray::new(self.p + self.ng * mag, d, f32::INFINITY)
+    }
+
+    /// A shadow ray towards unit direction `d` stopping `SHADOW_EPSILON` short of `dist`
+    /// (Mitsuba's `spawn_ray_to`); `dist = ∞` for environment emitters.
+    #[inline]
+    pub fn spawn_shadow_ray(&self, d: Vec3, dist: f32) -> Ray {
+        let mut r = self.spawn_ray(d);
+        if dist.is_finite() {
+            // Distance from the offset origin, shortened by Mitsuba's shadow epsilon.
+            let target = self.p + d * dist;
+            r.tmax = (target - r.o).length() * (1.0 - crate::math::SHADOW_EPSILON);
+        }
+        r
+    }
+}
+
+/// The scene, ready to render.
+pub struct Scene {
+    pub desc: SceneDesc,
+    accel: Accel,
+    /// Global triangle index → mesh index.
+    tri_mesh: Vec<u32>,
+    /// First global triangle of each mesh.
+    mesh_first_tri: Vec<u32>,
+    /// The environment emitter (`constant`/`envmap`), at most one, as in Mitsuba.
+    env: Option<u32>,
+}
+
+impl Scene {
+    /// Builds the acceleration structure; checks cross-references so the kernel can index
+    /// without bounds surprises.
+    pub fn build(desc: SceneDesc) -> Result<Scene> {
+        let nb = desc.bsdfs.len() as u32;
+        let ne = desc.emitters.len() as u32;
+        let mut tris = Vec::with_capacity(desc.triangle_count());
+        let mut tri_mesh = Vec::with_capacity(desc.triangle_count());
+        let mut mesh_first_tri = Vec::with_capacity(desc.meshes.len());
+        for (mi, m) in desc.meshes.iter().enumerate() {
+            if m.bsdf >= nb || m.emitter.is_some_and(|e| e >= ne) {
+                return Err(Error::Invalid(format!(
+                    "mesh `{}`: BSDF or emitter index out of range",
+                    m.name
+                )));
+            }
+            if !m.normals.is_empty() && m.normals.len() != m.positions.len()
+                || !m.uvs.is_empty() && m.uvs.len() != m.positions.len()
+            {
+                return Err(Error::Invalid(format!(
+                    "mesh `{}`: {} positions but {} normals and {} uvs",
+                    m.name,
+                    m.positions.len(),
+                    m.normals.len(),
+                    m.uvs.len()
+                )));
+            }
+            mesh_first_tri.push(tris.len() as u32);
+            for (ti, idx) in m.indices.iter().enumerate() {
+                if idx.iter().any(|&i| i as usize >= m.positions.len()) {
+                    return Err(Error::Invalid(format!(
+                        "mesh `{}`: triangle {ti} has a vertex index out of range ({} vertices)",
+                        m.name,
+                        m.positions.len()
+                    )));
+                }
+                tris.push(idx.map(|i| m.positions[i as usize]));
+                tri_mesh.push(mi as u32);
+            }
+        }
+        for s in &desc.spheres {
+            if s.bsdf >= nb || s.emitter.is_some_and(|e| e >= ne) {
+                return Err(Error::Invalid(
+                    "sphere: BSDF or emitter index out of range".into(),
+                ));
+            }
+        }
+        let envs: Vec<u32> = (0..ne)
+            .filter(|&i| desc.emitters[i as usize].is_environment())
+            .collect();
+        if envs.len() > 1 {
+            return Err(Error::Invalid(
+                "more than one environment emitter (constant/envmap): Mitsuba allows only one"
+                    .into(),
+            ));
+        }
+        let spheres = desc
+            .spheres
+            .iter()
+            .map(|s| SphereGeom {
+                center: s.center,
+                radius: s.radius,
+            })
+            .collect();
+        let accel = Accel::build(&tris, spheres);
+        Ok(Scene {
+            env: envs.first().copied(),
+            desc,
+            accel,
+            tri_mesh,
+            mesh_first_tri,
+        })
+    }
+
+    pub fn camera(&self) -> &Camera {
+        &self.desc.camera
+    }
+    pub fn integrator(&self) -> &IntegratorDesc {
+        &self.desc.integrator
+    }
+    pub fn bsdf(&self, i: u32) -> &Bsdf {
+        &self.desc.bsdfs[i as usize]
+    }
+    pub fn emitters(&self) -> &[Emitter] {
+        &self.desc.emitters
+    }
+    pub fn environment(&self) -> Option<(u32, &Emitter)> {
+        self.env.map(|i| (i, &self.desc.emitters[i as usize]))
+    }
+    pub fn bvh_build_time(&self) -> Duration {
+        self.accel.build_time
+    }
+    pub fn triangle_count(&self) -> usize {
+        self.accel.triangle_count()
+    }
+
+    #[inline]
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        self.accel.occluded(ray)
+    }
+
+    /// Closest surface hit, with Mitsuba's surface-interaction conventions: geometric normal
+    /// from the triangle winding `(p1 − p0) × (p2 − p0)`, shading normal interpolated from
+    /// vertex normals, uv interpolated (or the barycentrics `(b1, b2)` without uvs);
+    /// `flip_normals` negates both normals.
+    #[inline]
+    pub fn intersect(&self, ray: &Ray) -> Option<SurfaceHit> {
+        let hit = self.accel.intersect(ray)?;
+        let p_ray = ray.at(hit.t);
+        Some(match hit.prim {
+            Prim::Triangle(g) => {
+                let mi = self.tri_mesh[g as usize];
+                let m = &self.desc.meshes[mi as usize];
+                let local = (g - self.mesh_first_tri[mi as usize]) as usize;
+                let [i0, i1, i2] = m.indices[local].map(|i| i as usize);
+                let (p0, p1, p2) = (m.positions[i0], m.positions[i1], m.positions[i2]);
+                let (e1, e2) = (p1 - p0, p2 - p0);
+                // Barycentrics of the hit point (Möller–Trumbore on the exact triangle).
+                let pv = ray.d.cross(e2);
+                let inv_det = 1.0 / e1.dot(pv);
+                let tv = ray.o - p0;
+                let b1 = (tv.dot(pv) * inv_det).clamp(0.0, 1.0);
+                let b2 = (ray.d.dot(tv.cross(e1)) * inv_det).clamp(0.0, 1.0 - b1);
+                let b0 = 1.0 - b1 - b2;
+                let p = p0 * b0 + p1 * b1 + p2 * b2;
+                let mut ng = e1.cross(e2).normalize();
+                let mut ns = if m.normals.is_empty() {
+                    ng
+                } else {
+                    let n = m.normals[i0] * b0 + m.normals[i1] * b1 + m.normals[i2] * b2;
+                    n.try_normalize().unwrap_or(ng)
+                };
+                if m.flip_normals {
+                    ng = -ng;
+                    ns = -ns;
+                }
+                let uv = if m.uvs.is_empty() {
+                    Vec2::new(b1, b2)
+                } else {
+                    m.uvs[i0] * b0 + m.uvs[i1] * b1 + m.uvs[i2] * b2
+                };
+                SurfaceHit {
+                    t: hit.t,
+                    p: if p.is_finite() { p } else { p_ray },
+                    ng,
+                    frame: Frame::from_normal(ns),
+                    uv,
+                    bsdf: m.bsdf,
+                    emitter: m.emitter,
+                }
+            }
+            Prim::Sphere(i) => {
+                let s = &self.desc.spheres[i as usize];
+                let local = (p_ray - s.center) / s.radius;
+                let mut n = local.normalize();
+                // Project onto the sphere for a precise position (Mitsuba does the same).
+                let p = s.center + n * s.radius;
+                if s.flip_normals {
+                    n = -n;
+                }
+                let mut u = local.y.atan2(local.x) * INV_TWO_PI;
+                if u < 0.0 {
+                    u += 1.0;
+                }
+                let v = local.z.clamp(-1.0, 1.0).acos() * INV_PI;
+                SurfaceHit {
+                    t: hit.t,
+                    p,
+                    ng: n,
+                    frame: Frame::from_normal(n),
+                    uv: Vec2::new(u, v),
+                    bsdf: s.bsdf,
+                    emitter: s.emitter,
+                }
+            }
+        })
+    }
+}

@@ -69,7 +69,9 @@ impl Texture {
     /// Loads a PNG, JPEG or EXR file as Mitsuba's `bitmap` does.
     pub fn load_bitmap(path: &Path, options: BitmapOptions) -> crate::Result<Texture> {
         let _ = (path, options);
-        Err(crate::Error::Invalid("bitmap textures: not yet built".into()))
+        Err(crate::Error::Invalid(
+            "bitmap textures: not yet built".into(),
+        ))
     }
     #[inline]
     pub fn eval(&self, _uv: Vec2) -> Rgb {

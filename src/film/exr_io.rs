@@ -1,0 +1,113 @@
+//! OpenEXR output (f32, ZIP, provenance as header attributes) and input.
+
+use crate::{Error, Result};
+use exr::prelude::*;
+use std::path::Path;
+
+/// An RGB image read from or written to disk.
+#[derive(Clone, Debug)]
+pub struct RgbImage {
+    pub width: u32,
+    pub height: u32,
+    /// Row-major, top row first.
+    pub pixels: Vec<[f32; 3]>,
+    /// String attributes from the header (`ptlab.*` provenance and any other text).
+    pub attributes: Vec<(String, String)>,
+}
+
+/// Writes f32 RGB with ZIP compression, atomically (temporary file, then rename); every
+/// `(key, value)` becomes a text attribute of the layer header.
+pub fn write_rgb(
+    path: &Path,
+    width: u32,
+    height: u32,
+    pixels: &[[f32; 3]],
+    attributes: &[(String, String)],
+) -> Result<()> {
+    if pixels.len() != width as usize * height as usize {
+        return Err(Error::Invalid(format!(
+            "{}: {} pixels for a {width}×{height} image",
+            path.display(),
+            pixels.len()
+        )));
+    }
+    let w = width as usize;
+    let mut attrs = LayerAttributes::named("");
+    attrs.software_name = Some(Text::from("ptlab"));
+    for (k, v) in attributes {
+        let key = Text::new_or_none(k)
+            .ok_or_else(|| Error::Invalid(format!("EXR attribute name `{k}` is not ASCII")))?;
+        let value = Text::new_or_none(v.replace(|c: char| !c.is_ascii(), "?"))
+            .unwrap_or_else(|| Text::from("?"));
+        attrs.other.insert(key, AttributeValue::Text(value));
+    }
+    let channels = SpecificChannels::rgb(|pos: Vec2<usize>| {
+        let p = pixels[pos.y() * w + pos.x()];
+        (p[0], p[1], p[2])
+    });
+    let layer = Layer::new(
+        (width as usize, height as usize),
+        attrs,
+        Encoding::SMALL_LOSSLESS,
+        channels,
+    );
+    let image = Image::from_layer(layer);
+    crate::film::write_atomic(path, |tmp| {
+        image
+            .write()
+            .to_file(tmp)
+            .map_err(|e| Error::format(path, format!("cannot write EXR: {e}")))
+    })
+}
+
+/// Reads the first RGB(A) layer (alpha ignored) as f32, with its text attributes.
+pub fn read_rgb(path: &Path) -> Result<RgbImage> {
+    if !path.exists() {
+        return Err(Error::io(
+            path,
+            std::io::Error::from(std::io::ErrorKind::NotFound),
+        ));
+    }
+    let image = read_first_rgba_layer_from_file(
+        path,
+        |res, _| (res.width(), vec![[0f32; 3]; res.width() * res.height()]),
+        |(w, px): &mut (usize, Vec<[f32; 3]>), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+            px[pos.y() * *w + pos.x()] = [r, g, b];
+        },
+    )
+    .map_err(|e| Error::format(path, format!("not a readable RGB EXR image: {e}")))?;
+    let layer = &image.layer_data;
+    let mut attributes = Vec::new();
+    for (k, v) in &layer.attributes.other {
+        if let AttributeValue::Text(t) = v {
+            attributes.push((k.to_string(), t.to_string()));
+        }
+    }
+    attributes.sort();
+    Ok(RgbImage {
+        width: layer.size.width() as u32,
+        height: layer.size.height() as u32,
+        pixels: layer.channel_data.pixels.1.clone(),
+        attributes,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_with_attributes() {
+        let dir = std::env::temp_dir().join(format!("ptlab-exr-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.exr");
+        let px: Vec<[f32; 3]> = (0..12).map(|i| [i as f32, 0.5, -1.0]).collect();
+        let attrs = vec![("ptlab.spp".to_string(), "64".to_string())];
+        write_rgb(&path, 4, 3, &px, &attrs).unwrap();
+        let img = read_rgb(&path).unwrap();
+        assert_eq!((img.width, img.height), (4, 3));
+        assert_eq!(img.pixels, px);
+        assert!(img.attributes.contains(&attrs[0]));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
