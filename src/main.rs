@@ -1,1 +1,253 @@
-fn main() {}
+//! `ptlab` — render Mitsuba 3 scenes with pluggable samplers and schedulers.
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand};
+use ptlab::film::{Film, exr_io, png_io};
+use ptlab::provenance::{CRATE_VERSION, GIT_COMMIT, RenderProvenance};
+use ptlab::sampler::Independent;
+use ptlab::scene::{self, Scene, SceneDesc};
+use ptlab::sched::{DynamicRows, Progress, RenderJob, Scheduler};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(name = "ptlab", version, about = "Research test bed for sampling and scheduling in Monte Carlo path tracing")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a Mitsuba 3 XML scene to an EXR.
+    Render(RenderArgs),
+    /// Load a scene and print what it contains.
+    Info {
+        scene: PathBuf,
+        /// Mitsuba-style parameter override `name=value` (repeatable).
+        #[arg(short = 'D', value_name = "NAME=VALUE")]
+        define: Vec<String>,
+    },
+}
+
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// Scene file (Mitsuba 3 XML).
+    scene: PathBuf,
+    /// Output EXR (f32, with provenance in the header).
+    #[arg(short, long, default_value = "out.exr")]
+    output: PathBuf,
+    /// Samples per pixel (default: the scene's `sample_count`).
+    #[arg(long)]
+    spp: Option<u32>,
+    /// Resolution `WxH` (default: the scene's film).
+    #[arg(long, value_parser = parse_res)]
+    res: Option<(u32, u32)>,
+    /// Sampler seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Override the integrator's `max_depth` (−1 = unbounded).
+    #[arg(long, allow_hyphen_values = true)]
+    max_depth: Option<i32>,
+    /// Mitsuba-style parameter override `name=value` (repeatable), as `mitsuba -D`.
+    #[arg(short = 'D', value_name = "NAME=VALUE")]
+    define: Vec<String>,
+    /// Sampler.
+    #[arg(long, default_value = "independent")]
+    sampler: String,
+    /// Also write an sRGB PNG preview.
+    #[arg(long)]
+    png: Option<PathBuf>,
+    /// Write run statistics (per work unit trace) as JSON.
+    #[arg(long)]
+    stats: Option<PathBuf>,
+    /// Also write the per-pixel standard error of the mean as an EXR (from per-pixel sums
+    /// of squares; exact for the independent sampler, see docs for correlated samplers).
+    #[arg(long = "stderr")]
+    stderr_out: Option<PathBuf>,
+    /// No progress bar and no summary line.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn parse_res(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("expected WxH, got `{s}`"))?;
+    let w: u32 = w.trim().parse().map_err(|_| format!("bad width in `{s}`"))?;
+    let h: u32 = h.trim().parse().map_err(|_| format!("bad height in `{s}`"))?;
+    if w == 0 || h == 0 || w > 65536 || h > 65536 {
+        return Err(format!("resolution `{s}` out of range (1..=65536 per axis)"));
+    }
+    Ok((w, h))
+}
+
+fn parse_defines(defs: &[String]) -> Result<Vec<(String, String)>> {
+    defs.iter()
+        .map(|d| {
+            d.split_once('=')
+                .map(|(k, v)| (k.trim().to_string(), v.to_string()))
+                .with_context(|| format!("-D expects NAME=VALUE, got `{d}`"))
+        })
+        .collect()
+}
+
+fn load_scene(path: &Path, defines: &[(String, String)]) -> Result<SceneDesc> {
+    Ok(scene::load(path, defines)?)
+}
+
+struct Bar(Option<indicatif::ProgressBar>);
+
+impl Progress for Bar {
+    fn advance(&self, samples: u64) {
+        if let Some(b) = &self.0 {
+            b.inc(samples);
+        }
+    }
+}
+
+fn render(args: RenderArgs) -> Result<()> {
+    let defines = parse_defines(&args.define)?;
+    let t_load = Instant::now();
+    let mut desc = load_scene(&args.scene, &defines)?;
+    let load_s = t_load.elapsed().as_secs_f64();
+    if let Some((w, h)) = args.res {
+        desc.film.width = w;
+        desc.film.height = h;
+        desc.camera.width = w;
+        desc.camera.height = h;
+    }
+    if let Some(d) = args.max_depth {
+        desc.integrator.max_depth = d;
+    }
+    let spp = args.spp.unwrap_or(desc.spp);
+    if spp == 0 {
+        bail!("--spp must be at least 1");
+    }
+    let threads = args
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let (width, height) = (desc.film.width, desc.film.height);
+    let scene_hash = format!("{:016x}", desc.content_hash);
+    let tris = desc.triangle_count();
+    let scene = Scene::build(desc)?;
+    if args.sampler != "independent" {
+        bail!("unknown sampler `{}` (available: independent)", args.sampler);
+    }
+    let sampler = Independent::new(args.seed);
+    ptlab::kernel::validate_job(&scene, &sampler, spp)?;
+
+    let show_bar = !args.quiet && std::io::stderr().is_terminal();
+    let bar = Bar(show_bar.then(|| {
+        let b = indicatif::ProgressBar::new(width as u64 * height as u64 * spp as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {percent:>3}% {elapsed_precise} ETA {eta_precise}")
+                .expect("valid template"),
+        );
+        b
+    }));
+    let sched = DynamicRows::default();
+    let mut film = Film::new(width, height);
+    let job = RenderJob {
+        scene: &scene,
+        sampler: &sampler,
+        samples: 0..spp,
+        threads,
+        progress: &bar,
+    };
+    let t = Instant::now();
+    let stats = sched.render(&job, &mut film)?;
+    let wall = t.elapsed().as_secs_f64();
+    if let Some(b) = &bar.0 {
+        b.finish_and_clear();
+    }
+
+    let prov = RenderProvenance {
+        scene: args.scene.display().to_string(),
+        scene_hash,
+        spp,
+        sampler: sampler_name(&sampler),
+        scheduler: sched.name(),
+        seed: args.seed,
+        threads,
+        ranks: 1,
+        width,
+        height,
+        max_depth: scene.integrator().max_depth,
+        wall_s: wall,
+        git_commit: GIT_COMMIT.into(),
+        crate_version: CRATE_VERSION.into(),
+        nonfinite: stats.kernel.nonfinite,
+    };
+    let attrs = prov.attributes();
+    let rgb = film.to_rgb();
+    exr_io::write_rgb(&args.output, width, height, &rgb, &attrs)?;
+    if let Some(p) = &args.stderr_out {
+        exr_io::write_rgb(p, width, height, &film.to_stderr_rgb(), &attrs)?;
+    }
+    if let Some(p) = &args.png {
+        png_io::write_preview(p, width, height, &rgb, 1.0)?;
+    }
+    if let Some(p) = &args.stats {
+        let json = serde_json::to_vec_pretty(&serde_json::json!({ "provenance": prov, "run": stats }))?;
+        ptlab::film::write_atomic(p, |tmp| std::fs::write(tmp, &json).map_err(|e| ptlab::Error::io(p, e)))?;
+    }
+    if !args.quiet {
+        let samples = stats.kernel.samples as f64;
+        eprintln!(
+            "{}: {}x{} {} spp, {} triangles, load {:.2} s, BVH {:.2} s, render {:.2} s, {:.3} M samples/s, {:.2} M rays/s{}",
+            args.output.display(),
+            width,
+            height,
+            spp,
+            tris,
+            load_s,
+            scene.bvh_build_time().as_secs_f64(),
+            wall,
+            samples / wall / 1e6,
+            stats.kernel.total_rays() as f64 / wall / 1e6,
+            if stats.kernel.nonfinite > 0 {
+                format!(", {} non-finite samples dropped", stats.kernel.nonfinite)
+            } else {
+                String::new()
+            }
+        );
+    }
+    Ok(())
+}
+
+fn sampler_name(s: &dyn ptlab::sampler::Sampler) -> String {
+    s.name()
+}
+
+fn info(scene: &Path, define: &[String]) -> Result<()> {
+    let defines = parse_defines(define)?;
+    let desc = load_scene(scene, &defines)?;
+    println!("scene        {}", scene.display());
+    println!("content hash {:016x}", desc.content_hash);
+    println!("film         {}x{} {:?}", desc.film.width, desc.film.height, desc.film.filter);
+    println!("spp          {} ({})", desc.spp, desc.sampler);
+    println!(
+        "integrator   path max_depth={} rr_depth={} hide_emitters={}",
+        desc.integrator.max_depth, desc.integrator.rr_depth, desc.integrator.hide_emitters
+    );
+    println!("meshes       {} ({} triangles)", desc.meshes.len(), desc.triangle_count());
+    println!("spheres      {}", desc.spheres.len());
+    println!("bsdfs        {}", desc.bsdfs.len());
+    println!("emitters     {}", desc.emitters.len());
+    Ok(())
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let r = match cli.command {
+        Command::Render(a) => render(a),
+        Command::Info { scene, define } => info(&scene, &define),
+    };
+    if let Err(e) = r {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
