@@ -13,6 +13,7 @@ pub mod error;
 pub mod film;
 pub mod kernel;
 pub mod math;
+pub mod metrics;
 pub mod provenance;
 pub mod sampler;
 pub mod scene;
