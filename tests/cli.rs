@@ -1,0 +1,76 @@
+//! The `ptlab` binary end to end: outputs, provenance, exit codes, clear errors.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn ptlab() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_ptlab"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("ptlab-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// `ptlab render` writes the EXR (with provenance attributes), PNG, stderr EXR and stats.
+#[test]
+fn render_writes_outputs_with_provenance() {
+    let d = tmp("render");
+    let exr = d.join("cb.exr");
+    let out = ptlab()
+        .args(["render", concat!(env!("CARGO_MANIFEST_DIR"), "/data/scenes/cornell-box/scene.xml")])
+        .args(["--spp", "4", "--res", "24x16", "--threads", "2", "--quiet", "-o"])
+        .arg(&exr)
+        .arg("--png")
+        .arg(d.join("cb.png"))
+        .arg("--stderr")
+        .arg(d.join("cb_se.exr"))
+        .arg("--stats")
+        .arg(d.join("stats.json"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let img = ptlab::film::exr_io::read_rgb(&exr).unwrap();
+    assert_eq!((img.width, img.height), (24, 16));
+    let attr = |k: &str| img.attributes.iter().find(|(a, _)| a == k).map(|(_, v)| v.clone());
+    assert_eq!(attr("ptlab.spp").as_deref(), Some("4"));
+    assert_eq!(attr("ptlab.sampler").as_deref(), Some("independent"));
+    assert!(attr("ptlab.scene_hash").is_some_and(|h| h.len() == 16));
+    assert!(attr("ptlab.git_commit").is_some());
+    assert!(d.join("cb.png").exists() && d.join("cb_se.exr").exists());
+    let stats: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("stats.json")).unwrap()).unwrap();
+    assert!(stats["run"]["units"].as_array().is_some_and(|u| !u.is_empty()));
+    // Nothing but the outputs: no temporary files left behind.
+    let names: Vec<_> = std::fs::read_dir(&d).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert!(names.iter().all(|n| !n.to_string_lossy().ends_with(".tmp")), "{names:?}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// A malformed scene: non-zero exit, a message naming the file and line, no output file.
+#[test]
+fn malformed_scene_is_a_clear_error() {
+    let d = tmp("bad");
+    let xml = d.join("bad.xml");
+    std::fs::write(
+        &xml,
+        "<scene version=\"3.0.0\">\n  <shape type=\"rectangle\">\n    <float name=\"radius\" value=\"1.0.0\"/>\n  </shape>\n</scene>\n",
+    )
+    .unwrap();
+    let exr = d.join("out.exr");
+    let out = ptlab().arg("render").arg(&xml).arg("-o").arg(&exr).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let msg = String::from_utf8_lossy(&out.stderr);
+    assert!(msg.contains("bad.xml:3"), "{msg}");
+    assert!(!msg.contains("panicked"), "{msg}");
+    assert!(!exr.exists());
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn missing_scene_file_is_a_clear_error() {
+    let out = ptlab().args(["render", "/nonexistent/scene.xml"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let msg = String::from_utf8_lossy(&out.stderr);
+    assert!(msg.contains("/nonexistent/scene.xml"), "{msg}");
+}

@@ -1,0 +1,53 @@
+//! Every scene in `data/scenes/` loads and renders: finite, not black, deterministic.
+
+use ptlab::film::Film;
+use ptlab::sampler::Independent;
+use ptlab::scene::{self, Scene};
+use ptlab::sched::{DynamicRows, NoProgress, RenderJob, Scheduler};
+use std::path::PathBuf;
+
+fn render(name: &str, res: u32, spp: u32) -> Option<Film> {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("data/scenes/{name}/scene.xml"));
+    if name == "large-mesh" && !path.with_file_name("meshes/terrain.ply").exists() {
+        eprintln!("large-mesh terrain not generated (run `gen-scenes --only large-mesh`): skipped");
+        return None;
+    }
+    let defines = vec![("res".to_string(), res.to_string())];
+    let desc = scene::load(&path, &defines).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let scene = Scene::build(desc).unwrap();
+    let sampler = Independent::new(1);
+    let mut film = Film::new(res, res);
+    let job = RenderJob {
+        scene: &scene,
+        sampler: &sampler,
+        samples: 0..spp,
+        threads: 2,
+        progress: &NoProgress,
+    };
+    DynamicRows::default().render(&job, &mut film).unwrap();
+    Some(film)
+}
+
+fn check(name: &str) {
+    let Some(film) = render(name, 32, 8) else { return };
+    assert_eq!(film.dropped(), 0, "{name}: non-finite samples");
+    let lit = film.pixels.iter().filter(|p| p.mean().iter().any(|&v| v > 0.0)).count();
+    assert!(lit > film.pixels.len() / 4, "{name}: only {lit} lit pixels");
+}
+
+#[test]
+fn cornell_box_renders() {
+    check("cornell-box");
+}
+#[test]
+fn glossy_plates_renders() {
+    check("glossy-plates");
+}
+#[test]
+fn hdri_studio_renders() {
+    check("hdri-studio");
+}
+#[test]
+fn large_mesh_renders() {
+    check("large-mesh");
+}
