@@ -159,10 +159,10 @@ fn lattice(ix: i64, iy: i64, seed: u64) -> f64 {
     (h >> 11) as f64 / (1u64 << 53) as f64
 }
 
-/// Fractal value noise (smoothstep-interpolated lattice values, 7 octaves).
+/// Fractal value noise (smoothstep-interpolated lattice values, 6 octaves), in [0, 2).
 fn fbm(x: f64, y: f64) -> f64 {
     let (mut amp, mut freq, mut sum) = (1.0, 1.0, 0.0);
-    for o in 0..7u64 {
+    for o in 0..6u64 {
         let (fx, fy) = (x * freq, y * freq);
         let (ix, iy) = (fx.floor() as i64, fy.floor() as i64);
         let (tx, ty) = (fx - ix as f64, fy - iy as f64);
@@ -193,8 +193,8 @@ fn terrain(path: &Path, n: u32) -> Result<()> {
             let x = -1.0 + 2.0 * i as f64 / (n - 1) as f64;
             let z = -1.0 + 2.0 * j as f64 / (n - 1) as f64;
             // Ridged fbm, raised towards the back so the camera sees a mountain range.
-            let r = 1.0 - (2.0 * fbm(x * 3.0 + 11.0, z * 3.0 + 7.0) - 1.0).abs();
-            let y = 0.35 * r * r * (0.6 + 0.4 * (z + 1.0)) + 0.05 * fbm(x * 17.0, z * 17.0);
+            let r = 1.0 - (fbm(x * 1.6 + 11.0, z * 1.6 + 7.0) - 1.0).abs().min(1.0);
+            let y = 0.22 * r * r * (0.35 + 0.65 * (1.0 - z) * 0.5) + 0.01 * fbm(x * 12.0, z * 12.0);
             for c in [x, y, z] {
                 out.extend_from_slice(&(c as f32).to_le_bytes());
             }

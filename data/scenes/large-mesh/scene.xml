@@ -14,7 +14,7 @@
         <float name="fov" value="40"/>
         <string name="fov_axis" value="x"/>
         <transform name="to_world">
-            <lookat origin="0, 3.2, 13" target="0, 0.6, 0" up="0, 1, 0"/>
+            <lookat origin="0, 4.5, 12" target="0, 0.4, -1" up="0, 1, 0"/>
         </transform>
         <sampler type="independent">
             <integer name="sample_count" value="$spp"/>
