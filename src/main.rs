@@ -252,6 +252,8 @@ fn render(args: RenderArgs) -> Result<()> {
         samples: 0..spp,
         threads,
         progress: &bar,
+        camera: None,
+        pool: None,
     };
     let t = Instant::now();
     let stats = sched.render(&job, &mut film)?;

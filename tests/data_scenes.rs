@@ -23,6 +23,8 @@ fn render(name: &str, res: u32, spp: u32) -> Option<Film> {
         samples: 0..spp,
         threads: 2,
         progress: &NoProgress,
+        camera: None,
+        pool: None,
     };
     DynamicRows::default().render(&job, &mut film).unwrap();
     Some(film)

@@ -43,6 +43,8 @@ pub fn render_and_compare(scene_xml: &Path, reference: &Path, ref_stderr: &Path,
         samples: 0..spp,
         threads: std::thread::available_parallelism().map(|n| n.get()).unwrap_or(2),
         progress: &NoProgress,
+        camera: None,
+        pool: None,
     };
     DynamicRows::default().render(&job, &mut film).unwrap();
     assert_eq!(film.dropped(), 0, "non-finite samples");

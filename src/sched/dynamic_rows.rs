@@ -1,13 +1,17 @@
 //! Rows handed out dynamically in chunks: the analogue of CyclesPhi's
 //! `#pragma omp parallel for schedule(dynamic, chunk)` over image rows, on rayon.
+//!
+//! OpenMP's `dynamic` schedule gives each idle thread the next `chunk` iterations from a
+//! shared counter. Rayon has no shared counter, but `with_max_len(1)` over chunks of rows
+//! makes every chunk its own stealable task, which has the same effect: no thread idles
+//! while a chunk is left. Chunk 1 balances best; larger chunks trade balance for fewer
+//! scheduling events and better locality.
 
-use super::{RenderJob, RunStats, Scheduler, UnitRecord, thread_pool};
+use super::{RenderJob, RunStats, Scheduler, render_row};
 use crate::film::{Film, Rect};
-use crate::kernel::{KernelStats, render_rect};
 use crate::sampler::Sampler;
+use crate::sched::stats::Recorder;
 use rayon::prelude::*;
-use std::sync::Mutex;
-use std::time::Instant;
 
 /// `dynamic-rows`: each task is `chunk` consecutive rows.
 #[derive(Clone, Copy, Debug)]
@@ -31,51 +35,33 @@ impl Scheduler for DynamicRows {
         job: &RenderJob<'_, S>,
         film: &mut Film,
     ) -> crate::Result<RunStats> {
-        let pool = thread_pool(job.threads)?;
+        job.validate(film)?;
         let width = film.width;
         let chunk = self.chunk.max(1);
-        let rows_per_chunk = chunk as usize * width as usize;
-        let start = Instant::now();
-        let records = Mutex::new(Vec::new());
-        let total = Mutex::new(KernelStats::default());
-        pool.install(|| {
+        let pixels_per_chunk = chunk as usize * width as usize;
+        let rec = Recorder::new(
+            job.threads,
+            film.height.div_ceil(chunk) as usize,
+            job.progress,
+        );
+        let camera = job.camera();
+        job.install(|| {
             film.pixels
-                .par_chunks_mut(rows_per_chunk)
+                .par_chunks_mut(pixels_per_chunk)
                 .with_max_len(1)
                 .enumerate()
                 .for_each(|(i, pixels)| {
                     let y0 = i as u32 * chunk;
-                    let rect = Rect::new(0, y0, width, y0 + (pixels.len() / width as usize) as u32);
-                    let t0 = start.elapsed().as_nanos() as u64;
-                    let mut ks = KernelStats::default();
-                    render_rect(
-                        job.scene,
-                        job.sampler,
-                        rect,
-                        job.samples.clone(),
-                        pixels,
-                        &mut ks,
-                    );
-                    let t1 = start.elapsed().as_nanos() as u64;
-                    job.progress.advance(ks.samples);
-                    records.lock().unwrap().push(UnitRecord {
-                        rect,
-                        worker: rayon::current_thread_index().unwrap_or(0) as u32,
-                        start_ns: t0,
-                        end_ns: t1,
-                        samples: ks.samples,
+                    let rows = (pixels.len() / width as usize) as u32;
+                    let rect = Rect::new(0, y0, width, y0 + rows);
+                    let worker = rayon::current_thread_index().unwrap_or(0);
+                    rec.unit(worker, rect, None, |ks| {
+                        for (r, row) in pixels.chunks_mut(width as usize).enumerate() {
+                            render_row(job, camera, y0 + r as u32, 0, row, ks);
+                        }
                     });
-                    total.lock().unwrap().add(&ks);
                 });
-        });
-        let mut units = records.into_inner().unwrap();
-        units.sort_by_key(|u| (u.start_ns, u.rect.y0));
-        Ok(RunStats {
-            scheduler: self.name(),
-            threads: job.threads,
-            wall_ns: start.elapsed().as_nanos() as u64,
-            kernel: total.into_inner().unwrap(),
-            units,
-        })
+        })?;
+        Ok(rec.finish(self.name(), job.threads))
     }
 }

@@ -15,7 +15,12 @@ pub fn look_at(origin: Vec3, target: Vec3, up: Vec3) -> Mat4 {
     let dir = (target - origin).normalize();
     let left = up.cross(dir).normalize();
     let new_up = dir.cross(left);
-    Mat4::from_cols(left.extend(0.0), new_up.extend(0.0), dir.extend(0.0), origin.extend(1.0))
+    Mat4::from_cols(
+        left.extend(0.0),
+        new_up.extend(0.0),
+        dir.extend(0.0),
+        origin.extend(1.0),
+    )
 }
 
 pub fn empty_scene(width: u32, height: u32, cam: Mat4, fov_x: f32, max_depth: i32) -> SceneDesc {
@@ -70,7 +75,11 @@ pub fn quad_y(y: f32, x0: f32, x1: f32, z0: f32, z1: f32, bsdf: u32, up: bool) -
         Vec3::new(x0, y, z1),
     ];
     // (p1−p0) × (p2−p0) = +x × +z = −y, so reverse for an upward normal.
-    let indices = if up { vec![[0, 2, 1], [0, 3, 2]] } else { vec![[0, 1, 2], [0, 2, 3]] };
+    let indices = if up {
+        vec![[0, 2, 1], [0, 3, 2]]
+    } else {
+        vec![[0, 1, 2], [0, 2, 3]]
+    };
     Mesh {
         name: "quad".into(),
         positions: p,
@@ -98,6 +107,8 @@ pub fn render<S: Sampler>(scene: &Scene, sampler: &S, spp: u32, threads: usize) 
         samples: 0..spp,
         threads,
         progress: &NoProgress,
+        camera: None,
+        pool: None,
     };
     DynamicRows::default().render(&job, &mut film).unwrap();
     film
