@@ -77,6 +77,35 @@ struct RenderArgs {
     /// No progress bar and no summary line.
     #[arg(long)]
     quiet: bool,
+    /// Scheduler: dynamic-rows; with `--features mpi` also mpi-master-worker and
+    /// mpi-static-rows (run under mpirun/mpiexec/srun).
+    #[arg(long, default_value = "dynamic-rows")]
+    scheduler: String,
+    #[command(flatten)]
+    mpi: MpiArgs,
+}
+
+/// Options of the MPI schedulers.
+#[derive(clap::Args, Clone, Debug)]
+struct MpiArgs {
+    /// MPI job shape: `rows:N` or `tile:WxH`.
+    #[arg(long, default_value = "rows:4")]
+    job: String,
+    /// Master–worker protocol: `rounds` (CyclesPhi: Gatherv/Scatterv rounds) or `async`.
+    #[arg(long, default_value = "rounds")]
+    protocol: String,
+    /// async: every worker holds one job in reserve.
+    #[arg(long)]
+    prefetch: bool,
+    /// The master (rank 0) renders jobs too.
+    #[arg(long)]
+    master_renders: bool,
+    /// Interactive mode: render this many 1-spp frames (mpi-static-rows).
+    #[arg(long)]
+    frames: Option<u32>,
+    /// Interactive frame format gathered each frame: f32, f16 or u8 (8-bit sRGB).
+    #[arg(long, default_value = "f32")]
+    frame_format: String,
 }
 
 #[derive(clap::Args)]
@@ -205,19 +234,23 @@ impl Progress for Bar {
 }
 
 fn render(args: RenderArgs) -> Result<()> {
+    if args.scheduler.starts_with("mpi-") {
+        #[cfg(feature = "mpi")]
+        return mpi_render(args);
+        #[cfg(not(feature = "mpi"))]
+        bail!(
+            "scheduler `{}` needs MPI: build with `cargo build --release --features mpi` (scripts/setup-mpi installs MPI)",
+            args.scheduler
+        );
+    }
+    if args.scheduler != "dynamic-rows" {
+        bail!("unknown scheduler `{}`", args.scheduler);
+    }
     let defines = parse_defines(&args.define)?;
     let t_load = Instant::now();
     let mut desc = load_scene(&args.scene, &defines)?;
     let load_s = t_load.elapsed().as_secs_f64();
-    if let Some((w, h)) = args.res {
-        desc.film.width = w;
-        desc.film.height = h;
-        desc.camera.width = w;
-        desc.camera.height = h;
-    }
-    if let Some(d) = args.max_depth {
-        desc.integrator.max_depth = d;
-    }
+    apply_overrides(&mut desc, &args);
     let spp = args.spp.unwrap_or(desc.spp);
     if spp == 0 {
         bail!("--spp must be at least 1");
@@ -276,19 +309,11 @@ fn render(args: RenderArgs) -> Result<()> {
         git_commit: GIT_COMMIT.into(),
         crate_version: CRATE_VERSION.into(),
         nonfinite: stats.kernel.nonfinite,
+        film_hash: format!("{:016x}", film.hash()),
     };
-    let attrs = prov.attributes();
-    let rgb = film.to_rgb();
-    exr_io::write_rgb(&args.output, width, height, &rgb, &attrs)?;
-    if let Some(p) = &args.stderr_out {
-        exr_io::write_rgb(p, width, height, &film.to_stderr_rgb(), &attrs)?;
-    }
-    if let Some(p) = &args.png {
-        png_io::write_preview(p, width, height, &rgb, 1.0)?;
-    }
+    write_images(&args, &film, &prov)?;
     if let Some(p) = &args.stats {
-        let json = serde_json::to_vec_pretty(&serde_json::json!({ "provenance": prov, "run": stats }))?;
-        ptlab::film::write_atomic(p, |tmp| std::fs::write(tmp, &json).map_err(|e| ptlab::Error::io(p, e)))?;
+        write_json(p, &serde_json::json!({ "provenance": prov, "run": stats }))?;
     }
     if !args.quiet {
         let samples = stats.kernel.samples as f64;
@@ -310,6 +335,180 @@ fn render(args: RenderArgs) -> Result<()> {
                 String::new()
             }
         );
+    }
+    Ok(())
+}
+
+/// Applies `--res` and `--max-depth` to a loaded scene.
+fn apply_overrides(desc: &mut SceneDesc, args: &RenderArgs) {
+    if let Some((w, h)) = args.res {
+        desc.film.width = w;
+        desc.film.height = h;
+        desc.camera.width = w;
+        desc.camera.height = h;
+    }
+    if let Some(d) = args.max_depth {
+        desc.integrator.max_depth = d;
+    }
+}
+
+/// Writes the EXR (+ optional stderr EXR and PNG) of a finished film.
+fn write_images(args: &RenderArgs, film: &Film, prov: &RenderProvenance) -> Result<()> {
+    let attrs = prov.attributes();
+    let rgb = film.to_rgb();
+    exr_io::write_rgb(&args.output, film.width, film.height, &rgb, &attrs)?;
+    if let Some(p) = &args.stderr_out {
+        exr_io::write_rgb(p, film.width, film.height, &film.to_stderr_rgb(), &attrs)?;
+    }
+    if let Some(p) = &args.png {
+        png_io::write_preview(p, film.width, film.height, &rgb, 1.0)?;
+    }
+    Ok(())
+}
+
+fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
+    let json = serde_json::to_vec_pretty(value)?;
+    ptlab::film::write_atomic(path, |tmp| std::fs::write(tmp, &json).map_err(|e| ptlab::Error::io(path, e)))?;
+    Ok(())
+}
+
+/// `--scheduler mpi-*`: rank 0 loads and broadcasts the scene, all ranks render, rank 0
+/// writes the outputs. Any failure ends every rank with a message naming the rank.
+#[cfg(feature = "mpi")]
+fn mpi_render(args: RenderArgs) -> Result<()> {
+    use ptlab::sched::mpi::{self as pmpi, Mpi, master_worker, static_rows};
+    let mpi = Mpi::init()?;
+    let defines = parse_defines(&args.define)?;
+    let (desc, bcast) = pmpi::broadcast::scene(&mpi, || {
+        let mut d = scene::load(&args.scene, &defines)?;
+        apply_overrides(&mut d, &args);
+        Ok(d)
+    });
+    let desc = match desc {
+        Ok(d) => d,
+        Err(msg) => {
+            if mpi.rank == 0 {
+                eprintln!("error: {msg}");
+            }
+            std::process::exit(1);
+        }
+    };
+    let spp = args.spp.unwrap_or(desc.spp).max(1);
+    let threads = args
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let scene_hash = format!("{:016x}", desc.content_hash);
+    let scene = Scene::build(desc).unwrap_or_else(|e| mpi.fail(&e.to_string()));
+    if args.sampler != "independent" {
+        mpi.fail(&format!("unknown sampler `{}`", args.sampler));
+    }
+    let sampler = Independent::new(args.seed);
+    let t = Instant::now();
+    let mut prov = RenderProvenance {
+        scene: args.scene.display().to_string(),
+        scene_hash,
+        spp,
+        sampler: sampler_name(&sampler),
+        scheduler: String::new(),
+        seed: args.seed,
+        threads,
+        ranks: mpi.size as usize,
+        width: scene.camera().width,
+        height: scene.camera().height,
+        max_depth: scene.integrator().max_depth,
+        git_commit: GIT_COMMIT.into(),
+        crate_version: CRATE_VERSION.into(),
+        ..Default::default()
+    };
+    let fail = |e: anyhow::Error| -> ! { mpi.fail(&format!("{e:#}")) };
+    match args.scheduler.as_str() {
+        "mpi-master-worker" => {
+            let opts = master_worker::Options {
+                shape: args.mpi.job.parse().map_err(anyhow::Error::msg).unwrap_or_else(|e| fail(e)),
+                protocol: args.mpi.protocol.parse().map_err(anyhow::Error::msg).unwrap_or_else(|e| fail(e)),
+                master_renders: args.mpi.master_renders,
+                prefetch: args.mpi.prefetch,
+                threads,
+            };
+            ptlab::kernel::validate_job(&scene, &sampler, spp).unwrap_or_else(|e| fail(e.into()));
+            let out = master_worker::render(&mpi, &scene, &sampler, 0..spp, &opts).unwrap_or_else(|e| fail(e.into()));
+            if let Some(out) = out {
+                prov.scheduler = format!(
+                    "mpi-master-worker(job={}, protocol={:?}, prefetch={}, master_renders={})",
+                    opts.shape, opts.protocol, opts.prefetch, opts.master_renders
+                );
+                prov.wall_s = t.elapsed().as_secs_f64();
+                prov.nonfinite = out.kernel.nonfinite;
+                prov.film_hash = format!("{:016x}", out.film.hash());
+                write_images(&args, &out.film, &prov).unwrap_or_else(|e| fail(e));
+                if let Some(p) = &args.stats {
+                    let v = serde_json::json!({
+                        "provenance": prov,
+                        "broadcast": bcast,
+                        "run": {"scheduler": prov.scheduler, "ranks": mpi.size, "threads": threads,
+                                "wall_ns": out.wall_ns, "kernel": out.kernel, "units": out.units},
+                        "ranks": out.comm,
+                    });
+                    write_json(p, &v).unwrap_or_else(|e| fail(e));
+                }
+                if !args.quiet {
+                    eprintln!(
+                        "{}: {} ranks x {} threads, {} spp, scene broadcast {} bytes in {:.3} s, render {:.2} s, {:.3} M samples/s",
+                        args.output.display(),
+                        mpi.size,
+                        threads,
+                        spp,
+                        bcast.bytes,
+                        bcast.seconds,
+                        prov.wall_s,
+                        out.kernel.samples as f64 / prov.wall_s / 1e6
+                    );
+                }
+            }
+        }
+        "mpi-static-rows" => {
+            let frames = args.mpi.frames.unwrap_or(spp);
+            let format = args.mpi.frame_format.parse().map_err(anyhow::Error::msg).unwrap_or_else(|e| fail(e));
+            ptlab::kernel::validate_job(&scene, &sampler, frames).unwrap_or_else(|e| fail(e.into()));
+            let out = static_rows::render(&mpi, &scene, &sampler, frames, format, threads).unwrap_or_else(|e| fail(e.into()));
+            if let Some(out) = out {
+                prov.scheduler = format!("mpi-static-rows(frames={frames}, format={format:?})");
+                prov.spp = frames;
+                prov.wall_s = t.elapsed().as_secs_f64();
+                prov.nonfinite = out.kernel.nonfinite;
+                prov.film_hash = format!("{:016x}", out.film.hash());
+                write_images(&args, &out.film, &prov).unwrap_or_else(|e| fail(e));
+                let mut lat = out.frame_seconds.clone();
+                lat.sort_by(f64::total_cmp);
+                let pct = |q: f64| lat[((lat.len() - 1) as f64 * q).round() as usize];
+                if let Some(p) = &args.stats {
+                    let v = serde_json::json!({
+                        "provenance": prov,
+                        "broadcast": bcast,
+                        "interactive": out,
+                        "latency": {"p50": pct(0.5), "p95": pct(0.95), "max": pct(1.0)},
+                    });
+                    write_json(p, &v).unwrap_or_else(|e| fail(e));
+                }
+                if !args.quiet {
+                    eprintln!(
+                        "{}: {} ranks x {} threads, {} frames, latency p50 {:.2} ms p95 {:.2} ms max {:.2} ms, {} bytes/frame ({:?})",
+                        args.output.display(),
+                        mpi.size,
+                        threads,
+                        frames,
+                        pct(0.5) * 1e3,
+                        pct(0.95) * 1e3,
+                        pct(1.0) * 1e3,
+                        out.bytes_per_frame,
+                        format
+                    );
+                }
+            }
+        }
+        other => mpi.fail(&format!(
+            "unknown MPI scheduler `{other}` (available: mpi-master-worker, mpi-static-rows)"
+        )),
     }
     Ok(())
 }

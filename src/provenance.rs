@@ -27,6 +27,8 @@ pub struct RenderProvenance {
     pub crate_version: String,
     /// Non-finite samples dropped.
     pub nonfinite: u64,
+    /// `Film::hash()` of the accumulators, as 16 hex digits: equal ⇔ bit-identical render.
+    pub film_hash: String,
 }
 
 impl RenderProvenance {

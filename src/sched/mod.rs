@@ -7,6 +7,8 @@
 //! scheduling policy, the thread count or the work-unit shape.
 
 pub mod dynamic_rows;
+#[cfg(feature = "mpi")]
+pub mod mpi;
 pub mod stats;
 
 pub use dynamic_rows::DynamicRows;

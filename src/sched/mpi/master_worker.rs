@@ -1,0 +1,464 @@
+//! Offline master–worker rendering over MPI.
+//!
+//! * `rounds` — CyclesPhi's protocol: in every round each renderer renders its current job;
+//!   the master gathers every rank's finished job (Gatherv, after a Gather of the sizes),
+//!   hands every idle renderer its next job (Scatter) and broadcasts the finish flag. Simple
+//!   and collective-friendly, but a round lasts as long as its slowest job.
+//! * `async` — point-to-point request/reply: a worker sends its result and immediately gets
+//!   its next job; with `prefetch` every worker holds one job in reserve, hiding the
+//!   round-trip latency behind rendering.
+//!
+//! Rank 0 keeps the image. With `master_renders` it renders jobs too (in `async` between
+//! serving requests), which matters at small rank counts.
+
+use super::jobs::{self, JobShape};
+use super::wire::{WORDS_PER_PIXEL, decode_pixels, encode_pixels};
+use super::{CommStats, Mpi, gather_comm_stats};
+use crate::film::{Film, PixelAccum, Rect};
+use crate::kernel::{KernelStats, render_pixel};
+use crate::sampler::Sampler;
+use crate::scene::Scene;
+use crate::sched::UnitRecord;
+use mpi::datatype::PartitionMut;
+use mpi::traits::*;
+use rayon::prelude::*;
+use std::collections::VecDeque;
+use std::ops::Range;
+use std::time::Instant;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Protocol {
+    Rounds,
+    Async,
+}
+
+impl std::str::FromStr for Protocol {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "rounds" => Ok(Protocol::Rounds),
+            "async" => Ok(Protocol::Async),
+            _ => Err(format!("protocol must be `rounds` or `async`, not `{s}`")),
+        }
+    }
+}
+
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Options {
+    pub shape: JobShape,
+    pub protocol: Protocol,
+    pub master_renders: bool,
+    pub prefetch: bool,
+    /// Render threads per rank.
+    pub threads: usize,
+}
+
+/// What rank 0 gets back.
+#[derive(Debug)]
+pub struct Outcome {
+    pub film: Film,
+    /// One record per job; `worker` is the rank.
+    pub units: Vec<UnitRecord>,
+    pub comm: Vec<CommStats>,
+    pub kernel: KernelStats,
+    pub wall_ns: u64,
+}
+
+const TAG_JOB: i32 = 11;
+const TAG_RESULT: i32 = 12;
+/// Result header words: job, start ns, end ns, samples, rays, shadow rays, non-finite.
+const HEADER: usize = 7;
+
+/// Renders one job with all of this rank's threads, in 16-pixel chunks.
+fn render_job<S: Sampler + ?Sized>(
+    pool: &rayon::ThreadPool,
+    scene: &Scene,
+    sampler: &S,
+    rect: Rect,
+    samples: &Range<u32>,
+    buf: &mut Vec<PixelAccum>,
+) -> KernelStats {
+    buf.clear();
+    buf.resize(rect.area() as usize, PixelAccum::default());
+    let w = rect.width() as usize;
+    let stats: Vec<KernelStats> = pool.install(|| {
+        buf.par_chunks_mut(16)
+            .enumerate()
+            .map(|(ci, chunk)| {
+                let mut ks = KernelStats::default();
+                for (k, acc) in chunk.iter_mut().enumerate() {
+                    let i = ci * 16 + k;
+                    let (x, y) = (rect.x0 + (i % w) as u32, rect.y0 + (i / w) as u32);
+                    render_pixel(scene, sampler, [x, y], samples.clone(), acc, &mut ks);
+                }
+                ks
+            })
+            .collect()
+    });
+    let mut total = KernelStats::default();
+    for s in &stats {
+        total.add(s);
+    }
+    total
+}
+
+/// Renders `job` and packs header + pixels.
+#[allow(clippy::too_many_arguments)]
+fn render_packed<S: Sampler + ?Sized>(
+    pool: &rayon::ThreadPool,
+    scene: &Scene,
+    sampler: &S,
+    job: usize,
+    rect: Rect,
+    samples: &Range<u32>,
+    t0: Instant,
+    scratch: &mut Vec<PixelAccum>,
+    comm: &mut CommStats,
+) -> Vec<f64> {
+    let start = t0.elapsed().as_nanos() as f64;
+    let ks = render_job(pool, scene, sampler, rect, samples, scratch);
+    let end = t0.elapsed().as_nanos() as f64;
+    comm.busy_seconds += (end - start) * 1e-9;
+    comm.jobs += 1;
+    let mut out = Vec::with_capacity(HEADER + scratch.len() * WORDS_PER_PIXEL);
+    out.extend_from_slice(&[
+        job as f64,
+        start,
+        end,
+        ks.samples as f64,
+        ks.rays as f64,
+        ks.shadow_rays as f64,
+        ks.nonfinite as f64,
+    ]);
+    encode_pixels(scratch, &mut out);
+    out
+}
+
+/// Master side: unpacks a result into the film and the trace.
+struct Collector {
+    film: Film,
+    units: Vec<UnitRecord>,
+    kernel: KernelStats,
+    jobs: Vec<Rect>,
+    received: usize,
+    scratch: Vec<PixelAccum>,
+}
+
+impl Collector {
+    fn accept(&mut self, rank: i32, msg: &[f64]) -> crate::Result<()> {
+        if msg.len() < HEADER {
+            return Err(crate::Error::Invalid(format!("rank {rank} sent a malformed result ({} words)", msg.len())));
+        }
+        let job = msg[0] as usize;
+        let rect = *self
+            .jobs
+            .get(job)
+            .ok_or_else(|| crate::Error::Invalid(format!("rank {rank} returned unknown job {job}")))?;
+        if msg.len() != HEADER + rect.area() as usize * WORDS_PER_PIXEL {
+            return Err(crate::Error::Invalid(format!("rank {rank}: job {job} has the wrong size")));
+        }
+        decode_pixels(&msg[HEADER..], &mut self.scratch);
+        self.film.write_rect(rect, &self.scratch);
+        self.kernel.add(&KernelStats {
+            samples: msg[3] as u64,
+            rays: msg[4] as u64,
+            shadow_rays: msg[5] as u64,
+            nonfinite: msg[6] as u64,
+        });
+        self.units.push(UnitRecord {
+            rect,
+            worker: rank as u32,
+            start_ns: msg[1] as u64,
+            end_ns: msg[2] as u64,
+            samples: msg[3] as u64,
+        });
+        self.received += 1;
+        Ok(())
+    }
+}
+
+/// Runs the master–worker render on every rank; rank 0 returns the image and trace.
+pub fn render<S: Sampler + ?Sized>(
+    mpi: &Mpi,
+    scene: &Scene,
+    sampler: &S,
+    samples: Range<u32>,
+    opts: &Options,
+) -> crate::Result<Option<Outcome>> {
+    let cam = scene.camera();
+    let (w, h) = (cam.width, cam.height);
+    let job_list = jobs::split(w, h, opts.shape);
+    let pool = crate::sched::thread_pool(opts.threads)?;
+    let master_renders = opts.master_renders || mpi.size == 1;
+    let mut comm = CommStats {
+        rank: mpi.rank,
+        ..Default::default()
+    };
+    mpi.world.barrier();
+    let t0 = Instant::now();
+    let mut collector = (mpi.rank == 0).then(|| Collector {
+        film: Film::new(w, h),
+        units: Vec::new(),
+        kernel: KernelStats::default(),
+        jobs: job_list.clone(),
+        received: 0,
+        scratch: Vec::new(),
+    });
+    let mut scratch = Vec::new();
+    match opts.protocol {
+        Protocol::Rounds => rounds(
+            mpi,
+            scene,
+            sampler,
+            &samples,
+            &job_list,
+            master_renders,
+            &pool,
+            t0,
+            &mut collector,
+            &mut scratch,
+            &mut comm,
+        )?,
+        Protocol::Async => {
+            if mpi.rank == 0 {
+                async_master(
+                    mpi,
+                    scene,
+                    sampler,
+                    &samples,
+                    &job_list,
+                    master_renders,
+                    opts.prefetch,
+                    &pool,
+                    t0,
+                    collector.as_mut().expect("rank 0 collects"),
+                    &mut comm,
+                )?
+            } else {
+                async_worker(mpi, scene, sampler, &samples, &job_list, opts.prefetch, &pool, t0, &mut scratch, &mut comm)
+            }
+        }
+    }
+    let wall_ns = t0.elapsed().as_nanos() as u64;
+    let all = gather_comm_stats(mpi, comm);
+    Ok(collector.map(|c| {
+        let mut units = c.units;
+        units.sort_by_key(|u| (u.start_ns, u.worker));
+        Outcome {
+            film: c.film,
+            units,
+            comm: all.unwrap_or_default(),
+            kernel: c.kernel,
+            wall_ns,
+        }
+    }))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn rounds<S: Sampler + ?Sized>(
+    mpi: &Mpi,
+    scene: &Scene,
+    sampler: &S,
+    samples: &Range<u32>,
+    job_list: &[Rect],
+    master_renders: bool,
+    pool: &rayon::ThreadPool,
+    t0: Instant,
+    collector: &mut Option<Collector>,
+    scratch: &mut Vec<PixelAccum>,
+    comm: &mut CommStats,
+) -> crate::Result<()> {
+    let root = mpi.world.process_at_rank(0);
+    let size = mpi.size as usize;
+    let renders = |r: usize| r != 0 || master_renders;
+    let mut next = 0usize;
+    // Initial assignment (every renderer is idle).
+    let mut assign = vec![-1i64; size];
+    if mpi.rank == 0 {
+        for (r, a) in assign.iter_mut().enumerate() {
+            if renders(r) && next < job_list.len() {
+                *a = next as i64;
+                next += 1;
+            }
+        }
+    }
+    loop {
+        let mut my_job = -1i64;
+        comm.timed(|| {
+            if mpi.rank == 0 {
+                root.scatter_into_root(&assign[..], &mut my_job);
+            } else {
+                root.scatter_into(&mut my_job);
+            }
+        });
+        comm.received(8);
+        let mut done = 0u8;
+        comm.timed(|| {
+            if mpi.rank == 0 {
+                done = u8::from(assign.iter().all(|&a| a < 0));
+            }
+            root.broadcast_into(&mut done);
+        });
+        if done == 1 {
+            break;
+        }
+        let packed = if my_job >= 0 {
+            let j = my_job as usize;
+            render_packed(pool, scene, sampler, j, job_list[j], samples, t0, scratch, comm)
+        } else {
+            Vec::new()
+        };
+        // Gather sizes, then the finished jobs (Gatherv).
+        let count = packed.len() as i32;
+        if mpi.rank == 0 {
+            let mut counts = vec![0i32; size];
+            comm.timed(|| root.gather_into_root(&count, &mut counts[..]));
+            let displs: Vec<i32> = counts
+                .iter()
+                .scan(0, |acc, &c| {
+                    let d = *acc;
+                    *acc += c;
+                    Some(d)
+                })
+                .collect();
+            let total: i32 = counts.iter().sum();
+            let mut buf = vec![0f64; total as usize];
+            comm.timed(|| {
+                let mut part = PartitionMut::new(&mut buf[..], &counts[..], &displs[..]);
+                root.gather_varcount_into_root(&packed[..], &mut part);
+            });
+            let col = collector.as_mut().expect("rank 0 collects");
+            for r in 0..size {
+                if counts[r] > 0 {
+                    comm.received(counts[r] as usize * 8);
+                    let s = displs[r] as usize;
+                    col.accept(r as i32, &buf[s..s + counts[r] as usize])?;
+                }
+            }
+            // Every renderer finished its job this round: hand out the next ones.
+            for (r, a) in assign.iter_mut().enumerate() {
+                *a = if renders(r) && next < job_list.len() {
+                    next += 1;
+                    (next - 1) as i64
+                } else {
+                    -1
+                };
+            }
+        } else {
+            comm.timed(|| {
+                root.gather_into(&count);
+                root.gather_varcount_into(&packed[..]);
+            });
+            comm.sent(packed.len() * 8 + 4);
+        }
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn async_master<S: Sampler + ?Sized>(
+    mpi: &Mpi,
+    scene: &Scene,
+    sampler: &S,
+    samples: &Range<u32>,
+    job_list: &[Rect],
+    master_renders: bool,
+    prefetch: bool,
+    pool: &rayon::ThreadPool,
+    t0: Instant,
+    col: &mut Collector,
+    comm: &mut CommStats,
+) -> crate::Result<()> {
+    let world = &mpi.world;
+    let mut next = 0usize;
+    let mut take = || {
+        if next < job_list.len() {
+            next += 1;
+            (next - 1) as i64
+        } else {
+            -1
+        }
+    };
+    let per_worker = if prefetch { 2 } else { 1 };
+    for _ in 0..per_worker {
+        for r in 1..mpi.size {
+            let j = take();
+            comm.timed(|| world.process_at_rank(r).send_with_tag(&j, TAG_JOB));
+            comm.sent(8);
+        }
+    }
+    let mut local = Vec::new();
+    let handle = |col: &mut Collector, comm: &mut CommStats, take: &mut dyn FnMut() -> i64| -> crate::Result<()> {
+        let (msg, status) = comm.timed(|| world.any_process().receive_vec_with_tag::<f64>(TAG_RESULT));
+        comm.received(msg.len() * 8);
+        col.accept(status.source_rank(), &msg)?;
+        let j = take();
+        comm.timed(|| world.process_at_rank(status.source_rank()).send_with_tag(&j, TAG_JOB));
+        comm.sent(8);
+        Ok(())
+    };
+    while col.received < job_list.len() {
+        if master_renders {
+            // Serve whatever is waiting, then render one job locally.
+            while comm.timed(|| world.any_process().immediate_probe_with_tag(TAG_RESULT)).is_some() {
+                handle(col, comm, &mut take)?;
+            }
+            let j = take();
+            if j >= 0 {
+                let packed = render_packed(pool, scene, sampler, j as usize, job_list[j as usize], samples, t0, &mut local, comm);
+                col.accept(0, &packed)?;
+                continue;
+            }
+        }
+        if col.received < job_list.len() {
+            handle(col, comm, &mut take)?;
+        }
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn async_worker<S: Sampler + ?Sized>(
+    mpi: &Mpi,
+    scene: &Scene,
+    sampler: &S,
+    samples: &Range<u32>,
+    job_list: &[Rect],
+    prefetch: bool,
+    pool: &rayon::ThreadPool,
+    t0: Instant,
+    scratch: &mut Vec<PixelAccum>,
+    comm: &mut CommStats,
+) {
+    let root = mpi.world.process_at_rank(0);
+    let mut queue: VecDeque<usize> = VecDeque::new();
+    // Job messages still owed to this worker: the initial hand-out (two with prefetch),
+    // then exactly one reply per result sent. A reply of −1 means "no more jobs".
+    let mut owed = if prefetch { 2usize } else { 1 };
+    loop {
+        while owed > 0 && comm.timed(|| root.immediate_probe_with_tag(TAG_JOB)).is_some() {
+            let (j, _) = comm.timed(|| root.receive_with_tag::<i64>(TAG_JOB));
+            comm.received(8);
+            owed -= 1;
+            if j >= 0 {
+                queue.push_back(j as usize);
+            }
+        }
+        let Some(j) = queue.pop_front() else {
+            if owed == 0 {
+                break;
+            }
+            let (j, _) = comm.timed(|| root.receive_with_tag::<i64>(TAG_JOB));
+            comm.received(8);
+            owed -= 1;
+            if j >= 0 {
+                queue.push_back(j as usize);
+            }
+            continue;
+        };
+        let packed = render_packed(pool, scene, sampler, j, job_list[j], samples, t0, scratch, comm);
+        comm.timed(|| root.send_with_tag(&packed[..], TAG_RESULT));
+        comm.sent(packed.len() * 8);
+        owed += 1;
+    }
+}

@@ -1,0 +1,141 @@
+//! Distributed rendering over MPI (feature `mpi`), after CyclesPhi's design:
+//!
+//! * rank 0 loads the scene and broadcasts it ([`broadcast`]; the slides' Bcast of
+//!   KernelData/KernelTextures) so other ranks need no file system;
+//! * offline frames: master–worker ([`master_worker`]), with CyclesPhi's round-based
+//!   Gatherv/Scatterv protocol or point-to-point request/reply with optional prefetch;
+//! * interactive frames: rows split statically across ranks, each 1-spp frame gathered to
+//!   rank 0 with Gatherv ([`static_rows`]), in full or compact pixel formats.
+//!
+//! Every rank renders with all its threads (rayon inside the rank; MPI is initialised with
+//! `Threading::Funneled`, so only the main thread calls MPI). Jobs carry whole pixels'
+//! accumulators for a sample range that starts from an empty film, so the gathered image is
+//! bit-identical to a single-process render.
+
+pub mod broadcast;
+pub mod jobs;
+pub mod master_worker;
+pub mod static_rows;
+pub mod wire;
+
+use mpi::topology::SimpleCommunicator;
+use mpi::traits::*;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+pub use jobs::JobShape;
+
+/// The MPI environment of this process.
+pub struct Mpi {
+    _universe: mpi::environment::Universe,
+    pub world: SimpleCommunicator,
+    pub rank: i32,
+    pub size: i32,
+}
+
+impl Mpi {
+    /// Initialises MPI with at least `Funneled` threading and installs a panic hook that
+    /// names the rank and aborts the whole job (so a failing rank never leaves the others
+    /// waiting in a collective).
+    pub fn init() -> crate::Result<Mpi> {
+        let (universe, threading) = mpi::initialize_with_threading(mpi::Threading::Funneled)
+            .ok_or_else(|| crate::Error::Invalid("MPI was already initialised".into()))?;
+        if threading < mpi::Threading::Funneled {
+            return Err(crate::Error::Invalid(format!(
+                "the MPI library provides only {threading:?} threading; ptlab needs Funneled"
+            )));
+        }
+        let world = universe.world();
+        let rank = world.rank();
+        let size = world.size();
+        let default = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            eprintln!("error: rank {rank} of {size} panicked: {info}");
+            default(info);
+            SimpleCommunicator::world().abort(3);
+        }));
+        Ok(Mpi {
+            _universe: universe,
+            world,
+            rank,
+            size,
+        })
+    }
+
+    /// Ends the whole job from any rank with a message naming it (MPI_Abort).
+    pub fn fail(&self, msg: &str) -> ! {
+        eprintln!("error: rank {} of {}: {msg}", self.rank, self.size);
+        self.world.abort(1)
+    }
+}
+
+/// Per-rank communication counters.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
+pub struct CommStats {
+    pub rank: i32,
+    pub messages_sent: u64,
+    pub bytes_sent: u64,
+    pub messages_received: u64,
+    pub bytes_received: u64,
+    /// Seconds spent inside MPI calls (including waiting in them).
+    pub mpi_seconds: f64,
+    /// Seconds spent rendering.
+    pub busy_seconds: f64,
+    pub jobs: u64,
+}
+
+impl CommStats {
+    pub fn sent(&mut self, bytes: usize) {
+        self.messages_sent += 1;
+        self.bytes_sent += bytes as u64;
+    }
+    pub fn received(&mut self, bytes: usize) {
+        self.messages_received += 1;
+        self.bytes_received += bytes as u64;
+    }
+    /// Times an MPI call.
+    pub fn timed<T>(&mut self, f: impl FnOnce() -> T) -> T {
+        let t = Instant::now();
+        let r = f();
+        self.mpi_seconds += t.elapsed().as_secs_f64();
+        r
+    }
+    fn to_f64s(self) -> [f64; 8] {
+        [
+            self.rank as f64,
+            self.messages_sent as f64,
+            self.bytes_sent as f64,
+            self.messages_received as f64,
+            self.bytes_received as f64,
+            self.mpi_seconds,
+            self.busy_seconds,
+            self.jobs as f64,
+        ]
+    }
+    fn from_f64s(v: &[f64]) -> CommStats {
+        CommStats {
+            rank: v[0] as i32,
+            messages_sent: v[1] as u64,
+            bytes_sent: v[2] as u64,
+            messages_received: v[3] as u64,
+            bytes_received: v[4] as u64,
+            mpi_seconds: v[5],
+            busy_seconds: v[6],
+            jobs: v[7] as u64,
+        }
+    }
+}
+
+/// Gathers every rank's counters to rank 0 (`None` elsewhere).
+pub fn gather_comm_stats(mpi: &Mpi, mine: CommStats) -> Option<Vec<CommStats>> {
+    let root = mpi.world.process_at_rank(0);
+    let send = mine.to_f64s();
+    if mpi.rank == 0 {
+        let mut all = vec![0f64; 8 * mpi.size as usize];
+        root.gather_into_root(&send[..], &mut all[..]);
+        Some(all.chunks(8).map(CommStats::from_f64s).collect())
+    } else {
+        root.gather_into(&send[..]);
+        None
+    }
+}
