@@ -30,14 +30,20 @@ fn norm(a: V3) -> V3 {
     [a[0] / l, a[1] / l, a[2] / l]
 }
 fn cross(a: V3, b: V3) -> V3 {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(d) = path.parent() {
         std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
     }
-    ptlab::film::write_atomic(path, |tmp| std::fs::write(tmp, bytes).map_err(|e| ptlab::Error::io(path, e)))?;
+    ptlab::film::write_atomic(path, |tmp| {
+        std::fs::write(tmp, bytes).map_err(|e| ptlab::Error::io(path, e))
+    })?;
     Ok(())
 }
 
@@ -45,21 +51,60 @@ fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
 /// into the box. Blocks: top face plus four sides each.
 fn cornell_box(dir: &Path) -> Result<()> {
     let quads: &[(&str, &[[f64; 3]])] = &[
-        ("floor", &[[552.8, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 559.2], [549.6, 0.0, 559.2]]),
+        (
+            "floor",
+            &[
+                [552.8, 0.0, 0.0],
+                [0.0, 0.0, 0.0],
+                [0.0, 0.0, 559.2],
+                [549.6, 0.0, 559.2],
+            ],
+        ),
         (
             "ceiling",
-            &[[556.0, 548.8, 0.0], [556.0, 548.8, 559.2], [0.0, 548.8, 559.2], [0.0, 548.8, 0.0]],
+            &[
+                [556.0, 548.8, 0.0],
+                [556.0, 548.8, 559.2],
+                [0.0, 548.8, 559.2],
+                [0.0, 548.8, 0.0],
+            ],
         ),
         (
             "back",
-            &[[549.6, 0.0, 559.2], [0.0, 0.0, 559.2], [0.0, 548.8, 559.2], [556.0, 548.8, 559.2]],
+            &[
+                [549.6, 0.0, 559.2],
+                [0.0, 0.0, 559.2],
+                [0.0, 548.8, 559.2],
+                [556.0, 548.8, 559.2],
+            ],
         ),
-        ("green", &[[0.0, 0.0, 559.2], [0.0, 0.0, 0.0], [0.0, 548.8, 0.0], [0.0, 548.8, 559.2]]),
-        ("red", &[[552.8, 0.0, 0.0], [549.6, 0.0, 559.2], [556.0, 548.8, 559.2], [556.0, 548.8, 0.0]]),
+        (
+            "green",
+            &[
+                [0.0, 0.0, 559.2],
+                [0.0, 0.0, 0.0],
+                [0.0, 548.8, 0.0],
+                [0.0, 548.8, 559.2],
+            ],
+        ),
+        (
+            "red",
+            &[
+                [552.8, 0.0, 0.0],
+                [549.6, 0.0, 559.2],
+                [556.0, 548.8, 559.2],
+                [556.0, 548.8, 0.0],
+            ],
+        ),
         // The light sits 0.5 mm below the ceiling so it does not coincide with it.
         (
             "light",
-            &[[343.0, 548.3, 227.0], [343.0, 548.3, 332.0], [213.0, 548.3, 332.0], [213.0, 548.3, 227.0]],
+            &[
+                [343.0, 548.3, 227.0],
+                [343.0, 548.3, 332.0],
+                [213.0, 548.3, 332.0],
+                [213.0, 548.3, 227.0],
+            ],
         ),
     ];
     for (name, q) in quads {
@@ -98,9 +143,21 @@ fn cornell_box(dir: &Path) -> Result<()> {
         // Top (1..4) and sides, wound so normals point out of the block.
         let top_up = cross(sub(b[1], b[0]), sub(b[2], b[0]))[1] > 0.0;
         let faces: [[usize; 4]; 5] = if top_up {
-            [[1, 2, 3, 4], [1, 5, 6, 2], [2, 6, 7, 3], [3, 7, 8, 4], [4, 8, 5, 1]]
+            [
+                [1, 2, 3, 4],
+                [1, 5, 6, 2],
+                [2, 6, 7, 3],
+                [3, 7, 8, 4],
+                [4, 8, 5, 1],
+            ]
         } else {
-            [[4, 3, 2, 1], [2, 6, 5, 1], [3, 7, 6, 2], [4, 8, 7, 3], [1, 5, 8, 4]]
+            [
+                [4, 3, 2, 1],
+                [2, 6, 5, 1],
+                [3, 7, 6, 2],
+                [4, 8, 7, 3],
+                [1, 5, 8, 4],
+            ]
         };
         for f in faces {
             writeln!(s, "f {} {} {} {}", f[0], f[1], f[2], f[3])?;
@@ -141,7 +198,11 @@ fn sky(path: &Path, w: u32, h: u32) -> Result<()> {
             } else {
                 // Ground: dim, warm grey, darker towards the nadir.
                 let t = (-d[1]).powf(0.5);
-                [0.18 * (1.0 - 0.5 * t), 0.16 * (1.0 - 0.5 * t), 0.14 * (1.0 - 0.5 * t)]
+                [
+                    0.18 * (1.0 - 0.5 * t),
+                    0.16 * (1.0 - 0.5 * t),
+                    0.14 * (1.0 - 0.5 * t),
+                ]
             };
             px.push([c[0] as f32, c[1] as f32, c[2] as f32]);
         }
@@ -149,13 +210,21 @@ fn sky(path: &Path, w: u32, h: u32) -> Result<()> {
     if let Some(d) = path.parent() {
         std::fs::create_dir_all(d)?;
     }
-    exr_io::write_rgb(path, w, h, &px, &[("ptlab.generator".into(), "gen-scenes sky".into())])?;
+    exr_io::write_rgb(
+        path,
+        w,
+        h,
+        &px,
+        &[("ptlab.generator".into(), "gen-scenes sky".into())],
+    )?;
     Ok(())
 }
 
 /// Integer lattice hash → [0, 1) (deterministic on every platform).
 fn lattice(ix: i64, iy: i64, seed: u64) -> f64 {
-    let h = ptlab::sampler::hash::mix64((ix as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ (iy as u64).rotate_left(29) ^ seed);
+    let h = ptlab::sampler::hash::mix64(
+        (ix as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ (iy as u64).rotate_left(29) ^ seed,
+    );
     (h >> 11) as f64 / (1u64 << 53) as f64
 }
 
@@ -298,7 +367,12 @@ fn glossy_plates(dir: &Path) -> Result<()> {
         let xpos = -3.75 + 2.5 * i as f64;
         // Equal power: radiance ∝ 1 / area.
         let radiance = 0.8 * (0.9 * 0.9) / (r * r);
-        let col = [[1.0, 0.3, 0.2], [0.35, 1.0, 0.3], [0.3, 0.5, 1.0], [1.0, 0.9, 0.4]][i];
+        let col = [
+            [1.0, 0.3, 0.2],
+            [0.35, 1.0, 0.3],
+            [0.3, 0.5, 1.0],
+            [1.0, 0.9, 0.4],
+        ][i];
         write!(
             x,
             r#"    <shape type="sphere">
@@ -366,7 +440,9 @@ fn main() -> Result<()> {
         match a.as_str() {
             "--only" => only = Some(args.next().context("--only needs a scene name")?),
             "-h" | "--help" => {
-                println!("usage: gen-scenes [DATA_SCENES_DIR] [--only cornell-box|glossy-plates|hdri-studio|large-mesh]");
+                println!(
+                    "usage: gen-scenes [DATA_SCENES_DIR] [--only cornell-box|glossy-plates|hdri-studio|large-mesh]"
+                );
                 return Ok(());
             }
             _ => root = PathBuf::from(a),

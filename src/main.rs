@@ -12,7 +12,11 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 #[derive(Parser)]
-#[command(name = "ptlab", version, about = "Research test bed for sampling and scheduling in Monte Carlo path tracing")]
+#[command(
+    name = "ptlab",
+    version,
+    about = "Research test bed for sampling and scheduling in Monte Carlo path tracing"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -168,7 +172,12 @@ fn compare(a: CompareArgs) -> Result<()> {
     };
     let c = ptlab::metrics::compare(&inputs)?;
     if let Some(p) = &a.error_image {
-        png_io::write_rgb8(p, test.width, test.height, &ptlab::metrics::error_image(&inputs))?;
+        png_io::write_rgb8(
+            p,
+            test.width,
+            test.height,
+            &ptlab::metrics::error_image(&inputs),
+        )?;
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&c)?);
@@ -193,18 +202,32 @@ fn compare(a: CompareArgs) -> Result<()> {
         if a.ref_stderr.is_some() || a.test_stderr.is_some() {
             println!("|z| > 3         {:.4} %", 100.0 * c.z_frac_gt3);
             println!("|z| > 5         {:.4} %", 100.0 * c.z_frac_gt5);
-            println!("8x8 blocks > 4σ {:.4} % (max |z| {:.2})", 100.0 * c.block_frac_gt4, c.block_z_max);
+            println!(
+                "8x8 blocks > 4σ {:.4} % (max |z| {:.2})",
+                100.0 * c.block_frac_gt4,
+                c.block_z_max
+            );
         }
     }
     Ok(())
 }
 
 fn parse_res(s: &str) -> Result<(u32, u32), String> {
-    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("expected WxH, got `{s}`"))?;
-    let w: u32 = w.trim().parse().map_err(|_| format!("bad width in `{s}`"))?;
-    let h: u32 = h.trim().parse().map_err(|_| format!("bad height in `{s}`"))?;
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WxH, got `{s}`"))?;
+    let w: u32 = w
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad width in `{s}`"))?;
+    let h: u32 = h
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad height in `{s}`"))?;
     if w == 0 || h == 0 || w > 65536 || h > 65536 {
-        return Err(format!("resolution `{s}` out of range (1..=65536 per axis)"));
+        return Err(format!(
+            "resolution `{s}` out of range (1..=65536 per axis)"
+        ));
     }
     Ok((w, h))
 }
@@ -255,15 +278,20 @@ fn render(args: RenderArgs) -> Result<()> {
     if spp == 0 {
         bail!("--spp must be at least 1");
     }
-    let threads = args
-        .threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let threads = args.threads.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
     let (width, height) = (desc.film.width, desc.film.height);
     let scene_hash = format!("{:016x}", desc.content_hash);
     let tris = desc.triangle_count();
     let scene = Scene::build(desc)?;
     if args.sampler != "independent" {
-        bail!("unknown sampler `{}` (available: independent)", args.sampler);
+        bail!(
+            "unknown sampler `{}` (available: independent)",
+            args.sampler
+        );
     }
     let sampler = Independent::new(args.seed);
     ptlab::kernel::validate_job(&scene, &sampler, spp)?;
@@ -272,8 +300,10 @@ fn render(args: RenderArgs) -> Result<()> {
     let bar = Bar(show_bar.then(|| {
         let b = indicatif::ProgressBar::new(width as u64 * height as u64 * spp as u64);
         b.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {percent:>3}% {elapsed_precise} ETA {eta_precise}")
-                .expect("valid template"),
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {percent:>3}% {elapsed_precise} ETA {eta_precise}",
+            )
+            .expect("valid template"),
         );
         b
     }));
@@ -368,7 +398,9 @@ fn write_images(args: &RenderArgs, film: &Film, prov: &RenderProvenance) -> Resu
 
 fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
     let json = serde_json::to_vec_pretty(value)?;
-    ptlab::film::write_atomic(path, |tmp| std::fs::write(tmp, &json).map_err(|e| ptlab::Error::io(path, e)))?;
+    ptlab::film::write_atomic(path, |tmp| {
+        std::fs::write(tmp, &json).map_err(|e| ptlab::Error::io(path, e))
+    })?;
     Ok(())
 }
 
@@ -394,9 +426,11 @@ fn mpi_render(args: RenderArgs) -> Result<()> {
         }
     };
     let spp = args.spp.unwrap_or(desc.spp).max(1);
-    let threads = args
-        .threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let threads = args.threads.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
     let scene_hash = format!("{:016x}", desc.content_hash);
     let scene = Scene::build(desc).unwrap_or_else(|e| mpi.fail(&e.to_string()));
     if args.sampler != "independent" {
@@ -424,14 +458,25 @@ fn mpi_render(args: RenderArgs) -> Result<()> {
     match args.scheduler.as_str() {
         "mpi-master-worker" => {
             let opts = master_worker::Options {
-                shape: args.mpi.job.parse().map_err(anyhow::Error::msg).unwrap_or_else(|e| fail(e)),
-                protocol: args.mpi.protocol.parse().map_err(anyhow::Error::msg).unwrap_or_else(|e| fail(e)),
+                shape: args
+                    .mpi
+                    .job
+                    .parse()
+                    .map_err(anyhow::Error::msg)
+                    .unwrap_or_else(|e| fail(e)),
+                protocol: args
+                    .mpi
+                    .protocol
+                    .parse()
+                    .map_err(anyhow::Error::msg)
+                    .unwrap_or_else(|e| fail(e)),
                 master_renders: args.mpi.master_renders,
                 prefetch: args.mpi.prefetch,
                 threads,
             };
             ptlab::kernel::validate_job(&scene, &sampler, spp).unwrap_or_else(|e| fail(e.into()));
-            let out = master_worker::render(&mpi, &scene, &sampler, 0..spp, &opts).unwrap_or_else(|e| fail(e.into()));
+            let out = master_worker::render(&mpi, &scene, &sampler, 0..spp, &opts)
+                .unwrap_or_else(|e| fail(e.into()));
             if let Some(out) = out {
                 prov.scheduler = format!(
                     "mpi-master-worker(job={}, protocol={:?}, prefetch={}, master_renders={})",
@@ -468,9 +513,16 @@ fn mpi_render(args: RenderArgs) -> Result<()> {
         }
         "mpi-static-rows" => {
             let frames = args.mpi.frames.unwrap_or(spp);
-            let format = args.mpi.frame_format.parse().map_err(anyhow::Error::msg).unwrap_or_else(|e| fail(e));
-            ptlab::kernel::validate_job(&scene, &sampler, frames).unwrap_or_else(|e| fail(e.into()));
-            let out = static_rows::render(&mpi, &scene, &sampler, frames, format, threads).unwrap_or_else(|e| fail(e.into()));
+            let format = args
+                .mpi
+                .frame_format
+                .parse()
+                .map_err(anyhow::Error::msg)
+                .unwrap_or_else(|e| fail(e));
+            ptlab::kernel::validate_job(&scene, &sampler, frames)
+                .unwrap_or_else(|e| fail(e.into()));
+            let out = static_rows::render(&mpi, &scene, &sampler, frames, format, threads)
+                .unwrap_or_else(|e| fail(e.into()));
             if let Some(out) = out {
                 prov.scheduler = format!("mpi-static-rows(frames={frames}, format={format:?})");
                 prov.spp = frames;
@@ -522,13 +574,20 @@ fn info(scene: &Path, define: &[String]) -> Result<()> {
     let desc = load_scene(scene, &defines)?;
     println!("scene        {}", scene.display());
     println!("content hash {:016x}", desc.content_hash);
-    println!("film         {}x{} {:?}", desc.film.width, desc.film.height, desc.film.filter);
+    println!(
+        "film         {}x{} {:?}",
+        desc.film.width, desc.film.height, desc.film.filter
+    );
     println!("spp          {} ({})", desc.spp, desc.sampler);
     println!(
         "integrator   path max_depth={} rr_depth={} hide_emitters={}",
         desc.integrator.max_depth, desc.integrator.rr_depth, desc.integrator.hide_emitters
     );
-    println!("meshes       {} ({} triangles)", desc.meshes.len(), desc.triangle_count());
+    println!(
+        "meshes       {} ({} triangles)",
+        desc.meshes.len(),
+        desc.triangle_count()
+    );
     println!("spheres      {}", desc.spheres.len());
     println!("bsdfs        {}", desc.bsdfs.len());
     println!("emitters     {}", desc.emitters.len());

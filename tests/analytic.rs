@@ -4,7 +4,7 @@ mod common;
 
 use common::*;
 use ptlab::emitter::{AreaShape, Emitter};
-use ptlab::math::{Vec3, Vec2};
+use ptlab::math::{Vec2, Vec3};
 use ptlab::sampler::Independent;
 use ptlab::scene::Scene;
 
@@ -17,10 +17,18 @@ fn white_furnace() {
     let cam = look_at(Vec3::new(0.0, 1.5, 5.0), Vec3::new(0.0, 0.5, 0.0), Vec3::Y);
     let mut d = empty_scene(48, 48, cam, 45.0, -1);
     let white = diffuse(&mut d, Vec3::ONE);
-    emitter(&mut d, Emitter::Constant { radiance: Vec3::ONE });
-    d.spheres.push(sphere(Vec3::new(-0.6, 0.6, 0.0), 0.6, white, None));
-    d.spheres.push(sphere(Vec3::new(0.7, 0.5, 0.3), 0.5, white, None));
-    d.meshes.push(quad_y(0.0, -3.0, 3.0, -3.0, 3.0, white, true));
+    emitter(
+        &mut d,
+        Emitter::Constant {
+            radiance: Vec3::ONE,
+        },
+    );
+    d.spheres
+        .push(sphere(Vec3::new(-0.6, 0.6, 0.0), 0.6, white, None));
+    d.spheres
+        .push(sphere(Vec3::new(0.7, 0.5, 0.3), 0.5, white, None));
+    d.meshes
+        .push(quad_y(0.0, -3.0, 3.0, -3.0, 3.0, white, true));
     let scene = Scene::build(d).unwrap();
     let film = render(&scene, &Independent::new(7), 64, 2);
     let (mut sum, mut var, mut outliers) = (0.0f64, 0.0f64, 0usize);
@@ -40,7 +48,10 @@ fn white_furnace() {
     let se = var.sqrt() / n;
     assert!((mean - 1.0).abs() < 4.0 * se, "furnace mean {mean} ± {se}");
     assert!((mean - 1.0).abs() < 0.005, "furnace mean {mean}");
-    assert!((outliers as f64) < 0.001 * n + 1.0, "{outliers} pixels beyond 5σ");
+    assert!(
+        (outliers as f64) < 0.001 * n + 1.0,
+        "{outliers} pixels beyond 5σ"
+    );
     assert_eq!(film.dropped(), 0);
 }
 
@@ -50,7 +61,10 @@ fn pixel_average(x: u32, y: u32, f: impl Fn(Vec2) -> Option<f32>) -> Option<f32>
     let mut s = 0.0;
     for j in 0..4 {
         for i in 0..4 {
-            s += f(Vec2::new(x as f32 + (i as f32 + 0.5) / 4.0, y as f32 + (j as f32 + 0.5) / 4.0))?;
+            s += f(Vec2::new(
+                x as f32 + (i as f32 + 0.5) / 4.0,
+                y as f32 + (j as f32 + 0.5) / 4.0,
+            ))?;
         }
     }
     Some(s / 16.0)
@@ -60,10 +74,13 @@ fn pixel_average(x: u32, y: u32, f: impl Fn(Vec2) -> Option<f32>) -> Option<f32>
 /// error must be < 1 % and within 4σ, and ≤ 1 % of pixels beyond 4σ.
 fn check_against(scene: &Scene, spp: u32, analytic: impl Fn(Vec2) -> Option<f32>) {
     let film = render(scene, &Independent::new(3), spp, 2);
-    let (mut sum_r, mut sum_a, mut var, mut n, mut beyond) = (0.0f64, 0.0f64, 0.0f64, 0usize, 0usize);
+    let (mut sum_r, mut sum_a, mut var, mut n, mut beyond) =
+        (0.0f64, 0.0f64, 0.0f64, 0usize, 0usize);
     for y in 0..film.height {
         for x in 0..film.width {
-            let Some(a) = pixel_average(x, y, &analytic) else { continue };
+            let Some(a) = pixel_average(x, y, &analytic) else {
+                continue;
+            };
             let p = film.pixel(x, y);
             let (m, se) = (p.mean()[1], p.std_error()[1]);
             sum_r += m;
@@ -77,9 +94,18 @@ fn check_against(scene: &Scene, spp: u32, analytic: impl Fn(Vec2) -> Option<f32>
     }
     assert!(n > 100, "too few receiver pixels ({n})");
     let se = var.sqrt();
-    assert!((sum_r - sum_a).abs() < 4.0 * se, "sum {sum_r} vs analytic {sum_a} ± {se}");
-    assert!((sum_r - sum_a).abs() < 0.01 * sum_a, "sum {sum_r} vs analytic {sum_a}");
-    assert!(beyond as f64 <= 0.01 * n as f64 + 1.0, "{beyond}/{n} pixels beyond 4σ");
+    assert!(
+        (sum_r - sum_a).abs() < 4.0 * se,
+        "sum {sum_r} vs analytic {sum_a} ± {se}"
+    );
+    assert!(
+        (sum_r - sum_a).abs() < 0.01 * sum_a,
+        "sum {sum_r} vs analytic {sum_a}"
+    );
+    assert!(
+        beyond as f64 <= 0.01 * n as f64 + 1.0,
+        "{beyond}/{n} pixels beyond 4σ"
+    );
 }
 
 /// Ray from the camera through film position `f` hitting the plane y = 0 at x.
@@ -108,18 +134,25 @@ fn sphere_light_direct_lighting_closed_form() {
         &mut d,
         Emitter::Area {
             radiance: Vec3::splat(l),
-            shape: AreaShape::Sphere { center: c, radius: r },
+            shape: AreaShape::Sphere {
+                center: c,
+                radius: r,
+            },
         },
     );
     d.spheres.push(sphere(c, r, black, Some(e)));
-    d.meshes.push(quad_y(0.0, -20.0, 20.0, -20.0, 20.0, plane, true));
+    d.meshes
+        .push(quad_y(0.0, -20.0, 20.0, -20.0, 20.0, plane, true));
     let scene = Scene::build(d).unwrap();
     let s2 = &scene;
     check_against(&scene, 128, move |f| {
         let x = plane_point(s2, f)?;
         // Skip film positions whose ray hits the light sphere first.
         let ray = s2.camera().generate_ray(f);
-        let light = ptlab::accel::sphere::SphereGeom { center: c, radius: r };
+        let light = ptlab::accel::sphere::SphereGeom {
+            center: c,
+            radius: r,
+        };
         if light.intersect(ray.o, ray.d, f32::INFINITY).is_some() {
             return None;
         }
@@ -168,7 +201,8 @@ fn quad_light_direct_lighting_closed_form() {
     light.emitter = Some(e);
     let verts = light.positions.clone();
     d.meshes.push(light);
-    d.meshes.push(quad_y(0.0, -20.0, 20.0, -20.0, 20.0, plane, true));
+    d.meshes
+        .push(quad_y(0.0, -20.0, 20.0, -20.0, 20.0, plane, true));
     let scene = Scene::build(d).unwrap();
     let s2 = &scene;
     check_against(&scene, 128, move |f| {
@@ -199,7 +233,8 @@ fn point_light_closed_form() {
             intensity: Vec3::splat(i),
         },
     );
-    d.meshes.push(quad_y(0.0, -20.0, 20.0, -20.0, 20.0, plane, true));
+    d.meshes
+        .push(quad_y(0.0, -20.0, 20.0, -20.0, 20.0, plane, true));
     let scene = Scene::build(d).unwrap();
     let s2 = &scene;
     check_against(&scene, 32, move |f| {
@@ -217,8 +252,14 @@ fn max_depth_one_shows_only_emitters() {
     let cam = look_at(Vec3::new(0.0, 3.0, 4.0), Vec3::new(0.0, 0.0, 0.0), Vec3::Y);
     let mut d = empty_scene(16, 16, cam, 90.0, 1);
     let plane = diffuse(&mut d, Vec3::splat(0.8));
-    emitter(&mut d, Emitter::Constant { radiance: Vec3::splat(2.0) });
-    d.meshes.push(quad_y(0.0, -2.0, 2.0, -2.0, 2.0, plane, true));
+    emitter(
+        &mut d,
+        Emitter::Constant {
+            radiance: Vec3::splat(2.0),
+        },
+    );
+    d.meshes
+        .push(quad_y(0.0, -2.0, 2.0, -2.0, 2.0, plane, true));
     let scene = Scene::build(d).unwrap();
     let film = render(&scene, &Independent::new(1), 4, 1);
     let (mut env_px, mut black_px) = (0, 0);
@@ -234,5 +275,8 @@ fn max_depth_one_shows_only_emitters() {
     }
     assert!(black_px > 0 && env_px > 0);
     // Pixels straddling the plane's edge mix both; all others are exactly one of the two.
-    assert!(black_px + env_px >= 16 * 16 - 32, "{black_px} black, {env_px} env");
+    assert!(
+        black_px + env_px >= 16 * 16 - 32,
+        "{black_px} black, {env_px} env"
+    );
 }

@@ -19,8 +19,23 @@ fn render_writes_outputs_with_provenance() {
     let d = tmp("render");
     let exr = d.join("cb.exr");
     let out = ptlab()
-        .args(["render", concat!(env!("CARGO_MANIFEST_DIR"), "/data/scenes/cornell-box/scene.xml")])
-        .args(["--spp", "4", "--res", "24x16", "--threads", "2", "--quiet", "-o"])
+        .args([
+            "render",
+            concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/data/scenes/cornell-box/scene.xml"
+            ),
+        ])
+        .args([
+            "--spp",
+            "4",
+            "--res",
+            "24x16",
+            "--threads",
+            "2",
+            "--quiet",
+            "-o",
+        ])
         .arg(&exr)
         .arg("--png")
         .arg(d.join("cb.png"))
@@ -30,20 +45,40 @@ fn render_writes_outputs_with_provenance() {
         .arg(d.join("stats.json"))
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let img = ptlab::film::exr_io::read_rgb(&exr).unwrap();
     assert_eq!((img.width, img.height), (24, 16));
-    let attr = |k: &str| img.attributes.iter().find(|(a, _)| a == k).map(|(_, v)| v.clone());
+    let attr = |k: &str| {
+        img.attributes
+            .iter()
+            .find(|(a, _)| a == k)
+            .map(|(_, v)| v.clone())
+    };
     assert_eq!(attr("ptlab.spp").as_deref(), Some("4"));
     assert_eq!(attr("ptlab.sampler").as_deref(), Some("independent"));
     assert!(attr("ptlab.scene_hash").is_some_and(|h| h.len() == 16));
     assert!(attr("ptlab.git_commit").is_some());
     assert!(d.join("cb.png").exists() && d.join("cb_se.exr").exists());
-    let stats: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("stats.json")).unwrap()).unwrap();
-    assert!(stats["run"]["units"].as_array().is_some_and(|u| !u.is_empty()));
+    let stats: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("stats.json")).unwrap()).unwrap();
+    assert!(
+        stats["run"]["units"]
+            .as_array()
+            .is_some_and(|u| !u.is_empty())
+    );
     // Nothing but the outputs: no temporary files left behind.
-    let names: Vec<_> = std::fs::read_dir(&d).unwrap().map(|e| e.unwrap().file_name()).collect();
-    assert!(names.iter().all(|n| !n.to_string_lossy().ends_with(".tmp")), "{names:?}");
+    let names: Vec<_> = std::fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert!(
+        names.iter().all(|n| !n.to_string_lossy().ends_with(".tmp")),
+        "{names:?}"
+    );
     std::fs::remove_dir_all(&d).unwrap();
 }
 
@@ -58,7 +93,13 @@ fn malformed_scene_is_a_clear_error() {
     )
     .unwrap();
     let exr = d.join("out.exr");
-    let out = ptlab().arg("render").arg(&xml).arg("-o").arg(&exr).output().unwrap();
+    let out = ptlab()
+        .arg("render")
+        .arg(&xml)
+        .arg("-o")
+        .arg(&exr)
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(1));
     let msg = String::from_utf8_lossy(&out.stderr);
     assert!(msg.contains("bad.xml:3"), "{msg}");
@@ -69,7 +110,10 @@ fn malformed_scene_is_a_clear_error() {
 
 #[test]
 fn missing_scene_file_is_a_clear_error() {
-    let out = ptlab().args(["render", "/nonexistent/scene.xml"]).output().unwrap();
+    let out = ptlab()
+        .args(["render", "/nonexistent/scene.xml"])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(1));
     let msg = String::from_utf8_lossy(&out.stderr);
     assert!(msg.contains("/nonexistent/scene.xml"), "{msg}");

@@ -7,7 +7,8 @@ use ptlab::sched::{DynamicRows, NoProgress, RenderJob, Scheduler};
 use std::path::PathBuf;
 
 fn render(name: &str, res: u32, spp: u32) -> Option<Film> {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("data/scenes/{name}/scene.xml"));
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("data/scenes/{name}/scene.xml"));
     if name == "large-mesh" && !path.with_file_name("meshes/terrain.ply").exists() {
         eprintln!("large-mesh terrain not generated (run `gen-scenes --only large-mesh`): skipped");
         return None;
@@ -29,9 +30,15 @@ fn render(name: &str, res: u32, spp: u32) -> Option<Film> {
 }
 
 fn check(name: &str) {
-    let Some(film) = render(name, 32, 8) else { return };
+    let Some(film) = render(name, 32, 8) else {
+        return;
+    };
     assert_eq!(film.dropped(), 0, "{name}: non-finite samples");
-    let lit = film.pixels.iter().filter(|p| p.mean().iter().any(|&v| v > 0.0)).count();
+    let lit = film
+        .pixels
+        .iter()
+        .filter(|p| p.mean().iter().any(|&v| v > 0.0))
+        .count();
     assert!(lit > film.pixels.len() / 4, "{name}: only {lit} lit pixels");
 }
 

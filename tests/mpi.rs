@@ -6,7 +6,10 @@
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
-const SCENE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data/scenes/cornell-box/scene.xml");
+const SCENE: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/data/scenes/cornell-box/scene.xml"
+);
 
 fn dir() -> PathBuf {
     let d = std::env::temp_dir().join(format!("ptlab-mpi-{}", std::process::id()));
@@ -32,12 +35,28 @@ fn run(cmd: &mut Command) -> Output {
 
 fn film_hash(exr: &PathBuf) -> String {
     let img = ptlab::film::exr_io::read_rgb(exr).unwrap();
-    let h = img.attributes.iter().find(|(k, _)| k == "ptlab.film_hash").expect("film hash attribute");
+    let h = img
+        .attributes
+        .iter()
+        .find(|(k, _)| k == "ptlab.film_hash")
+        .expect("film hash attribute");
     h.1.clone()
 }
 
 fn common(c: &mut Command, out: &PathBuf) {
-    c.args(["render", SCENE, "--spp", "3", "--res", "20x14", "--threads", "1", "--quiet", "-o"]).arg(out);
+    c.args([
+        "render",
+        SCENE,
+        "--spp",
+        "3",
+        "--res",
+        "20x14",
+        "--threads",
+        "1",
+        "--quiet",
+        "-o",
+    ])
+    .arg(out);
 }
 
 fn reference_hash(d: &PathBuf) -> String {
@@ -68,9 +87,21 @@ fn master_worker_is_bit_identical_to_single_process() {
         let mut c = Command::new(mpiexec());
         c.args(["-n", &n.to_string(), env!("CARGO_BIN_EXE_ptlab")]);
         common(&mut c, &out);
-        c.args(["--scheduler", "mpi-master-worker", "--protocol", proto, "--job", job]).args(*extra);
+        c.args([
+            "--scheduler",
+            "mpi-master-worker",
+            "--protocol",
+            proto,
+            "--job",
+            job,
+        ])
+        .args(*extra);
         run(&mut c);
-        assert_eq!(film_hash(&out), want, "{n} ranks, {proto}, {job}, {extra:?}");
+        assert_eq!(
+            film_hash(&out),
+            want,
+            "{n} ranks, {proto}, {job}, {extra:?}"
+        );
     }
 }
 
@@ -86,12 +117,23 @@ fn interactive_static_rows_equal_offline() {
         let mut c = Command::new(mpiexec());
         c.args(["-n", &n.to_string(), env!("CARGO_BIN_EXE_ptlab")]);
         common(&mut c, &out);
-        c.args(["--scheduler", "mpi-static-rows", "--frames", "3", "--frame-format", fmt, "--stats"])
-            .arg(&stats);
+        c.args([
+            "--scheduler",
+            "mpi-static-rows",
+            "--frames",
+            "3",
+            "--frame-format",
+            fmt,
+            "--stats",
+        ])
+        .arg(&stats);
         run(&mut c);
         assert_eq!(film_hash(&out), want, "{n} ranks, {fmt}");
         let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
-        assert_eq!(s["interactive"]["frame_seconds"].as_array().unwrap().len(), 3);
+        assert_eq!(
+            s["interactive"]["frame_seconds"].as_array().unwrap().len(),
+            3
+        );
         let bpp = match fmt {
             "f32" => 12,
             "f16" => 6,
@@ -106,10 +148,19 @@ fn interactive_static_rows_equal_offline() {
 #[test]
 fn bad_scene_stops_all_ranks() {
     let mut c = Command::new(mpiexec());
-    c.args(["-n", "3", env!("CARGO_BIN_EXE_ptlab"), "render", "/nonexistent/scene.xml"])
-        .args(["--scheduler", "mpi-master-worker", "--quiet"]);
+    c.args([
+        "-n",
+        "3",
+        env!("CARGO_BIN_EXE_ptlab"),
+        "render",
+        "/nonexistent/scene.xml",
+    ])
+    .args(["--scheduler", "mpi-master-worker", "--quiet"]);
     let out = c.output().unwrap();
     assert!(!out.status.success());
     let msg = String::from_utf8_lossy(&out.stderr);
-    assert!(msg.contains("rank 0") && msg.contains("/nonexistent/scene.xml"), "{msg}");
+    assert!(
+        msg.contains("rank 0") && msg.contains("/nonexistent/scene.xml"),
+        "{msg}"
+    );
 }

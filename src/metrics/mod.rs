@@ -159,7 +159,11 @@ pub fn compare(inp: &Inputs) -> crate::Result<Comparison> {
         mean_diff_se,
         z_frac_gt3: gt3 as f64 / m,
         z_frac_gt5: gt5 as f64 / m,
-        block_frac_gt4: if blocks > 0 { blocks_gt4 as f64 / blocks as f64 } else { 0.0 },
+        block_frac_gt4: if blocks > 0 {
+            blocks_gt4 as f64 / blocks as f64
+        } else {
+            0.0
+        },
         block_z_max,
         pixels: n as u64,
     })
@@ -228,7 +232,10 @@ mod tests {
         let rng = crate::sampler::Independent::new(5);
         let noisy: Vec<[f32; 3]> = (0..n)
             .map(|i| {
-                let k = crate::sampler::SampleKey { pixel: [i as u32, 0], index: 0 };
+                let k = crate::sampler::SampleKey {
+                    pixel: [i as u32, 0],
+                    index: 0,
+                };
                 let g = |d: u32| -> f32 {
                     // Box–Muller from two uniforms.
                     let u1: f32 = rng.sample_1d(k, d).max(1e-7);
@@ -249,7 +256,11 @@ mod tests {
         })
         .unwrap();
         assert!((c.mse - 0.01).abs() < 0.001, "mse {}", c.mse);
-        assert!(c.mse_corrected.abs() < 0.0005, "corrected {}", c.mse_corrected);
+        assert!(
+            c.mse_corrected.abs() < 0.0005,
+            "corrected {}",
+            c.mse_corrected
+        );
         // ~0.27 % of a normal sample lies beyond 3σ.
         assert!((c.z_frac_gt3 - 0.0027).abs() < 0.002, "{}", c.z_frac_gt3);
     }
@@ -259,6 +270,9 @@ mod tests {
         let t = [[0.0f32; 3]; 2];
         let r = [[0.0f32; 3]; 3];
         let e = compare(&inputs(&t, &r, None)).unwrap_err().to_string();
-        assert!(e.contains("reference image has 3 pixels, expected 2"), "{e}");
+        assert!(
+            e.contains("reference image has 3 pixels, expected 2"),
+            "{e}"
+        );
     }
 }

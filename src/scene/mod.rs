@@ -133,5 +133,8 @@ impl Fnv1a {
 /// Loads a Mitsuba 3 XML scene (with `-D` style `defines`).
 pub fn load(path: &std::path::Path, defines: &[(String, String)]) -> crate::Result<SceneDesc> {
     let _ = defines;
-    Err(crate::Error::Invalid(format!("{}: the XML loader is not merged yet", path.display())))
+    Err(crate::Error::Invalid(format!(
+        "{}: the XML loader is not merged yet",
+        path.display()
+    )))
 }

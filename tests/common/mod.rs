@@ -4,18 +4,29 @@
 use ptlab::bsdf::Bsdf;
 use ptlab::emitter::Emitter;
 use ptlab::film::Film;
+use ptlab::film::exr_io;
 use ptlab::math::{Mat4, Vec3};
+use ptlab::metrics::{Comparison, Inputs, compare};
+use ptlab::sampler::Independent;
 use ptlab::sampler::Sampler;
-use ptlab::scene::{Camera, FilmDesc, Filter, IntegratorDesc, Mesh, Scene, SceneDesc, Sphere};
+use ptlab::scene::{
+    self, Camera, FilmDesc, Filter, IntegratorDesc, Mesh, Scene, SceneDesc, Sphere,
+};
 use ptlab::sched::{DynamicRows, NoProgress, RenderJob, Scheduler};
 use ptlab::texture::Texture;
+use std::path::Path;
 
 /// A Mitsuba-style look-at camera (`left = up × dir`, columns left, up', dir, origin).
 pub fn look_at(origin: Vec3, target: Vec3, up: Vec3) -> Mat4 {
     let dir = (target - origin).normalize();
     let left = up.cross(dir).normalize();
     let new_up = dir.cross(left);
-    Mat4::from_cols(left.extend(0.0), new_up.extend(0.0), dir.extend(0.0), origin.extend(1.0))
+    Mat4::from_cols(
+        left.extend(0.0),
+        new_up.extend(0.0),
+        dir.extend(0.0),
+        origin.extend(1.0),
+    )
 }
 
 pub fn empty_scene(width: u32, height: u32, cam: Mat4, fov_x: f32, max_depth: i32) -> SceneDesc {
@@ -70,7 +81,11 @@ pub fn quad_y(y: f32, x0: f32, x1: f32, z0: f32, z1: f32, bsdf: u32, up: bool) -
         Vec3::new(x0, y, z1),
     ];
     // (p1−p0) × (p2−p0) = +x × +z = −y, so reverse for an upward normal.
-    let indices = if up { vec![[0, 2, 1], [0, 3, 2]] } else { vec![[0, 1, 2], [0, 2, 3]] };
+    let indices = if up {
+        vec![[0, 2, 1], [0, 3, 2]]
+    } else {
+        vec![[0, 1, 2], [0, 2, 3]]
+    };
     Mesh {
         name: "quad".into(),
         positions: p,
@@ -101,4 +116,76 @@ pub fn render<S: Sampler>(scene: &Scene, sampler: &S, spp: u32, threads: usize) 
     };
     DynamicRows::default().render(&job, &mut film).unwrap();
     film
+}
+
+/// Renders `scene_xml` at the reference's resolution and compares.
+pub fn render_and_compare(
+    scene_xml: &Path,
+    reference: &Path,
+    ref_stderr: &Path,
+    spp: u32,
+) -> Comparison {
+    let reference = exr_io::read_rgb(reference).unwrap();
+    let ref_se = exr_io::read_rgb(ref_stderr).unwrap();
+    let defines = vec![
+        ("res".to_string(), reference.width.to_string()),
+        ("max_depth".to_string(), "8".to_string()),
+    ];
+    let desc = scene::load(scene_xml, &defines).unwrap();
+    assert_eq!(
+        (desc.film.width, desc.film.height),
+        (reference.width, reference.height)
+    );
+    let scene = Scene::build(desc).unwrap();
+    let sampler = Independent::new(12345);
+    let mut film = Film::new(reference.width, reference.height);
+    let job = RenderJob {
+        scene: &scene,
+        sampler: &sampler,
+        samples: 0..spp,
+        threads: std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(2),
+        progress: &NoProgress,
+    };
+    DynamicRows::default().render(&job, &mut film).unwrap();
+    assert_eq!(film.dropped(), 0, "non-finite samples");
+    let test = film.to_rgb();
+    let test_se = film.to_stderr_rgb();
+    compare(&Inputs {
+        width: reference.width,
+        height: reference.height,
+        test: &test,
+        reference: &reference.pixels,
+        test_stderr: Some(&test_se),
+        ref_stderr: Some(&ref_se.pixels),
+    })
+    .unwrap()
+}
+
+pub fn assert_agrees(name: &str, c: &Comparison) {
+    eprintln!("{name}: {}", serde_json::to_string(c).unwrap());
+    for ch in 0..3 {
+        let rel = c.mean_diff[ch] / c.mean_ref[ch];
+        assert!(
+            rel.abs() < 0.01,
+            "{name}: channel {ch} mean differs by {:.3} %",
+            100.0 * rel
+        );
+        assert!(
+            c.mean_diff[ch].abs() < 4.0 * c.mean_diff_se[ch],
+            "{name}: channel {ch} mean differs by {:.2}σ",
+            c.mean_diff[ch] / c.mean_diff_se[ch]
+        );
+    }
+    assert!(
+        c.block_frac_gt4 <= 0.01,
+        "{name}: {:.3} % of blocks beyond 4σ",
+        100.0 * c.block_frac_gt4
+    );
+    assert!(
+        c.block_z_max < 6.0,
+        "{name}: a block is {:.2}σ off",
+        c.block_z_max
+    );
 }

@@ -16,7 +16,10 @@ pub struct BroadcastStats {
 
 /// Broadcasts rank 0's `load()` result. A load failure on rank 0 is broadcast too, so every
 /// rank returns `Err` with rank 0's message instead of waiting forever.
-pub fn scene(mpi: &Mpi, load: impl FnOnce() -> crate::Result<SceneDesc>) -> (Result<SceneDesc, String>, BroadcastStats) {
+pub fn scene(
+    mpi: &Mpi,
+    load: impl FnOnce() -> crate::Result<SceneDesc>,
+) -> (Result<SceneDesc, String>, BroadcastStats) {
     let root = mpi.world.process_at_rank(0);
     let t = Instant::now();
     let mut payload: Vec<u8> = Vec::new();
@@ -45,7 +48,10 @@ pub fn scene(mpi: &Mpi, load: impl FnOnce() -> crate::Result<SceneDesc>) -> (Res
     let result = match payload.first() {
         Some(1) => postcard::from_bytes::<SceneDesc>(&payload[1..])
             .map_err(|e| format!("rank {}: cannot decode the broadcast scene: {e}", mpi.rank)),
-        _ => Err(format!("rank 0: {}", String::from_utf8_lossy(payload.get(1..).unwrap_or(&[])))),
+        _ => Err(format!(
+            "rank 0: {}",
+            String::from_utf8_lossy(payload.get(1..).unwrap_or(&[]))
+        )),
     };
     (result, stats)
 }

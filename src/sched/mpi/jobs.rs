@@ -24,7 +24,8 @@ impl std::str::FromStr for JobShape {
             }
             "tile" => {
                 let (w, h) = v.split_once(['x', 'X']).ok_or_else(bad)?;
-                let (w, h): (u32, u32) = (w.parse().map_err(|_| bad())?, h.parse().map_err(|_| bad())?);
+                let (w, h): (u32, u32) =
+                    (w.parse().map_err(|_| bad())?, h.parse().map_err(|_| bad())?);
                 if w == 0 || h == 0 {
                     return Err("tile:WxH needs W, H ≥ 1".into());
                 }
@@ -76,7 +77,11 @@ mod tests {
 
     #[test]
     fn jobs_cover_the_image_exactly_once() {
-        for shape in [JobShape::Rows(3), JobShape::Tile(7, 5), JobShape::Tile(64, 64)] {
+        for shape in [
+            JobShape::Rows(3),
+            JobShape::Tile(7, 5),
+            JobShape::Tile(64, 64),
+        ] {
             let jobs = split(30, 17, shape);
             let mut seen = vec![0u8; 30 * 17];
             for r in &jobs {

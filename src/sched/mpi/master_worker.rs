@@ -147,15 +147,19 @@ struct Collector {
 impl Collector {
     fn accept(&mut self, rank: i32, msg: &[f64]) -> crate::Result<()> {
         if msg.len() < HEADER {
-            return Err(crate::Error::Invalid(format!("rank {rank} sent a malformed result ({} words)", msg.len())));
+            return Err(crate::Error::Invalid(format!(
+                "rank {rank} sent a malformed result ({} words)",
+                msg.len()
+            )));
         }
         let job = msg[0] as usize;
-        let rect = *self
-            .jobs
-            .get(job)
-            .ok_or_else(|| crate::Error::Invalid(format!("rank {rank} returned unknown job {job}")))?;
+        let rect = *self.jobs.get(job).ok_or_else(|| {
+            crate::Error::Invalid(format!("rank {rank} returned unknown job {job}"))
+        })?;
         if msg.len() != HEADER + rect.area() as usize * WORDS_PER_PIXEL {
-            return Err(crate::Error::Invalid(format!("rank {rank}: job {job} has the wrong size")));
+            return Err(crate::Error::Invalid(format!(
+                "rank {rank}: job {job} has the wrong size"
+            )));
         }
         decode_pixels(&msg[HEADER..], &mut self.scratch);
         self.film.write_rect(rect, &self.scratch);
@@ -235,7 +239,18 @@ pub fn render<S: Sampler + ?Sized>(
                     &mut comm,
                 )?
             } else {
-                async_worker(mpi, scene, sampler, &samples, &job_list, opts.prefetch, &pool, t0, &mut scratch, &mut comm)
+                async_worker(
+                    mpi,
+                    scene,
+                    sampler,
+                    &samples,
+                    &job_list,
+                    opts.prefetch,
+                    &pool,
+                    t0,
+                    &mut scratch,
+                    &mut comm,
+                )
             }
         }
     }
@@ -304,7 +319,17 @@ fn rounds<S: Sampler + ?Sized>(
         }
         let packed = if my_job >= 0 {
             let j = my_job as usize;
-            render_packed(pool, scene, sampler, j, job_list[j], samples, t0, scratch, comm)
+            render_packed(
+                pool,
+                scene,
+                sampler,
+                j,
+                job_list[j],
+                samples,
+                t0,
+                scratch,
+                comm,
+            )
         } else {
             Vec::new()
         };
@@ -388,24 +413,45 @@ fn async_master<S: Sampler + ?Sized>(
         }
     }
     let mut local = Vec::new();
-    let handle = |col: &mut Collector, comm: &mut CommStats, take: &mut dyn FnMut() -> i64| -> crate::Result<()> {
-        let (msg, status) = comm.timed(|| world.any_process().receive_vec_with_tag::<f64>(TAG_RESULT));
+    let handle = |col: &mut Collector,
+                  comm: &mut CommStats,
+                  take: &mut dyn FnMut() -> i64|
+     -> crate::Result<()> {
+        let (msg, status) =
+            comm.timed(|| world.any_process().receive_vec_with_tag::<f64>(TAG_RESULT));
         comm.received(msg.len() * 8);
         col.accept(status.source_rank(), &msg)?;
         let j = take();
-        comm.timed(|| world.process_at_rank(status.source_rank()).send_with_tag(&j, TAG_JOB));
+        comm.timed(|| {
+            world
+                .process_at_rank(status.source_rank())
+                .send_with_tag(&j, TAG_JOB)
+        });
         comm.sent(8);
         Ok(())
     };
     while col.received < job_list.len() {
         if master_renders {
             // Serve whatever is waiting, then render one job locally.
-            while comm.timed(|| world.any_process().immediate_probe_with_tag(TAG_RESULT)).is_some() {
+            while comm
+                .timed(|| world.any_process().immediate_probe_with_tag(TAG_RESULT))
+                .is_some()
+            {
                 handle(col, comm, &mut take)?;
             }
             let j = take();
             if j >= 0 {
-                let packed = render_packed(pool, scene, sampler, j as usize, job_list[j as usize], samples, t0, &mut local, comm);
+                let packed = render_packed(
+                    pool,
+                    scene,
+                    sampler,
+                    j as usize,
+                    job_list[j as usize],
+                    samples,
+                    t0,
+                    &mut local,
+                    comm,
+                );
                 col.accept(0, &packed)?;
                 continue;
             }
@@ -436,7 +482,11 @@ fn async_worker<S: Sampler + ?Sized>(
     // then exactly one reply per result sent. A reply of −1 means "no more jobs".
     let mut owed = if prefetch { 2usize } else { 1 };
     loop {
-        while owed > 0 && comm.timed(|| root.immediate_probe_with_tag(TAG_JOB)).is_some() {
+        while owed > 0
+            && comm
+                .timed(|| root.immediate_probe_with_tag(TAG_JOB))
+                .is_some()
+        {
             let (j, _) = comm.timed(|| root.receive_with_tag::<i64>(TAG_JOB));
             comm.received(8);
             owed -= 1;
@@ -456,7 +506,17 @@ fn async_worker<S: Sampler + ?Sized>(
             }
             continue;
         };
-        let packed = render_packed(pool, scene, sampler, j, job_list[j], samples, t0, scratch, comm);
+        let packed = render_packed(
+            pool,
+            scene,
+            sampler,
+            j,
+            job_list[j],
+            samples,
+            t0,
+            scratch,
+            comm,
+        );
         comm.timed(|| root.send_with_tag(&packed[..], TAG_RESULT));
         comm.sent(packed.len() * 8);
         owed += 1;

@@ -83,7 +83,10 @@ pub fn render<S: Sampler + ?Sized>(
     let mut kernel = KernelStats::default();
     let root = mpi.world.process_at_rank(0);
     let bpp = format.bytes_per_pixel();
-    let counts: Vec<i32> = bands.iter().map(|b| (b.area() as usize * bpp) as i32).collect();
+    let counts: Vec<i32> = bands
+        .iter()
+        .map(|b| (b.area() as usize * bpp) as i32)
+        .collect();
     let mut frame_seconds = Vec::with_capacity(frames as usize);
     let mut display = Vec::new();
     let mut last_frame = None;
@@ -99,7 +102,14 @@ pub fn render<S: Sampler + ?Sized>(
                 .map(|(row, px)| {
                     let mut ks = KernelStats::default();
                     for (x, a) in px.iter_mut().enumerate() {
-                        render_pixel(scene, sampler, [x as u32, band.y0 + row as u32], k..k + 1, a, &mut ks);
+                        render_pixel(
+                            scene,
+                            sampler,
+                            [x as u32, band.y0 + row as u32],
+                            k..k + 1,
+                            a,
+                            &mut ks,
+                        );
                     }
                     ks
                 })
@@ -120,13 +130,25 @@ pub fn render<S: Sampler + ?Sized>(
     // The final accumulators, in full precision, so the result is exact.
     let mut words = Vec::with_capacity(acc.len() * WORDS_PER_PIXEL);
     encode_pixels(&acc, &mut words);
-    let wcounts: Vec<i32> = bands.iter().map(|b| (b.area() as usize * WORDS_PER_PIXEL) as i32).collect();
+    let wcounts: Vec<i32> = bands
+        .iter()
+        .map(|b| (b.area() as usize * WORDS_PER_PIXEL) as i32)
+        .collect();
     let full = gatherv(mpi, &words[..], &wcounts, &mut comm);
-    let mut kernel_all = [kernel.samples as f64, kernel.rays as f64, kernel.shadow_rays as f64, kernel.nonfinite as f64];
+    let mut kernel_all = [
+        kernel.samples as f64,
+        kernel.rays as f64,
+        kernel.shadow_rays as f64,
+        kernel.nonfinite as f64,
+    ];
     let mut sums = [0f64; 4];
     comm.timed(|| {
         if mpi.rank == 0 {
-            root.reduce_into_root(&kernel_all[..], &mut sums[..], mpi::collective::SystemOperation::sum());
+            root.reduce_into_root(
+                &kernel_all[..],
+                &mut sums[..],
+                mpi::collective::SystemOperation::sum(),
+            );
         } else {
             root.reduce_into(&kernel_all[..], mpi::collective::SystemOperation::sum());
         }

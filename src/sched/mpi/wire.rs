@@ -69,9 +69,10 @@ impl FrameFormat {
                 match self {
                     FrameFormat::F32 => out.extend_from_slice(&v.to_le_bytes()),
                     FrameFormat::F16 => out.extend_from_slice(&f32_to_f16(v).to_le_bytes()),
-                    FrameFormat::U8 => {
-                        out.push((crate::film::png_io::linear_to_srgb(v.clamp(0.0, 1.0)) * 255.0 + 0.5) as u8)
-                    }
+                    FrameFormat::U8 => out.push(
+                        (crate::film::png_io::linear_to_srgb(v.clamp(0.0, 1.0)) * 255.0 + 0.5)
+                            as u8,
+                    ),
                 }
             }
         }

@@ -1,0 +1,63 @@
+//! Every scene in `data/scenes/` against its committed Mitsuba 3 reference
+//! (`data/references/<scene>.exr`, made by `scripts/references.py`).
+//!
+//! Property held (as for the shared scenes): per-channel image means within 1 % and 4σ,
+//! at most 1 % of 8×8 blocks beyond 4σ and none beyond 6σ. The second test shows the check
+//! can fail: the same render made 1 % darker is rejected.
+
+mod common;
+
+use common::{assert_agrees, render_and_compare};
+use std::path::PathBuf;
+
+fn paths(name: &str) -> (PathBuf, PathBuf, PathBuf) {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    (
+        root.join(format!("data/scenes/{name}/scene.xml")),
+        root.join(format!("data/references/{name}.exr")),
+        root.join(format!("data/references/{name}_stderr.exr")),
+    )
+}
+
+fn check(name: &str, spp: u32) {
+    let (xml, r, se) = paths(name);
+    if name == "large-mesh" && !xml.with_file_name("meshes/terrain.ply").exists() {
+        eprintln!("large-mesh terrain not generated: skipped");
+        return;
+    }
+    let c = render_and_compare(&xml, &r, &se, spp);
+    assert_agrees(name, &c);
+}
+
+#[test]
+fn cornell_box_agrees_with_mitsuba() {
+    check("cornell-box", 512);
+}
+
+#[test]
+fn glossy_plates_agrees_with_mitsuba() {
+    check("glossy-plates", 512);
+}
+
+#[test]
+fn hdri_studio_agrees_with_mitsuba() {
+    check("hdri-studio", 512);
+}
+
+#[test]
+fn large_mesh_agrees_with_mitsuba() {
+    check("large-mesh", 256);
+}
+
+/// The agreement check has teeth: scaling a correct render by 0.99 must fail it.
+#[test]
+fn a_one_percent_darker_image_is_rejected() {
+    let (xml, r, se) = paths("cornell-box");
+    let mut c = render_and_compare(&xml, &r, &se, 512);
+    for ch in 0..3 {
+        // mean_test' = 0.99 · mean_test, so diff' = diff − 0.01 · mean_test.
+        c.mean_diff[ch] -= 0.01 * c.mean_test[ch];
+    }
+    let r = std::panic::catch_unwind(|| assert_agrees("cornell-box ×0.99", &c));
+    assert!(r.is_err(), "a 1 % darker image passed the agreement check");
+}
