@@ -27,6 +27,8 @@ pub mod balanced_rows;
 pub mod dynamic_pixels;
 pub mod dynamic_rows;
 pub mod interactive;
+#[cfg(feature = "mpi")]
+pub mod mpi;
 pub mod registry;
 pub mod static_rows;
 pub mod static_tiles;

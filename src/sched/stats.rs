@@ -213,7 +213,9 @@ struct WorkerLog {
 
 /// Collects unit records during a run. Each worker appends to its own log behind its own
 /// (uncontended) mutex, so recording costs two clock reads and one uncontended lock per
-/// unit; logs are pre-sized so recording allocates nothing in the steady state.
+/// unit. Logs are pre-sized for an even share of the units; a worker that takes more
+/// (dynamic policies) grows its log by doubling — a handful of amortised reallocations
+/// per run, never one per unit, and never inside the pixel loop.
 pub(crate) struct Recorder<'p> {
     start: Instant,
     logs: Vec<Mutex<WorkerLog>>,
