@@ -4,6 +4,37 @@
 //! Parameters are optional on the command line so that one that does not apply to the
 //! chosen scheduler (say `--chunk` with `tile-stack`) is an error rather than silently
 //! ignored; each scheduler's defaults are listed in [`SCHEDULER_HELP`].
+//!
+//! Wiring into a CLI takes a few lines:
+//!
+//! ```no_run
+//! # use ptlab::sched::{RenderJob, Scheduler, SchedulerArgs, Orbit, build, render_interactive};
+//! #[derive(clap::Parser)]
+//! struct Render {
+//!     #[command(flatten)]
+//!     sched: SchedulerArgs,
+//!     #[arg(long)]
+//!     interactive: bool,
+//!     #[arg(long, default_value_t = 16)]
+//!     frames: u32,
+//!     #[arg(long)]
+//!     orbit: Option<f32>,
+//! }
+//! # fn f(args: Render, scene: &ptlab::scene::Scene, sampler: &ptlab::sampler::Independent,
+//! #      progress: &dyn ptlab::sched::Progress) -> ptlab::Result<()> {
+//! let sched = build(&args.sched)?;
+//! let job = RenderJob { progress, ..RenderJob::new(scene, sampler, 0..16, 2) };
+//! let mut film = ptlab::film::Film::new(scene.camera().width, scene.camera().height);
+//! if args.interactive {
+//!     let orbit = args.orbit.map(Orbit::per_frame);
+//!     let stats = render_interactive(&sched, &job, &mut film, args.frames, orbit)?;
+//!     stats.write_json("stats.json".as_ref())?;
+//! } else {
+//!     let stats = sched.render(&job, &mut film)?;
+//!     stats.write_json("stats.json".as_ref())?;
+//! }
+//! # Ok(()) }
+//! ```
 
 use super::{
     Assign, BalancedRows, DynamicPixels, DynamicRows, RenderJob, RunStats, Scheduler, StaticRows,
@@ -174,6 +205,12 @@ pub fn build(args: &SchedulerArgs) -> crate::Result<AnyScheduler> {
         "tile-stack" => &["--tile", "--order"],
         "work-stealing" => &["--min-split"],
         "balanced-rows" => &["--pilot-spp"],
+        other if other.starts_with("mpi-") => {
+            return Err(crate::Error::Invalid(format!(
+                "`{other}` is an MPI scheduler: it runs through `sched::mpi` (feature `mpi`), \
+                 not `sched::build`"
+            )));
+        }
         other => {
             let names: Vec<&str> = list().iter().map(|(n, _)| *n).collect();
             return Err(crate::Error::Invalid(format!(
@@ -315,6 +352,10 @@ mod tests {
             e.contains("unknown scheduler `dynamic-row`") && e.contains("tile-stack"),
             "{e}"
         );
+        let e = build(&SchedulerArgs::named("mpi-static-rows"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("sched::mpi"), "{e}");
         let e = build(&parse(&["--scheduler", "tile-stack", "--chunk", "4"]))
             .unwrap_err()
             .to_string();
