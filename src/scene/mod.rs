@@ -3,10 +3,14 @@
 //! immutable, render-ready [`Scene`] (acceleration structure, light selection).
 
 pub mod camera;
+pub mod obj;
+pub mod ply;
+pub mod props;
 pub mod render;
+pub mod shapes;
+pub mod transform;
 
 pub use camera::Camera;
-
 
 use crate::bsdf::Bsdf;
 use crate::emitter::Emitter;
