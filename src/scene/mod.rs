@@ -3,7 +3,9 @@
 //! immutable, render-ready [`Scene`] (acceleration structure, light selection).
 
 pub mod camera;
+pub mod mitsuba;
 pub mod obj;
+mod plugins;
 pub mod ply;
 pub mod props;
 pub mod render;
@@ -11,6 +13,7 @@ pub mod shapes;
 pub mod transform;
 
 pub use camera::Camera;
+pub use mitsuba::{load, load_str};
 
 use crate::bsdf::Bsdf;
 use crate::emitter::Emitter;

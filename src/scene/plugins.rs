@@ -1,0 +1,1025 @@
+//! Instantiation of the parsed Mitsuba objects: each supported plugin reads its parameters
+//! with Mitsuba 3's names and defaults (cited per plugin below) and everything else is an
+//! error naming the plugin or parameter and its file and line.
+//!
+//! Supported: shapes `obj ply rectangle cube disk sphere`; BSDFs `diffuse conductor
+//! roughconductor twosided`; textures `bitmap checkerboard`; emitters `area point constant
+//! envmap`; sensor `perspective` with film `hdrfilm`, rfilter `box` and samplers
+//! `independent stratified multijitter orthogonal ldsampler` (recorded, not used: ptlab's
+//! `--sampler` chooses); integrator `path`.
+
+use super::camera::{self, Camera, FovAxis};
+use super::mitsuba::hash_chunk;
+use super::props::{Class, Graph, Prop, Props, Value};
+use super::{FilmDesc, Filter, Fnv1a, IntegratorDesc, Mesh, SceneDesc, Sphere, shapes, transform};
+use crate::bsdf::{Bsdf, MicrofacetKind};
+use crate::emitter::{AreaShape, Emitter, Envmap};
+use crate::math::{Mat4, Rgb, Vec3};
+use crate::texture::{BitmapOptions, TexFilter, Texture, WrapMode};
+use glam::DMat4;
+use std::collections::{HashMap, HashSet};
+use std::path::{Path, PathBuf};
+
+struct SensorDesc {
+    camera: Camera,
+    film: FilmDesc,
+    spp: u32,
+    sampler: String,
+}
+
+struct Builder<'g> {
+    g: &'g Graph,
+    /// Folders to resolve relative file names against, in order.
+    search: Vec<PathBuf>,
+    hash: &'g mut Fnv1a,
+    bsdf_index: HashMap<usize, u32>,
+    textures: HashMap<usize, Texture>,
+    /// Shapes and emitters already instantiated (each may exist once).
+    instantiated: HashSet<usize>,
+    default_bsdf: [Option<u32>; 2],
+    sensor: Option<SensorDesc>,
+    integrator: Option<IntegratorDesc>,
+    has_environment: bool,
+    meshes: Vec<Mesh>,
+    spheres: Vec<Sphere>,
+    bsdfs: Vec<Bsdf>,
+    emitters: Vec<Emitter>,
+}
+
+/// Builds the scene description from the object graph.
+pub(crate) fn build(g: &Graph, search: Vec<PathBuf>, hash: &mut Fnv1a) -> crate::Result<SceneDesc> {
+    let mut b = Builder {
+        g,
+        search,
+        hash,
+        bsdf_index: HashMap::new(),
+        textures: HashMap::new(),
+        instantiated: HashSet::new(),
+        default_bsdf: [None, None],
+        sensor: None,
+        integrator: None,
+        has_environment: false,
+        meshes: Vec::new(),
+        spheres: Vec::new(),
+        bsdfs: Vec::new(),
+        emitters: Vec::new(),
+    };
+    let root = &g.objs[g.root];
+    let p = Props::new(root);
+    for prop in p.objects() {
+        p.consume(prop);
+        let idx = g.resolve(prop)?.expect("objects() yields objects");
+        let obj = &g.objs[idx];
+        match obj.class {
+            Class::Sensor => b.sensor(idx)?,
+            Class::Integrator => {
+                if b.integrator.is_some() {
+                    return Err(obj
+                        .loc
+                        .err("only one <integrator> can be specified per scene"));
+                }
+                b.integrator = Some(b.integrator(idx)?);
+            }
+            // Mitsuba adds surface emitters through their shape only; a top-level `area`
+            // emitter that no shape references has no effect there either.
+            Class::Emitter if obj.ty == "area" => {}
+            Class::Emitter => {
+                let e = b.emitter(idx)?;
+                b.emitters.push(e);
+            }
+            Class::Shape => b.shape(idx)?,
+            Class::Bsdf => {
+                b.bsdf_index(idx)?;
+            }
+            Class::Texture => {
+                b.texture(idx)?;
+            }
+            Class::Film | Class::Sampler | Class::RFilter => {
+                let inside = if obj.class == Class::RFilter {
+                    "<film>"
+                } else {
+                    "<sensor>"
+                };
+                return Err(obj
+                    .loc
+                    .err(format!("{} must be nested inside a {inside}", obj.what())));
+            }
+            Class::Scene => return Err(obj.loc.err("<scene> cannot be nested")),
+        }
+    }
+    p.finish(g)?;
+    let Some(sensor) = b.sensor else {
+        return Err(root.loc.err(
+            "the scene has no <sensor>: Mitsuba's default camera uses an hdrfilm with its \
+             default gaussian rfilter, which ptlab does not support yet; add a perspective \
+             sensor with <rfilter type=\"box\"/>",
+        ));
+    };
+    Ok(SceneDesc {
+        source: None,
+        content_hash: b.hash.finish(),
+        camera: sensor.camera,
+        film: sensor.film,
+        integrator: b.integrator.unwrap_or_default(),
+        spp: sensor.spp,
+        sampler: sensor.sampler,
+        meshes: b.meshes,
+        spheres: b.spheres,
+        bsdfs: b.bsdfs,
+        emitters: b.emitters,
+    })
+}
+
+fn unsupported(p: &Props, class: &str, supported: &str) -> crate::Error {
+    p.obj.loc.err(format!(
+        "unsupported {class} plugin \"{}\" (ptlab supports {supported})",
+        p.obj.ty
+    ))
+}
+
+fn f32_of(v: f64) -> f32 {
+    v as f32
+}
+
+impl Builder<'_> {
+    /// Resolves a file parameter like Mitsuba's file resolver, reads it and adds it to the
+    /// content hash.
+    fn read_file(
+        &mut self,
+        p: &Props,
+        prop: &Prop,
+        rel: &str,
+    ) -> crate::Result<(PathBuf, Vec<u8>)> {
+        let rel_path = Path::new(rel);
+        let candidates: Vec<PathBuf> = if rel_path.is_absolute() {
+            vec![rel_path.to_path_buf()]
+        } else {
+            self.search.iter().map(|d| d.join(rel_path)).collect()
+        };
+        let Some(path) = candidates.iter().find(|c| c.is_file()).cloned() else {
+            return Err(p.err_at(
+                prop,
+                format!(
+                    "file \"{rel}\" not found (looked for {})",
+                    candidates
+                        .iter()
+                        .map(|c| format!("\"{}\"", c.display()))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            ));
+        };
+        let bytes = std::fs::read(&path)
+            .map_err(|e| p.err_at(prop, format!("cannot read \"{}\": {e}", path.display())))?;
+        hash_chunk(self.hash, &bytes);
+        Ok((path, bytes))
+    }
+
+    fn filename(&mut self, p: &Props) -> crate::Result<(PathBuf, Vec<u8>)> {
+        let Some((name, prop)) = p.string("filename")? else {
+            return Err(p.err("the parameter \"filename\" is required"));
+        };
+        self.read_file(p, prop, name)
+    }
+
+    /// The object a nested/ref property designates, which must be of `class`.
+    fn child_of_class(&self, p: &Props, prop: &Prop, class: Class) -> crate::Result<usize> {
+        let idx = self.g.resolve(prop)?.expect("object property");
+        let obj = &self.g.objs[idx];
+        if obj.class != class {
+            return Err(p.err_at(
+                prop,
+                format!(
+                    "parameter \"{}\" must be a <{}>, but {} was given",
+                    prop.name,
+                    class.tag(),
+                    obj.what()
+                ),
+            ));
+        }
+        Ok(idx)
+    }
+
+    /// A spectrum-or-texture parameter (Mitsuba's `props.texture<Texture>(name, default)`):
+    /// `<rgb>`, a constant `<spectrum>`, a `<float>` or a nested/referenced `<texture>`.
+    fn texture_param(
+        &mut self,
+        p: &Props,
+        name: &'static str,
+        default: f32,
+    ) -> crate::Result<Texture> {
+        let Some(prop) = p.get(name) else {
+            return Ok(Texture::Constant(Rgb::splat(default)));
+        };
+        Ok(match &prop.value {
+            Value::Rgb(c) => Texture::Constant(c.as_vec3()),
+            Value::Spectrum(v) | Value::Float(v) => Texture::Constant(Rgb::splat(*v as f32)),
+            Value::Int(v) => Texture::Constant(Rgb::splat(*v as f32)),
+            Value::Object(_) | Value::Ref(_) => {
+                let idx = self.child_of_class(p, prop, Class::Texture)?;
+                self.texture(idx)?
+            }
+            other => {
+                return Err(p.err_at(
+                    prop,
+                    format!(
+                        "parameter \"{name}\" must be an <rgb>, <spectrum>, <float> or <texture>, but a {} was given",
+                        other.type_name()
+                    ),
+                ));
+            }
+        })
+    }
+
+    /// A parameter that ptlab needs as one constant colour.
+    fn color_param(&mut self, p: &Props, name: &'static str, default: f32) -> crate::Result<Rgb> {
+        if let Some(prop) = p.obj.props.iter().find(|q| q.name == name) {
+            if matches!(prop.value, Value::Object(_) | Value::Ref(_)) {
+                p.get(name);
+                return Err(p.err_at(
+                    prop,
+                    format!(
+                        "parameter \"{name}\" must be a constant colour (<rgb>, constant <spectrum> or <float>); textures are not supported here"
+                    ),
+                ));
+            }
+        }
+        match self.texture_param(p, name, default)? {
+            Texture::Constant(c) => Ok(c),
+            _ => unreachable!("non-object values are constants"),
+        }
+    }
+
+    fn to_world(p: &Props) -> crate::Result<Mat4> {
+        Ok(transform::to_f32(
+            &p.transform("to_world")?.unwrap_or(DMat4::IDENTITY),
+        ))
+    }
+
+    fn once(&mut self, idx: usize) -> crate::Result<()> {
+        if !self.instantiated.insert(idx) {
+            let obj = &self.g.objs[idx];
+            return Err(obj.loc.err(format!(
+                "{} (id \"{}\") is used more than once; Mitsuba attaches a shape or emitter to one place only",
+                obj.what(),
+                obj.id.as_deref().unwrap_or("")
+            )));
+        }
+        Ok(())
+    }
+
+    // ---------------------------------------------------------------- shapes
+
+    /// A shape (`src/shapes/*.cpp` with the `Shape`/`Mesh` base classes): `to_world`,
+    /// `flip_normals`, one nested BSDF (default: `diffuse` with reflectance 0.5, or 0 when
+    /// the shape emits — `Shape::Shape` in `src/render/shape.cpp`) and at most one `area`
+    /// emitter.
+    fn shape(&mut self, idx: usize) -> crate::Result<()> {
+        self.once(idx)?;
+        let g = self.g;
+        let obj = &g.objs[idx];
+        let p = Props::new(obj);
+        let mut bsdf = None;
+        let mut emitter = None;
+        for prop in p.objects() {
+            let c = g.resolve(prop)?.expect("object property");
+            match g.objs[c].class {
+                Class::Bsdf => {
+                    if bsdf.replace(c).is_some() {
+                        return Err(p.err_at(prop, "only a single BSDF can be specified per shape"));
+                    }
+                    p.consume(prop);
+                }
+                Class::Emitter => {
+                    if emitter.replace(c).is_some() {
+                        return Err(
+                            p.err_at(prop, "only a single emitter can be specified per shape")
+                        );
+                    }
+                    p.consume(prop);
+                }
+                _ => {}
+            }
+        }
+        let to_world = Self::to_world(&p)?;
+        let flip_normals = p.bool_or("flip_normals", false)?;
+        enum Geo {
+            File {
+                obj: bool,
+                face_normals: bool,
+                flip_tex: bool,
+            },
+            Rectangle,
+            Disk,
+            Cube {
+                face_normals: bool,
+            },
+            Sphere {
+                center: Vec3,
+                radius: f32,
+            },
+        }
+        let geo = match obj.ty.as_str() {
+            "obj" => Geo::File {
+                obj: true,
+                face_normals: p.bool_or("face_normals", false)?,
+                flip_tex: p.bool_or("flip_tex_coords", true)?,
+            },
+            "ply" => Geo::File {
+                obj: false,
+                face_normals: p.bool_or("face_normals", false)?,
+                flip_tex: false,
+            },
+            "rectangle" => Geo::Rectangle,
+            "disk" => Geo::Disk,
+            "cube" => Geo::Cube {
+                face_normals: p.bool_or("face_normals", false)?,
+            },
+            "sphere" => Geo::Sphere {
+                center: p.point("center")?.unwrap_or_default().as_vec3(),
+                radius: f32_of(p.float_or("radius", 1.0)?),
+            },
+            _ => {
+                return Err(unsupported(
+                    &p,
+                    "shape",
+                    "obj, ply, rectangle, cube, disk, sphere",
+                ));
+            }
+        };
+        // File names are read before `finish` so that "filename" counts as used.
+        let file = match geo {
+            Geo::File { .. } => Some(self.filename(&p)?),
+            _ => None,
+        };
+        p.finish(g)?;
+
+        let bsdf = match bsdf {
+            Some(b) => self.bsdf_index(b)?,
+            None => self.default_bsdf(emitter.is_some()),
+        };
+        let wrap = |e: String| p.err(e);
+        if let Geo::Sphere { center, radius } = geo {
+            let (center, radius, flip) = shapes::sphere(&to_world, center, radius).map_err(wrap)?;
+            let emitter = match emitter {
+                Some(e) => Some(self.area_emitter(e, AreaShape::Sphere { center, radius })?),
+                None => None,
+            };
+            self.spheres.push(Sphere {
+                center,
+                radius,
+                bsdf,
+                emitter,
+                flip_normals: flip_normals ^ flip,
+            });
+            return Ok(());
+        }
+        let mut mesh = match geo {
+            Geo::File {
+                obj: is_obj,
+                face_normals,
+                flip_tex,
+            } => {
+                let (path, bytes) = file.expect("read above");
+                let mut m = if is_obj {
+                    super::obj::parse(&bytes, &path, flip_tex)
+                } else {
+                    super::ply::parse(&bytes, &path)
+                }
+                .map_err(|e| p.err(e))?;
+                shapes::finish_mesh(&mut m, &to_world, face_normals)
+                    .map_err(|e| p.err(format!("{}: {e}", path.display())))?;
+                m.name = format!("{} {}", obj.ty, m.name);
+                m
+            }
+            Geo::Rectangle => shapes::rectangle(&to_world),
+            Geo::Disk => shapes::disk(&to_world),
+            Geo::Cube { face_normals } => {
+                let mut m = shapes::cube(&to_world);
+                if face_normals {
+                    m.normals.clear();
+                }
+                m
+            }
+            Geo::Sphere { .. } => unreachable!("handled above"),
+        };
+        mesh.bsdf = bsdf;
+        mesh.flip_normals = flip_normals;
+        if let Some(e) = emitter {
+            if mesh.indices.is_empty() {
+                return Err(p.err("an area emitter needs a shape with at least one triangle"));
+            }
+            let shape = AreaShape::triangles(&mesh.positions, &mesh.indices);
+            mesh.emitter = Some(self.area_emitter(e, shape)?);
+        }
+        self.meshes.push(mesh);
+        Ok(())
+    }
+
+    fn default_bsdf(&mut self, emitting: bool) -> u32 {
+        let slot = usize::from(emitting);
+        if let Some(i) = self.default_bsdf[slot] {
+            return i;
+        }
+        let r = if emitting { 0.0 } else { 0.5 };
+        self.bsdfs.push(Bsdf::Diffuse {
+            reflectance: Texture::Constant(Rgb::splat(r)),
+        });
+        let i = (self.bsdfs.len() - 1) as u32;
+        self.default_bsdf[slot] = Some(i);
+        i
+    }
+
+    // ---------------------------------------------------------------- emitters
+
+    /// `area` (`src/emitters/area.cpp`): `radiance` (default 1), no `to_world` of its own.
+    fn area_emitter(&mut self, idx: usize, shape: AreaShape) -> crate::Result<u32> {
+        self.once(idx)?;
+        let obj = &self.g.objs[idx];
+        let p = Props::new(obj);
+        if obj.ty != "area" {
+            return Err(p.err("only an \"area\" emitter can be attached to a shape"));
+        }
+        if p.has("to_world") {
+            return Err(p.err(
+                "found a 'to_world' transformation -- this is not allowed: the area light inherits it from its shape",
+            ));
+        }
+        let radiance = self.color_param(&p, "radiance", 1.0)?;
+        p.finish(self.g)?;
+        self.emitters.push(Emitter::Area { radiance, shape });
+        Ok((self.emitters.len() - 1) as u32)
+    }
+
+    /// Emitters outside shapes: `point` (`position` or `to_world`, `intensity` default 1),
+    /// `constant` (`radiance` default 1), `envmap` (`filename`, `scale` default 1,
+    /// `to_world`). At most one environment, as Mitsuba's `Scene` requires.
+    fn emitter(&mut self, idx: usize) -> crate::Result<Emitter> {
+        self.once(idx)?;
+        let obj = &self.g.objs[idx];
+        let p = Props::new(obj);
+        let e = match obj.ty.as_str() {
+            "point" => {
+                let has_tw = p.has("to_world");
+                let position = match p.point("position")? {
+                    Some(pos) => {
+                        if has_tw {
+                            return Err(p.err(
+                                "only one of the parameters 'position' and 'to_world' can be specified",
+                            ));
+                        }
+                        pos.as_vec3()
+                    }
+                    None => Self::to_world(&p)?.transform_point3(Vec3::ZERO),
+                };
+                let intensity = self.color_param(&p, "intensity", 1.0)?;
+                Emitter::Point {
+                    position,
+                    intensity,
+                }
+            }
+            "constant" => {
+                let radiance = self.color_param(&p, "radiance", 1.0)?;
+                Emitter::Constant { radiance }
+            }
+            "envmap" => {
+                let scale = f32_of(p.float_or("scale", 1.0)?);
+                let to_world = Self::to_world(&p)?;
+                if let Some((f, prop)) = p.string("filter_type")? {
+                    if f != "bilinear" {
+                        return Err(p.err_at(
+                            prop,
+                            format!("filter_type \"{f}\" is not supported (only \"bilinear\", Mitsuba's default)"),
+                        ));
+                    }
+                }
+                if p.bool_or("mis_compensation", false)? {
+                    return Err(p.err("mis_compensation is not supported"));
+                }
+                let (path, _) = self.filename(&p)?;
+                p.finish(self.g)?;
+                let env = Envmap::load(&path, scale, to_world)
+                    .map_err(|e| p.err(format!("cannot load \"{}\": {e}", path.display())))?;
+                Emitter::Envmap(env)
+            }
+            _ => {
+                return Err(unsupported(
+                    &p,
+                    "emitter",
+                    "area (inside a shape), point, constant, envmap",
+                ));
+            }
+        };
+        p.finish(self.g)?;
+        if matches!(e, Emitter::Constant { .. } | Emitter::Envmap(_)) {
+            if self.has_environment {
+                return Err(p.err("only one environment emitter can be specified per scene"));
+            }
+            self.has_environment = true;
+        }
+        Ok(e)
+    }
+
+    // ---------------------------------------------------------------- BSDFs
+
+    fn bsdf_index(&mut self, idx: usize) -> crate::Result<u32> {
+        if let Some(&i) = self.bsdf_index.get(&idx) {
+            return Ok(i);
+        }
+        let b = self.bsdf(idx)?;
+        self.bsdfs.push(b);
+        let i = (self.bsdfs.len() - 1) as u32;
+        self.bsdf_index.insert(idx, i);
+        Ok(i)
+    }
+
+    /// `eta`, `k` and `material` of `conductor`/`roughconductor`: Mitsuba's default material
+    /// is `none`, a perfect mirror with η = 0, k = 1; explicit `eta` requires `material` to
+    /// stay `none`. Named materials need Mitsuba's spectral IOR tables (converted to RGB at
+    /// load), which ptlab does not ship: they are an error asking for RGB η and k.
+    fn conductor_ior(&mut self, p: &Props) -> crate::Result<(Rgb, Rgb)> {
+        let material = p.string("material")?;
+        let name = material.map(|m| m.0).unwrap_or("none");
+        if p.has("eta") || name == "none" {
+            let eta = self.color_param(p, "eta", 0.0)?;
+            let k = self.color_param(p, "k", 1.0)?;
+            if name != "none" {
+                return Err(p.err("should specify either (eta, k) or material, not both"));
+            }
+            Ok((eta, k))
+        } else {
+            let prop = material.expect("named material").1;
+            Err(p.err_at(
+                prop,
+                format!(
+                    "named conductor material \"{name}\" is not supported (its IOR comes from Mitsuba's \
+                     spectral data files); give <rgb name=\"eta\"> and <rgb name=\"k\"> instead, or \
+                     material \"none\" for a perfect mirror"
+                ),
+            ))
+        }
+    }
+
+    /// BSDFs (`src/bsdfs/*.cpp`): `diffuse` (`reflectance` 0.5); `conductor`
+    /// (`eta`/`k`/`material`, `specular_reflectance` 1); `roughconductor` (additionally
+    /// `distribution` beckmann|ggx default beckmann, `alpha` 0.1 or `alpha_u` + `alpha_v`,
+    /// `sample_visible` true); `twosided` (one nested BSDF for both sides, or two).
+    fn bsdf(&mut self, idx: usize) -> crate::Result<Bsdf> {
+        let g = self.g;
+        let obj = &g.objs[idx];
+        let p = Props::new(obj);
+        let b = match obj.ty.as_str() {
+            "diffuse" => Bsdf::Diffuse {
+                reflectance: self.texture_param(&p, "reflectance", 0.5)?,
+            },
+            "conductor" => {
+                let (eta, k) = self.conductor_ior(&p)?;
+                Bsdf::Conductor {
+                    eta,
+                    k,
+                    specular_reflectance: self.texture_param(&p, "specular_reflectance", 1.0)?,
+                }
+            }
+            "roughconductor" => {
+                let (eta, k) = self.conductor_ior(&p)?;
+                let distribution = match p.string("distribution")? {
+                    None => MicrofacetKind::Beckmann,
+                    Some((d, prop)) => {
+                        match d.to_ascii_lowercase().as_str() {
+                            "beckmann" => MicrofacetKind::Beckmann,
+                            "ggx" => MicrofacetKind::Ggx,
+                            _ => {
+                                return Err(p.err_at(
+                                prop,
+                                format!("invalid distribution \"{d}\", must be \"beckmann\" or \"ggx\""),
+                            ));
+                            }
+                        }
+                    }
+                };
+                let (alpha_u, alpha_v) = if p.has("alpha_u") || p.has("alpha_v") {
+                    if !(p.has("alpha_u") && p.has("alpha_v")) {
+                        return Err(p.err("both 'alpha_u' and 'alpha_v' must be specified"));
+                    }
+                    if p.has("alpha") {
+                        return Err(p.err("specify either 'alpha' or 'alpha_u'/'alpha_v'"));
+                    }
+                    (p.float_or("alpha_u", 0.1)?, p.float_or("alpha_v", 0.1)?)
+                } else {
+                    let a = p.float_or("alpha", 0.1)?;
+                    (a, a)
+                };
+                Bsdf::RoughConductor {
+                    distribution,
+                    alpha_u: f32_of(alpha_u),
+                    alpha_v: f32_of(alpha_v),
+                    eta,
+                    k,
+                    specular_reflectance: self.texture_param(&p, "specular_reflectance", 1.0)?,
+                    sample_visible: p.bool_or("sample_visible", true)?,
+                }
+            }
+            "twosided" => {
+                let mut sides = Vec::new();
+                for prop in p.objects() {
+                    let c = g.resolve(prop)?.expect("object property");
+                    if g.objs[c].class != Class::Bsdf {
+                        continue;
+                    }
+                    p.consume(prop);
+                    if sides.len() == 2 {
+                        return Err(p.err_at(prop, "cannot take more than two nested BSDFs"));
+                    }
+                    if g.objs[c].ty == "twosided" {
+                        return Err(
+                            p.err_at(prop, "a twosided BSDF cannot contain another twosided BSDF")
+                        );
+                    }
+                    sides.push(self.bsdf(c)?);
+                }
+                match sides.len() {
+                    0 => return Err(p.err("needs a nested BSDF")),
+                    1 => {
+                        let f = Box::new(sides.pop().expect("one side"));
+                        Bsdf::TwoSided {
+                            front: f.clone(),
+                            back: f,
+                        }
+                    }
+                    _ => {
+                        let back = Box::new(sides.pop().expect("two sides"));
+                        let front = Box::new(sides.pop().expect("two sides"));
+                        Bsdf::TwoSided { front, back }
+                    }
+                }
+            }
+            _ => {
+                return Err(unsupported(
+                    &p,
+                    "bsdf",
+                    "diffuse, conductor, roughconductor, twosided",
+                ));
+            }
+        };
+        p.finish(g)?;
+        Ok(b)
+    }
+
+    // ---------------------------------------------------------------- textures
+
+    fn to_uv(p: &Props) -> crate::Result<crate::math::Mat3> {
+        Ok(transform::to_uv(
+            &p.transform("to_uv")?.unwrap_or(DMat4::IDENTITY),
+        ))
+    }
+
+    /// Textures (`src/textures/*.cpp`): `bitmap` (`filename`, `raw` false, `filter_type`
+    /// bilinear|nearest, `wrap_mode` repeat|mirror|clamp, `to_uv`) and `checkerboard`
+    /// (`color0` 0.4, `color1` 0.2, `to_uv`).
+    fn texture(&mut self, idx: usize) -> crate::Result<Texture> {
+        if let Some(t) = self.textures.get(&idx) {
+            return Ok(t.clone());
+        }
+        let g = self.g;
+        let obj = &g.objs[idx];
+        let p = Props::new(obj);
+        let t = match obj.ty.as_str() {
+            "bitmap" => {
+                let raw = p.bool_or("raw", false)?;
+                let filter = match p.string("filter_type")? {
+                    None => TexFilter::Bilinear,
+                    Some(("bilinear", _)) => TexFilter::Bilinear,
+                    Some(("nearest", _)) => TexFilter::Nearest,
+                    Some((f, prop)) => {
+                        return Err(p.err_at(
+                            prop,
+                            format!(
+                                "invalid filter_type \"{f}\", must be \"bilinear\" or \"nearest\""
+                            ),
+                        ));
+                    }
+                };
+                let wrap = match p.string("wrap_mode")? {
+                    None => WrapMode::Repeat,
+                    Some(("repeat", _)) => WrapMode::Repeat,
+                    Some(("mirror", _)) => WrapMode::Mirror,
+                    Some(("clamp", _)) => WrapMode::Clamp,
+                    Some((w, prop)) => {
+                        return Err(p.err_at(
+                            prop,
+                            format!("invalid wrap_mode \"{w}\", must be \"repeat\", \"mirror\" or \"clamp\""),
+                        ));
+                    }
+                };
+                let to_uv = Self::to_uv(&p)?;
+                let (path, _) = self.filename(&p)?;
+                p.finish(g)?;
+                let options = BitmapOptions {
+                    raw,
+                    filter,
+                    wrap,
+                    to_uv,
+                };
+                Texture::load_bitmap(&path, options)
+                    .map_err(|e| p.err(format!("cannot load \"{}\": {e}", path.display())))?
+            }
+            "checkerboard" => Texture::Checkerboard {
+                color0: self.color_param(&p, "color0", 0.4)?,
+                color1: self.color_param(&p, "color1", 0.2)?,
+                to_uv: Self::to_uv(&p)?,
+            },
+            _ => return Err(unsupported(&p, "texture", "bitmap, checkerboard")),
+        };
+        p.finish(g)?;
+        self.textures.insert(idx, t.clone());
+        Ok(t)
+    }
+
+    // ---------------------------------------------------------------- sensor
+
+    /// `perspective` (`src/sensors/perspective.cpp`, `src/render/sensor.cpp`): `fov` with
+    /// `fov_axis` (default x) or `focal_length` (default 50mm, a diagonal fov on 36×24 mm
+    /// film), `near_clip` 0.01, `far_clip` 10000, `to_world` without scale; a nested film
+    /// and sampler (default `independent`, 4 samples).
+    fn sensor(&mut self, idx: usize) -> crate::Result<()> {
+        let g = self.g;
+        let obj = &g.objs[idx];
+        if self.sensor.is_some() {
+            return Err(obj
+                .loc
+                .err("more than one <sensor>: ptlab renders a single camera"));
+        }
+        let p = Props::new(obj);
+        if obj.ty != "perspective" {
+            return Err(unsupported(&p, "sensor", "perspective"));
+        }
+        let mut film = None;
+        let mut sampler = None;
+        for prop in p.objects() {
+            let c = g.resolve(prop)?.expect("object property");
+            match g.objs[c].class {
+                Class::Film => {
+                    if film.replace(c).is_some() {
+                        return Err(p.err_at(prop, "only one <film> per sensor"));
+                    }
+                    p.consume(prop);
+                }
+                Class::Sampler => {
+                    if sampler.replace(c).is_some() {
+                        return Err(p.err_at(prop, "only one <sampler> per sensor"));
+                    }
+                    p.consume(prop);
+                }
+                _ => {}
+            }
+        }
+        let Some(film) = film else {
+            return Err(p.err(
+                "no <film>: Mitsuba's default hdrfilm uses a gaussian rfilter, which ptlab \
+                 does not support yet; add <film type=\"hdrfilm\"> with <rfilter type=\"box\"/>",
+            ));
+        };
+        let film = self.film(film)?;
+        let (sampler, spp) = match sampler {
+            Some(s) => self.sampler(s)?,
+            None => ("independent".to_string(), 4),
+        };
+        let to_world = Self::to_world(&p)?;
+        if transform::has_scale(&to_world) {
+            return Err(
+                p.err("scale factors in the camera-to-world transformation are not allowed")
+            );
+        }
+        let aspect = film.width as f64 / film.height as f64;
+        if p.has("fov") && p.has("focal_length") {
+            return Err(
+                p.err("specify either a focal length ('focal_length') or a field of view ('fov')")
+            );
+        }
+        let (fov, axis) = match p.float("fov")? {
+            Some(f) => {
+                let axis = match p.string("fov_axis")? {
+                    None => FovAxis::X,
+                    Some((a, prop)) => FovAxis::parse(&a.to_ascii_lowercase()).ok_or_else(|| {
+                        p.err_at(
+                            prop,
+                            format!("fov_axis \"{a}\" must be one of 'smaller', 'larger', 'diagonal', 'x' or 'y'"),
+                        )
+                    })?,
+                };
+                (f, axis)
+            }
+            None => {
+                let f = p.string("focal_length")?;
+                let text = f.map(|f| f.0).unwrap_or("50mm");
+                let num = text.strip_suffix("mm").unwrap_or(text);
+                let mm = super::mitsuba::parse_float(num)
+                    .filter(|v| *v > 0.0)
+                    .ok_or_else(|| {
+                        p.err(format!(
+                        "could not parse the focal length \"{text}\" (must be of the form <x>mm)"
+                    ))
+                    })?;
+                let diag = (36.0f64 * 36.0 + 24.0 * 24.0).sqrt();
+                (
+                    2.0 * (diag / (2.0 * mm)).atan().to_degrees(),
+                    FovAxis::Diagonal,
+                )
+            }
+        };
+        let fov_x = camera::fov_x_from_axis(fov as f32, axis, aspect as f32);
+        if !(fov_x > 0.0 && fov_x < 180.0) {
+            return Err(p.err(format!(
+                "the horizontal field of view ({fov_x}°) must be in the range (0, 180)"
+            )));
+        }
+        let near_clip = f32_of(p.float_or("near_clip", 1e-2)?);
+        let far_clip = f32_of(p.float_or("far_clip", 1e4)?);
+        if near_clip.is_nan() || near_clip <= 0.0 {
+            return Err(p.err("the 'near_clip' parameter must be greater than zero"));
+        }
+        if near_clip >= far_clip {
+            return Err(p.err("the 'near_clip' parameter must be smaller than 'far_clip'"));
+        }
+        // A pinhole has no focus: Mitsuba's perspective reads `focus_distance` (in
+        // `ProjectiveCamera`) without using it, and shutter times only matter for motion.
+        p.float("focus_distance")?;
+        p.float("shutter_open")?;
+        p.float("shutter_close")?;
+        for name in ["principal_point_offset_x", "principal_point_offset_y"] {
+            if p.float(name)?.unwrap_or(0.0) != 0.0 {
+                return Err(p.err(format!("{name} is not supported (only 0)")));
+            }
+        }
+        p.finish(g)?;
+        self.sensor = Some(SensorDesc {
+            camera: Camera {
+                to_world,
+                fov_x_deg: fov_x,
+                near_clip,
+                far_clip,
+                width: film.width,
+                height: film.height,
+            },
+            film,
+            spp,
+            sampler,
+        });
+        Ok(())
+    }
+
+    /// `hdrfilm` (`src/films/hdrfilm.cpp`): `width` 768, `height` 576, `pixel_format`
+    /// rgb|rgba, `component_format` and `file_format` (storage only), no crop, no
+    /// `sample_border`; its rfilter must be `box` (Mitsuba's default is gaussian).
+    fn film(&mut self, idx: usize) -> crate::Result<FilmDesc> {
+        let g = self.g;
+        let obj = &g.objs[idx];
+        let p = Props::new(obj);
+        if obj.ty != "hdrfilm" {
+            return Err(unsupported(&p, "film", "hdrfilm"));
+        }
+        let dim = |name: &'static str, default: i64| -> crate::Result<u32> {
+            let v = p.int_or(name, default)?;
+            if !(1..=65536).contains(&v) {
+                return Err(p.err(format!("{name} = {v} is out of range (1 to 65536)")));
+            }
+            Ok(v as u32)
+        };
+        let width = dim("width", 768)?;
+        let height = dim("height", 576)?;
+        if let Some((f, prop)) = p.string("pixel_format")? {
+            if !matches!(f.to_ascii_lowercase().as_str(), "rgb" | "rgba") {
+                return Err(p.err_at(
+                    prop,
+                    format!("pixel_format \"{f}\" is not supported (rgb or rgba)"),
+                ));
+            }
+        }
+        if let Some((f, prop)) = p.string("component_format")? {
+            if !matches!(
+                f.to_ascii_lowercase().as_str(),
+                "float16" | "float32" | "uint32"
+            ) {
+                return Err(p.err_at(prop, format!("invalid component_format \"{f}\"")));
+            }
+        }
+        if let Some((f, prop)) = p.string("file_format")? {
+            if !matches!(f.to_ascii_lowercase().as_str(), "openexr" | "exr") {
+                return Err(p.err_at(
+                    prop,
+                    format!("file_format \"{f}\" is not supported (openexr)"),
+                ));
+            }
+        }
+        let crop = [
+            ("crop_offset_x", 0),
+            ("crop_offset_y", 0),
+            ("crop_width", width as i64),
+            ("crop_height", height as i64),
+        ];
+        for (name, full) in crop {
+            if p.int_or(name, full)? != full {
+                return Err(p.err(format!("{name}: crop windows are not supported")));
+            }
+        }
+        if p.bool_or("sample_border", false)? {
+            return Err(p.err("sample_border is not supported"));
+        }
+        let mut filter = None;
+        for prop in p.objects() {
+            let c = g.resolve(prop)?.expect("object property");
+            if g.objs[c].class != Class::RFilter {
+                continue;
+            }
+            p.consume(prop);
+            if filter.is_some() {
+                return Err(p.err_at(prop, "only one <rfilter> per film"));
+            }
+            let f = &g.objs[c];
+            let fp = Props::new(f);
+            if f.ty != "box" {
+                return Err(f.loc.err(format!(
+                    "rfilter \"{}\" is not supported by ptlab yet (only \"box\")",
+                    f.ty
+                )));
+            }
+            fp.finish(g)?;
+            filter = Some(Filter::Box);
+        }
+        let Some(filter) = filter else {
+            return Err(p.err(
+                "hdrfilm without <rfilter>: Mitsuba's default is gaussian, which ptlab does not \
+                 support yet; add <rfilter type=\"box\"/>",
+            ));
+        };
+        p.finish(g)?;
+        Ok(FilmDesc {
+            width,
+            height,
+            filter,
+        })
+    }
+
+    /// Samplers (`src/samplers/*.cpp`): the type and `sample_count` (default 4) are recorded;
+    /// `seed`, `jitter` and `strength` are Mitsuba's own randomisation and have no meaning
+    /// for ptlab's samplers.
+    fn sampler(&mut self, idx: usize) -> crate::Result<(String, u32)> {
+        let obj = &self.g.objs[idx];
+        let p = Props::new(obj);
+        let ty = obj.ty.as_str();
+        if ![
+            "independent",
+            "stratified",
+            "multijitter",
+            "orthogonal",
+            "ldsampler",
+        ]
+        .contains(&ty)
+        {
+            return Err(unsupported(
+                &p,
+                "sampler",
+                "independent, stratified, multijitter, orthogonal, ldsampler",
+            ));
+        }
+        let spp = p.int_or("sample_count", 4)?;
+        if !(1..=u32::MAX as i64).contains(&spp) {
+            return Err(p.err(format!("sample_count = {spp} must be positive")));
+        }
+        p.int("seed")?;
+        if ty != "independent" && ty != "ldsampler" {
+            p.bool_or("jitter", true)?;
+        }
+        if ty == "orthogonal" {
+            p.int("strength")?;
+        }
+        p.finish(self.g)?;
+        Ok((ty.to_string(), spp as u32))
+    }
+
+    /// `path` (`src/integrators/path.cpp`): `max_depth` −1 (or ≥ 0), `rr_depth` 5 (> 0),
+    /// `hide_emitters` false.
+    fn integrator(&mut self, idx: usize) -> crate::Result<IntegratorDesc> {
+        let obj = &self.g.objs[idx];
+        let p = Props::new(obj);
+        if obj.ty != "path" {
+            return Err(unsupported(&p, "integrator", "path"));
+        }
+        let d = IntegratorDesc::default();
+        let max_depth = p.int_or("max_depth", d.max_depth as i64)?;
+        let rr_depth = p.int_or("rr_depth", d.rr_depth as i64)?;
+        let hide_emitters = p.bool_or("hide_emitters", d.hide_emitters)?;
+        if max_depth < -1 || max_depth > i32::MAX as i64 {
+            return Err(p.err("\"max_depth\" must be set to -1 (infinite) or a value >= 0"));
+        }
+        if rr_depth <= 0 || rr_depth > i32::MAX as i64 {
+            return Err(p.err("\"rr_depth\" must be set to a value greater than zero"));
+        }
+        p.finish(self.g)?;
+        Ok(IntegratorDesc {
+            max_depth: max_depth as i32,
+            rr_depth: rr_depth as i32,
+            hide_emitters,
+        })
+    }
+}
