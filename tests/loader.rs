@@ -1104,3 +1104,73 @@ fn external_scenes() {
     assert!(approx((b - a).cross(c - a).normalize(), Vec3::Y));
     assert!((a.length() - 32f32.sqrt()).abs() < 1e-4);
 }
+
+#[test]
+fn path_and_alias_tags() {
+    let dir = tmpdir("pathalias");
+    write(&dir, "assets/q.obj", QUAD_OBJ);
+    let d = ok(
+        &dir,
+        r#"    <path value="assets"/>
+    <bsdf type="diffuse" id="a"><rgb name="reflectance" value="0.3"/></bsdf>
+    <alias id="a" as="b"/>
+    <shape type="obj"><string name="filename" value="q.obj"/><ref id="b"/></shape>"#,
+    );
+    assert_eq!(d.meshes.len(), 1);
+    assert!(
+        matches!(&d.bsdfs[d.meshes[0].bsdf as usize], Bsdf::Diffuse { reflectance: Texture::Constant(c) } if approx(*c, Vec3::splat(0.3)))
+    );
+    fails(
+        &dir,
+        r#"    <alias id="zz" as="b"/>"#,
+        "alias",
+        &["\"zz\" not found"],
+    );
+    fails(
+        &dir,
+        r#"    <bsdf type="diffuse" id="a"/>
+    <bsdf type="diffuse" id="a"/> <!-- second -->"#,
+        "second",
+        &["duplicate id \"a\""],
+    );
+}
+
+/// Every prefix of valid inputs is either loaded or rejected, never a panic.
+#[test]
+fn truncated_inputs_never_panic() {
+    let dir = tmpdir("prefix");
+    let mut ply = b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n\
+        property float y\nproperty float z\nproperty float u\nproperty float v\nelement face 1\n\
+        property list uchar int vertex_indices\nend_header\n"
+        .to_vec();
+    for v in [0f32, 0., 0., 0., 0., 1., 0., 0., 1., 0., 0., 1., 0., 0., 1.] {
+        ply.extend(v.to_le_bytes());
+    }
+    ply.push(3);
+    for i in [0i32, 1, 2] {
+        ply.extend(i.to_le_bytes());
+    }
+    for n in 0..ply.len() {
+        let _ = ptlab::scene::ply::parse(&ply[..n], Path::new("p.ply"));
+    }
+    assert!(ptlab::scene::ply::parse(&ply, Path::new("p.ply")).is_ok());
+    let obj = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\nf 1/1/1 -2/1/1 3/-1/-1\n";
+    for n in 0..obj.len() {
+        let _ = ptlab::scene::obj::parse(&obj[..n], Path::new("o.obj"), true);
+    }
+    let xml = scene_xml(
+        r#"    <default name="r" value="0.5"/>
+    <shape type="sphere"><float name="radius" value="$r"/>
+        <transform name="to_world"><rotate x="1" angle="30"/><translate value="1 2 3"/></transform>
+        <bsdf type="twosided"><bsdf type="roughconductor"><float name="alpha" value="0.3"/></bsdf></bsdf>
+    </shape>"#,
+    );
+    let mut loaded = 0;
+    for n in (0..xml.len()).filter(|&n| xml.is_char_boundary(n)) {
+        if scene::load_str(&xml[..n], &dir, &[]).is_ok() {
+            loaded += 1;
+        }
+    }
+    assert!(scene::load_str(&xml, &dir, &[]).is_ok());
+    assert!(loaded <= 2, "only (nearly) complete documents load");
+}
