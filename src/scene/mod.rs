@@ -3,11 +3,18 @@
 //! immutable, render-ready [`Scene`] (acceleration structure, light selection).
 
 pub mod camera;
+pub mod mitsuba;
+pub mod obj;
+mod plugins;
+pub mod ply;
+pub mod props;
 pub mod render;
-
-pub use render::{Scene, SurfaceHit};
+pub mod shapes;
+pub mod transform;
 
 pub use camera::Camera;
+pub use mitsuba::{load, load_str};
+pub use render::{Scene, SurfaceHit};
 
 use crate::bsdf::Bsdf;
 use crate::emitter::Emitter;
@@ -128,13 +135,4 @@ impl Fnv1a {
     pub fn finish(&self) -> u64 {
         self.0
     }
-}
-
-/// Loads a Mitsuba 3 XML scene (with `-D` style `defines`).
-pub fn load(path: &std::path::Path, defines: &[(String, String)]) -> crate::Result<SceneDesc> {
-    let _ = defines;
-    Err(crate::Error::Invalid(format!(
-        "{}: the XML loader is not merged yet",
-        path.display()
-    )))
 }
