@@ -25,10 +25,16 @@ use sched_scenes::{box_scene, spheres_scene};
 
 const THREADS: [usize; 4] = [1, 2, 3, 8];
 
+/// Two programmatic scenes and the project's `cornell-box` through the XML loader.
 fn scenes() -> Vec<(&'static str, Scene)> {
+    let cbox =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenes/cornell-box/scene.xml");
+    let defines = [("res".to_string(), "24".to_string())];
+    let cbox = ptlab::scene::load(&cbox, &defines).unwrap_or_else(|e| panic!("cornell-box: {e}"));
     vec![
         ("box", Scene::build(box_scene(40, 30)).unwrap()),
         ("spheres", Scene::build(spheres_scene(37, 29)).unwrap()),
+        ("cornell-box", Scene::build(cbox).unwrap()),
     ]
 }
 
