@@ -18,5 +18,6 @@ pub mod sampler;
 pub mod scene;
 pub mod sched;
 pub mod texture;
+pub mod warp;
 
 pub use error::{Error, Result};

@@ -5,10 +5,22 @@
 //! `f(wi, wo) · |cos θo|` (Mitsuba folds the cosine into `eval`), and `sample` returns the
 //! weight `eval / pdf`. One-sided BSDFs are black from below (`wi.z <= 0`), as Mitsuba's.
 //!
-//! INTERFACE — the bodies are filled in by the BSDF work.
+//! Each BSDF lives in its own module (`diffuse`, `conductor`, `roughconductor`,
+//! `twosided`, with the shared `microfacet` and `fresnel` definitions); this module keeps
+//! the enum and dispatches with `match` — no trait objects and no allocation, because these
+//! calls are the kernel's hot loop.
+
+pub mod conductor;
+pub mod diffuse;
+pub mod fresnel;
+pub mod microfacet;
+pub mod roughconductor;
+pub mod twosided;
 
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::texture::Texture;
+use microfacet::MicrofacetDistribution;
+use roughconductor::RoughConductor;
 use serde::{Deserialize, Serialize};
 
 /// What a BSDF needs of the surface besides directions.
@@ -69,23 +81,91 @@ pub enum Bsdf {
 
 impl Bsdf {
     /// Importance-samples `wo` given `wi`; `u_lobe` chooses among lobes, `u` the direction.
-    pub fn sample(&self, _sp: &ShadingPoint, _wi: Vec3, _u_lobe: f32, _u: [f32; 2]) -> Option<BsdfSample> {
-        None
+    /// `None` where Mitsuba's sample would be invalid (zero weight): below the surface for
+    /// one-sided BSDFs, or a microfacet reflection that leaves the hemisphere.
+    pub fn sample(
+        &self,
+        sp: &ShadingPoint,
+        wi: Vec3,
+        u_lobe: f32,
+        u: [f32; 2],
+    ) -> Option<BsdfSample> {
+        match self {
+            Bsdf::Diffuse { reflectance } => diffuse::sample(reflectance, sp, wi, u),
+            Bsdf::Conductor {
+                eta,
+                k,
+                specular_reflectance,
+            } => conductor::sample(*eta, *k, specular_reflectance, sp, wi),
+            Bsdf::RoughConductor { .. } => self.rough().and_then(|r| r.sample(sp, wi, u)),
+            Bsdf::TwoSided { front, back } => twosided::sample(front, back, sp, wi, u_lobe, u),
+        }
     }
     /// `f(wi, wo) · |cos θo|`.
-    pub fn eval(&self, _sp: &ShadingPoint, _wi: Vec3, _wo: Vec3) -> Rgb {
-        Rgb::ZERO
+    pub fn eval(&self, sp: &ShadingPoint, wi: Vec3, wo: Vec3) -> Rgb {
+        match self {
+            Bsdf::Diffuse { reflectance } => diffuse::eval(reflectance, sp, wi, wo),
+            Bsdf::Conductor { .. } => Rgb::ZERO,
+            Bsdf::RoughConductor { .. } => self.rough().map_or(Rgb::ZERO, |r| r.eval(sp, wi, wo)),
+            Bsdf::TwoSided { front, back } => twosided::eval(front, back, sp, wi, wo),
+        }
     }
     /// Solid-angle pdf with which `sample` produces `wo`.
-    pub fn pdf(&self, _sp: &ShadingPoint, _wi: Vec3, _wo: Vec3) -> f32 {
-        0.0
+    pub fn pdf(&self, sp: &ShadingPoint, wi: Vec3, wo: Vec3) -> f32 {
+        match self {
+            Bsdf::Diffuse { .. } => diffuse::pdf(wi, wo),
+            Bsdf::Conductor { .. } => 0.0,
+            Bsdf::RoughConductor { .. } => self.rough().map_or(0.0, |r| r.pdf(wi, wo)),
+            Bsdf::TwoSided { front, back } => twosided::pdf(front, back, sp, wi, wo),
+        }
     }
     /// `eval` and `pdf` together (cheaper for most BSDFs).
     pub fn eval_pdf(&self, sp: &ShadingPoint, wi: Vec3, wo: Vec3) -> (Rgb, f32) {
-        (self.eval(sp, wi, wo), self.pdf(sp, wi, wo))
+        match self {
+            Bsdf::Diffuse { reflectance } => {
+                (diffuse::eval(reflectance, sp, wi, wo), diffuse::pdf(wi, wo))
+            }
+            Bsdf::Conductor { .. } => (Rgb::ZERO, 0.0),
+            Bsdf::RoughConductor { .. } => self
+                .rough()
+                .map_or((Rgb::ZERO, 0.0), |r| r.eval_pdf(sp, wi, wo, true)),
+            Bsdf::TwoSided { front, back } => twosided::eval_pdf(front, back, sp, wi, wo),
+        }
     }
     /// Has a non-delta lobe, so emitter sampling applies (Mitsuba's `BSDFFlags::Smooth`).
     pub fn has_smooth(&self) -> bool {
-        false
+        match self {
+            Bsdf::Diffuse { .. } | Bsdf::RoughConductor { .. } => true,
+            Bsdf::Conductor { .. } => false,
+            Bsdf::TwoSided { front, back } => front.has_smooth() || back.has_smooth(),
+        }
+    }
+
+    /// The microfacet view of a `RoughConductor` variant (a copy of four floats and a
+    /// reference: free to build per call, as Mitsuba builds its distribution per call).
+    #[inline]
+    fn rough(&self) -> Option<RoughConductor<'_>> {
+        match self {
+            Bsdf::RoughConductor {
+                distribution,
+                alpha_u,
+                alpha_v,
+                eta,
+                k,
+                specular_reflectance,
+                sample_visible,
+            } => Some(RoughConductor {
+                distr: MicrofacetDistribution::new(
+                    *distribution,
+                    *alpha_u,
+                    *alpha_v,
+                    *sample_visible,
+                ),
+                eta: *eta,
+                k: *k,
+                specular_reflectance,
+            }),
+            _ => None,
+        }
     }
 }

@@ -1,10 +1,18 @@
 //! Emitters matching Mitsuba 3 (`src/emitters/*.cpp`) and light selection.
 //!
-//! INTERFACE — the bodies are filled in by the emitter work.
+//! One module per emitter (`area`, `point`, `constant`, `envmap`) plus the sampling
+//! distributions they share (`distribution`); this module keeps the enum and dispatches
+//! with `match` (no trait objects, no allocation in any per-sample method).
+
+pub mod area;
+pub mod constant;
+pub mod distribution;
+pub mod envmap;
+pub mod point;
 
 use crate::math::{Mat4, Rgb, Vec3};
-use std::path::Path;
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 
 /// A direction sampled towards an emitter from a reference point.
 #[derive(Clone, Copy, Debug)]
@@ -32,18 +40,16 @@ pub enum AreaShape {
         cdf: Vec<f32>,
         area: f32,
     },
-    Sphere { center: Vec3, radius: f32 },
+    Sphere {
+        center: Vec3,
+        radius: f32,
+    },
 }
 
 impl AreaShape {
     /// The area-sampling structure of a world-space triangle mesh.
     pub fn triangles(positions: &[Vec3], indices: &[[u32; 3]]) -> AreaShape {
-        let _ = (positions, indices);
-        AreaShape::Triangles {
-            tris: Vec::new(),
-            cdf: Vec::new(),
-            area: 0.0,
-        }
+        AreaShape::build_triangles(positions, indices)
     }
 }
 
@@ -54,62 +60,102 @@ pub struct Envmap {
     pub height: u32,
     pub scale: f32,
     pub to_world: Mat4,
+    /// Texels, sampling density and direction transforms, boxed so that the `Emitter`
+    /// enum stays small.
+    tables: Box<envmap::Tables>,
 }
 
 impl Envmap {
     /// Loads a lat-long EXR (Mitsuba's lookup convention, +Y up).
+    /// RGB or RGBA, f16 or f32, any channel order; NaN, infinite or negative texels and
+    /// maps smaller than Mitsuba's 2×3 minimum are errors naming the file.
     pub fn load(path: &Path, scale: f32, to_world: Mat4) -> crate::Result<Envmap> {
-        let _ = (path, scale, to_world);
-        Err(crate::Error::Invalid("envmap: not yet built".into()))
+        Envmap::load_exr(path, scale, to_world)
     }
     /// Builds from linear RGB pixels, row-major, top row (θ = 0, +Y) first.
-    pub fn from_rgb(width: u32, height: u32, pixels: Vec<Rgb>, scale: f32, to_world: Mat4) -> Envmap {
-        let _ = pixels;
-        Envmap {
-            width,
-            height,
-            scale,
-            to_world,
-        }
+    /// Panics unless `width ≥ 1`, `height ≥ 2` and `pixels.len() == width · height`
+    /// (a programming error: file input goes through [`Envmap::load`], which reports it).
+    pub fn from_rgb(
+        width: u32,
+        height: u32,
+        pixels: Vec<Rgb>,
+        scale: f32,
+        to_world: Mat4,
+    ) -> Envmap {
+        Envmap::build(width, height, &pixels, scale, to_world)
     }
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub enum Emitter {
     /// `area`, attached to a shape; emits on the side of the shading normal only.
-    Area { radiance: Rgb, shape: AreaShape },
+    Area {
+        radiance: Rgb,
+        shape: AreaShape,
+    },
     /// `point` with `intensity` (W/sr).
-    Point { position: Vec3, intensity: Rgb },
+    Point {
+        position: Vec3,
+        intensity: Rgb,
+    },
     /// `constant` environment.
-    Constant { radiance: Rgb },
+    Constant {
+        radiance: Rgb,
+    },
     Envmap(Envmap),
 }
 
 impl Emitter {
-    /// Samples a direction towards the emitter from `p` (a point on a surface).
-    pub fn sample_direction(&self, _p: Vec3, _u: [f32; 2]) -> Option<EmitterSample> {
-        None
+    /// Samples a direction towards the emitter from `p` (a point on a surface); `None`
+    /// where Mitsuba's sample has zero weight (back-facing light point, empty shape, black
+    /// environment).
+    pub fn sample_direction(&self, p: Vec3, u: [f32; 2]) -> Option<EmitterSample> {
+        match self {
+            Emitter::Area { radiance, shape } => area::sample_direction(*radiance, shape, p, u),
+            Emitter::Point {
+                position,
+                intensity,
+            } => point::sample_direction(*position, *intensity, p),
+            Emitter::Constant { radiance } => constant::sample_direction(*radiance, u),
+            Emitter::Envmap(e) => e.sample(u),
+        }
     }
     /// Solid-angle pdf at reference `p` of sampling the point `p_light` with normal
     /// `n_light` on this (area) emitter, reached along unit direction `d` at distance `dist`.
-    pub fn pdf_surface(&self, _p: Vec3, _p_light: Vec3, _n_light: Vec3, _d: Vec3, _dist: f32) -> f32 {
-        0.0
+    /// Zero for the emitter's back side and for every non-area emitter.
+    pub fn pdf_surface(&self, p: Vec3, p_light: Vec3, n_light: Vec3, d: Vec3, dist: f32) -> f32 {
+        let _ = p_light;
+        match self {
+            Emitter::Area { shape, .. } => area::pdf_surface(shape, p, n_light, d, dist),
+            _ => 0.0,
+        }
     }
     /// Radiance leaving an area emitter's surface with normal `n` towards unit direction `w`
     /// (zero from the back side, as Mitsuba's `area`).
-    pub fn eval_surface(&self, _n: Vec3, _w: Vec3) -> Rgb {
-        Rgb::ZERO
+    pub fn eval_surface(&self, n: Vec3, w: Vec3) -> Rgb {
+        match self {
+            Emitter::Area { radiance, .. } if n.dot(w) > 0.0 => *radiance,
+            _ => Rgb::ZERO,
+        }
     }
     /// Radiance arriving along a ray with unit direction `d` that escaped the scene.
-    pub fn eval_environment(&self, _d: Vec3) -> Rgb {
-        Rgb::ZERO
+    pub fn eval_environment(&self, d: Vec3) -> Rgb {
+        match self {
+            Emitter::Constant { radiance } => *radiance,
+            Emitter::Envmap(e) => e.eval(d),
+            _ => Rgb::ZERO,
+        }
     }
     /// Solid-angle pdf of `sample_direction` producing the escaping direction `d`.
-    pub fn pdf_environment(&self, _d: Vec3) -> f32 {
-        0.0
+    pub fn pdf_environment(&self, d: Vec3) -> f32 {
+        match self {
+            Emitter::Constant { .. } => crate::warp::square_to_uniform_sphere_pdf(),
+            Emitter::Envmap(e) => e.pdf(d),
+            _ => 0.0,
+        }
     }
     /// Environment-like emitters (`constant`, `envmap`) are seen by escaping rays.
     pub fn is_environment(&self) -> bool {
-        false
+        matches!(self, Emitter::Constant { .. } | Emitter::Envmap(_))
     }
 }

@@ -7,7 +7,6 @@ pub mod render;
 
 pub use camera::Camera;
 
-
 use crate::bsdf::Bsdf;
 use crate::emitter::Emitter;
 use crate::math::{Vec2, Vec3};

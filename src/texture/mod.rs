@@ -1,6 +1,10 @@
 //! Textures (Mitsuba's `rgb` constants, `bitmap`, `checkerboard`).
 //!
-//! INTERFACE — the variants and signatures are fixed; the bodies are the texture work's.
+//! `bitmap` and `checkerboard` live in their own modules; this one keeps the enum and
+//! dispatches with `match` (no trait objects, no allocation: `eval` is in the hot loop).
+
+pub mod bitmap;
+pub mod checkerboard;
 
 use crate::math::{Mat3, Rgb, Vec2};
 use serde::{Deserialize, Serialize};
@@ -24,7 +28,7 @@ pub enum WrapMode {
 /// Options of Mitsuba's `bitmap` texture.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub struct BitmapOptions {
-    /// `raw`: skip sRGB → linear decoding of 8-bit images.
+    /// `raw`: skip sRGB → linear decoding of 8- and 16-bit images.
     pub raw: bool,
     pub filter: TexFilter,
     pub wrap: WrapMode,
@@ -57,7 +61,7 @@ pub struct Bitmap {
 pub enum Texture {
     Constant(Rgb),
     Bitmap(Bitmap),
-    /// Mitsuba's `checkerboard`: `color0` where ⌊u·2⌋+⌊v·2⌋ is even (after `to_uv`).
+    /// Mitsuba's `checkerboard`: `color0` where frac(u) > ½ and frac(v) > ½ agree (after `to_uv`).
     Checkerboard {
         color0: Rgb,
         color1: Rgb,
@@ -66,23 +70,31 @@ pub enum Texture {
 }
 
 impl Texture {
-    /// Loads a PNG, JPEG or EXR file as Mitsuba's `bitmap` does.
+    /// Loads a PNG or EXR file as Mitsuba's `bitmap` does (JPEG: an explicit error, no
+    /// decoder is available to the project).
     pub fn load_bitmap(path: &Path, options: BitmapOptions) -> crate::Result<Texture> {
-        let _ = (path, options);
-        Err(crate::Error::Invalid("bitmap textures: not yet built".into()))
+        bitmap::load(path, options).map(Texture::Bitmap)
     }
     #[inline]
-    pub fn eval(&self, _uv: Vec2) -> Rgb {
+    pub fn eval(&self, uv: Vec2) -> Rgb {
         match self {
             Texture::Constant(c) => *c,
-            _ => Rgb::ZERO,
+            Texture::Bitmap(b) => bitmap::eval(b, uv),
+            Texture::Checkerboard {
+                color0,
+                color1,
+                to_uv,
+            } => checkerboard::eval(*color0, *color1, to_uv, uv),
         }
     }
     /// Largest channel over the whole texture (albedo bounds, light power).
     pub fn max_value(&self) -> f32 {
         match self {
             Texture::Constant(c) => c.max_element(),
-            _ => 0.0,
+            Texture::Bitmap(b) => bitmap::max_value(b),
+            Texture::Checkerboard { color0, color1, .. } => {
+                color0.max_element().max(color1.max_element())
+            }
         }
     }
 }

@@ -1,0 +1,218 @@
+//! Mitsuba 3's `area` emitter (`src/emitters/area.cpp`) on triangle meshes and spheres.
+//!
+//! * Emission is one-sided: radiance leaves only on the side of the normal; a sample whose
+//!   surface point faces away from the reference point (`dot(d, n) ≥ 0`) is invalid, and
+//!   so is its pdf (Mitsuba's `dot(ds.d, ds.n) < 0` test in `sample_direction` and
+//!   `pdf_direction`).
+//! * Triangles (`mesh.cpp`): a triangle is chosen with probability ∝ area via the CDF,
+//!   the re-used variate and `square_to_uniform_triangle` pick the point, the normal is
+//!   the face normal `normalize(cross(p1 − p0, p2 − p0))`; solid-angle pdf
+//!   `dist² / (|cos θ_light| · area)`.
+//! * Spheres (`sphere.cpp`): from outside, the cone of directions subtended by the sphere
+//!   is sampled uniformly (Akalin's construction, with Mitsuba's small-angle Taylor
+//!   branch); from inside, a uniform point on the sphere (which always faces away from an
+//!   inside point, so it is never valid for an outward-facing emitter).
+
+use super::distribution::sample_cdf_reuse;
+use super::{AreaShape, EmitterSample};
+use crate::math::{Frame, PI, Rgb, Vec3};
+use crate::warp::{
+    safe_sqrt, square_to_uniform_cone_pdf, square_to_uniform_sphere, square_to_uniform_triangle,
+};
+
+/// Mitsuba's `math::RayEpsilon<float>`.
+const RAY_EPSILON: f32 = 89.0 * f32::EPSILON;
+
+impl AreaShape {
+    /// Builds the triangle list, the normalised area CDF (accumulated in f64, last entry
+    /// exactly 1) and the total area.
+    pub(super) fn build_triangles(positions: &[Vec3], indices: &[[u32; 3]]) -> AreaShape {
+        let tris: Vec<[Vec3; 3]> = indices
+            .iter()
+            .map(|t| {
+                [
+                    positions[t[0] as usize],
+                    positions[t[1] as usize],
+                    positions[t[2] as usize],
+                ]
+            })
+            .collect();
+        let mut acc = 0.0f64;
+        let running: Vec<f64> = tris
+            .iter()
+            .map(|t| {
+                acc += triangle_area(t) as f64;
+                acc
+            })
+            .collect();
+        let mut cdf: Vec<f32> = running
+            .iter()
+            .map(|&c| if acc > 0.0 { (c / acc) as f32 } else { 0.0 })
+            .collect();
+        if acc > 0.0
+            && let Some(last) = cdf.last_mut()
+        {
+            *last = 1.0;
+        }
+        AreaShape::Triangles {
+            tris,
+            cdf,
+            area: acc as f32,
+        }
+    }
+
+    /// Total surface area.
+    pub fn surface_area(&self) -> f32 {
+        match self {
+            AreaShape::Triangles { area, .. } => *area,
+            AreaShape::Sphere { radius, .. } => 4.0 * PI * radius * radius,
+        }
+    }
+}
+
+#[inline]
+fn triangle_area(t: &[Vec3; 3]) -> f32 {
+    0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length()
+}
+
+/// Direction sample towards `p_light` with normal `n_light` and solid-angle `pdf`, or
+/// `None` when it faces away or degenerates.
+#[inline]
+fn finish(
+    p: Vec3,
+    p_light: Vec3,
+    n_light: Vec3,
+    pdf: impl Fn(Vec3, f32) -> f32,
+    radiance: Rgb,
+) -> Option<EmitterSample> {
+    let v = p_light - p;
+    let dist = v.length();
+    if dist.is_nan() || dist <= 0.0 {
+        return None;
+    }
+    let d = v / dist;
+    if d.dot(n_light) >= 0.0 {
+        return None;
+    }
+    let pdf = pdf(d, dist);
+    if !(pdf > 0.0 && pdf.is_finite()) {
+        return None;
+    }
+    Some(EmitterSample {
+        d,
+        dist,
+        pdf,
+        weight: radiance / pdf,
+        delta: false,
+    })
+}
+
+/// The sphere cone is used when the reference point is outside the slightly shrunk sphere
+/// (Mitsuba's `dc_2 > (r · (1 − RayEpsilon))²`); the same test decides the pdf, so that
+/// `pdf_surface` always equals the density `sample_direction` used.
+#[inline]
+fn sphere_outside(p: Vec3, center: Vec3, radius: f32) -> bool {
+    let r_adj = radius * (1.0 - RAY_EPSILON);
+    (center - p).length_squared() > r_adj * r_adj
+}
+
+#[inline]
+fn sphere_cone_cos_max(p: Vec3, center: Vec3, radius: f32) -> f32 {
+    let sin_theta_max = radius / (center - p).length();
+    safe_sqrt(1.0 - sin_theta_max * sin_theta_max)
+}
+
+pub fn sample_direction(
+    radiance: Rgb,
+    shape: &AreaShape,
+    p: Vec3,
+    u: [f32; 2],
+) -> Option<EmitterSample> {
+    match shape {
+        AreaShape::Triangles { tris, cdf, area } => {
+            if tris.is_empty() || area.is_nan() || *area <= 0.0 {
+                return None;
+            }
+            let (i, u1) = sample_cdf_reuse(cdf, u[1]);
+            let [p0, p1, p2] = tris[i];
+            let (e0, e1) = (p1 - p0, p2 - p0);
+            let b = square_to_uniform_triangle([u[0], u1]);
+            let p_light = p0 + e0 * b.x + e1 * b.y;
+            let n = e0.cross(e1).normalize();
+            let area = *area;
+            finish(
+                p,
+                p_light,
+                n,
+                |d, dist| dist * dist / (n.dot(d).abs() * area),
+                radiance,
+            )
+        }
+        &AreaShape::Sphere { center, radius } => {
+            let dc_v = center - p;
+            let dc_2 = dc_v.length_squared();
+            if sphere_outside(p, center, radius) {
+                let inv_dc = 1.0 / dc_2.sqrt();
+                let sin_theta_max = radius * inv_dc;
+                let sin_theta_max_2 = sin_theta_max * sin_theta_max;
+                let inv_sin_theta_max = 1.0 / sin_theta_max;
+                let cos_theta_max = safe_sqrt(1.0 - sin_theta_max_2);
+                // Taylor expansion below sin²(1.5°), where the direct form cancels.
+                let sin_theta_2 = if sin_theta_max_2 > 0.000_685_23 {
+                    let t = (cos_theta_max - 1.0) * u[0] + 1.0;
+                    1.0 - t * t
+                } else {
+                    sin_theta_max_2 * u[0]
+                };
+                let cos_theta = safe_sqrt(1.0 - sin_theta_2);
+                let cos_alpha = sin_theta_2 * inv_sin_theta_max
+                    + cos_theta
+                        * safe_sqrt(1.0 - sin_theta_2 * inv_sin_theta_max * inv_sin_theta_max);
+                let sin_alpha = safe_sqrt(1.0 - cos_alpha * cos_alpha);
+                let (sin_phi, cos_phi) = (u[1] * 2.0 * PI).sin_cos();
+                let frame = Frame::from_normal(dc_v * -inv_dc);
+                let n = frame.to_world(Vec3::new(
+                    cos_phi * sin_alpha,
+                    sin_phi * sin_alpha,
+                    cos_alpha,
+                ));
+                let p_light = n * radius + center;
+                let pdf = square_to_uniform_cone_pdf(sphere_cone_cos_max(p, center, radius));
+                finish(p, p_light, n, |_, _| pdf, radiance)
+            } else {
+                let n = square_to_uniform_sphere(u);
+                let p_light = n * radius + center;
+                let inv_area = 1.0 / shape.surface_area();
+                finish(
+                    p,
+                    p_light,
+                    n,
+                    |d, dist| inv_area * dist * dist / d.dot(n).abs(),
+                    radiance,
+                )
+            }
+        }
+    }
+}
+
+pub fn pdf_surface(shape: &AreaShape, p: Vec3, n_light: Vec3, d: Vec3, dist: f32) -> f32 {
+    if d.dot(n_light) >= 0.0 {
+        return 0.0;
+    }
+    let pdf = match shape {
+        AreaShape::Triangles { area, .. } => {
+            if area.is_nan() || *area <= 0.0 {
+                return 0.0;
+            }
+            dist * dist / (n_light.dot(d).abs() * area)
+        }
+        &AreaShape::Sphere { center, radius } => {
+            if sphere_outside(p, center, radius) {
+                square_to_uniform_cone_pdf(sphere_cone_cos_max(p, center, radius))
+            } else {
+                dist * dist / (shape.surface_area() * d.dot(n_light).abs())
+            }
+        }
+    };
+    if pdf.is_finite() { pdf } else { 0.0 }
+}

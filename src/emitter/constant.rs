@@ -1,0 +1,18 @@
+//! Mitsuba 3's `constant` environment (`src/emitters/constant.cpp`): uniform radiance from
+//! every direction, sampled uniformly over the sphere (`square_to_uniform_sphere`, pdf 1/4π).
+
+use super::EmitterSample;
+use crate::math::Rgb;
+use crate::warp::{square_to_uniform_sphere, square_to_uniform_sphere_pdf};
+
+pub fn sample_direction(radiance: Rgb, u: [f32; 2]) -> Option<EmitterSample> {
+    let d = square_to_uniform_sphere(u);
+    let pdf = square_to_uniform_sphere_pdf();
+    Some(EmitterSample {
+        d,
+        dist: f32::INFINITY,
+        pdf,
+        weight: radiance / pdf,
+        delta: false,
+    })
+}

@@ -1,0 +1,178 @@
+//! Mitsuba 3's `envmap` (`src/emitters/envmap.cpp`), RGB variant.
+//!
+//! Conventions matched exactly:
+//! * Direction ↔ uv in the emitter's frame (`local = to_world⁻¹ · world`, +Y up):
+//!   `uv = (atan2(v.x, −v.z) / 2π, acos(v.y) / π)`, inverse
+//!   `v = (sin φ sin θ, cos θ, −cos φ sin θ)` with `θ = π v`, `φ = 2π u`.
+//! * Mitsuba stores the image with an **extra periodic column** (a copy of column 0), so
+//!   the data grid is `(W + 1) × H`, and looks it up bilinearly with texel `x` at
+//!   `u = (x + ½) / W` (the `half_texel` shift `½ / W`) and row `y` at `v = y / (H − 1)` —
+//!   i.e. the first row sits on the +Y pole and the last on −Y, no half-texel offset in v:
+//!   `u' = frac(u − ½/W) · W`, `v' = frac(v) · (H − 1)`, cell `min(⌊·⌋, (W − 1, H − 2))`.
+//! * Sampling density: Mitsuba's `Hierarchical2D` over the same `(W + 1) × H` grid of
+//!   `luminance · sin(y π / (H − 1))`, a piecewise-bilinear density on `[0,1]²`; the sampled
+//!   point is shifted by `+½/W` in u, and the solid-angle pdf is
+//!   `pdf_uv / (2π² sin θ)`. We sample the identical density with [`Bilinear2D`] (see
+//!   there for how the mapping differs).
+
+use super::distribution::Bilinear2D;
+use super::{EmitterSample, Envmap};
+use crate::error::{Error, Result};
+use crate::math::{INV_PI, INV_TWO_PI, Mat3, Mat4, PI, Rgb, Vec2, Vec3, luminance};
+use crate::warp::safe_acos;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Dr.Jit's `Epsilon<float>` (2⁻²⁴).
+const DR_EPSILON: f32 = f32::EPSILON * 0.5;
+const INV_TWO_PI_SQ: f32 = 1.0 / (2.0 * PI * PI);
+
+/// What an [`Envmap`] precomputes.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Tables {
+    /// Linear RGB texels with Mitsuba's extra periodic column: `(width + 1) × height`.
+    data: Vec<Rgb>,
+    /// Sampling density over the padded grid (luminance · sin θ, piecewise bilinear).
+    warp: Bilinear2D,
+    /// Linear parts of `to_world⁻¹` and `to_world` (directions only).
+    to_local: Mat3,
+    to_world3: Mat3,
+}
+
+impl Envmap {
+    pub(super) fn load_exr(path: &Path, scale: f32, to_world: Mat4) -> Result<Envmap> {
+        let (w, h, pixels) = crate::texture::bitmap::load_exr_rgb(path)?;
+        if w < 2 || h < 3 {
+            return Err(Error::format(
+                path,
+                format!("the environment map resolution must be at least 2x3 pixels (is {w}x{h})"),
+            ));
+        }
+        for (i, p) in pixels.iter().enumerate() {
+            if !p.is_finite() || p.min_element() < 0.0 {
+                return Err(Error::format(
+                    path,
+                    format!(
+                        "texel ({}, {}) is {:?}: environment maps must be finite and non-negative",
+                        i % w as usize,
+                        i / w as usize,
+                        p.to_array()
+                    ),
+                ));
+            }
+        }
+        Ok(Envmap::build(w, h, &pixels, scale, to_world))
+    }
+
+    pub(super) fn build(
+        width: u32,
+        height: u32,
+        pixels: &[Rgb],
+        scale: f32,
+        to_world: Mat4,
+    ) -> Envmap {
+        assert!(
+            width >= 1 && height >= 2 && pixels.len() == (width * height) as usize,
+            "Envmap::from_rgb: need width ≥ 1, height ≥ 2 and width·height pixels"
+        );
+        let (w, h) = (width as usize, height as usize);
+        let nx = w + 1;
+        let mut data = Vec::with_capacity(nx * h);
+        for y in 0..h {
+            data.extend_from_slice(&pixels[y * w..(y + 1) * w]);
+            data.push(pixels[y * w]);
+        }
+        let theta_scale = 1.0 / (h - 1) as f32 * PI;
+        let mut weights = Vec::with_capacity(nx * h);
+        for y in 0..h {
+            let sin_theta = (y as f32 * theta_scale).sin();
+            for x in 0..nx {
+                weights.push(luminance(data[y * nx + x]).max(0.0) * sin_theta);
+            }
+        }
+        Envmap {
+            width,
+            height,
+            scale,
+            to_world,
+            tables: Box::new(Tables {
+                data,
+                warp: Bilinear2D::new(nx, h, weights),
+                to_local: Mat3::from_mat4(to_world.inverse()),
+                to_world3: Mat3::from_mat4(to_world),
+            }),
+        }
+    }
+
+    #[inline]
+    fn half_texel(&self) -> f32 {
+        0.5 / self.width as f32
+    }
+
+    /// Mitsuba's `eval_spectrum` (RGB branch): bilinear lookup in the padded grid, × scale.
+    #[inline]
+    pub fn eval_uv(&self, uv: Vec2) -> Rgb {
+        let nx = self.width as usize + 1;
+        let mut u = uv.x - self.half_texel();
+        let mut v = uv.y;
+        u -= u.floor();
+        v -= v.floor();
+        u *= self.width as f32;
+        v *= (self.height - 1) as f32;
+        let px = (u as u32).min(self.width - 1) as usize;
+        let py = (v as u32).min(self.height - 2) as usize;
+        let w1 = Vec2::new(u - px as f32, v - py as f32);
+        let w0 = Vec2::ONE - w1;
+        let i = py * nx + px;
+        let v00 = self.tables.data[i];
+        let v10 = self.tables.data[i + 1];
+        let v01 = self.tables.data[i + nx];
+        let v11 = self.tables.data[i + nx + 1];
+        let v0 = v00 * w0.x + v10 * w1.x;
+        let v1 = v01 * w0.x + v11 * w1.x;
+        (v0 * w0.y + v1 * w1.y) * self.scale
+    }
+
+    /// Mitsuba's `direction_to_uv` of a world direction.
+    #[inline]
+    pub fn direction_to_uv(&self, d: Vec3) -> Vec2 {
+        let v = self.tables.to_local * d;
+        Vec2::new(v.x.atan2(-v.z) * INV_TWO_PI, safe_acos(v.y) * INV_PI)
+    }
+
+    #[inline]
+    pub(super) fn eval(&self, d: Vec3) -> Rgb {
+        self.eval_uv(self.direction_to_uv(d))
+    }
+
+    pub(super) fn sample(&self, u: [f32; 2]) -> Option<EmitterSample> {
+        let (p, pdf) = self.tables.warp.sample(u)?;
+        let uv = Vec2::new(p[0] + self.half_texel(), p[1]);
+        let (sin_theta, cos_theta) = (uv.y * PI).sin_cos();
+        let (sin_phi, cos_phi) = (uv.x * 2.0 * PI).sin_cos();
+        let inv_sin_theta = 1.0 / sin_theta.max(DR_EPSILON);
+        let local = Vec3::new(sin_phi * sin_theta, cos_theta, -cos_phi * sin_theta);
+        let d = (self.tables.to_world3 * local).normalize();
+        let pdf = pdf * inv_sin_theta * INV_TWO_PI_SQ;
+        if !(pdf > 0.0 && pdf.is_finite()) {
+            return None;
+        }
+        Some(EmitterSample {
+            d,
+            dist: f32::INFINITY,
+            pdf,
+            weight: self.eval_uv(uv) / pdf,
+            delta: false,
+        })
+    }
+
+    /// Mitsuba's `pdf_direction`.
+    pub(super) fn pdf(&self, d: Vec3) -> f32 {
+        let v = self.tables.to_local * d;
+        let mut uv = Vec2::new(v.x.atan2(-v.z) * INV_TWO_PI, safe_acos(v.y) * INV_PI);
+        uv.x -= self.half_texel();
+        uv -= uv.floor();
+        let inv_sin_theta = 1.0 / (v.x * v.x + v.z * v.z).max(DR_EPSILON * DR_EPSILON).sqrt();
+        self.tables.warp.eval([uv.x, uv.y]) * inv_sin_theta * INV_TWO_PI_SQ
+    }
+}

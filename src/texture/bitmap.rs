@@ -1,0 +1,202 @@
+//! Mitsuba 3's `bitmap` texture (`src/textures/bitmap.cpp` over Dr.Jit's `dr::Texture`):
+//! loading, sRGB decoding, and the uv → texel lookup.
+//!
+//! Conventions matched:
+//! * uv `(0, 0)` is the **top-left** corner of the image (first row of the file); Mitsuba's
+//!   bitmap does no v flip — the flip lives in the mesh loaders (`flip_tex_coords` for OBJ).
+//! * Bilinear: `p = uv · res − 0.5`, texels `⌊p⌋` and `⌊p⌋ + 1`, weights `p − ⌊p⌋`
+//!   (texel centres at half-integers); nearest: texel `⌊uv · res⌋`. The integer texel
+//!   coordinates are then wrapped (repeat / mirror / clamp as `dr::Texture`).
+//! * 8- and 16-bit images are decoded with the sRGB curve unless `raw`, then stored as
+//!   half floats (Mitsuba's `format = "auto"` keeps ≤ 2-byte channels as FP16), so texel
+//!   values are rounded to f16 as Mitsuba's are. Float EXRs stay linear f32.
+//! * Alpha is dropped (`Bitmap::convert` to RGB); grey images broadcast to RGB.
+
+use super::{BitmapOptions, TexFilter, WrapMode};
+use crate::error::{Error, Result};
+use crate::math::{Rgb, Vec2, Vec3};
+use crate::texture::Bitmap;
+use std::path::Path;
+
+/// Mitsuba's `srgb_to_linear` (IEC 61966-2-1).
+#[inline]
+pub fn srgb_to_linear(x: f32) -> f32 {
+    if x <= 0.04045 {
+        x / 12.92
+    } else {
+        ((x + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// Rounds to the nearest IEEE half float, as storing a texel in FP16 does.
+#[inline]
+fn to_f16(x: f32) -> f32 {
+    half::f16::from_f32(x).to_f32()
+}
+
+/// Loads PNG or EXR (by extension) into a [`Bitmap`]; JPEG is refused explicitly.
+pub fn load(path: &Path, options: BitmapOptions) -> Result<Bitmap> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase())
+        .unwrap_or_default();
+    let (width, height, pixels) = match ext.as_str() {
+        "png" => load_png(path, options.raw)?,
+        "exr" => {
+            let (w, h, px) = load_exr_rgb(path)?;
+            (w, h, px)
+        }
+        "jpg" | "jpeg" => return Err(Error::format(path, "JPEG textures are not supported")),
+        _ => {
+            return Err(Error::format(
+                path,
+                format!("unsupported bitmap format \".{ext}\" (expected .png or .exr)"),
+            ));
+        }
+    };
+    if width == 0 || height == 0 {
+        return Err(Error::format(path, "image has zero size"));
+    }
+    Ok(Bitmap {
+        width,
+        height,
+        pixels,
+        options,
+    })
+}
+
+fn load_png(path: &Path, raw: bool) -> Result<(u32, u32, Vec<Rgb>)> {
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+    // Palette → RGB(A), low bit depths → 8 bit, tRNS → alpha.
+    decoder.set_transformations(png::Transformations::EXPAND);
+    let bad = |e: png::DecodingError| Error::format(path, format!("not a readable PNG: {e}"));
+    let mut reader = decoder.read_info().map_err(bad)?;
+    let size = reader
+        .output_buffer_size()
+        .ok_or_else(|| Error::format(path, "PNG too large"))?;
+    let mut buf = vec![0u8; size];
+    let info = reader.next_frame(&mut buf).map_err(bad)?;
+    let channels = match info.color_type {
+        png::ColorType::Grayscale => 1,
+        png::ColorType::GrayscaleAlpha => 2,
+        png::ColorType::Rgb => 3,
+        png::ColorType::Rgba => 4,
+        png::ColorType::Indexed => return Err(Error::format(path, "PNG palette was not expanded")),
+    };
+    let (bytes, max) = match info.bit_depth {
+        png::BitDepth::Eight => (1, 255.0f32),
+        png::BitDepth::Sixteen => (2, 65535.0f32),
+        d => {
+            return Err(Error::format(
+                path,
+                format!("unexpected PNG bit depth {d:?}"),
+            ));
+        }
+    };
+    let (w, h) = (info.width as usize, info.height as usize);
+    let decode = |v: f32| {
+        let v = v / max;
+        to_f16(if raw { v } else { srgb_to_linear(v) })
+    };
+    let mut pixels = Vec::with_capacity(w * h);
+    for y in 0..h {
+        let row = &buf[y * info.line_size..];
+        for x in 0..w {
+            let sample = |c: usize| -> f32 {
+                let i = (x * channels + c) * bytes;
+                if bytes == 1 {
+                    row[i] as f32
+                } else {
+                    u16::from_be_bytes([row[i], row[i + 1]]) as f32
+                }
+            };
+            pixels.push(if channels < 3 {
+                Vec3::splat(decode(sample(0)))
+            } else {
+                Vec3::new(decode(sample(0)), decode(sample(1)), decode(sample(2)))
+            });
+        }
+    }
+    Ok((info.width, info.height, pixels))
+}
+
+/// Reads the first RGB(A) layer of an EXR (any channel order, f16/f32/u32 samples),
+/// top row first; alpha is ignored.
+pub fn load_exr_rgb(path: &Path) -> Result<(u32, u32, Vec<Rgb>)> {
+    struct Px {
+        w: usize,
+        data: Vec<Rgb>,
+    }
+    let image = exr::prelude::read_first_rgba_layer_from_file(
+        path,
+        |res, _| Px {
+            w: res.width(),
+            data: vec![Rgb::ZERO; res.width() * res.height()],
+        },
+        |px: &mut Px, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+            px.data[pos.y() * px.w + pos.x()] = Vec3::new(r, g, b);
+        },
+    )
+    .map_err(|e| Error::format(path, format!("not a readable RGB(A) OpenEXR image: {e}")))?;
+    let size = image.layer_data.size;
+    Ok((
+        size.width() as u32,
+        size.height() as u32,
+        image.layer_data.channel_data.pixels.data,
+    ))
+}
+
+/// `dr::Texture`'s integer wrap of a texel coordinate into `[0, n)`.
+#[inline]
+fn wrap(i: i32, n: i32, mode: WrapMode) -> i32 {
+    match mode {
+        WrapMode::Clamp => i.clamp(0, n - 1),
+        WrapMode::Repeat => i.rem_euclid(n),
+        WrapMode::Mirror => {
+            let v = i.rem_euclid(2 * n);
+            if v >= n { 2 * n - v - 1 } else { v }
+        }
+    }
+}
+
+#[inline]
+fn texel(b: &Bitmap, x: i32, y: i32) -> Rgb {
+    let (w, h) = (b.width as i32, b.height as i32);
+    let x = wrap(x, w, b.options.wrap);
+    let y = wrap(y, h, b.options.wrap);
+    b.pixels[(y * w + x) as usize]
+}
+
+/// Texture value at surface uv (after `to_uv`).
+#[inline]
+pub fn eval(b: &Bitmap, uv: Vec2) -> Rgb {
+    let uv = b.options.to_uv.transform_point2(uv);
+    let res = Vec2::new(b.width as f32, b.height as f32);
+    match b.options.filter {
+        TexFilter::Nearest => {
+            let p = (uv * res).floor();
+            texel(b, p.x as i32, p.y as i32)
+        }
+        TexFilter::Bilinear => {
+            let p = uv * res - Vec2::splat(0.5);
+            let f = p.floor();
+            let (x, y) = (f.x as i32, f.y as i32);
+            let w1 = p - f;
+            let w0 = Vec2::ONE - w1;
+            let v00 = texel(b, x, y);
+            let v10 = texel(b, x + 1, y);
+            let v01 = texel(b, x, y + 1);
+            let v11 = texel(b, x + 1, y + 1);
+            let v0 = v00 * w0.x + v10 * w1.x;
+            let v1 = v01 * w0.x + v11 * w1.x;
+            v0 * w0.y + v1 * w1.y
+        }
+    }
+}
+
+/// Largest channel over all texels.
+pub fn max_value(b: &Bitmap) -> f32 {
+    b.pixels.iter().fold(0.0f32, |m, p| m.max(p.max_element()))
+}

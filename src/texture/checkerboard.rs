@@ -1,0 +1,17 @@
+//! Mitsuba 3's `checkerboard` (`src/textures/checkerboard.cpp`): after `to_uv`, `color0`
+//! where the fractional parts of u and v are both `> 0.5` or both `≤ 0.5`, `color1`
+//! elsewhere (Mitsuba's `eval`; note the boundary: a fractional part of exactly 0.5 counts
+//! as the lower half).
+
+use crate::math::{Mat3, Rgb, Vec2};
+
+#[inline]
+pub fn eval(color0: Rgb, color1: Rgb, to_uv: &Mat3, uv: Vec2) -> Rgb {
+    let uv = to_uv.transform_point2(uv);
+    let f = uv - uv.floor();
+    if (f.x > 0.5) == (f.y > 0.5) {
+        color0
+    } else {
+        color1
+    }
+}
