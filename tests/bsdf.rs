@@ -171,7 +171,10 @@ fn sample_weight_is_eval_over_pdf() {
         let mut checked = 0;
         let (mut max_pdf_err, mut max_w_err) = (0.0f32, 0.0f32);
         for _ in 0..20_000 {
-            let mut wi = dir(r.random::<f32>().max(1e-3), r.random::<f32>() * 6.283);
+            let mut wi = dir(
+                r.random::<f32>().max(1e-3),
+                r.random::<f32>() * std::f32::consts::TAU,
+            );
             if matches!(b, Bsdf::TwoSided { .. }) && r.random::<f32>() < 0.5 {
                 wi.z = -wi.z;
             }
@@ -214,8 +217,14 @@ fn reciprocity() {
             continue;
         }
         for _ in 0..5_000 {
-            let wi = dir(r.random::<f32>().max(0.05), r.random::<f32>() * 6.283);
-            let wo = dir(r.random::<f32>().max(0.05), r.random::<f32>() * 6.283);
+            let wi = dir(
+                r.random::<f32>().max(0.05),
+                r.random::<f32>() * std::f32::consts::TAU,
+            );
+            let wo = dir(
+                r.random::<f32>().max(0.05),
+                r.random::<f32>() * std::f32::consts::TAU,
+            );
             let a = b.eval(&SP, wi, wo) / wo.z;
             let c = b.eval(&SP, wo, wi) / wi.z;
             for k in 0..3 {
@@ -236,8 +245,14 @@ fn side_rules() {
     for (name, b) in all_bsdfs() {
         let two = matches!(b, Bsdf::TwoSided { .. });
         for _ in 0..2_000 {
-            let wi = dir(r.random::<f32>().max(1e-3), r.random::<f32>() * 6.283);
-            let wo = -dir(r.random::<f32>().max(1e-3), r.random::<f32>() * 6.283);
+            let wi = dir(
+                r.random::<f32>().max(1e-3),
+                r.random::<f32>() * std::f32::consts::TAU,
+            );
+            let wo = -dir(
+                r.random::<f32>().max(1e-3),
+                r.random::<f32>() * std::f32::consts::TAU,
+            );
             assert_eq!(b.eval(&SP, wi, wo), Rgb::ZERO, "{name}");
             assert_eq!(b.pdf(&SP, wi, wo), 0.0, "{name}");
             assert_eq!(b.eval(&SP, -wo, -wi), Rgb::ZERO, "{name}");
