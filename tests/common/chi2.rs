@@ -7,7 +7,9 @@
 //!   (composite Gauss–Legendre, `dω = d cos θ dφ`); `N` counts every sample drawn,
 //!   including those the sampler rejects, so a sampler that loses mass must lose it in its
 //!   pdf too;
-//! * samples in a bin with expected count 0, or outside the domain, fail the test outright;
+//! * samples in a bin with expected count 0 (after re-integrating that bin 100× finer, so
+//!   that a sliver of support missed by the nodes is not mistaken for none), or outside the
+//!   domain, fail the test outright;
 //! * bins with expected count < 5 are pooled (in increasing order of expected count) until
 //!   the pool reaches 5, as `chi2.py` does;
 //! * the statistic is compared against the exact χ² distribution (regularised incomplete
@@ -94,6 +96,27 @@ impl Chi2Test {
         self.domain.frame.to_world(l).normalize()
     }
 
+    /// `N · ∫ pdf` over bin `(iz, ip)` with `sub × sub` panels of 5 × 5 Gauss–Legendre nodes.
+    fn integrate_bin(&self, iz: usize, ip: usize, sub: usize, pdf: &impl Fn(Vec3) -> f64) -> f64 {
+        let dz = (1.0 - self.domain.z_min) / self.res_z as f64;
+        let dphi = 2.0 * std::f64::consts::PI / self.res_phi as f64;
+        let (hz, hp) = (dz / sub as f64 / 2.0, dphi / sub as f64 / 2.0);
+        let mut acc = 0.0;
+        for sz in 0..sub {
+            for sp in 0..sub {
+                let z0 = self.domain.z_min + dz * (iz as f64 + sz as f64 / sub as f64);
+                let p0 = dphi * (ip as f64 + sp as f64 / sub as f64);
+                for (a, wa) in GL_X.iter().zip(GL_W) {
+                    for (b, wb) in GL_X.iter().zip(GL_W) {
+                        let v = pdf(self.dir(z0 + hz * (1.0 + a), p0 + hp * (1.0 + b)));
+                        acc += wa * wb * hz * hp * if v.is_finite() { v } else { 0.0 };
+                    }
+                }
+            }
+        }
+        acc * self.samples as f64
+    }
+
     /// Runs the test; `sample` maps a uniform 2D variate to a direction (or rejects it),
     /// `pdf` is the claimed solid-angle density. Returns a description on failure.
     pub fn run(
@@ -120,30 +143,17 @@ impl Chi2Test {
                 self.name
             ));
         }
-        // Expected counts by composite Gauss–Legendre (sub × sub panels per bin).
-        let sub = 6;
-        let dz = (1.0 - self.domain.z_min) / self.res_z as f64;
-        let dphi = 2.0 * std::f64::consts::PI / self.res_phi as f64;
+        // Expected counts by composite Gauss–Legendre (6 × 6 panels of 5 × 5 nodes per
+        // bin); a bin that received samples but integrates to zero (a sliver of the support
+        // that the nodes missed) is re-integrated with 64 × 64 panels before it is judged.
         let mut exp = vec![0f64; n_bins];
         for iz in 0..self.res_z {
             for ip in 0..self.res_phi {
-                let mut acc = 0.0;
-                for sz in 0..sub {
-                    for sp in 0..sub {
-                        let z0 = self.domain.z_min + dz * (iz as f64 + sz as f64 / sub as f64);
-                        let p0 = dphi * (ip as f64 + sp as f64 / sub as f64);
-                        let (hz, hp) = (dz / sub as f64 / 2.0, dphi / sub as f64 / 2.0);
-                        for (a, wa) in GL_X.iter().zip(GL_W) {
-                            for (b, wb) in GL_X.iter().zip(GL_W) {
-                                let z = z0 + hz * (1.0 + a);
-                                let phi = p0 + hp * (1.0 + b);
-                                let v = pdf(self.dir(z, phi));
-                                acc += wa * wb * hz * hp * if v.is_finite() { v } else { 0.0 };
-                            }
-                        }
-                    }
+                let b = iz * self.res_phi + ip;
+                exp[b] = self.integrate_bin(iz, ip, 6, &pdf);
+                if exp[b] == 0.0 && obs[b] > 0.0 {
+                    exp[b] = self.integrate_bin(iz, ip, 64, &pdf);
                 }
-                exp[iz * self.res_phi + ip] = acc * self.samples as f64;
             }
         }
         let integral = exp.iter().sum::<f64>() / self.samples as f64;

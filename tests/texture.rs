@@ -1,0 +1,260 @@
+//! Textures: sRGB decoding, FP16 storage, Mitsuba's uv → texel mapping (no v flip, texel
+//! centres at half-integers), filters and wrap modes, `to_uv`, checkerboard, file loading.
+
+use ptlab::math::{Mat3, Rgb, Vec2, Vec3};
+use ptlab::texture::{Bitmap, BitmapOptions, TexFilter, Texture, WrapMode};
+use std::path::{Path, PathBuf};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("ptlab-texture-test-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+fn write_png(
+    path: &Path,
+    w: u32,
+    h: u32,
+    color: png::ColorType,
+    depth: png::BitDepth,
+    data: &[u8],
+    palette: Option<&[u8]>,
+) {
+    let f = std::fs::File::create(path).unwrap();
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(f), w, h);
+    enc.set_color(color);
+    enc.set_depth(depth);
+    if let Some(p) = palette {
+        enc.set_palette(p.to_vec());
+    }
+    enc.write_header().unwrap().write_image_data(data).unwrap();
+}
+
+/// Mitsuba's sRGB → linear curve, then rounded to f16 as Mitsuba stores 8-bit textures.
+fn mitsuba_8bit(v: u8) -> f32 {
+    let x = v as f32 / 255.0;
+    let l = if x <= 0.04045 {
+        x / 12.92
+    } else {
+        ((x + 0.055) / 1.055).powf(2.4)
+    };
+    half::f16::from_f32(l).to_f32()
+}
+
+/// 8-bit RGB: texels are sRGB-decoded (hand values 128 → 0.21586, 10 → 0.003035) and
+/// f16-rounded; `raw` keeps `v/255`. uv (¼, ¼) of a 2×2 image is the centre of the top-left
+/// texel, i.e. the first pixel of the file (no v flip).
+#[test]
+fn png_srgb_decoding_and_orientation() {
+    let p = tmp("rgb8.png");
+    #[rustfmt::skip]
+    let data = [128, 10, 255,   0, 0, 0,
+                  0,  0,   0,  64, 64, 64];
+    write_png(
+        &p,
+        2,
+        2,
+        png::ColorType::Rgb,
+        png::BitDepth::Eight,
+        &data,
+        None,
+    );
+    let t = Texture::load_bitmap(&p, BitmapOptions::default()).unwrap();
+    let c = t.eval(Vec2::new(0.25, 0.25));
+    assert_eq!(
+        c,
+        Rgb::new(mitsuba_8bit(128), mitsuba_8bit(10), mitsuba_8bit(255))
+    );
+    assert!((c.x - 0.215_861).abs() < 2e-4 && (c.y - 0.003_035).abs() < 2e-6 && c.z == 1.0);
+    assert_eq!(t.eval(Vec2::new(0.75, 0.75)), Rgb::splat(mitsuba_8bit(64)));
+    let raw = Texture::load_bitmap(
+        &p,
+        BitmapOptions {
+            raw: true,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(
+        raw.eval(Vec2::new(0.25, 0.25)).x,
+        half::f16::from_f32(128.0 / 255.0).to_f32()
+    );
+}
+
+/// 16-bit grey is decoded with the same curve and broadcast; palette images are expanded.
+#[test]
+fn png_16bit_grey_and_palette() {
+    let p = tmp("grey16.png");
+    let v: u16 = 40000;
+    let data = [
+        v.to_be_bytes(),
+        v.to_be_bytes(),
+        v.to_be_bytes(),
+        v.to_be_bytes(),
+    ]
+    .concat();
+    write_png(
+        &p,
+        2,
+        2,
+        png::ColorType::Grayscale,
+        png::BitDepth::Sixteen,
+        &data,
+        None,
+    );
+    let t = Texture::load_bitmap(&p, BitmapOptions::default()).unwrap();
+    let x = v as f32 / 65535.0;
+    let e = half::f16::from_f32(((x + 0.055) / 1.055).powf(2.4)).to_f32();
+    assert_eq!(t.eval(Vec2::new(0.3, 0.6)), Rgb::splat(e));
+    let q = tmp("pal.png");
+    write_png(
+        &q,
+        2,
+        1,
+        png::ColorType::Indexed,
+        png::BitDepth::Eight,
+        &[0, 1],
+        Some(&[255, 0, 0, 0, 0, 255]),
+    );
+    let t = Texture::load_bitmap(
+        &q,
+        BitmapOptions {
+            filter: TexFilter::Nearest,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(t.eval(Vec2::new(0.2, 0.5)), Rgb::new(1.0, 0.0, 0.0));
+    assert_eq!(t.eval(Vec2::new(0.8, 0.5)), Rgb::new(0.0, 0.0, 1.0));
+}
+
+/// EXR textures load linear and unrounded; JPEG is refused with an explicit message.
+#[test]
+fn exr_texture_and_jpeg_error() {
+    let p = tmp("tex.exr");
+    exr::prelude::write_rgb_file(&p, 3, 2, |x, y| {
+        (x as f32 * 0.1, y as f32 * 0.3, 0.123_456_7f32)
+    })
+    .unwrap();
+    let t = Texture::load_bitmap(
+        &p,
+        BitmapOptions {
+            filter: TexFilter::Nearest,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(t.eval(Vec2::new(0.9, 0.9)), Rgb::new(0.2, 0.3, 0.123_456_7));
+    assert_eq!(t.max_value(), 0.3);
+    let err = Texture::load_bitmap(
+        Path::new("/nonexistent/photo.jpg"),
+        BitmapOptions::default(),
+    )
+    .unwrap_err();
+    assert!(
+        err.to_string().contains("JPEG textures are not supported")
+            && err.to_string().contains("photo.jpg")
+    );
+    let err = Texture::load_bitmap(Path::new("/nonexistent/a.png"), BitmapOptions::default())
+        .unwrap_err();
+    assert!(err.to_string().contains("/nonexistent/a.png"));
+}
+
+fn bitmap(filter: TexFilter, wrap: WrapMode, to_uv: Mat3) -> Texture {
+    // 2×2: top row (a, b), bottom row (c, d).
+    Texture::Bitmap(Bitmap {
+        width: 2,
+        height: 2,
+        pixels: vec![
+            Vec3::splat(1.0),
+            Vec3::splat(2.0),
+            Vec3::splat(3.0),
+            Vec3::splat(5.0),
+        ],
+        options: BitmapOptions {
+            raw: false,
+            filter,
+            wrap,
+            to_uv,
+        },
+    })
+}
+
+/// Bilinear lookup by hand: `p = uv · res − ½`; at uv (½, ½) all four texels weigh ¼ →
+/// (1 + 2 + 3 + 5)/4 = 2.75; at uv (0.375, 0.25): p = (0.25, 0) → 0.75·1 + 0.25·2 = 1.25;
+/// at uv (0, 0): p = (−½, −½), texels −1 and 0 → repeat: all four ¼ = 2.75; clamp: texel
+/// (0,0) = 1; mirror: −1 ↦ 0, so also 1. Nearest: texel ⌊uv · res⌋.
+#[test]
+fn bilinear_and_nearest_by_hand() {
+    let id = Mat3::IDENTITY;
+    let b = bitmap(TexFilter::Bilinear, WrapMode::Repeat, id);
+    assert_eq!(b.eval(Vec2::new(0.5, 0.5)).x, 2.75);
+    assert_eq!(b.eval(Vec2::new(0.375, 0.25)).x, 1.25);
+    assert_eq!(b.eval(Vec2::new(0.0, 0.0)).x, 2.75);
+    assert_eq!(
+        bitmap(TexFilter::Bilinear, WrapMode::Clamp, id)
+            .eval(Vec2::ZERO)
+            .x,
+        1.0
+    );
+    assert_eq!(
+        bitmap(TexFilter::Bilinear, WrapMode::Mirror, id)
+            .eval(Vec2::ZERO)
+            .x,
+        1.0
+    );
+    // Mirror vs repeat one tile over: u = 1.25 mirrors to texel 1, repeats to texel 0.
+    assert_eq!(
+        bitmap(TexFilter::Nearest, WrapMode::Mirror, id)
+            .eval(Vec2::new(1.25, 0.25))
+            .x,
+        2.0
+    );
+    assert_eq!(
+        bitmap(TexFilter::Nearest, WrapMode::Repeat, id)
+            .eval(Vec2::new(1.25, 0.25))
+            .x,
+        1.0
+    );
+    assert_eq!(
+        bitmap(TexFilter::Nearest, WrapMode::Clamp, id)
+            .eval(Vec2::new(7.0, -3.0))
+            .x,
+        2.0
+    );
+    let n = bitmap(TexFilter::Nearest, WrapMode::Repeat, id);
+    assert_eq!(n.eval(Vec2::new(0.74, 0.2)).x, 2.0);
+    assert_eq!(n.eval(Vec2::new(0.2, 0.74)).x, 3.0);
+    // to_uv scales uv before the lookup: uv' = 2 uv.
+    let s = bitmap(
+        TexFilter::Nearest,
+        WrapMode::Repeat,
+        Mat3::from_scale(Vec2::splat(2.0)),
+    );
+    assert_eq!(s.eval(Vec2::new(0.37, 0.12)).x, 2.0);
+    assert_eq!(b.max_value(), 5.0);
+}
+
+/// Mitsuba's checkerboard: `color0` where `frac(u) > ½` and `frac(v) > ½` agree.
+#[test]
+fn checkerboard() {
+    let (c0, c1) = (Rgb::splat(0.4), Rgb::splat(0.2));
+    let t = Texture::Checkerboard {
+        color0: c0,
+        color1: c1,
+        to_uv: Mat3::IDENTITY,
+    };
+    assert_eq!(t.eval(Vec2::new(0.1, 0.1)), c0);
+    assert_eq!(t.eval(Vec2::new(0.6, 0.6)), c0);
+    assert_eq!(t.eval(Vec2::new(0.6, 0.1)), c1);
+    assert_eq!(t.eval(Vec2::new(0.1, 0.6)), c1);
+    assert_eq!(t.eval(Vec2::new(0.5, 0.1)), c0); // 0.5 is the lower half
+    assert_eq!(t.eval(Vec2::new(-0.3, 0.2)), c1); // frac(−0.3) = 0.7
+    let s = Texture::Checkerboard {
+        color0: c0,
+        color1: c1,
+        to_uv: Mat3::from_scale(Vec2::splat(4.0)),
+    };
+    assert_eq!(s.eval(Vec2::new(0.15, 0.05)), c1); // uv' = (0.6, 0.2)
+    assert_eq!(t.max_value(), 0.4);
+}
