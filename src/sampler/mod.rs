@@ -7,8 +7,85 @@
 
 pub mod hash;
 pub mod independent;
+pub mod sobol;
 
 pub use independent::Independent;
+pub use sobol::Sobol;
+
+/// What a sampler with a finite structured dimension count does beyond it.
+///
+/// The kernel asks for `4 + 7·max_depth` dimensions, and for `u32::MAX` when the depth is
+/// unbounded. Mitsuba 3 and pbrt-v4 both *pad*: dimensions past the structured ones are
+/// filled with independent values, which keeps the estimator unbiased and only loses the
+/// stratification of those (deep, low-contribution) dimensions. Padding is the default
+/// here too, but it is an explicit, recorded choice: with [`Padding::Error`] a job that
+/// needs more dimensions than the sampler structures is refused by [`Sampler::validate`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Padding {
+    /// Dimensions beyond the structured ones get independent hashed values of
+    /// `(pixel, index, dim, seed)` (for `burley`: freshly seeded 4D sets, Burley 2020 §5).
+    #[default]
+    Independent,
+    /// Dimensions beyond the structured ones are a validation error.
+    Error,
+}
+
+impl std::str::FromStr for Padding {
+    type Err = crate::Error;
+    fn from_str(s: &str) -> crate::Result<Self> {
+        match s {
+            "independent" | "pad" => Ok(Padding::Independent),
+            "error" => Ok(Padding::Error),
+            _ => Err(crate::Error::Invalid(format!(
+                "unknown padding `{s}`; expected `independent` or `error`"
+            ))),
+        }
+    }
+}
+
+impl Padding {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Padding::Independent => "independent",
+            Padding::Error => "error",
+        }
+    }
+}
+
+/// The shared body of `validate` for samplers with a padding policy: the sample count is a
+/// hard limit (indices past it would wrap around onto other samples), the dimension count
+/// only when the policy is [`Padding::Error`].
+pub(crate) fn validate_with_padding<S: Sampler + ?Sized>(
+    s: &S,
+    padding: Padding,
+    spp: u64,
+    dims: u32,
+) -> crate::Result<()> {
+    if spp > s.max_samples() {
+        return Err(crate::Error::Invalid(format!(
+            "sampler `{}` supports at most {} samples per pixel, {} requested",
+            s.name(),
+            s.max_samples(),
+            spp
+        )));
+    }
+    if dims > s.max_dimensions() && padding == Padding::Error {
+        let need = if dims == u32::MAX {
+            "unbounded (max_depth = -1)".to_string()
+        } else {
+            dims.to_string()
+        };
+        return Err(crate::Error::Invalid(format!(
+            "sampler `{}` structures {} dimensions, the job needs {}; \
+             use padding = \"independent\" to pad with independent values",
+            s.name(),
+            s.max_dimensions(),
+            need
+        )));
+    }
+    Ok(())
+}
 
 /// Identifies one sample of one pixel. `pixel` is in film coordinates (x right, y down).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -31,6 +108,13 @@ pub trait Sampler: Send + Sync {
     /// Dimensions `dim` and `dim + 1` together (samplers with 2D structure override this).
     fn sample_2d(&self, key: SampleKey, dim: u32) -> [f32; 2] {
         [self.sample_1d(key, dim), self.sample_1d(key, dim + 1)]
+    }
+    /// Dimensions `dim .. dim + 4` together (samplers with 4D structure, like `burley`,
+    /// override this; the default is two 2D draws).
+    fn sample_4d(&self, key: SampleKey, dim: u32) -> [f32; 4] {
+        let [a, b] = self.sample_2d(key, dim);
+        let [c, d] = self.sample_2d(key, dim + 2);
+        [a, b, c, d]
     }
     /// Checks that a job with `spp` samples per pixel (indices `0..spp`) and `dims`
     /// dimensions per sample is within this sampler's limits; a clear error otherwise.
@@ -70,6 +154,9 @@ impl<S: Sampler + ?Sized> Sampler for &S {
     }
     fn sample_2d(&self, key: SampleKey, dim: u32) -> [f32; 2] {
         (**self).sample_2d(key, dim)
+    }
+    fn sample_4d(&self, key: SampleKey, dim: u32) -> [f32; 4] {
+        (**self).sample_4d(key, dim)
     }
     fn validate(&self, spp: u64, dims: u32) -> crate::Result<()> {
         (**self).validate(spp, dims)
