@@ -26,7 +26,9 @@ impl Independent {
     #[inline]
     fn bits(&self, key: SampleKey, dim: u32) -> u32 {
         let h = pixel_hash(key.pixel, self.key);
-        let c = mix64(h ^ (((key.index as u64) << 32) | dim as u64).wrapping_mul(0xd6e8_feb8_6659_fd93));
+        let c = mix64(
+            h ^ (((key.index as u64) << 32) | dim as u64).wrapping_mul(0xd6e8_feb8_6659_fd93),
+        );
         (c >> 32) as u32
     }
 }
@@ -57,7 +59,10 @@ mod tests {
         let a = Independent::new(1);
         let b = Independent::new(1);
         let c = Independent::new(2);
-        let k = SampleKey { pixel: [3, 4], index: 5 };
+        let k = SampleKey {
+            pixel: [3, 4],
+            index: 5,
+        };
         assert_eq!(a.sample_1d(k, 7).to_bits(), b.sample_1d(k, 7).to_bits());
         assert_ne!(a.sample_1d(k, 7).to_bits(), c.sample_1d(k, 7).to_bits());
     }
@@ -71,7 +76,10 @@ mod tests {
             let mut bins = [0u32; 64];
             let n = 1 << 16;
             for i in 0..n {
-                let k = SampleKey { pixel: [i % 7, i / 7 % 5], index: i };
+                let k = SampleKey {
+                    pixel: [i % 7, i / 7 % 5],
+                    index: i,
+                };
                 let u = s.sample_1d(k, dim);
                 assert!((0.0..1.0).contains(&u));
                 bins[(u * 64.0) as usize] += 1;

@@ -5,12 +5,22 @@
 //! `StartPixelSample(p, index, dim)` — so a sample's numbers never depend on which thread or
 //! rank renders it, or in what order. Samplers hold no mutable state and never allocate.
 
+pub mod burley;
+pub mod discrepancy;
+pub mod halton;
 pub mod hash;
 pub mod independent;
+pub mod registry;
 pub mod sobol;
+pub mod stratified;
+pub mod tools;
 
+pub use burley::Burley;
+pub use halton::Halton;
 pub use independent::Independent;
+pub use registry::{AnySampler, SamplerConfig, build, list};
 pub use sobol::Sobol;
+pub use stratified::Stratified;
 
 /// What a sampler with a finite structured dimension count does beyond it.
 ///

@@ -1,0 +1,337 @@
+//! Samplers by name: configuration, construction and enum dispatch.
+//!
+//! [`AnySampler`] implements [`Sampler`] by `match` rather than `dyn`, so a kernel generic
+//! over `S: Sampler` gets one monomorphised, inlinable copy for all samplers (a virtual call
+//! per dimension would dominate the cost of a Sobol sample).
+
+use super::halton::{self, Halton, HaltonRandomize};
+use super::sobol::{Decorrelation, DimensionMap, Randomize, Sobol, SobolOptions};
+use super::{Burley, Independent, Padding, SampleKey, Sampler, Stratified};
+
+/// Everything needed to build a sampler. Serialised with serde (TOML in experiment
+/// configs, JSON in provenance); every field but `name` has a default.
+///
+/// * `name`: `independent`, `sobol`, `burley`, `stratified`, `halton` (see [`list`]);
+/// * `randomize`: sobol `none|xor|cp|owen|owen-lk|owen-exact` (default `owen`); halton
+///   `none|permute-digits|owen` (default `owen`); burley only `owen`;
+/// * `decorrelation`: sobol `none|shuffle|zsobol` (default `shuffle`); burley only
+///   `shuffle`;
+/// * `dim_map` (sobol only): `identity`, `offset:K`, `list:1,5,9` (1-based Sobol dims);
+/// * `padding`: `independent` (default) or `error`, for dimensions past the structured ones;
+/// * `seed`; `spp` (stratified: must be a perfect square; zsobol: sizes the index);
+/// * `resolution` `[w, h]` (zsobol only).
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SamplerConfig {
+    pub name: String,
+    pub randomize: Option<String>,
+    pub decorrelation: Option<String>,
+    pub dim_map: Option<DimensionMap>,
+    pub padding: Padding,
+    pub seed: u64,
+    pub spp: u64,
+    pub resolution: Option<[u32; 2]>,
+}
+
+impl Default for SamplerConfig {
+    fn default() -> Self {
+        SamplerConfig {
+            name: "independent".into(),
+            randomize: None,
+            decorrelation: None,
+            dim_map: None,
+            padding: Padding::Independent,
+            seed: 0,
+            spp: 16,
+            resolution: None,
+        }
+    }
+}
+
+impl SamplerConfig {
+    /// A configuration with the defaults for sampler `name`.
+    pub fn named(name: &str) -> Self {
+        SamplerConfig {
+            name: name.into(),
+            ..Default::default()
+        }
+    }
+}
+
+/// One of the samplers; implements [`Sampler`] by enum dispatch.
+#[derive(Clone, Debug)]
+pub enum AnySampler {
+    Independent(Independent),
+    Sobol(Sobol),
+    Burley(Burley),
+    Stratified(Stratified),
+    Halton(Halton),
+}
+
+macro_rules! dispatch {
+    ($self:ident, $s:ident => $e:expr) => {
+        match $self {
+            AnySampler::Independent($s) => $e,
+            AnySampler::Sobol($s) => $e,
+            AnySampler::Burley($s) => $e,
+            AnySampler::Stratified($s) => $e,
+            AnySampler::Halton($s) => $e,
+        }
+    };
+}
+
+impl AnySampler {
+    /// The full configuration in one line, for provenance and logs.
+    pub fn describe(&self) -> String {
+        match self {
+            AnySampler::Independent(s) => format!("independent(seed={})", s.seed()),
+            AnySampler::Sobol(s) => s.describe(),
+            AnySampler::Burley(s) => s.describe(),
+            AnySampler::Stratified(s) => s.describe(),
+            AnySampler::Halton(s) => s.describe(),
+        }
+    }
+}
+
+impl Sampler for AnySampler {
+    fn name(&self) -> String {
+        dispatch!(self, s => s.name())
+    }
+    fn max_samples(&self) -> u64 {
+        dispatch!(self, s => s.max_samples())
+    }
+    fn max_dimensions(&self) -> u32 {
+        dispatch!(self, s => s.max_dimensions())
+    }
+    #[inline]
+    fn sample_1d(&self, key: SampleKey, dim: u32) -> f32 {
+        dispatch!(self, s => s.sample_1d(key, dim))
+    }
+    #[inline]
+    fn sample_2d(&self, key: SampleKey, dim: u32) -> [f32; 2] {
+        dispatch!(self, s => s.sample_2d(key, dim))
+    }
+    #[inline]
+    fn sample_4d(&self, key: SampleKey, dim: u32) -> [f32; 4] {
+        dispatch!(self, s => s.sample_4d(key, dim))
+    }
+    fn validate(&self, spp: u64, dims: u32) -> crate::Result<()> {
+        dispatch!(self, s => s.validate(spp, dims))
+    }
+}
+
+fn no_option(
+    sampler: &str,
+    option: &str,
+    value: &Option<impl std::fmt::Display>,
+) -> crate::Result<()> {
+    match value {
+        Some(v) => Err(crate::Error::Invalid(format!(
+            "sampler `{sampler}` has no option `{option}` (got `{v}`)"
+        ))),
+        None => Ok(()),
+    }
+}
+
+fn only(sampler: &str, option: &str, value: &Option<String>, allowed: &str) -> crate::Result<()> {
+    match value.as_deref() {
+        Some(v) if v != allowed => Err(crate::Error::Invalid(format!(
+            "sampler `{sampler}` supports only {option} = `{allowed}` (got `{v}`)"
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// Builds the sampler `cfg` describes; every unknown name or unsupported option is an error
+/// saying what is accepted.
+pub fn build(cfg: &SamplerConfig) -> crate::Result<AnySampler> {
+    let n = cfg.name.as_str();
+    Ok(match n {
+        "independent" => {
+            no_option(n, "randomize", &cfg.randomize)?;
+            no_option(n, "decorrelation", &cfg.decorrelation)?;
+            no_option(n, "dim_map", &cfg.dim_map)?;
+            no_option(n, "resolution", &cfg.resolution.map(|r| format!("{r:?}")))?;
+            AnySampler::Independent(Independent::new(cfg.seed))
+        }
+        "sobol" => {
+            let randomize = match &cfg.randomize {
+                Some(r) => r.parse::<Randomize>()?,
+                None => Randomize::Owen,
+            };
+            let decorrelation = match &cfg.decorrelation {
+                Some(d) => d.parse::<Decorrelation>()?,
+                None => Decorrelation::Shuffle,
+            };
+            if decorrelation != Decorrelation::ZSobol {
+                no_option(
+                    "sobol (without zsobol)",
+                    "resolution",
+                    &cfg.resolution.map(|r| format!("{r:?}")),
+                )?;
+            }
+            AnySampler::Sobol(Sobol::new(SobolOptions {
+                randomize,
+                decorrelation,
+                dim_map: cfg.dim_map.clone().unwrap_or_default(),
+                padding: cfg.padding,
+                seed: cfg.seed,
+                spp: cfg.spp,
+                resolution: cfg.resolution,
+            })?)
+        }
+        "burley" => {
+            only(n, "randomize", &cfg.randomize, "owen")?;
+            only(n, "decorrelation", &cfg.decorrelation, "shuffle")?;
+            no_option(n, "dim_map", &cfg.dim_map)?;
+            no_option(n, "resolution", &cfg.resolution.map(|r| format!("{r:?}")))?;
+            AnySampler::Burley(Burley::new(cfg.seed, cfg.padding))
+        }
+        "stratified" => {
+            no_option(n, "randomize", &cfg.randomize)?;
+            no_option(n, "decorrelation", &cfg.decorrelation)?;
+            no_option(n, "dim_map", &cfg.dim_map)?;
+            no_option(n, "resolution", &cfg.resolution.map(|r| format!("{r:?}")))?;
+            AnySampler::Stratified(Stratified::new(cfg.spp, cfg.seed)?)
+        }
+        "halton" => {
+            let r = match &cfg.randomize {
+                Some(r) => r.parse::<HaltonRandomize>()?,
+                None => HaltonRandomize::Owen,
+            };
+            no_option(n, "decorrelation", &cfg.decorrelation)?;
+            no_option(n, "dim_map", &cfg.dim_map)?;
+            no_option(n, "resolution", &cfg.resolution.map(|r| format!("{r:?}")))?;
+            AnySampler::Halton(Halton::new(r, cfg.padding, cfg.seed))
+        }
+        _ => {
+            let names: Vec<&str> = list().into_iter().map(|(n, _)| n).collect();
+            return Err(crate::Error::Invalid(format!(
+                "unknown sampler `{n}`; expected one of {}",
+                names.join(", ")
+            )));
+        }
+    })
+}
+
+/// `(name, description with limits)` of every sampler, for `ptlab sampler list`.
+pub fn list() -> Vec<(&'static str, &'static str)> {
+    let _ = halton::DIMENSIONS; // the limit quoted below
+    vec![
+        (
+            "independent",
+            "counter-based independent uniforms (rand-seeded hash of pixel, index, dim); \
+             2^32 samples, unlimited dimensions",
+        ),
+        (
+            "sobol",
+            "own Sobol on Joe–Kuo D(6), 32-bit: 2^32 samples, 21201 dimensions (then padding); \
+             randomize none|xor|cp|owen|owen-lk|owen-exact (default owen); decorrelation \
+             shuffle|zsobol|none (default shuffle; zsobol needs resolution, 2·log2(res)+log2(spp) ≤ 32); \
+             dim_map identity|offset:K|list:…",
+        ),
+        (
+            "burley",
+            "sobol_burley crate: Owen-scrambled shuffled Sobol, 2^16 samples, 256 dimensions \
+             in 4D sets, then Burley's padding (reseeded 4D sets)",
+        ),
+        (
+            "stratified",
+            "jittered strata with per-dimension random permutations (Mitsuba's stratified); \
+             spp must be a perfect square, at most spp samples, unlimited dimensions",
+        ),
+        (
+            "halton",
+            "Halton in the first 1000 prime bases, randomize owen|permute-digits|none \
+             (default owen), keyed per pixel; 2^32 samples, 1000 dimensions (then padding)",
+        ),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every listed sampler builds with its defaults (stratified with a square spp) and
+    /// accepts an unbounded-depth job under the default padding.
+    #[test]
+    fn every_listed_sampler_builds() {
+        for (name, _) in list() {
+            let s = build(&SamplerConfig::named(name)).unwrap();
+            assert_eq!(s.name(), name);
+            s.validate(16, u32::MAX).unwrap();
+            let u = s.sample_2d(
+                SampleKey {
+                    pixel: [1, 2],
+                    index: 3,
+                },
+                4,
+            );
+            assert!(u.iter().all(|x| (0.0..1.0).contains(x)));
+        }
+    }
+
+    /// Bad configurations are clear errors.
+    #[test]
+    fn bad_configs_are_errors() {
+        let err = |c: SamplerConfig| build(&c).unwrap_err().to_string();
+        assert!(err(SamplerConfig::named("sobel")).contains("unknown sampler `sobel`"));
+        let mut c = SamplerConfig::named("sobol");
+        c.randomize = Some("scramble".into());
+        assert!(err(c).contains("owen-lk"));
+        let mut c = SamplerConfig::named("independent");
+        c.randomize = Some("owen".into());
+        assert!(err(c).contains("no option `randomize`"));
+        let mut c = SamplerConfig::named("stratified");
+        c.spp = 8;
+        assert!(err(c).contains("perfect-square"));
+        let mut c = SamplerConfig::named("burley");
+        c.randomize = Some("xor".into());
+        assert!(err(c).contains("only randomize"));
+    }
+
+    /// The configuration round-trips through TOML and JSON, and unknown keys are refused.
+    #[test]
+    fn config_serde() {
+        let t = r#"
+            name = "sobol"
+            randomize = "xor"
+            decorrelation = "zsobol"
+            dim_map = "list:1,2,5"
+            padding = "error"
+            seed = 9
+            spp = 64
+            resolution = [320, 240]
+        "#;
+        let c: SamplerConfig = toml::from_str(t).unwrap();
+        assert_eq!(c.dim_map, Some(DimensionMap::List(vec![0, 1, 4])));
+        assert_eq!(c.padding, Padding::Error);
+        let s = build(&c).unwrap();
+        assert!(s.describe().contains("zsobol"), "{}", s.describe());
+        let j = serde_json::to_string(&c).unwrap();
+        assert_eq!(serde_json::from_str::<SamplerConfig>(&j).unwrap(), c);
+        assert!(toml::from_str::<SamplerConfig>("nam = \"sobol\"").is_err());
+        assert!(toml::from_str::<SamplerConfig>("dim_map = \"list:0\"").is_err());
+    }
+
+    /// Enum dispatch returns exactly what the inner sampler returns.
+    #[test]
+    fn dispatch_is_transparent() {
+        let mut c = SamplerConfig::named("sobol");
+        c.seed = 4;
+        let any = build(&c).unwrap();
+        let AnySampler::Sobol(inner) = &any else {
+            panic!()
+        };
+        let k = SampleKey {
+            pixel: [9, 8],
+            index: 7,
+        };
+        for d in 0..30 {
+            assert_eq!(
+                any.sample_1d(k, d).to_bits(),
+                inner.sample_1d(k, d).to_bits()
+            );
+        }
+    }
+}
