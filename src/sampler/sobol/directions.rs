@@ -24,10 +24,17 @@ pub const NUM_DIMENSIONS: usize = 21201;
 
 const TABLE_TEXT: &str = include_str!("../../../data/sobol/new-joe-kuo-6.21201");
 
+/// Dimensions that also get nibble tables for fast direct evaluation (see
+/// [`Directions::eval`]): 512 bytes each, 512 KiB in all, built with the table.
+pub const FAST_DIMENSIONS: usize = 1024;
+
 /// Direction numbers of every dimension, plus the primitive polynomial data they came from.
 #[derive(Debug)]
 pub struct Directions {
     v: Vec<[u32; BITS]>,
+    /// `nibbles[d][j][n]` = XOR of the direction numbers `v_{4j+b}` for the set bits `b`
+    /// of nibble `n`, for the first [`FAST_DIMENSIONS`] dimensions.
+    nibbles: Vec<[[u32; 16]; 8]>,
     /// Degree `s` of each dimension's primitive polynomial (0 for van der Corput).
     degree: Vec<u8>,
     /// Its inner coefficients `a` (Joe–Kuo's encoding).
@@ -50,6 +57,24 @@ impl Directions {
     pub fn get(&self, dim: usize) -> &[u32; BITS] {
         &self.v[dim]
     }
+    /// Point `index` of dimension `dim` (unscrambled). A randomly shuffled index has ~16 set
+    /// bits, and the bit loop's unpredictable trip count made it the sampler's hot spot;
+    /// eight nibble-table lookups are branch-free and take about a third of the time. Both
+    /// paths give identical bits (tested).
+    #[inline(always)]
+    pub fn eval(&self, dim: usize, index: u32) -> u32 {
+        match self.nibbles.get(dim) {
+            Some(t) => {
+                let mut x = 0;
+                for (j, tj) in t.iter().enumerate() {
+                    x ^= tj[((index >> (4 * j)) & 15) as usize];
+                }
+                x
+            }
+            None => super::sobol_with(&self.v[dim], index),
+        }
+    }
+
     /// Degree of the primitive polynomial of dimension `dim`.
     pub fn degree(&self, dim: usize) -> u32 {
         self.degree[dim] as u32
@@ -151,7 +176,27 @@ impl Directions {
             degree.push(s as u8);
             coeffs.push(a);
         }
-        Ok(Directions { v, degree, coeffs })
+        let nibbles = v
+            .iter()
+            .take(FAST_DIMENSIONS)
+            .map(|dir| {
+                let mut t = [[0u32; 16]; 8];
+                for (j, tj) in t.iter_mut().enumerate() {
+                    for (n, slot) in tj.iter_mut().enumerate() {
+                        *slot = (0..4)
+                            .filter(|b| (n >> b) & 1 == 1)
+                            .fold(0, |acc, b| acc ^ dir[4 * j + b]);
+                    }
+                }
+                t
+            })
+            .collect();
+        Ok(Directions {
+            v,
+            nibbles,
+            degree,
+            coeffs,
+        })
     }
 }
 
@@ -183,6 +228,12 @@ mod tests {
         for d in [0, 1, 2, 100, 1110, 21200] {
             for (k, &x) in t.get(d).iter().enumerate() {
                 assert_eq!(x.trailing_zeros() as usize, 31 - k, "dim {d} k {k}");
+            }
+        }
+        // The nibble tables give the same points as the bit loop.
+        for d in [0, 1, 5, 1023] {
+            for i in (0..5000u32).chain([u32::MAX, 0x8000_0001, 0xdead_beef]) {
+                assert_eq!(t.eval(d, i), crate::sampler::sobol::sobol_with(t.get(d), i));
             }
         }
         // The extended numbers continue the same recurrence.

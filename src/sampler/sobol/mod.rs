@@ -36,7 +36,7 @@ use super::{Padding, SampleKey, Sampler, u32_to_unit_f32, validate_with_padding}
 /// fraction. Panics if `dim ≥ NUM_DIMENSIONS`.
 #[inline]
 pub fn sobol_u32(index: u32, dim: usize) -> u32 {
-    sobol_with(directions().get(dim), index)
+    directions().eval(dim, index)
 }
 
 /// Direct-index evaluation: the XOR of the direction numbers of the set bits of `index`.
@@ -265,7 +265,7 @@ const SHUFFLE_TAG: u64 = 0x5348_5546_464c_4530;
 const PAD_TAG: u64 = 0x5041_4444_494e_4730;
 const ZSOBOL_TAG: u64 = 0x5a53_4f42_4f4c_3030;
 
-/// The 24 permutations of four elements (pbrt-v4's table order).
+/// All 24 permutations of four elements (the digit permutations ZSobol chooses from).
 const PERMUTATIONS: [[u8; 4]; 24] = [
     [0, 1, 2, 3],
     [0, 1, 3, 2],
@@ -415,7 +415,7 @@ impl Sobol {
     fn bits_at(&self, key: SampleKey, pk: u64, index: u32, dim: u32) -> u32 {
         match self.opts.dim_map.map(dim) {
             Some(sd) => {
-                let x = sobol_with(self.table.get(sd), index);
+                let x = self.table.eval(sd, index);
                 self.opts.randomize.apply(x, derive32(pk, sd as u64))
             }
             None => independent_bits(pixel_hash(key.pixel, self.key ^ PAD_TAG), key.index, dim),
