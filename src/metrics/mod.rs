@@ -8,7 +8,10 @@
 //! * noise-floor-corrected MSE: `MSE − mean(σ_ref²)` — a reference made of finitely many
 //!   samples has variance σ_ref² per pixel, which any test image inherits as apparent error;
 //!   subtracting its expectation leaves the part of the error that is the test's own;
-//! * z-score `(x − r) / √(σ_test² + σ_ref²)` where standard errors are known;
+//! * z-score `(x − r) / √(σ_test² + σ_ref² + (δ·|r|)²)` where standard errors are known,
+//!   with δ = [`ROUNDING`]: pixels that every sample covers identically (a directly visible
+//!   light) have σ = 0, and f32 accumulation differences between renderers must not count as
+//!   infinitely significant;
 //! * per-channel image-mean difference with its standard error `√Σ(σ_test² + σ_ref²) / N`
 //!   (or, without standard errors, the spread of the per-pixel differences / √N).
 
@@ -18,6 +21,10 @@ use serde::{Deserialize, Serialize};
 
 /// ε of relMSE / MAPE / SMAPE.
 pub const EPSILON: f64 = 0.01;
+
+/// Relative floor on a pixel's standard error in z-scores: f32 rounding of images (Mitsuba
+/// averages f32 passes; 0.8 comes back as 0.8000019) is ~1e-6 relative.
+pub const ROUNDING: f64 = 1e-5;
 
 /// Images to compare: same size, RGB; standard-error images optional.
 pub struct Inputs<'a> {
@@ -79,7 +86,8 @@ pub fn compare(inp: &Inputs) -> crate::Result<Comparison> {
     let var_at = |i: usize, c: usize| -> f64 {
         let t = inp.test_stderr.map_or(0.0, |s| s[i][c] as f64);
         let r = inp.ref_stderr.map_or(0.0, |s| s[i][c] as f64);
-        t * t + r * r
+        let floor = ROUNDING * inp.reference[i][c].abs() as f64;
+        t * t + r * r + floor * floor
     };
     let (mut se, mut rel, mut ape, mut sape, mut ref_var) = (0.0, 0.0, 0.0, 0.0, 0.0);
     let (mut st, mut sr, mut sv) = ([0.0f64; 3], [0.0f64; 3], [0.0f64; 3]);
