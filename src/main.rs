@@ -4,7 +4,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use ptlab::film::{Film, exr_io, png_io};
 use ptlab::provenance::{CRATE_VERSION, GIT_COMMIT, RenderProvenance};
-use ptlab::sampler::Independent;
+use ptlab::sampler::registry::{self, AnySampler, SamplerConfig};
 use ptlab::scene::{self, Scene, SceneDesc};
 use ptlab::sched::{DynamicRows, Progress, RenderJob, Scheduler};
 use std::io::IsTerminal;
@@ -31,6 +31,9 @@ enum Command {
     /// mse_corrected, mean_diff, mean_diff_se, z_frac_gt3, z_frac_gt5, pixels (plus
     /// mean_test, mean_ref, block_frac_gt4, block_z_max).
     Compare(CompareArgs),
+    /// Sampler tools: list, points, property A/A′ checks, t-values, discrepancy.
+    #[command(subcommand)]
+    Sampler(ptlab::sampler::tools::SamplerCommand),
     /// Load a scene and print what it contains.
     Info {
         scene: PathBuf,
@@ -65,9 +68,19 @@ struct RenderArgs {
     /// Mitsuba-style parameter override `name=value` (repeatable), as `mitsuba -D`.
     #[arg(short = 'D', value_name = "NAME=VALUE")]
     define: Vec<String>,
-    /// Sampler.
+    /// Sampler: independent, sobol, burley, stratified, halton (`ptlab sampler list`).
     #[arg(long, default_value = "independent")]
     sampler: String,
+    /// Randomisation: sobol none|xor|cp|owen|owen-lk|owen-exact (default owen); halton
+    /// none|permute-digits|owen.
+    #[arg(long)]
+    randomize: Option<String>,
+    /// Per-pixel decorrelation of sobol: none|shuffle|zsobol (default shuffle).
+    #[arg(long)]
+    decorrelation: Option<String>,
+    /// Which Sobol dimensions feed the kernel's: identity, offset:K, list:1,5,9 (1-based).
+    #[arg(long)]
+    dim_map: Option<String>,
     /// Also write an sRGB PNG preview.
     #[arg(long)]
     png: Option<PathBuf>,
@@ -287,13 +300,7 @@ fn render(args: RenderArgs) -> Result<()> {
     let scene_hash = format!("{:016x}", desc.content_hash);
     let tris = desc.triangle_count();
     let scene = Scene::build(desc)?;
-    if args.sampler != "independent" {
-        bail!(
-            "unknown sampler `{}` (available: independent)",
-            args.sampler
-        );
-    }
-    let sampler = Independent::new(args.seed);
+    let sampler = build_sampler(&args, spp, width, height)?;
     ptlab::kernel::validate_job(&scene, &sampler, spp)?;
 
     let show_bar = !args.quiet && std::io::stderr().is_terminal();
@@ -329,7 +336,7 @@ fn render(args: RenderArgs) -> Result<()> {
         scene: args.scene.display().to_string(),
         scene_hash,
         spp,
-        sampler: sampler_name(&sampler),
+        sampler: sampler.describe(),
         scheduler: sched.name(),
         seed: args.seed,
         threads,
@@ -435,16 +442,14 @@ fn mpi_render(args: RenderArgs) -> Result<()> {
     });
     let scene_hash = format!("{:016x}", desc.content_hash);
     let scene = Scene::build(desc).unwrap_or_else(|e| mpi.fail(&e.to_string()));
-    if args.sampler != "independent" {
-        mpi.fail(&format!("unknown sampler `{}`", args.sampler));
-    }
-    let sampler = Independent::new(args.seed);
+    let sampler = build_sampler(&args, spp, scene.camera().width, scene.camera().height)
+        .unwrap_or_else(|e| mpi.fail(&format!("{e:#}")));
     let t = Instant::now();
     let mut prov = RenderProvenance {
         scene: args.scene.display().to_string(),
         scene_hash,
         spp,
-        sampler: sampler_name(&sampler),
+        sampler: sampler.describe(),
         scheduler: String::new(),
         seed: args.seed,
         threads,
@@ -567,8 +572,24 @@ fn mpi_render(args: RenderArgs) -> Result<()> {
     Ok(())
 }
 
-fn sampler_name(s: &dyn ptlab::sampler::Sampler) -> String {
-    s.name()
+/// Builds the sampler the render arguments name.
+fn build_sampler(args: &RenderArgs, spp: u32, width: u32, height: u32) -> Result<AnySampler> {
+    let cfg = SamplerConfig {
+        name: args.sampler.clone(),
+        randomize: args.randomize.clone(),
+        decorrelation: args.decorrelation.clone(),
+        dim_map: args
+            .dim_map
+            .as_deref()
+            .map(str::parse)
+            .transpose()
+            .map_err(|e| anyhow::anyhow!("--dim-map: {e}"))?,
+        seed: args.seed,
+        spp: spp as u64,
+        resolution: Some([width, height]),
+        ..SamplerConfig::default()
+    };
+    Ok(registry::build(&cfg)?)
 }
 
 fn info(scene: &Path, define: &[String]) -> Result<()> {
@@ -601,6 +622,7 @@ fn main() {
     let r = match cli.command {
         Command::Render(a) => render(a),
         Command::Compare(a) => compare(a),
+        Command::Sampler(c) => ptlab::sampler::tools::run(&c, &mut std::io::stdout().lock()),
         Command::Info { scene, define } => info(&scene, &define),
     };
     if let Err(e) = r {

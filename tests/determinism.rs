@@ -16,6 +16,7 @@ mod sched_scenes;
 use ptlab::film::{Film, Rect};
 use ptlab::kernel::{KernelStats, render_rect};
 use ptlab::math::Vec3;
+use ptlab::sampler::registry::{self as sampler_registry, AnySampler, SamplerConfig};
 use ptlab::sampler::{Independent, Sampler};
 use ptlab::scene::Scene;
 use ptlab::sched::{
@@ -38,9 +39,39 @@ fn scenes() -> Vec<(&'static str, Scene)> {
     ]
 }
 
-/// Every sampler the crate has, each with two seeds.
-fn samplers() -> Vec<Box<dyn Sampler>> {
-    vec![Box::new(Independent::new(1)), Box::new(Independent::new(2))]
+/// Every sampler in `sampler::registry` at its defaults (independent with two seeds), plus
+/// the other randomisations of the QMC samplers.
+fn samplers() -> Vec<(String, AnySampler)> {
+    let mut cfgs = Vec::new();
+    for (name, _) in sampler_registry::list() {
+        let seeds: &[u64] = if name == "independent" { &[1, 2] } else { &[1] };
+        for &seed in seeds {
+            cfgs.push(SamplerConfig {
+                seed,
+                ..SamplerConfig::named(name)
+            });
+        }
+    }
+    for (name, randomize) in [
+        ("sobol", "none"),
+        ("sobol", "xor"),
+        ("sobol", "cp"),
+        ("sobol", "owen-lk"),
+        ("halton", "permute-digits"),
+        ("halton", "none"),
+    ] {
+        cfgs.push(SamplerConfig {
+            randomize: Some(randomize.into()),
+            seed: 3,
+            ..SamplerConfig::named(name)
+        });
+    }
+    cfgs.iter()
+        .map(|c| {
+            let s = sampler_registry::build(c).unwrap_or_else(|e| panic!("{c:?}: {e}"));
+            (s.describe(), s)
+        })
+        .collect()
 }
 
 /// Every scheduler with several work-unit sizes, including ones that do not divide the
@@ -143,10 +174,10 @@ fn every_scheduler_thread_count_and_unit_size_gives_the_same_image() {
     let spp = 3;
     let variants = scheduler_variants();
     for (scene_name, scene) in scenes() {
-        for sampler in samplers() {
-            let sampler: &dyn Sampler = sampler.as_ref();
+        for (label, sampler) in samplers() {
+            let sampler: &dyn Sampler = &sampler;
             let reference = reference(&scene, sampler, spp);
-            let what = format!("{scene_name}/{}", sampler.name());
+            let what = format!("{scene_name}/{label}");
             assert_has_content(&reference, spp, &what);
             let want = reference.hash();
             for sched in &variants {
@@ -192,10 +223,11 @@ fn split_sample_ranges_across_schedulers_accumulate_identically() {
 fn interactive_frames_equal_offline_render() {
     let frames = 4;
     for (scene_name, scene) in scenes() {
-        for sampler in samplers() {
-            let sampler: &dyn Sampler = sampler.as_ref();
+        for (label, sampler) in samplers() {
+            let sampler: &dyn Sampler = &sampler;
             let reference = reference(&scene, sampler, frames);
-            assert_has_content(&reference, frames, scene_name);
+            let what = format!("{scene_name}/{label}");
+            assert_has_content(&reference, frames, &what);
             let want = reference.hash();
             for (name, _) in list() {
                 let sched = build(&SchedulerArgs::named(name)).unwrap();
@@ -203,7 +235,7 @@ fn interactive_frames_equal_offline_render() {
                     let mut film = Film::new(scene.desc.film.width, scene.desc.film.height);
                     let job = RenderJob::new(&scene, sampler, 0..1, threads);
                     let st = render_interactive(&sched, &job, &mut film, frames, None).unwrap();
-                    assert_eq!(film.hash(), want, "{scene_name}: {name} x{threads}");
+                    assert_eq!(film.hash(), want, "{what}: {name} x{threads}");
                     assert_eq!(st.frames.len(), frames as usize);
                     assert_eq!(st.final_spp, frames);
                     assert_eq!(st.restarts, 0);

@@ -36,7 +36,9 @@ fn cornell_box_agrees_with_mitsuba() {
 
 #[test]
 fn glossy_plates_agrees_with_mitsuba() {
-    check("glossy-plates", 512);
+    // Small bright lights in rough mirrors are noisy: 2048 spp keeps the image mean's
+    // standard error well under the 1 % criterion.
+    check("glossy-plates", 2048);
 }
 
 #[test]
