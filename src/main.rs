@@ -584,7 +584,8 @@ fn build_sampler(args: &RenderArgs, spp: u32, width: u32, height: u32) -> Result
             .map_err(|e| anyhow::anyhow!("--dim-map: {e}"))?,
         seed: args.seed,
         spp: spp as u64,
-        resolution: Some([width, height]),
+        // Only ZSobol's global index depends on the film size.
+        resolution: (args.decorrelation.as_deref() == Some("zsobol")).then_some([width, height]),
         ..SamplerConfig::default()
     };
     Ok(registry::build(&cfg)?)
