@@ -25,7 +25,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Render a Mitsuba 3 XML scene to an EXR.
-    Render(RenderArgs),
+    Render(Box<RenderArgs>),
     /// Compare a render against a reference: MSE, relMSE, MAPE, SMAPE, noise-floor-corrected
     /// MSE, z-scores, image-mean differences. `--json` keys: mse, rmse, relmse, mape, smape,
     /// mse_corrected, mean_diff, mean_diff_se, z_frac_gt3, z_frac_gt5, pixels (plus
@@ -619,7 +619,7 @@ fn info(scene: &Path, define: &[String]) -> Result<()> {
 fn main() {
     let cli = Cli::parse();
     let r = match cli.command {
-        Command::Render(a) => render(a),
+        Command::Render(a) => render(*a),
         Command::Compare(a) => compare(a),
         Command::Sampler(c) => ptlab::sampler::tools::run(&c, &mut std::io::stdout().lock()),
         Command::Info { scene, define } => info(&scene, &define),

@@ -33,7 +33,7 @@ fn run(cmd: &mut Command) -> Output {
     out
 }
 
-fn film_hash(exr: &PathBuf) -> String {
+fn film_hash(exr: &std::path::Path) -> String {
     let img = ptlab::film::exr_io::read_rgb(exr).unwrap();
     let h = img
         .attributes
@@ -59,7 +59,7 @@ fn common(c: &mut Command, out: &PathBuf) {
     .arg(out);
 }
 
-fn reference_hash(d: &PathBuf) -> String {
+fn reference_hash(d: &std::path::Path) -> String {
     let single = d.join("single.exr");
     let mut c = Command::new(env!("CARGO_BIN_EXE_ptlab"));
     common(&mut c, &single);
