@@ -66,6 +66,8 @@ fn check(name: &str, spp: u32, tolerance: f64) {
             samples: 0..spp,
             threads: 2,
             progress: &NoProgress,
+            camera: None,
+            pool: None,
         };
         DynamicRows::default().render(&job, &mut film).unwrap();
         assert_eq!(film.dropped(), 0);
