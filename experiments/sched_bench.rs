@@ -17,7 +17,7 @@ use anyhow::{Context, Result, bail};
 use clap::Parser;
 use ptlab::film::Film;
 use ptlab::provenance::{CRATE_VERSION, GIT_COMMIT, Machine};
-use ptlab::sampler::Independent;
+use ptlab::sampler::registry::SamplerConfig;
 use ptlab::scene::{Scene, SceneDesc};
 use ptlab::sched::{AnyScheduler, RenderJob, Scheduler, SchedulerArgs, build};
 use std::path::PathBuf;
@@ -47,6 +47,9 @@ struct Args {
     repeats: u32,
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Sampler (any name of `ptlab::sampler::registry`, at its defaults).
+    #[arg(long, default_value = "independent")]
+    sampler: String,
     /// CSV output.
     #[arg(long, default_value = "reports/results/sched-bench/sched-bench.csv")]
     out: PathBuf,
@@ -126,7 +129,13 @@ fn main() -> Result<()> {
     let scene_hash = format!("{:016x}", desc.content_hash);
     let (w, h) = (desc.film.width, desc.film.height);
     let scene = Scene::build(desc)?;
-    let sampler = Independent::new(args.seed);
+    let sampler = ptlab::sampler::registry::build(&SamplerConfig {
+        seed: args.seed,
+        spp: args.spp as u64,
+        resolution: None,
+        ..SamplerConfig::named(&args.sampler)
+    })?;
+    let sampler_desc = sampler.describe();
     let machine = Machine::detect();
     let configs = configurations()?;
 
@@ -189,6 +198,7 @@ fn main() -> Result<()> {
             scene_hash.clone(),
             format!("{w}x{h}"),
             args.spp.to_string(),
+            sampler_desc.clone(),
             name,
             threads.to_string(),
             rep.to_string(),
@@ -213,6 +223,7 @@ fn main() -> Result<()> {
         "scene_hash",
         "resolution",
         "spp",
+        "sampler",
         "scheduler",
         "threads",
         "repeat",
