@@ -59,7 +59,7 @@ fn render_writes_outputs_with_provenance() {
             .map(|(_, v)| v.clone())
     };
     assert_eq!(attr("ptlab.spp").as_deref(), Some("4"));
-    assert_eq!(attr("ptlab.sampler").as_deref(), Some("independent"));
+    assert!(attr("ptlab.sampler").is_some_and(|s| s.starts_with("independent")));
     assert!(attr("ptlab.scene_hash").is_some_and(|h| h.len() == 16));
     assert!(attr("ptlab.git_commit").is_some());
     assert!(d.join("cb.png").exists() && d.join("cb_se.exr").exists());

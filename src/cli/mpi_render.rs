@@ -1,0 +1,170 @@
+//! `ptlab render --scheduler mpi-*` (feature `mpi`): rank 0 loads and broadcasts the
+//! scene, all ranks render, rank 0 writes the outputs.
+
+use super::render::RenderArgs;
+use super::{parse_defines, write_images, write_stats};
+use anyhow::Result;
+use ptlab::scene::{self, Scene};
+use std::time::Instant;
+
+/// `--scheduler mpi-*`: rank 0 loads and broadcasts the scene, all ranks render, rank 0
+/// writes the outputs. Any failure ends every rank with a message naming the rank.
+pub fn mpi_render(args: RenderArgs) -> Result<()> {
+    use ptlab::sched::mpi::{self as pmpi, Mpi, master_worker, static_rows};
+    let mpi = Mpi::init()?;
+    let defines = parse_defines(&args.define)?;
+    let (desc, bcast) = pmpi::broadcast::scene(&mpi, || {
+        let mut d = scene::load(&args.scene, &defines)?;
+        args.apply_overrides(&mut d);
+        Ok(d)
+    });
+    let desc = match desc {
+        Ok(d) => d,
+        Err(msg) => {
+            if mpi.rank == 0 {
+                eprintln!("error: {msg}");
+            }
+            std::process::exit(1);
+        }
+    };
+    let spp = args.spp.unwrap_or(desc.spp).max(1);
+    let threads = args.threads.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    let scene_hash = format!("{:016x}", desc.content_hash);
+    let scene = Scene::build(desc).unwrap_or_else(|e| mpi.fail(&e.to_string()));
+    let frames = args.frames.unwrap_or(spp);
+    let total_spp = if args.sched.scheduler == "mpi-static-rows" {
+        frames
+    } else {
+        spp
+    };
+    let sampler = args
+        .build_sampler(total_spp, scene.camera().width, scene.camera().height)
+        .unwrap_or_else(|e| mpi.fail(&format!("{e:#}")));
+    let t = Instant::now();
+    let mut prov = args.provenance(&scene, scene_hash, spp, &sampler);
+    prov.ranks = mpi.size as usize;
+    let fail = |e: anyhow::Error| -> ! { mpi.fail(&format!("{e:#}")) };
+    match args.sched.scheduler.as_str() {
+        "mpi-master-worker" => {
+            let opts = master_worker::Options {
+                shape: args
+                    .mpi
+                    .job
+                    .parse()
+                    .map_err(anyhow::Error::msg)
+                    .unwrap_or_else(|e| fail(e)),
+                protocol: args
+                    .mpi
+                    .protocol
+                    .parse()
+                    .map_err(anyhow::Error::msg)
+                    .unwrap_or_else(|e| fail(e)),
+                master_renders: args.mpi.master_renders,
+                prefetch: args.mpi.prefetch,
+                threads,
+            };
+            ptlab::kernel::validate_job(&scene, &sampler, spp).unwrap_or_else(|e| fail(e.into()));
+            let out = master_worker::render(&mpi, &scene, &sampler, 0..spp, &opts)
+                .unwrap_or_else(|e| fail(e.into()));
+            if let Some(out) = out {
+                prov.scheduler = format!(
+                    "mpi-master-worker(job={}, protocol={:?}, prefetch={}, master_renders={})",
+                    opts.shape, opts.protocol, opts.prefetch, opts.master_renders
+                );
+                prov.wall_s = t.elapsed().as_secs_f64();
+                prov.nonfinite = out.kernel.nonfinite;
+                prov.film_hash = format!("{:016x}", out.film.hash());
+                write_images(
+                    &args.output,
+                    args.stderr_out.as_deref(),
+                    args.png.as_deref(),
+                    &out.film,
+                    &prov,
+                )
+                .unwrap_or_else(|e| fail(e));
+                if let Some(p) = &args.stats {
+                    let v = serde_json::json!({
+                        "broadcast": bcast,
+                        "run": {"scheduler": prov.scheduler, "ranks": mpi.size, "threads": threads,
+                                "wall_ns": out.wall_ns, "kernel": out.kernel, "units": out.units},
+                        "ranks": out.comm,
+                    });
+                    write_stats(p, &v, &prov).unwrap_or_else(|e| fail(e));
+                }
+                if !args.quiet {
+                    eprintln!(
+                        "{}: {} ranks x {} threads, {} spp, scene broadcast {} bytes in {:.3} s, render {:.2} s, {:.3} M samples/s",
+                        args.output.display(),
+                        mpi.size,
+                        threads,
+                        spp,
+                        bcast.bytes,
+                        bcast.seconds,
+                        prov.wall_s,
+                        out.kernel.samples as f64 / prov.wall_s / 1e6
+                    );
+                }
+            }
+        }
+        "mpi-static-rows" => {
+            let format = args
+                .mpi
+                .frame_format
+                .parse()
+                .map_err(anyhow::Error::msg)
+                .unwrap_or_else(|e| fail(e));
+            ptlab::kernel::validate_job(&scene, &sampler, frames)
+                .unwrap_or_else(|e| fail(e.into()));
+            let out = static_rows::render(&mpi, &scene, &sampler, frames, format, threads)
+                .unwrap_or_else(|e| fail(e.into()));
+            if let Some(out) = out {
+                prov.scheduler = format!("mpi-static-rows(frames={frames}, format={format:?})");
+                prov.spp = frames;
+                prov.wall_s = t.elapsed().as_secs_f64();
+                prov.nonfinite = out.kernel.nonfinite;
+                prov.film_hash = format!("{:016x}", out.film.hash());
+                write_images(
+                    &args.output,
+                    args.stderr_out.as_deref(),
+                    args.png.as_deref(),
+                    &out.film,
+                    &prov,
+                )
+                .unwrap_or_else(|e| fail(e));
+                let mut lat = out.frame_seconds.clone();
+                lat.sort_by(f64::total_cmp);
+                let pct = |q: f64| lat[((lat.len() - 1) as f64 * q).round() as usize];
+                if let Some(p) = &args.stats {
+                    let v = serde_json::json!({
+                        "broadcast": bcast,
+                        "interactive": out,
+                        "latency": {"p50": pct(0.5), "p95": pct(0.95), "max": pct(1.0)},
+                    });
+                    write_stats(p, &v, &prov).unwrap_or_else(|e| fail(e));
+                }
+                if !args.quiet {
+                    eprintln!(
+                        "{}: {} ranks x {} threads, {} frames, latency p50 {:.2} ms p95 {:.2} ms max {:.2} ms, {} bytes/frame ({:?})",
+                        args.output.display(),
+                        mpi.size,
+                        threads,
+                        frames,
+                        pct(0.5) * 1e3,
+                        pct(0.95) * 1e3,
+                        pct(1.0) * 1e3,
+                        out.bytes_per_frame,
+                        format
+                    );
+                }
+            }
+        }
+        other => mpi.fail(&format!(
+            "unknown MPI scheduler `{other}` (available: mpi-master-worker, mpi-static-rows)"
+        )),
+    }
+    Ok(())
+}

@@ -1,0 +1,320 @@
+//! `ptlab render`: load, build, render with the chosen sampler and scheduler, write the EXR
+//! with provenance.
+
+use super::{parse_defines, parse_res, write_images, write_stats};
+use anyhow::{Result, bail};
+use ptlab::film::Film;
+use ptlab::provenance::{CRATE_VERSION, GIT_COMMIT, RenderProvenance};
+use ptlab::sampler::registry::{self, AnySampler, SamplerConfig};
+use ptlab::scene::{self, Scene, SceneDesc};
+use ptlab::sched::{self, Orbit, Progress, RenderJob, SchedulerArgs};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(clap::Args)]
+pub struct RenderArgs {
+    /// Scene file (Mitsuba 3 XML).
+    pub scene: PathBuf,
+    /// Output EXR (f32, with provenance in the header).
+    #[arg(short, long, default_value = "out.exr")]
+    pub output: PathBuf,
+    /// Samples per pixel (default: the scene's `sample_count`).
+    #[arg(long)]
+    pub spp: Option<u32>,
+    /// Resolution `WxH` (default: the scene's film).
+    #[arg(long, value_parser = parse_res)]
+    pub res: Option<(u32, u32)>,
+    /// Sampler seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Override the integrator's `max_depth` (−1 = unbounded).
+    #[arg(long, allow_hyphen_values = true)]
+    pub max_depth: Option<i32>,
+    /// Mitsuba-style parameter override `name=value` (repeatable), as `mitsuba -D`.
+    #[arg(short = 'D', value_name = "NAME=VALUE")]
+    pub define: Vec<String>,
+    /// Sampler: independent, sobol, burley, stratified, halton (`ptlab sampler list`).
+    #[arg(long, default_value = "independent")]
+    pub sampler: String,
+    /// Randomisation: sobol none|xor|cp|owen|owen-lk|owen-exact (default owen); halton
+    /// none|permute-digits|owen.
+    #[arg(long)]
+    pub randomize: Option<String>,
+    /// Per-pixel decorrelation of sobol: none|shuffle|zsobol (default shuffle).
+    #[arg(long)]
+    pub decorrelation: Option<String>,
+    /// Which Sobol dimensions feed the kernel's: identity, offset:K, list:1,5,9 (1-based).
+    #[arg(long)]
+    pub dim_map: Option<String>,
+    /// Also write an sRGB PNG preview.
+    #[arg(long)]
+    pub png: Option<PathBuf>,
+    /// Write run statistics (per-work-unit trace; format in docs/stats-format.md) as JSON.
+    #[arg(long)]
+    pub stats: Option<PathBuf>,
+    /// Also write the per-pixel standard error of the mean as an EXR (from per-pixel sums
+    /// of squares; exact for the independent sampler, indicative for QMC samplers).
+    #[arg(long = "stderr")]
+    pub stderr_out: Option<PathBuf>,
+    /// No progress bar and no summary line.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Interactive (progressive) mode: `--frames` frames of 1 spp each.
+    #[arg(long)]
+    pub interactive: bool,
+    /// Frames of the interactive mode (default: the spp).
+    #[arg(long)]
+    pub frames: Option<u32>,
+    /// Interactive mode: orbit the camera by this many degrees per frame (restarts
+    /// accumulation every frame).
+    #[arg(long, allow_hyphen_values = true)]
+    pub orbit: Option<f32>,
+    #[command(flatten)]
+    pub sched: SchedulerArgs,
+    #[command(flatten)]
+    pub mpi: MpiArgs,
+}
+
+/// Options of the MPI schedulers (`--scheduler mpi-master-worker|mpi-static-rows`, build
+/// with `--features mpi`).
+#[derive(clap::Args, Clone, Debug)]
+pub struct MpiArgs {
+    /// MPI job shape: `rows:N` or `tile:WxH`.
+    #[arg(long, default_value = "rows:4")]
+    pub job: String,
+    /// Master–worker protocol: `rounds` (CyclesPhi: Gatherv/Scatterv rounds) or `async`.
+    #[arg(long, default_value = "rounds")]
+    pub protocol: String,
+    /// async: every worker holds one job in reserve.
+    #[arg(long)]
+    pub prefetch: bool,
+    /// The master (rank 0) renders jobs too.
+    #[arg(long)]
+    pub master_renders: bool,
+    /// Interactive MPI frames are gathered as f32, f16 or u8 (8-bit sRGB display pixels).
+    #[arg(long, default_value = "f32")]
+    pub frame_format: String,
+}
+
+impl RenderArgs {
+    /// Applies `--res` and `--max-depth` to a loaded scene.
+    pub fn apply_overrides(&self, desc: &mut SceneDesc) {
+        if let Some((w, h)) = self.res {
+            desc.film.width = w;
+            desc.film.height = h;
+            desc.camera.width = w;
+            desc.camera.height = h;
+        }
+        if let Some(d) = self.max_depth {
+            desc.integrator.max_depth = d;
+        }
+    }
+
+    pub fn threads(&self) -> usize {
+        self.threads.unwrap_or_else(|| {
+            std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1)
+        })
+    }
+
+    /// Builds the sampler the arguments name.
+    pub fn build_sampler(&self, spp: u32, width: u32, height: u32) -> Result<AnySampler> {
+        let cfg = SamplerConfig {
+            name: self.sampler.clone(),
+            randomize: self.randomize.clone(),
+            decorrelation: self.decorrelation.clone(),
+            dim_map: self
+                .dim_map
+                .as_deref()
+                .map(str::parse)
+                .transpose()
+                .map_err(|e| anyhow::anyhow!("--dim-map: {e}"))?,
+            seed: self.seed,
+            spp: spp as u64,
+            // Only ZSobol's global index depends on the film size.
+            resolution: (self.decorrelation.as_deref() == Some("zsobol"))
+                .then_some([width, height]),
+            ..SamplerConfig::default()
+        };
+        Ok(registry::build(&cfg)?)
+    }
+
+    /// Provenance common to every render path (scheduler, wall time, hashes filled later).
+    pub fn provenance(
+        &self,
+        scene: &Scene,
+        scene_hash: String,
+        spp: u32,
+        sampler: &AnySampler,
+    ) -> RenderProvenance {
+        RenderProvenance {
+            scene: self.scene.display().to_string(),
+            scene_hash,
+            spp,
+            sampler: sampler.describe(),
+            seed: self.seed,
+            threads: self.threads(),
+            ranks: 1,
+            width: scene.camera().width,
+            height: scene.camera().height,
+            max_depth: scene.integrator().max_depth,
+            git_commit: GIT_COMMIT.into(),
+            crate_version: CRATE_VERSION.into(),
+            ..Default::default()
+        }
+    }
+}
+
+struct Bar(Option<indicatif::ProgressBar>);
+
+impl Progress for Bar {
+    fn advance(&self, samples: u64) {
+        if let Some(b) = &self.0 {
+            b.inc(samples);
+        }
+    }
+}
+
+impl Bar {
+    fn new(show: bool, total: u64) -> Bar {
+        Bar(show.then(|| {
+            let b = indicatif::ProgressBar::new(total);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {percent:>3}% {elapsed_precise} ETA {eta_precise}",
+                )
+                .expect("valid template"),
+            );
+            b
+        }))
+    }
+    fn finish(&self) {
+        if let Some(b) = &self.0 {
+            b.finish_and_clear();
+        }
+    }
+}
+
+pub fn render(args: RenderArgs) -> Result<()> {
+    if args.sched.scheduler.starts_with("mpi-") {
+        #[cfg(feature = "mpi")]
+        return super::mpi_render::mpi_render(args);
+        #[cfg(not(feature = "mpi"))]
+        bail!(
+            "scheduler `{}` needs MPI: build with `cargo build --release --features mpi` (scripts/setup-mpi installs MPI)",
+            args.sched.scheduler
+        );
+    }
+    let scheduler = sched::build(&args.sched)?;
+    let defines = parse_defines(&args.define)?;
+    let t_load = Instant::now();
+    let mut desc = scene::load(&args.scene, &defines)?;
+    let load_s = t_load.elapsed().as_secs_f64();
+    args.apply_overrides(&mut desc);
+    let spp = args.spp.unwrap_or(desc.spp);
+    if spp == 0 {
+        bail!("--spp must be at least 1");
+    }
+    let frames = args.frames.unwrap_or(spp);
+    if args.interactive && frames == 0 {
+        bail!("--frames must be at least 1");
+    }
+    if !args.interactive && (args.frames.is_some() || args.orbit.is_some()) {
+        bail!("--frames and --orbit need --interactive");
+    }
+    let threads = args.threads();
+    let (width, height) = (desc.film.width, desc.film.height);
+    let scene_hash = format!("{:016x}", desc.content_hash);
+    let tris = desc.triangle_count();
+    let scene = Scene::build(desc)?;
+    let total_spp = if args.interactive { frames } else { spp };
+    let sampler = args.build_sampler(total_spp, width, height)?;
+    ptlab::kernel::validate_job(&scene, &sampler, total_spp)?;
+
+    let bar = Bar::new(
+        !args.quiet && std::io::stderr().is_terminal(),
+        width as u64 * height as u64 * total_spp as u64,
+    );
+    let mut film = Film::new(width, height);
+    let job = RenderJob {
+        progress: &bar,
+        ..RenderJob::new(&scene, &sampler, 0..spp, threads)
+    };
+    let mut prov = args.provenance(&scene, scene_hash, total_spp, &sampler);
+    let t = Instant::now();
+    let summary;
+    if args.interactive {
+        let stats = sched::render_interactive(
+            &scheduler,
+            &job,
+            &mut film,
+            frames,
+            args.orbit.map(Orbit::per_frame),
+        )?;
+        bar.finish();
+        prov.wall_s = t.elapsed().as_secs_f64();
+        prov.scheduler = format!("{} (interactive, {frames} frames)", stats.scheduler);
+        prov.spp = stats.final_spp;
+        prov.nonfinite = stats.kernel.nonfinite;
+        prov.film_hash = format!("{:016x}", film.hash());
+        if let Some(p) = &args.stats {
+            write_stats(p, &stats, &prov)?;
+        }
+        summary = format!(
+            "{frames} frames, latency p50 {:.2} ms p95 {:.2} ms max {:.2} ms, {:.3} M samples/s",
+            stats.latency_p50_ns as f64 * 1e-6,
+            stats.latency_p95_ns as f64 * 1e-6,
+            stats.latency_max_ns as f64 * 1e-6,
+            stats.kernel.samples as f64 / prov.wall_s / 1e6
+        );
+    } else {
+        let stats = sched::Scheduler::render(&scheduler, &job, &mut film)?;
+        bar.finish();
+        prov.wall_s = t.elapsed().as_secs_f64();
+        prov.scheduler = stats.scheduler.clone();
+        prov.nonfinite = stats.kernel.nonfinite;
+        prov.film_hash = format!("{:016x}", film.hash());
+        if let Some(p) = &args.stats {
+            let s = stats.summary();
+            write_stats(
+                p,
+                serde_json::json!({"format": "ptlab-run-stats/1", "summary": s, "run": &stats}),
+                &prov,
+            )?;
+        }
+        summary = format!(
+            "{spp} spp, {:.3} M samples/s, {:.2} M rays/s, imbalance {:.3}",
+            stats.kernel.samples as f64 / prov.wall_s / 1e6,
+            stats.kernel.total_rays() as f64 / prov.wall_s / 1e6,
+            stats.imbalance()
+        );
+    }
+    write_images(
+        &args.output,
+        args.stderr_out.as_deref(),
+        args.png.as_deref(),
+        &film,
+        &prov,
+    )?;
+    if !args.quiet {
+        eprintln!(
+            "{}: {width}x{height}, {tris} triangles, {} threads, {}, load {load_s:.2} s, BVH {:.2} s, render {:.2} s, {summary}{}",
+            args.output.display(),
+            threads,
+            prov.scheduler,
+            scene.bvh_build_time().as_secs_f64(),
+            prov.wall_s,
+            if prov.nonfinite > 0 {
+                format!(", {} non-finite samples dropped", prov.nonfinite)
+            } else {
+                String::new()
+            }
+        );
+    }
+    Ok(())
+}
