@@ -164,3 +164,79 @@ fn bad_scene_stops_all_ranks() {
         "{msg}"
     );
 }
+
+/// PIDs of running ptlab processes whose command line mentions `marker` and whose MPI rank
+/// (`PMI_RANK`, set by MPICH's Hydra) is `rank`.
+fn rank_pids(marker: &str, rank: u32) -> Vec<u32> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let cmd = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
+        let env = std::fs::read(format!("/proc/{pid}/environ")).unwrap_or_default();
+        let cmd = String::from_utf8_lossy(&cmd);
+        if cmd.contains(marker)
+            && !cmd.contains("mpiexec")
+            && env
+                .split(|&b| b == 0)
+                .any(|kv| kv == format!("PMI_RANK={rank}").as_bytes())
+        {
+            out.push(pid);
+        }
+    }
+    out
+}
+
+/// A worker killed mid-render (SIGKILL) ends the whole job within 10 s with a non-zero
+/// exit, and no output image is left under the final name.
+#[test]
+fn killed_worker_ends_the_job() {
+    let d = dir();
+    let out = d.join("killed.exr");
+    let mut child = Command::new(mpiexec())
+        .args(["-n", "3", env!("CARGO_BIN_EXE_ptlab"), "render", SCENE])
+        .args([
+            "--spp",
+            "4096",
+            "--res",
+            "64x64",
+            "--threads",
+            "1",
+            "--quiet",
+            "--scheduler",
+            "mpi-master-worker",
+        ])
+        .args(["--protocol", "async", "--job", "rows:1", "-o"])
+        .arg(&out)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let marker = out.to_string_lossy().to_string();
+    let t0 = std::time::Instant::now();
+    let victim = loop {
+        if let Some(&p) = rank_pids(&marker, 1).first() {
+            break p;
+        }
+        assert!(t0.elapsed().as_secs() < 20, "rank 1 never started");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    Command::new("kill")
+        .args(["-9", &victim.to_string()])
+        .status()
+        .unwrap();
+    let killed_at = std::time::Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            killed_at.elapsed().as_secs() < 10,
+            "job still running 10 s after a worker was killed"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    assert!(!status.success());
+    assert!(!out.exists(), "a killed job left an output image");
+}
