@@ -356,7 +356,9 @@ fn rounds<S: Sampler + ?Sized>(
             let col = collector.as_mut().expect("rank 0 collects");
             for r in 0..size {
                 if counts[r] > 0 {
-                    comm.received(counts[r] as usize * 8);
+                    if r != 0 {
+                        comm.received(counts[r] as usize * 8);
+                    }
                     let s = displs[r] as usize;
                     col.accept(r as i32, &buf[s..s + counts[r] as usize])?;
                 }
