@@ -10,9 +10,8 @@
 //! have content: a positive mean and a positive variance across pixels.
 
 mod common;
-#[path = "common/sched_scenes.rs"]
-mod sched_scenes;
 
+use common::sched_scenes::{box_scene, spheres_scene};
 use ptlab::film::{Film, Rect};
 use ptlab::kernel::{KernelStats, render_rect};
 use ptlab::math::Vec3;
@@ -22,7 +21,6 @@ use ptlab::scene::Scene;
 use ptlab::sched::{
     AnyScheduler, Orbit, RenderJob, Scheduler, SchedulerArgs, build, list, render_interactive,
 };
-use sched_scenes::{box_scene, spheres_scene};
 
 const THREADS: [usize; 4] = [1, 2, 3, 8];
 

@@ -61,19 +61,7 @@ pub fn render_pixel<S: Sampler + ?Sized>(
     acc: &mut PixelAccum,
     stats: &mut KernelStats,
 ) {
-    let camera = scene.camera();
-    for index in samples {
-        let key = SampleKey { pixel, index };
-        let u = sampler.sample_2d(key, dims::FILM);
-        let film = Vec2::new(pixel[0] as f32 + u[0], pixel[1] as f32 + u[1]);
-        let ray = camera.generate_ray(film);
-        let l = path::radiance(scene, sampler, key, ray, stats);
-        stats.samples += 1;
-        if !l.is_finite() {
-            stats.nonfinite += 1;
-        }
-        acc.add(l);
-    }
+    render_pixel_with_camera(scene, sampler, scene.camera(), pixel, samples, acc, stats);
 }
 
 /// Renders every pixel of `rect` (row-major into `out`, which holds `rect.area()`
@@ -86,29 +74,14 @@ pub fn render_rect<S: Sampler + ?Sized>(
     out: &mut [PixelAccum],
     stats: &mut KernelStats,
 ) {
-    debug_assert_eq!(out.len() as u64, rect.area());
-    let w = rect.width() as usize;
-    for (row, y) in (rect.y0..rect.y1).enumerate() {
-        for (col, x) in (rect.x0..rect.x1).enumerate() {
-            render_pixel(
-                scene,
-                sampler,
-                [x, y],
-                samples.clone(),
-                &mut out[row * w + col],
-                stats,
-            );
-        }
-    }
+    render_rect_with_camera(scene, sampler, scene.camera(), rect, samples, out, stats);
 }
 
 /// [`render_pixel`] through `camera` instead of the scene's own camera.
 ///
-/// Added for the interactive mode's scripted orbit: the [`Scene`] (and its camera) is
-/// immutable and shared by every worker, so a moving camera is passed alongside it rather
-/// than rebuilt into the scene. The body is [`render_pixel`]'s with `scene.camera()`
-/// replaced by `camera`; `render_pixel_with_camera(…, scene.camera(), …)` gives the same
-/// bits as `render_pixel` (tested below).
+/// For the interactive mode's scripted orbit: the [`Scene`] (and its camera) is immutable
+/// and shared by every worker, so a moving camera is passed alongside it rather than
+/// rebuilt into the scene. [`render_pixel`] is this with the scene's camera.
 #[inline]
 pub fn render_pixel_with_camera<S: Sampler + ?Sized>(
     scene: &Scene,

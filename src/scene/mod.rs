@@ -2,6 +2,7 @@
 //! serialisable so that MPI rank 0 can broadcast it); [`Scene::build`] turns it into the
 //! immutable, render-ready [`Scene`] (acceleration structure, light selection).
 
+pub mod builder;
 pub mod camera;
 pub mod mitsuba;
 pub mod obj;

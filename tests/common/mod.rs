@@ -3,6 +3,10 @@
 #![allow(dead_code)]
 
 pub mod chi2;
+pub mod sched_scenes;
+
+#[allow(unused_imports)]
+pub use ptlab::scene::builder::*;
 
 use rand::rngs::SmallRng;
 use rand::{RngExt, SeedableRng};
@@ -21,109 +25,14 @@ pub fn close(a: f32, b: f32, tol: f32, floor: f32) -> bool {
     (a - b).abs() <= tol * a.abs().max(b.abs()).max(floor)
 }
 
-use ptlab::bsdf::Bsdf;
-use ptlab::emitter::Emitter;
 use ptlab::film::Film;
 use ptlab::film::exr_io;
-use ptlab::math::{Mat4, Vec3};
 use ptlab::metrics::{Comparison, Inputs, compare};
 use ptlab::sampler::Independent;
 use ptlab::sampler::Sampler;
-use ptlab::scene::{
-    self, Camera, FilmDesc, Filter, IntegratorDesc, Mesh, Scene, SceneDesc, Sphere,
-};
+use ptlab::scene::{self, Scene};
 use ptlab::sched::{DynamicRows, NoProgress, RenderJob, Scheduler};
-use ptlab::texture::Texture;
 use std::path::Path;
-
-/// A Mitsuba-style look-at camera (`left = up × dir`, columns left, up', dir, origin).
-pub fn look_at(origin: Vec3, target: Vec3, up: Vec3) -> Mat4 {
-    let dir = (target - origin).normalize();
-    let left = up.cross(dir).normalize();
-    let new_up = dir.cross(left);
-    Mat4::from_cols(
-        left.extend(0.0),
-        new_up.extend(0.0),
-        dir.extend(0.0),
-        origin.extend(1.0),
-    )
-}
-
-pub fn empty_scene(width: u32, height: u32, cam: Mat4, fov_x: f32, max_depth: i32) -> SceneDesc {
-    SceneDesc {
-        source: None,
-        content_hash: 0,
-        camera: Camera {
-            to_world: cam,
-            fov_x_deg: fov_x,
-            near_clip: 1e-3,
-            far_clip: 1e4,
-            width,
-            height,
-        },
-        film: FilmDesc {
-            width,
-            height,
-            filter: Filter::Box,
-        },
-        integrator: IntegratorDesc {
-            max_depth,
-            rr_depth: 5,
-            hide_emitters: false,
-        },
-        spp: 16,
-        sampler: "independent".into(),
-        meshes: Vec::new(),
-        spheres: Vec::new(),
-        bsdfs: Vec::new(),
-        emitters: Vec::new(),
-    }
-}
-
-pub fn diffuse(desc: &mut SceneDesc, rgb: Vec3) -> u32 {
-    desc.bsdfs.push(Bsdf::Diffuse {
-        reflectance: Texture::Constant(rgb),
-    });
-    desc.bsdfs.len() as u32 - 1
-}
-
-pub fn emitter(desc: &mut SceneDesc, e: Emitter) -> u32 {
-    desc.emitters.push(e);
-    desc.emitters.len() as u32 - 1
-}
-
-/// An axis-aligned quad in the plane y = `y`, facing +Y, `[x0,x1]×[z0,z1]`.
-pub fn quad_y(y: f32, x0: f32, x1: f32, z0: f32, z1: f32, bsdf: u32, up: bool) -> Mesh {
-    let p = vec![
-        Vec3::new(x0, y, z0),
-        Vec3::new(x1, y, z0),
-        Vec3::new(x1, y, z1),
-        Vec3::new(x0, y, z1),
-    ];
-    // (p1−p0) × (p2−p0) = +x × +z = −y, so reverse for an upward normal.
-    let indices = if up {
-        vec![[0, 2, 1], [0, 3, 2]]
-    } else {
-        vec![[0, 1, 2], [0, 2, 3]]
-    };
-    Mesh {
-        name: "quad".into(),
-        positions: p,
-        indices,
-        bsdf,
-        ..Default::default()
-    }
-}
-
-pub fn sphere(center: Vec3, radius: f32, bsdf: u32, emitter: Option<u32>) -> Sphere {
-    Sphere {
-        center,
-        radius,
-        bsdf,
-        emitter,
-        flip_normals: false,
-    }
-}
 
 pub fn render<S: Sampler>(scene: &Scene, sampler: &S, spp: u32, threads: usize) -> Film {
     let mut film = Film::new(scene.desc.film.width, scene.desc.film.height);
