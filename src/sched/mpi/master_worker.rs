@@ -102,36 +102,52 @@ fn render_job<S: Sampler + ?Sized>(
     total
 }
 
-/// Renders `job` and packs header + pixels.
-#[allow(clippy::too_many_arguments)]
-fn render_packed<S: Sampler + ?Sized>(
-    pool: &rayon::ThreadPool,
-    scene: &Scene,
-    sampler: &S,
-    job: usize,
-    rect: Rect,
-    samples: &Range<u32>,
+/// What every rank's protocol loop shares: the job, its jobs and this rank's threads.
+struct Ctx<'a, S: Sampler + ?Sized> {
+    mpi: &'a Mpi,
+    scene: &'a Scene,
+    sampler: &'a S,
+    samples: Range<u32>,
+    jobs: Vec<Rect>,
+    master_renders: bool,
+    prefetch: bool,
+    pool: rayon::ThreadPool,
     t0: Instant,
-    scratch: &mut Vec<PixelAccum>,
-    comm: &mut CommStats,
-) -> Vec<f64> {
-    let start = t0.elapsed().as_nanos() as f64;
-    let ks = render_job(pool, scene, sampler, rect, samples, scratch);
-    let end = t0.elapsed().as_nanos() as f64;
-    comm.busy_seconds += (end - start) * 1e-9;
-    comm.jobs += 1;
-    let mut out = Vec::with_capacity(HEADER + scratch.len() * WORDS_PER_PIXEL);
-    out.extend_from_slice(&[
-        job as f64,
-        start,
-        end,
-        ks.samples as f64,
-        ks.rays as f64,
-        ks.shadow_rays as f64,
-        ks.nonfinite as f64,
-    ]);
-    encode_pixels(scratch, &mut out);
-    out
+}
+
+impl<S: Sampler + ?Sized> Ctx<'_, S> {
+    /// Renders job `job` and packs header + pixels.
+    fn render_packed(
+        &self,
+        job: usize,
+        scratch: &mut Vec<PixelAccum>,
+        comm: &mut CommStats,
+    ) -> Vec<f64> {
+        let start = self.t0.elapsed().as_nanos() as f64;
+        let ks = render_job(
+            &self.pool,
+            self.scene,
+            self.sampler,
+            self.jobs[job],
+            &self.samples,
+            scratch,
+        );
+        let end = self.t0.elapsed().as_nanos() as f64;
+        comm.busy_seconds += (end - start) * 1e-9;
+        comm.jobs += 1;
+        let mut out = Vec::with_capacity(HEADER + scratch.len() * WORDS_PER_PIXEL);
+        out.extend_from_slice(&[
+            job as f64,
+            start,
+            end,
+            ks.samples as f64,
+            ks.rays as f64,
+            ks.shadow_rays as f64,
+            ks.nonfinite as f64,
+        ]);
+        encode_pixels(scratch, &mut out);
+        out
+    }
 }
 
 /// Master side: unpacks a result into the film and the trace.
@@ -209,51 +225,26 @@ pub fn render<S: Sampler + ?Sized>(
         received: 0,
         scratch: Vec::new(),
     });
+    let ctx = Ctx {
+        mpi,
+        scene,
+        sampler,
+        samples,
+        jobs: job_list,
+        master_renders,
+        prefetch: opts.prefetch,
+        pool,
+        t0,
+    };
     let mut scratch = Vec::new();
     match opts.protocol {
-        Protocol::Rounds => rounds(
-            mpi,
-            scene,
-            sampler,
-            &samples,
-            &job_list,
-            master_renders,
-            &pool,
-            t0,
-            &mut collector,
-            &mut scratch,
+        Protocol::Rounds => rounds(&ctx, &mut collector, &mut scratch, &mut comm)?,
+        Protocol::Async if mpi.rank == 0 => async_master(
+            &ctx,
+            collector.as_mut().expect("rank 0 collects"),
             &mut comm,
         )?,
-        Protocol::Async => {
-            if mpi.rank == 0 {
-                async_master(
-                    mpi,
-                    scene,
-                    sampler,
-                    &samples,
-                    &job_list,
-                    master_renders,
-                    opts.prefetch,
-                    &pool,
-                    t0,
-                    collector.as_mut().expect("rank 0 collects"),
-                    &mut comm,
-                )?
-            } else {
-                async_worker(
-                    mpi,
-                    scene,
-                    sampler,
-                    &samples,
-                    &job_list,
-                    opts.prefetch,
-                    &pool,
-                    t0,
-                    &mut scratch,
-                    &mut comm,
-                )
-            }
-        }
+        Protocol::Async => async_worker(&ctx, &mut scratch, &mut comm),
     }
     let wall_ns = t0.elapsed().as_nanos() as u64;
     let all = gather_comm_stats(mpi, comm);
@@ -270,20 +261,13 @@ pub fn render<S: Sampler + ?Sized>(
     }))
 }
 
-#[allow(clippy::too_many_arguments)]
 fn rounds<S: Sampler + ?Sized>(
-    mpi: &Mpi,
-    scene: &Scene,
-    sampler: &S,
-    samples: &Range<u32>,
-    job_list: &[Rect],
-    master_renders: bool,
-    pool: &rayon::ThreadPool,
-    t0: Instant,
+    ctx: &Ctx<'_, S>,
     collector: &mut Option<Collector>,
     scratch: &mut Vec<PixelAccum>,
     comm: &mut CommStats,
 ) -> crate::Result<()> {
+    let (mpi, job_list, master_renders) = (ctx.mpi, &ctx.jobs, ctx.master_renders);
     let root = mpi.world.process_at_rank(0);
     let size = mpi.size as usize;
     let renders = |r: usize| r != 0 || master_renders;
@@ -320,17 +304,7 @@ fn rounds<S: Sampler + ?Sized>(
         }
         let packed = if my_job >= 0 {
             let j = my_job as usize;
-            render_packed(
-                pool,
-                scene,
-                sampler,
-                j,
-                job_list[j],
-                samples,
-                t0,
-                scratch,
-                comm,
-            )
+            ctx.render_packed(j, scratch, comm)
         } else {
             Vec::new()
         };
@@ -383,20 +357,13 @@ fn rounds<S: Sampler + ?Sized>(
     Ok(())
 }
 
-#[allow(clippy::too_many_arguments)]
 fn async_master<S: Sampler + ?Sized>(
-    mpi: &Mpi,
-    scene: &Scene,
-    sampler: &S,
-    samples: &Range<u32>,
-    job_list: &[Rect],
-    master_renders: bool,
-    prefetch: bool,
-    pool: &rayon::ThreadPool,
-    t0: Instant,
+    ctx: &Ctx<'_, S>,
     col: &mut Collector,
     comm: &mut CommStats,
 ) -> crate::Result<()> {
+    let (mpi, job_list, master_renders, prefetch) =
+        (ctx.mpi, &ctx.jobs, ctx.master_renders, ctx.prefetch);
     let world = &mpi.world;
     let mut next = 0usize;
     let mut take = || {
@@ -444,17 +411,7 @@ fn async_master<S: Sampler + ?Sized>(
             }
             let j = take();
             if j >= 0 {
-                let packed = render_packed(
-                    pool,
-                    scene,
-                    sampler,
-                    j as usize,
-                    job_list[j as usize],
-                    samples,
-                    t0,
-                    &mut local,
-                    comm,
-                );
+                let packed = ctx.render_packed(j as usize, &mut local, comm);
                 col.accept(0, &packed)?;
                 continue;
             }
@@ -466,19 +423,12 @@ fn async_master<S: Sampler + ?Sized>(
     Ok(())
 }
 
-#[allow(clippy::too_many_arguments)]
 fn async_worker<S: Sampler + ?Sized>(
-    mpi: &Mpi,
-    scene: &Scene,
-    sampler: &S,
-    samples: &Range<u32>,
-    job_list: &[Rect],
-    prefetch: bool,
-    pool: &rayon::ThreadPool,
-    t0: Instant,
+    ctx: &Ctx<'_, S>,
     scratch: &mut Vec<PixelAccum>,
     comm: &mut CommStats,
 ) {
+    let (mpi, prefetch) = (ctx.mpi, ctx.prefetch);
     let root = mpi.world.process_at_rank(0);
     let mut queue: VecDeque<usize> = VecDeque::new();
     // Job messages still owed to this worker: the initial hand-out (two with prefetch),
@@ -509,17 +459,7 @@ fn async_worker<S: Sampler + ?Sized>(
             }
             continue;
         };
-        let packed = render_packed(
-            pool,
-            scene,
-            sampler,
-            j,
-            job_list[j],
-            samples,
-            t0,
-            scratch,
-            comm,
-        );
+        let packed = ctx.render_packed(j, scratch, comm);
         comm.timed(|| root.send_with_tag(&packed[..], TAG_RESULT));
         comm.sent(packed.len() * 8);
         owed += 1;
