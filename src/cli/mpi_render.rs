@@ -135,14 +135,16 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
                     &prov,
                 )
                 .unwrap_or_else(|e| fail(e));
-                let mut lat = out.frame_seconds.clone();
-                lat.sort_by(f64::total_cmp);
-                let pct = |q: f64| lat[((lat.len() - 1) as f64 * q).round() as usize];
+                // Nearest-rank percentiles, as the shared-memory interactive mode reports.
+                let mut lat: Vec<u64> =
+                    out.frame_seconds.iter().map(|s| (s * 1e9) as u64).collect();
+                lat.sort_unstable();
+                let pct = |p: f64| ptlab::sched::interactive::percentile(&lat, p) as f64 * 1e-9;
                 if let Some(p) = &args.stats {
                     let v = serde_json::json!({
                         "broadcast": bcast,
                         "interactive": out,
-                        "latency": {"p50": pct(0.5), "p95": pct(0.95), "max": pct(1.0)},
+                        "latency": {"p50": pct(50.0), "p95": pct(95.0), "max": pct(100.0)},
                     });
                     write_stats(p, &v, &prov).unwrap_or_else(|e| fail(e));
                 }
@@ -153,9 +155,9 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
                         mpi.size,
                         threads,
                         frames,
-                        pct(0.5) * 1e3,
-                        pct(0.95) * 1e3,
-                        pct(1.0) * 1e3,
+                        pct(50.0) * 1e3,
+                        pct(95.0) * 1e3,
+                        pct(100.0) * 1e3,
                         out.bytes_per_frame,
                         format
                     );
