@@ -60,3 +60,36 @@ fn hdri_studio_renders() {
 fn large_mesh_renders() {
     check("large-mesh");
 }
+
+/// The committed generated files are exactly what `gen-scenes` writes (so regenerating never
+/// silently changes a scene that has a committed Mitsuba reference).
+#[test]
+fn generated_scene_files_are_reproducible() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/scenes");
+    let tmp = std::env::temp_dir().join(format!("ptlab-gen-{}", std::process::id()));
+    for only in ["cornell-box", "glossy-plates", "hdri-studio"] {
+        let st = std::process::Command::new(env!("CARGO_BIN_EXE_gen-scenes"))
+            .arg(&tmp)
+            .args(["--only", only])
+            .status()
+            .unwrap();
+        assert!(st.success());
+    }
+    let files = [
+        "glossy-plates/scene.xml",
+        "hdri-studio/textures/sky.exr",
+        "cornell-box/meshes/floor.obj",
+        "cornell-box/meshes/light.obj",
+        "cornell-box/meshes/shortblock.obj",
+        "cornell-box/meshes/tallblock.obj",
+    ];
+    for f in files {
+        let a = std::fs::read(root.join(f)).unwrap();
+        let b = std::fs::read(tmp.join(f)).unwrap();
+        assert!(
+            a == b,
+            "{f}: gen-scenes output differs from the committed file"
+        );
+    }
+    std::fs::remove_dir_all(&tmp).unwrap();
+}
