@@ -27,6 +27,10 @@ pub enum Error {
     /// Invalid job parameters (spp, resolution, sampler limits, …).
     #[error("{0}")]
     Invalid(String),
+    /// The job's stop flag ([`crate::sched::RenderJob::cancel`]) was set and work units
+    /// were skipped: the film holds an incomplete pass.
+    #[error("render cancelled: {skipped} of {units} work units skipped")]
+    Cancelled { skipped: usize, units: usize },
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -8,6 +8,7 @@
 
 pub mod accel;
 pub mod bsdf;
+pub mod checkpoint;
 pub mod emitter;
 pub mod error;
 pub mod film;

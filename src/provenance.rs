@@ -13,7 +13,11 @@ pub struct RenderProvenance {
     pub scene: String,
     /// FNV-1a over every file the scene read, as 16 hex digits.
     pub scene_hash: String,
+    /// Target samples per pixel.
     pub spp: u32,
+    /// Samples per pixel the image actually holds: `spp` for a finished render, fewer for
+    /// one stopped by SIGINT/SIGTERM (every pixel then holds samples `0..spp_completed`).
+    pub spp_completed: u32,
     pub sampler: String,
     pub scheduler: String,
     pub seed: u64,

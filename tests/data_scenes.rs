@@ -26,6 +26,7 @@ fn render(name: &str, res: u32, spp: u32) -> Option<Film> {
         progress: &NoProgress,
         camera: None,
         pool: None,
+        cancel: None,
     };
     DynamicRows::default().render(&job, &mut film).unwrap();
     Some(film)

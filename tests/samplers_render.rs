@@ -68,6 +68,7 @@ fn check(name: &str, spp: u32, tolerance: f64) {
             progress: &NoProgress,
             camera: None,
             pool: None,
+            cancel: None,
         };
         DynamicRows::default().render(&job, &mut film).unwrap();
         assert_eq!(film.dropped(), 0);

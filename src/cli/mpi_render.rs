@@ -124,6 +124,7 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
             if let Some(out) = out {
                 prov.scheduler = format!("mpi-static-rows(frames={frames}, format={format:?})");
                 prov.spp = frames;
+                prov.spp_completed = frames;
                 prov.wall_s = t.elapsed().as_secs_f64();
                 prov.nonfinite = out.kernel.nonfinite;
                 prov.film_hash = format!("{:016x}", out.film.hash());

@@ -3,13 +3,17 @@
 
 use super::{parse_defines, parse_res, write_images, write_stats};
 use anyhow::{Result, bail};
+use ptlab::checkpoint::{Checkpoint, JobIdentity, PassPlan, render_passes};
 use ptlab::film::Film;
 use ptlab::provenance::{CRATE_VERSION, GIT_COMMIT, RenderProvenance};
 use ptlab::sampler::registry::{self, AnySampler, SamplerConfig};
 use ptlab::scene::{self, Scene, SceneDesc};
+use ptlab::sched::AnyScheduler;
 use ptlab::sched::{self, Orbit, Progress, RenderJob, SchedulerArgs};
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
 #[derive(clap::Args)]
@@ -73,6 +77,19 @@ pub struct RenderArgs {
     /// accumulation every frame).
     #[arg(long, allow_hyphen_values = true)]
     pub orbit: Option<f32>,
+    /// Checkpoint file written when the render is interrupted (SIGINT/SIGTERM) and by
+    /// `--checkpoint-every` [default: <OUTPUT>.ckpt]. Removed once the render completes.
+    #[arg(long, value_name = "FILE")]
+    pub checkpoint: Option<PathBuf>,
+    /// Also write the checkpoint every SECONDS (between sample passes; 0 = after every
+    /// pass), so that even `kill -9` loses at most the passes since.
+    #[arg(long, value_name = "SECONDS")]
+    pub checkpoint_every: Option<f64>,
+    /// Continue the render saved in CHECKPOINT to the target spp; the command must describe
+    /// the same job (scene, -D, sampler, seed, resolution, max depth, spp). The image is
+    /// bit-identical to an uninterrupted render.
+    #[arg(long, value_name = "CHECKPOINT")]
+    pub resume: Option<PathBuf>,
     #[command(flatten)]
     pub sched: SchedulerArgs,
     #[command(flatten)]
@@ -156,6 +173,7 @@ impl RenderArgs {
             scene: self.scene.display().to_string(),
             scene_hash,
             spp,
+            spp_completed: spp,
             sampler: sampler.describe(),
             seed: self.seed,
             threads: self.threads(),
@@ -201,6 +219,20 @@ impl Bar {
 }
 
 pub fn render(args: RenderArgs) -> Result<()> {
+    if (args.interactive || args.sched.scheduler.starts_with("mpi-"))
+        && (args.checkpoint.is_some() || args.checkpoint_every.is_some() || args.resume.is_some())
+    {
+        bail!(
+            "--checkpoint, --checkpoint-every and --resume apply to offline renders with a \
+             shared-memory scheduler (not --interactive, not mpi-*)"
+        );
+    }
+    if args
+        .checkpoint_every
+        .is_some_and(|s| !(s >= 0.0 && s.is_finite()))
+    {
+        bail!("--checkpoint-every must be a finite number of seconds ≥ 0");
+    }
     if args.sched.scheduler.starts_with("mpi-") {
         #[cfg(feature = "mpi")]
         return super::mpi_render::mpi_render(args);
@@ -241,14 +273,14 @@ pub fn render(args: RenderArgs) -> Result<()> {
         width as u64 * height as u64 * total_spp as u64,
     );
     let mut film = Film::new(width, height);
-    let job = RenderJob {
-        progress: &bar,
-        ..RenderJob::new(&scene, &sampler, 0..spp, threads)
-    };
     let mut prov = args.provenance(&scene, scene_hash, total_spp, &sampler);
     let t = Instant::now();
     let summary;
     if args.interactive {
+        let job = RenderJob {
+            progress: &bar,
+            ..RenderJob::new(&scene, &sampler, 0..spp, threads)
+        };
         let stats = sched::render_interactive(
             &scheduler,
             &job,
@@ -260,6 +292,7 @@ pub fn render(args: RenderArgs) -> Result<()> {
         prov.wall_s = t.elapsed().as_secs_f64();
         prov.scheduler = format!("{} (interactive, {frames} frames)", stats.scheduler);
         prov.spp = stats.final_spp;
+        prov.spp_completed = stats.final_spp;
         prov.nonfinite = stats.kernel.nonfinite;
         prov.film_hash = format!("{:016x}", film.hash());
         if let Some(p) = &args.stats {
@@ -273,25 +306,8 @@ pub fn render(args: RenderArgs) -> Result<()> {
             stats.kernel.samples as f64 / prov.wall_s / 1e6
         );
     } else {
-        let stats = sched::Scheduler::render(&scheduler, &job, &mut film)?;
-        bar.finish();
-        prov.wall_s = t.elapsed().as_secs_f64();
-        prov.scheduler = stats.scheduler.clone();
-        prov.nonfinite = stats.kernel.nonfinite;
-        prov.film_hash = format!("{:016x}", film.hash());
-        if let Some(p) = &args.stats {
-            let s = stats.summary();
-            write_stats(
-                p,
-                serde_json::json!({"format": "ptlab-run-stats/1", "summary": s, "run": &stats}),
-                &prov,
-            )?;
-        }
-        summary = format!(
-            "{spp} spp, {:.3} M samples/s, {:.2} M rays/s, imbalance {:.3}",
-            stats.kernel.samples as f64 / prov.wall_s / 1e6,
-            stats.kernel.total_rays() as f64 / prov.wall_s / 1e6,
-            stats.imbalance()
+        return render_offline(
+            args, &scheduler, &scene, &sampler, film, prov, &bar, tris, load_s,
         );
     }
     write_images(
@@ -309,6 +325,193 @@ pub fn render(args: RenderArgs) -> Result<()> {
             prov.scheduler,
             scene.bvh_build_time().as_secs_f64(),
             prov.wall_s,
+            if prov.nonfinite > 0 {
+                format!(", {} non-finite samples dropped", prov.nonfinite)
+            } else {
+                String::new()
+            }
+        );
+    }
+    Ok(())
+}
+
+/// Which signal stopped the render (0 = none) and the stop flag the schedulers check.
+struct StopSignals {
+    flag: Arc<AtomicBool>,
+    signal: Arc<AtomicUsize>,
+}
+
+impl StopSignals {
+    /// SIGINT and SIGTERM set the stop flag (and record which one came); a second signal
+    /// while the flag is already set exits at once with 128 + the signal, for a user who
+    /// will not wait for the pass in flight to stop.
+    fn install() -> Result<StopSignals> {
+        use signal_hook::consts::{SIGINT, SIGTERM};
+        let flag = Arc::new(AtomicBool::new(false));
+        let signal = Arc::new(AtomicUsize::new(0));
+        for sig in [SIGINT, SIGTERM] {
+            // Registered first, so it sees the flag as it was before this signal.
+            signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, flag.clone())?;
+            signal_hook::flag::register_usize(sig, signal.clone(), sig as usize)?;
+            signal_hook::flag::register(sig, flag.clone())?;
+        }
+        Ok(StopSignals { flag, signal })
+    }
+
+    fn name(&self) -> &'static str {
+        match self.signal.load(Ordering::Relaxed) as i32 {
+            signal_hook::consts::SIGINT => "SIGINT",
+            signal_hook::consts::SIGTERM => "SIGTERM",
+            _ => "a signal",
+        }
+    }
+}
+
+/// `<output>.ckpt`.
+fn default_checkpoint(output: &Path) -> PathBuf {
+    let mut s = output.as_os_str().to_owned();
+    s.push(".ckpt");
+    PathBuf::from(s)
+}
+
+/// The offline render: sample passes ([`ptlab::checkpoint`]) so that SIGINT/SIGTERM stop
+/// at a pass boundary with an exact, resumable film; periodic and on-interrupt
+/// checkpoints; `--resume`.
+#[allow(clippy::too_many_arguments)]
+fn render_offline(
+    args: RenderArgs,
+    scheduler: &AnyScheduler,
+    scene: &Scene,
+    sampler: &AnySampler,
+    mut film: Film,
+    mut prov: RenderProvenance,
+    bar: &Bar,
+    tris: usize,
+    load_s: f64,
+) -> Result<()> {
+    let spp = prov.spp;
+    let (width, height) = (film.width, film.height);
+    let threads = args.threads();
+    let identity = JobIdentity {
+        scene_hash: prov.scene_hash.clone(),
+        defines: args.define.clone(),
+        sampler: prov.sampler.clone(),
+        seed: args.seed,
+        width,
+        height,
+        max_depth: prov.max_depth,
+        spp,
+        crate_version: CRATE_VERSION.into(),
+    };
+    let ckpt_path = args
+        .checkpoint
+        .clone()
+        .unwrap_or_else(|| default_checkpoint(&args.output));
+    let mut start = 0;
+    if let Some(r) = &args.resume {
+        let ck = Checkpoint::read(r)?;
+        ck.check_identity(&identity, r)?;
+        start = ck.spp_completed;
+        film = ck.film;
+        if !args.quiet {
+            eprintln!("resuming {} at {start} of {spp} spp", r.display());
+        }
+    }
+    if let Some(b) = &bar.0 {
+        b.set_position(width as u64 * height as u64 * start as u64);
+    }
+    let stop = StopSignals::install()?;
+    let job = RenderJob {
+        progress: bar,
+        cancel: Some(&stop.flag),
+        ..RenderJob::new(scene, sampler, start..spp, threads)
+    };
+    // Passes of about a second bound the work an interrupt discards; a shorter
+    // checkpoint period asks for shorter passes so that it can be kept.
+    let pass_secs = match args.checkpoint_every {
+        Some(e) if e > 0.0 => e.min(1.0),
+        _ => 1.0,
+    };
+    let mut plan = PassPlan::new(pass_secs);
+    let mut last_ckpt = Instant::now();
+    let mut wrote_ckpt = false;
+    let t = Instant::now();
+    let report = render_passes(scheduler, &job, &mut film, &mut plan, |film, done| {
+        if let Some(every) = args.checkpoint_every
+            && done < spp
+            && last_ckpt.elapsed().as_secs_f64() >= every
+        {
+            Checkpoint::write_parts(&ckpt_path, &identity, done, film)?;
+            last_ckpt = Instant::now();
+            wrote_ckpt = true;
+        }
+        Ok(())
+    })?;
+    bar.finish();
+    prov.wall_s = t.elapsed().as_secs_f64();
+    prov.scheduler = report.stats.as_ref().map_or_else(
+        || sched::Scheduler::name(scheduler),
+        |s| s.scheduler.clone(),
+    );
+    prov.spp_completed = report.spp_completed;
+    prov.nonfinite = film.dropped();
+    prov.film_hash = format!("{:016x}", film.hash());
+    if let (Some(p), Some(stats)) = (&args.stats, &report.stats) {
+        let s = stats.summary();
+        write_stats(
+            p,
+            serde_json::json!({"format": "ptlab-run-stats/1", "summary": s, "run": stats}),
+            &prov,
+        )?;
+    }
+    write_images(
+        &args.output,
+        args.stderr_out.as_deref(),
+        args.png.as_deref(),
+        &film,
+        &prov,
+    )?;
+    if report.cancelled {
+        Checkpoint::write_parts(&ckpt_path, &identity, report.spp_completed, &film)?;
+        let sig = stop.signal.load(Ordering::Relaxed) as i32;
+        eprintln!(
+            "interrupted by {}: wrote {} with {} of {spp} spp completed (pass in flight \
+             discarded) and checkpoint {}; continue with the same command plus `--resume {}`",
+            stop.name(),
+            args.output.display(),
+            report.spp_completed,
+            ckpt_path.display(),
+            ckpt_path.display()
+        );
+        std::process::exit(if sig > 0 { 128 + sig } else { 130 });
+    }
+    // The job is complete: a checkpoint of it (written by this run, or the one resumed
+    // from at the same path) is stale and could only mislead.
+    if wrote_ckpt || args.resume.as_deref() == Some(ckpt_path.as_path()) {
+        std::fs::remove_file(&ckpt_path).map_err(|e| {
+            anyhow::anyhow!("{}: cannot remove the checkpoint: {e}", ckpt_path.display())
+        })?;
+    }
+    if !args.quiet {
+        let (rate, rays, imb) = report.stats.as_ref().map_or((0.0, 0.0, 1.0), |s| {
+            (
+                s.kernel.samples as f64 / prov.wall_s / 1e6,
+                s.kernel.total_rays() as f64 / prov.wall_s / 1e6,
+                s.imbalance(),
+            )
+        });
+        eprintln!(
+            "{}: {width}x{height}, {tris} triangles, {threads} threads, {}, load {load_s:.2} s, BVH {:.2} s, render {:.2} s, {spp} spp{} in {} passes, {rate:.3} M samples/s, {rays:.2} M rays/s, imbalance {imb:.3}{}",
+            args.output.display(),
+            prov.scheduler,
+            scene.bvh_build_time().as_secs_f64(),
+            prov.wall_s,
+            if start > 0 {
+                format!(" (resumed at {start})")
+            } else {
+                String::new()
+            },
+            report.passes,
             if prov.nonfinite > 0 {
                 format!(", {} non-finite samples dropped", prov.nonfinite)
             } else {

@@ -152,10 +152,10 @@ impl BalancedRows {
                 film.height
             )));
         }
-        let rec = Recorder::new(job.threads, film.height as usize, job.progress);
+        let rec = Recorder::for_job(job, film.height as usize);
         let cuts = cut_rows(row_cost_ns, job.threads);
         render_bands(job, film, &cuts, &rec);
-        let mut stats = rec.finish(self.name(), job.threads);
+        let mut stats = rec.finish(self.name(), job.threads)?;
         stats.pilot = Some(PilotStats {
             spp: 0,
             wall_ns: 0,
@@ -179,10 +179,10 @@ impl Scheduler for BalancedRows {
     ) -> crate::Result<RunStats> {
         job.validate(film)?;
         // The recorder starts the clock first, so wall time includes the pilot.
-        let rec = Recorder::new(job.threads, film.height as usize, job.progress);
+        let rec = Recorder::for_job(job, film.height as usize);
         let pilot = self.pilot(job, film)?;
         render_bands(job, film, &pilot.cuts, &rec);
-        let mut stats = rec.finish(self.name(), job.threads);
+        let mut stats = rec.finish(self.name(), job.threads)?;
         stats.pilot = Some(pilot);
         Ok(stats)
     }

@@ -54,7 +54,7 @@ impl Scheduler for DynamicPixels {
         job.validate(film)?;
         let width = film.width as usize;
         let chunk = self.chunk.clamp(1, MAX_CHUNK) as usize;
-        let rec = Recorder::new(job.threads, film.pixels.len().div_ceil(chunk), job.progress);
+        let rec = Recorder::for_job(job, film.pixels.len().div_ceil(chunk));
         let camera = job.camera();
         job.install(|| {
             film.pixels
@@ -92,6 +92,6 @@ impl Scheduler for DynamicPixels {
                     });
                 });
         })?;
-        Ok(rec.finish(self.name(), job.threads))
+        rec.finish(self.name(), job.threads)
     }
 }

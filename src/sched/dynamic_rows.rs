@@ -39,11 +39,7 @@ impl Scheduler for DynamicRows {
         let width = film.width;
         let chunk = self.chunk.max(1);
         let pixels_per_chunk = chunk as usize * width as usize;
-        let rec = Recorder::new(
-            job.threads,
-            film.height.div_ceil(chunk) as usize,
-            job.progress,
-        );
+        let rec = Recorder::for_job(job, film.height.div_ceil(chunk) as usize);
         let camera = job.camera();
         job.install(|| {
             film.pixels
@@ -62,6 +58,6 @@ impl Scheduler for DynamicRows {
                     });
                 });
         })?;
-        Ok(rec.finish(self.name(), job.threads))
+        rec.finish(self.name(), job.threads)
     }
 }

@@ -55,6 +55,7 @@ use crate::kernel::KernelStats;
 use crate::sampler::Sampler;
 use crate::scene::{Camera, Scene};
 use std::ops::Range;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Receives progress (in camera samples) from workers; must be cheap and thread-safe.
 pub trait Progress: Sync {
@@ -85,6 +86,13 @@ pub struct RenderJob<'a, S: Sampler + ?Sized> {
     /// schedulers otherwise build a pool per call, which costs ~0.1 ms — noise offline,
     /// but visible in interactive frame latency, so [`render_interactive`] passes one.
     pub pool: Option<&'a rayon::ThreadPool>,
+    /// Cooperative stop flag. Schedulers check it before each work unit (never inside
+    /// one, so a pixel never holds part of a unit's samples) and skip the units left once
+    /// it is set; the render then fails with [`crate::Error::Cancelled`] and the film holds
+    /// a partial pass that the caller must discard (see [`crate::checkpoint`], which keeps
+    /// the film of the last completed pass). A pass whose units had all started before the
+    /// flag was set completes normally. Shared-memory schedulers only; the MPI ones ignore it.
+    pub cancel: Option<&'a AtomicBool>,
 }
 
 impl<'a, S: Sampler + ?Sized> RenderJob<'a, S> {
@@ -98,7 +106,14 @@ impl<'a, S: Sampler + ?Sized> RenderJob<'a, S> {
             progress: &NoProgress,
             camera: None,
             pool: None,
+            cancel: None,
         }
+    }
+
+    /// Whether the job's stop flag is set.
+    #[inline]
+    pub fn cancelled(&self) -> bool {
+        self.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
     }
 
     /// The camera the job renders through.
@@ -116,6 +131,7 @@ impl<'a, S: Sampler + ?Sized> RenderJob<'a, S> {
             progress: self.progress,
             camera: self.camera,
             pool: self.pool,
+            cancel: self.cancel,
         }
     }
 

@@ -65,10 +65,10 @@ impl Scheduler for StaticRows {
         film: &mut Film,
     ) -> crate::Result<RunStats> {
         job.validate(film)?;
-        let rec = Recorder::new(job.threads, film.height as usize, job.progress);
+        let rec = Recorder::for_job(job, film.height as usize);
         let cuts = even_cuts(film.height, job.threads);
         render_bands(job, film, &cuts, &rec);
-        Ok(rec.finish(self.name(), job.threads))
+        rec.finish(self.name(), job.threads)
     }
 }
 

@@ -67,7 +67,7 @@ impl Scheduler for StaticTiles {
         let threads = job.threads;
         let rects = TileGrid::new(film.width, film.height, self.tile).rects(TileOrder::Scanline);
         let n = rects.len();
-        let rec = Recorder::new(threads, n, job.progress);
+        let rec = Recorder::for_job(job, n);
         let mut per_thread: Vec<Vec<RectView<'_>>> = (0..threads).map(|_| Vec::new()).collect();
         for (i, v) in rect_views(film, &rects)?.into_iter().enumerate() {
             per_thread[self.owner(i, n, threads)].push(v);
@@ -84,7 +84,7 @@ impl Scheduler for StaticTiles {
                 });
             }
         });
-        Ok(rec.finish(self.name(), threads))
+        rec.finish(self.name(), threads)
     }
 }
 

@@ -220,9 +220,25 @@ pub(crate) struct Recorder<'p> {
     start: Instant,
     logs: Vec<Mutex<WorkerLog>>,
     progress: &'p dyn super::Progress,
+    /// The job's stop flag, checked before each unit.
+    cancel: Option<&'p std::sync::atomic::AtomicBool>,
+    /// Units skipped because the stop flag was set, and units offered in all.
+    skipped: std::sync::atomic::AtomicUsize,
+    offered: std::sync::atomic::AtomicUsize,
 }
 
 impl<'p> Recorder<'p> {
+    /// A recorder for `job` (its threads, progress sink and stop flag), expecting about
+    /// `units` units in all.
+    pub(crate) fn for_job<S: crate::sampler::Sampler + ?Sized>(
+        job: &super::RenderJob<'p, S>,
+        units: usize,
+    ) -> Self {
+        let mut r = Recorder::new(job.threads, units, job.progress);
+        r.cancel = job.cancel;
+        r
+    }
+
     /// A recorder for `threads` workers, expecting about `units` units in all.
     pub(crate) fn new(threads: usize, units: usize, progress: &'p dyn super::Progress) -> Self {
         let per = units / threads.max(1) + 16;
@@ -237,6 +253,9 @@ impl<'p> Recorder<'p> {
                 })
                 .collect(),
             progress,
+            cancel: None,
+            skipped: Default::default(),
+            offered: Default::default(),
         }
     }
 
@@ -245,7 +264,11 @@ impl<'p> Recorder<'p> {
         self.start.elapsed().as_nanos() as u64
     }
 
-    /// Runs one unit on `worker`, timing it and logging it with its kernel counters.
+    /// Runs one unit on `worker`, timing it and logging it with its kernel counters —
+    /// unless the job's stop flag is set, in which case the unit is skipped and counted,
+    /// so that [`Recorder::finish`] reports the pass as cancelled. Checking here, the one
+    /// place every scheduler passes through between units, gives all of them cooperative
+    /// cancellation without a check in each policy's loop.
     #[inline]
     pub(crate) fn unit(
         &self,
@@ -254,6 +277,12 @@ impl<'p> Recorder<'p> {
         pixels: Option<[u64; 2]>,
         work: impl FnOnce(&mut KernelStats),
     ) {
+        use std::sync::atomic::Ordering;
+        self.offered.fetch_add(1, Ordering::Relaxed);
+        if self.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            self.skipped.fetch_add(1, Ordering::Relaxed);
+            return;
+        }
         let mut ks = KernelStats::default();
         let t0 = self.now_ns();
         work(&mut ks);
@@ -272,8 +301,17 @@ impl<'p> Recorder<'p> {
         });
     }
 
-    /// The run's statistics; units sorted by start time (then position).
-    pub(crate) fn finish(self, scheduler: String, threads: usize) -> RunStats {
+    /// The run's statistics; units sorted by start time (then position). Fails with
+    /// [`crate::Error::Cancelled`] when any unit was skipped by the stop flag: the film
+    /// then holds an incomplete pass.
+    pub(crate) fn finish(self, scheduler: String, threads: usize) -> crate::Result<RunStats> {
+        let skipped = self.skipped.load(std::sync::atomic::Ordering::Relaxed);
+        if skipped > 0 {
+            return Err(crate::Error::Cancelled {
+                skipped,
+                units: self.offered.load(std::sync::atomic::Ordering::Relaxed),
+            });
+        }
         let wall_ns = self.now_ns();
         let mut kernel = KernelStats::default();
         let mut units = Vec::new();
@@ -283,14 +321,14 @@ impl<'p> Recorder<'p> {
             units.extend(log.units);
         }
         units.sort_by_key(|u| (u.start_ns, u.rect.y0, u.rect.x0));
-        RunStats {
+        Ok(RunStats {
             scheduler,
             threads,
             wall_ns,
             kernel,
             units,
             pilot: None,
-        }
+        })
     }
 }
 

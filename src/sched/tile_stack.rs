@@ -35,7 +35,7 @@ impl Scheduler for TileStack {
     ) -> crate::Result<RunStats> {
         job.validate(film)?;
         let rects = TileGrid::new(film.width, film.height, self.tile).rects(self.order);
-        let rec = Recorder::new(job.threads, rects.len(), job.progress);
+        let rec = Recorder::for_job(job, rects.len());
         // The stack's top is the end of the Vec: push in reverse so tiles pop in `order`.
         let mut views: Vec<RectView<'_>> = rect_views(film, &rects)?;
         views.reverse();
@@ -56,6 +56,6 @@ impl Scheduler for TileStack {
                 });
             }
         });
-        Ok(rec.finish(self.name(), job.threads))
+        rec.finish(self.name(), job.threads)
     }
 }

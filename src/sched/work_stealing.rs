@@ -78,7 +78,7 @@ impl Scheduler for WorkStealing {
         let root = Rect::new(0, 0, film.width, film.height);
         let mut rects = Vec::new();
         leaves(root, min, &mut rects);
-        let rec = Recorder::new(job.threads, rects.len(), job.progress);
+        let rec = Recorder::for_job(job, rects.len());
         // Views in depth-first leaf order: every subtree owns a contiguous run of them, so
         // the recursion hands each half its own `&mut` sub-slice.
         let mut views = rect_views(film, &rects)?;
@@ -105,7 +105,7 @@ impl Scheduler for WorkStealing {
             }
         }
         job.install(|| go(job, &rec, root, min, &mut views))?;
-        Ok(rec.finish(self.name(), job.threads))
+        rec.finish(self.name(), job.threads)
     }
 }
 

@@ -44,6 +44,7 @@ pub fn render<S: Sampler>(scene: &Scene, sampler: &S, spp: u32, threads: usize) 
         progress: &NoProgress,
         camera: None,
         pool: None,
+        cancel: None,
     };
     DynamicRows::default().render(&job, &mut film).unwrap();
     film
@@ -80,6 +81,7 @@ pub fn render_and_compare(
         progress: &NoProgress,
         camera: None,
         pool: None,
+        cancel: None,
     };
     DynamicRows::default().render(&job, &mut film).unwrap();
     assert_eq!(film.dropped(), 0, "non-finite samples");
