@@ -1,5 +1,7 @@
-//! Fresnel reflectance of conductors, exactly as Mitsuba 3's `fresnel_conductor`
-//! (`include/mitsuba/render/fresnel.h`, "modified from *Optics* by K. D. Moeller, 1988").
+//! Fresnel equations exactly as Mitsuba 3's `include/mitsuba/render/fresnel.h`: the
+//! unpolarised dielectric `fresnel` (with the refracted cosine and the two relative IORs it
+//! returns), `fresnel_conductor` ("modified from *Optics* by K. D. Moeller, 1988"), and the
+//! local-frame `reflect`/`refract` helpers the smooth dielectrics use.
 
 use crate::math::{Rgb, Vec3};
 use crate::warp::safe_sqrt;
@@ -38,6 +40,60 @@ pub fn fresnel_conductor(cos_theta_i: f32, eta: Rgb, k: Rgb) -> Rgb {
     )
 }
 
+/// Mitsuba's `fresnel(cos_theta_i, eta)` for a dielectric interface with relative IOR
+/// `eta` (interior over exterior; the normal points to the exterior). Returns
+/// `(F, cos_theta_t, eta_it, eta_ti)`: the unpolarised reflectance, the signed cosine of the
+/// refracted direction (opposite side to `cos_theta_i`; 0 under total internal reflection,
+/// where `F = 1`), the relative IOR in the direction of travel and its reciprocal (the
+/// factor on the tangential components of the refracted direction).
+///
+/// `cos_theta_i < 0` means light arrives from inside, so the roles of the two media swap.
+/// Index-matched interfaces (`eta == 1`) reflect nothing and grazing incidence reflects
+/// everything, as Mitsuba special-cases them.
+#[inline]
+pub fn fresnel_dielectric(cos_theta_i: f32, eta: f32) -> (f32, f32, f32, f32) {
+    let outside = cos_theta_i >= 0.0;
+    let rcp_eta = 1.0 / eta;
+    let (eta_it, eta_ti) = if outside {
+        (eta, rcp_eta)
+    } else {
+        (rcp_eta, eta)
+    };
+    // Snell's law: cos²θt = 1 − (1 − cos²θi) · η_ti² (Mitsuba's nested fnmadd).
+    let cos_theta_t_sqr =
+        (-((-cos_theta_i).mul_add(cos_theta_i, 1.0))).mul_add(eta_ti * eta_ti, 1.0);
+    let cos_theta_i_abs = cos_theta_i.abs();
+    let cos_theta_t_abs = safe_sqrt(cos_theta_t_sqr);
+    let index_matched = eta == 1.0;
+    let special_case = index_matched || cos_theta_i_abs == 0.0;
+    // Amplitudes of the reflected s- and p-polarised waves.
+    let a_s = (-eta_it).mul_add(cos_theta_t_abs, cos_theta_i_abs)
+        / eta_it.mul_add(cos_theta_t_abs, cos_theta_i_abs);
+    let a_p = (-eta_it).mul_add(cos_theta_i_abs, cos_theta_t_abs)
+        / eta_it.mul_add(cos_theta_i_abs, cos_theta_t_abs);
+    let r = if special_case {
+        if index_matched { 0.0 } else { 1.0 }
+    } else {
+        0.5 * (a_s * a_s + a_p * a_p)
+    };
+    // Mitsuba's `mulsign_neg(cos_theta_t_abs, cos_theta_i)`: the opposite sign of θi.
+    let cos_theta_t = -cos_theta_t_abs.copysign(cos_theta_i);
+    (r, cos_theta_t, eta_it, eta_ti)
+}
+
+/// Mirror reflection in the local frame (Mitsuba's `reflect(wi)`).
+#[inline]
+pub fn reflect_local(wi: Vec3) -> Vec3 {
+    Vec3::new(-wi.x, -wi.y, wi.z)
+}
+
+/// Refraction in the local frame (Mitsuba's `refract(wi, cos_theta_t, eta_ti)`), with
+/// `cos_theta_t` and `eta_ti` from [`fresnel_dielectric`].
+#[inline]
+pub fn refract_local(wi: Vec3, cos_theta_t: f32, eta_ti: f32) -> Vec3 {
+    Vec3::new(-eta_ti * wi.x, -eta_ti * wi.y, cos_theta_t)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -61,6 +117,27 @@ mod tests {
     fn real_ior_reduces_to_dielectric_hand_value() {
         let f = fresnel_conductor_1(0.5, 1.5, 0.0);
         assert!((f - 0.089_186_7).abs() < 2e-6, "{f}");
+    }
+
+    /// The dielectric `fresnel` at 60° with η = 1.5 is the same hand value as above
+    /// (0.0891867), with cos θt = 0.8164966 on the far side; from inside the roles swap
+    /// (η_it = 1/1.5) and beyond the critical angle (sin θc = 1/1.5) it reflects totally.
+    #[test]
+    fn dielectric_hand_values_and_total_internal_reflection() {
+        let (r, ct, eta_it, eta_ti) = fresnel_dielectric(0.5, 1.5);
+        assert!((r - 0.089_186_7).abs() < 2e-6, "{r}");
+        assert!((ct + 0.816_496_6).abs() < 1e-6, "{ct}");
+        assert_eq!((eta_it, eta_ti), (1.5, 1.0 / 1.5));
+        // Inside, at the refracted angle: reciprocity of the Fresnel reflectance.
+        let (r2, ct2, eta_it2, eta_ti2) = fresnel_dielectric(-0.816_496_6, 1.5);
+        assert!((r2 - r).abs() < 1e-5, "{r2}");
+        assert!((ct2 - 0.5).abs() < 1e-5, "{ct2}");
+        assert_eq!((eta_it2, eta_ti2), (1.0 / 1.5, 1.5));
+        // Total internal reflection: cos θi = 0.6 from inside, sin θi = 0.8 > 1/1.5.
+        let (r3, ct3, _, _) = fresnel_dielectric(-0.6, 1.5);
+        assert_eq!((r3, ct3), (1.0, 0.0));
+        assert_eq!(fresnel_dielectric(0.3, 1.0).0, 0.0);
+        assert_eq!(fresnel_dielectric(0.0, 1.5).0, 1.0);
     }
 
     /// `eta = 0` (Mitsuba's default `roughconductor`, eta 0 / k 1) is a perfect mirror.

@@ -6,15 +6,19 @@
 //! weight `eval / pdf`. One-sided BSDFs are black from below (`wi.z <= 0`), as Mitsuba's.
 //!
 //! Each BSDF lives in its own module (`diffuse`, `conductor`, `roughconductor`,
-//! `twosided`, with the shared `microfacet` and `fresnel` definitions); this module keeps
+//! `dielectric`, `thindielectric`, `twosided`, with the shared `microfacet`, `fresnel` and
+//! `ior` definitions); this module keeps
 //! the enum and dispatches with `match` — no trait objects and no allocation, because these
 //! calls are the kernel's hot loop.
 
 pub mod conductor;
+pub mod dielectric;
 pub mod diffuse;
 pub mod fresnel;
+pub mod ior;
 pub mod microfacet;
 pub mod roughconductor;
+pub mod thindielectric;
 pub mod twosided;
 
 use crate::math::{Rgb, Vec2, Vec3};
@@ -74,6 +78,20 @@ pub enum Bsdf {
         specular_reflectance: Texture,
         sample_visible: bool,
     },
+    /// `dielectric`: smooth interface with relative IOR `eta = int_ior / ext_ior`; Dirac
+    /// reflection and refraction chosen by Fresnel. Scatters on both sides.
+    Dielectric {
+        eta: f32,
+        specular_reflectance: Texture,
+        specular_transmittance: Texture,
+    },
+    /// `thindielectric`: a thin slab, Dirac reflection or straight pass-through with the
+    /// slab's summed internal reflections. Scatters on both sides.
+    ThinDielectric {
+        eta: f32,
+        specular_reflectance: Texture,
+        specular_transmittance: Texture,
+    },
     /// `twosided`: `front` on the side of the normal, `back` (evaluated with flipped
     /// directions) on the other; Mitsuba uses the same BSDF twice when one is nested.
     TwoSided { front: Box<Bsdf>, back: Box<Bsdf> },
@@ -98,6 +116,30 @@ impl Bsdf {
                 specular_reflectance,
             } => conductor::sample(*eta, *k, specular_reflectance, sp, wi),
             Bsdf::RoughConductor { .. } => self.rough().and_then(|r| r.sample(sp, wi, u)),
+            Bsdf::Dielectric {
+                eta,
+                specular_reflectance,
+                specular_transmittance,
+            } => Some(dielectric::sample(
+                *eta,
+                specular_reflectance,
+                specular_transmittance,
+                sp,
+                wi,
+                u_lobe,
+            )),
+            Bsdf::ThinDielectric {
+                eta,
+                specular_reflectance,
+                specular_transmittance,
+            } => Some(thindielectric::sample(
+                *eta,
+                specular_reflectance,
+                specular_transmittance,
+                sp,
+                wi,
+                u_lobe,
+            )),
             Bsdf::TwoSided { front, back } => twosided::sample(front, back, sp, wi, u_lobe, u),
         }
     }
@@ -105,7 +147,9 @@ impl Bsdf {
     pub fn eval(&self, sp: &ShadingPoint, wi: Vec3, wo: Vec3) -> Rgb {
         match self {
             Bsdf::Diffuse { reflectance } => diffuse::eval(reflectance, sp, wi, wo),
-            Bsdf::Conductor { .. } => Rgb::ZERO,
+            Bsdf::Conductor { .. } | Bsdf::Dielectric { .. } | Bsdf::ThinDielectric { .. } => {
+                Rgb::ZERO
+            }
             Bsdf::RoughConductor { .. } => self.rough().map_or(Rgb::ZERO, |r| r.eval(sp, wi, wo)),
             Bsdf::TwoSided { front, back } => twosided::eval(front, back, sp, wi, wo),
         }
@@ -114,7 +158,7 @@ impl Bsdf {
     pub fn pdf(&self, sp: &ShadingPoint, wi: Vec3, wo: Vec3) -> f32 {
         match self {
             Bsdf::Diffuse { .. } => diffuse::pdf(wi, wo),
-            Bsdf::Conductor { .. } => 0.0,
+            Bsdf::Conductor { .. } | Bsdf::Dielectric { .. } | Bsdf::ThinDielectric { .. } => 0.0,
             Bsdf::RoughConductor { .. } => self.rough().map_or(0.0, |r| r.pdf(wi, wo)),
             Bsdf::TwoSided { front, back } => twosided::pdf(front, back, sp, wi, wo),
         }
@@ -125,7 +169,9 @@ impl Bsdf {
             Bsdf::Diffuse { reflectance } => {
                 (diffuse::eval(reflectance, sp, wi, wo), diffuse::pdf(wi, wo))
             }
-            Bsdf::Conductor { .. } => (Rgb::ZERO, 0.0),
+            Bsdf::Conductor { .. } | Bsdf::Dielectric { .. } | Bsdf::ThinDielectric { .. } => {
+                (Rgb::ZERO, 0.0)
+            }
             Bsdf::RoughConductor { .. } => self
                 .rough()
                 .map_or((Rgb::ZERO, 0.0), |r| r.eval_pdf(sp, wi, wo, true)),
@@ -136,8 +182,18 @@ impl Bsdf {
     pub fn has_smooth(&self) -> bool {
         match self {
             Bsdf::Diffuse { .. } | Bsdf::RoughConductor { .. } => true,
-            Bsdf::Conductor { .. } => false,
+            Bsdf::Conductor { .. } | Bsdf::Dielectric { .. } | Bsdf::ThinDielectric { .. } => false,
             Bsdf::TwoSided { front, back } => front.has_smooth() || back.has_smooth(),
+        }
+    }
+
+    /// Scatters into the other hemisphere (Mitsuba's `BSDFFlags::Transmission`, which
+    /// includes `Null`): such BSDFs cannot be nested in `twosided`.
+    pub fn has_transmission(&self) -> bool {
+        match self {
+            Bsdf::Dielectric { .. } | Bsdf::ThinDielectric { .. } => true,
+            Bsdf::Diffuse { .. } | Bsdf::Conductor { .. } | Bsdf::RoughConductor { .. } => false,
+            Bsdf::TwoSided { front, back } => front.has_transmission() || back.has_transmission(),
         }
     }
 

@@ -12,7 +12,7 @@ use super::camera::{self, Camera, FovAxis};
 use super::mitsuba::hash_chunk;
 use super::props::{Class, Graph, Prop, Props, Value};
 use super::{FilmDesc, Filter, Fnv1a, IntegratorDesc, Mesh, SceneDesc, Sphere, shapes, transform};
-use crate::bsdf::{Bsdf, MicrofacetKind};
+use crate::bsdf::{Bsdf, MicrofacetKind, ior};
 use crate::emitter::{AreaShape, Emitter, Envmap};
 use crate::math::{Mat4, Rgb, Vec3};
 use crate::texture::{BitmapOptions, TexFilter, Texture, WrapMode};
@@ -560,10 +560,54 @@ impl Builder<'_> {
         }
     }
 
+    /// An index of refraction as Mitsuba's `lookup_ior(props, name, default)`
+    /// (`include/mitsuba/render/ior.h`): a `<float>`, or a `<string>` naming an entry of
+    /// [`ior::IOR_DATA`] (case-insensitive); absent means the named `default`. Returned in
+    /// f32, as Mitsuba's `ScalarFloat`.
+    fn ior_param(p: &Props, name: &'static str, default: &str) -> crate::Result<f32> {
+        let Some(prop) = p.get(name) else {
+            return Ok(ior::lookup_ior(default).expect("default IOR names are in the table"));
+        };
+        match &prop.value {
+            Value::Float(v) => Ok(f32_of(*v)),
+            Value::Str(s) => ior::lookup_ior(s).ok_or_else(|| {
+                p.err_at(
+                    prop,
+                    format!(
+                        "unable to find an IOR value for \"{}\"; valid choices are: {}",
+                        s.to_lowercase(),
+                        ior::ior_names()
+                    ),
+                )
+            }),
+            other => Err(p.err_at(
+                prop,
+                format!(
+                    "parameter \"{name}\" must be a <float> or a <string> naming a material, but a {} was given",
+                    other.type_name()
+                ),
+            )),
+        }
+    }
+
+    /// `eta = int_ior / ext_ior` of `dielectric`/`thindielectric` with Mitsuba's defaults
+    /// `int_ior` = "bk7" (1.5046) and `ext_ior` = "air" (1.000277) (`dielectric.cpp`,
+    /// `thindielectric.cpp` constructors), and their check that both are non-negative.
+    fn dielectric_eta(p: &Props) -> crate::Result<f32> {
+        let int_ior = Self::ior_param(p, "int_ior", "bk7")?;
+        let ext_ior = Self::ior_param(p, "ext_ior", "air")?;
+        if int_ior < 0.0 || ext_ior < 0.0 {
+            return Err(p.err("the interior and exterior indices of refraction must be positive"));
+        }
+        Ok(int_ior / ext_ior)
+    }
+
     /// BSDFs (`src/bsdfs/*.cpp`): `diffuse` (`reflectance` 0.5); `conductor`
     /// (`eta`/`k`/`material`, `specular_reflectance` 1); `roughconductor` (additionally
     /// `distribution` beckmann|ggx default beckmann, `alpha` 0.1 or `alpha_u` + `alpha_v`,
-    /// `sample_visible` true); `twosided` (one nested BSDF for both sides, or two).
+    /// `sample_visible` true); `dielectric` and `thindielectric` (`int_ior` "bk7",
+    /// `ext_ior` "air", `specular_reflectance` 1, `specular_transmittance` 1); `twosided`
+    /// (one nested BSDF for both sides, or two, neither transmissive).
     fn bsdf(&mut self, idx: usize) -> crate::Result<Bsdf> {
         let g = self.g;
         let obj = &g.objs[idx];
@@ -619,6 +663,20 @@ impl Builder<'_> {
                     sample_visible: p.bool_or("sample_visible", true)?,
                 }
             }
+            // `dielectric.cpp`: IORs as above; `specular_reflectance` and
+            // `specular_transmittance` default to 1 (Mitsuba leaves the texture unset and
+            // uses 1).
+            "dielectric" => Bsdf::Dielectric {
+                eta: Self::dielectric_eta(&p)?,
+                specular_reflectance: self.texture_param(&p, "specular_reflectance", 1.0)?,
+                specular_transmittance: self.texture_param(&p, "specular_transmittance", 1.0)?,
+            },
+            // `thindielectric.cpp`: the same parameters and defaults as `dielectric`.
+            "thindielectric" => Bsdf::ThinDielectric {
+                eta: Self::dielectric_eta(&p)?,
+                specular_reflectance: self.texture_param(&p, "specular_reflectance", 1.0)?,
+                specular_transmittance: self.texture_param(&p, "specular_transmittance", 1.0)?,
+            },
             "twosided" => {
                 let mut sides = Vec::new();
                 for prop in p.objects() {
@@ -635,7 +693,16 @@ impl Builder<'_> {
                             p.err_at(prop, "a twosided BSDF cannot contain another twosided BSDF")
                         );
                     }
-                    sides.push(self.bsdf(c)?);
+                    let side = self.bsdf(c)?;
+                    // `twosided.cpp`: "Only materials without a transmission component can
+                    // be nested!"
+                    if side.has_transmission() {
+                        return Err(p.err_at(
+                            prop,
+                            "only materials without a transmission component can be nested in a twosided BSDF",
+                        ));
+                    }
+                    sides.push(side);
                 }
                 match sides.len() {
                     0 => return Err(p.err("needs a nested BSDF")),
@@ -657,7 +724,7 @@ impl Builder<'_> {
                 return Err(unsupported(
                     &p,
                     "bsdf",
-                    "diffuse, conductor, roughconductor, twosided",
+                    "diffuse, conductor, roughconductor, dielectric, thindielectric, twosided",
                 ));
             }
         };
