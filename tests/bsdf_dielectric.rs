@@ -1,12 +1,14 @@
-//! Mitsuba's smooth dielectric family (`dielectric`, `thindielectric`): directions against
-//! Snell's law, the lobe split against an independent f64 Fresnel, weights, `eta`, total
-//! internal reflection, the loader's parameters and defaults, and a white furnace through a
-//! closed glass sphere.
+//! Mitsuba's dielectric family (`dielectric`, `thindielectric`, `roughdielectric`):
+//! directions against Snell's law, the lobe split against an independent f64 Fresnel,
+//! weights, `eta`, total internal reflection, χ² of the rough sampler over the whole sphere
+//! (both hemispheres), eval/pdf/weight consistency, the loader's parameters and defaults,
+//! and a white furnace through a closed glass sphere.
 
 mod common;
 
+use common::chi2::{Chi2Test, Domain};
 use common::*;
-use ptlab::bsdf::{Bsdf, ShadingPoint};
+use ptlab::bsdf::{Bsdf, MicrofacetKind, ShadingPoint};
 use ptlab::emitter::Emitter;
 use ptlab::math::{Rgb, Vec2, Vec3};
 use ptlab::sampler::Independent;
@@ -425,4 +427,225 @@ fn xml_scene_with_dielectric_renders() {
         let m = p.mean();
         assert!(m.iter().all(|v| v.is_finite() && *v >= 0.0));
     }
+}
+
+fn rough_glass(kind: MicrofacetKind, au: f32, av: f32, visible: bool) -> Bsdf {
+    Bsdf::RoughDielectric {
+        distribution: kind,
+        alpha_u: au,
+        alpha_v: av,
+        eta: 1.5,
+        specular_reflectance: Texture::Constant(Rgb::ONE),
+        specular_transmittance: Texture::Constant(Rgb::ONE),
+        sample_visible: visible,
+    }
+}
+
+/// χ² tests in this binary (Šidák's correction).
+const N_CHI2: usize = 18;
+
+/// roughdielectric χ² over the full sphere (reflection and refraction together; the lobe
+/// variate `u_lobe` is drawn per sample): Beckmann and GGX × visible-normal sampling on
+/// and off × `wi` from outside (near-normal and 73°) and inside (37°, and 66°, beyond the
+/// critical angle of 41.8° for normal microfacets) with α = 0.3, plus two anisotropic
+/// cases. Samples follow `pdf`, including the mass lost to shadowing.
+#[test]
+fn chi2_roughdielectric() {
+    let mut cases = Vec::new();
+    for kind in [MicrofacetKind::Beckmann, MicrofacetKind::Ggx] {
+        for visible in [true, false] {
+            for wi in [dir(0.9, 0.7), dir(0.3, 0.7), -dir(0.8, 0.7), -dir(0.4, 0.7)] {
+                cases.push((kind, 0.3, 0.3, visible, wi));
+            }
+        }
+    }
+    cases.push((MicrofacetKind::Ggx, 0.1, 0.4, true, dir(0.6, 1.9)));
+    cases.push((MicrofacetKind::Beckmann, 0.4, 0.15, false, -dir(0.85, 0.4)));
+    assert_eq!(cases.len(), N_CHI2);
+    for (i, (kind, au, av, visible, wi)) in cases.into_iter().enumerate() {
+        let b = rough_glass(kind, au, av, visible);
+        let name = format!("{kind:?} α=({au},{av}) visible={visible} wi={wi:?}");
+        let t = Chi2Test::new(name, Domain::sphere(), N_CHI2);
+        let mut r = rng(500 + i as u64);
+        let mut r_lobe = rng(900 + i as u64);
+        let res = t.run(
+            |u| b.sample(&SP, wi, r_lobe.random::<f32>(), u).map(|s| s.wo),
+            |wo| b.pdf(&SP, wi, wo) as f64,
+            &mut r,
+        );
+        if let Err(e) = res {
+            panic!("{e}");
+        }
+    }
+}
+
+/// Mitsuba's roughdielectric sampler without visible normals draws `m` from the widened
+/// distribution `D_s` (α × (1.2 − 0.2 √|cos θi|)) and its `pdf` says so, but its weight is
+/// Walter's `G |wi·m| / (|cos θi| cos θm)`, which is `eval / pdf` only for `D_s = D`: the
+/// weight is `eval / pdf · D_s(m) / D(m)`. ptlab reproduces this (see
+/// `src/bsdf/roughdielectric.rs`); this is the ratio (1 with visible normals).
+fn mitsuba_weight_ratio(
+    kind: MicrofacetKind,
+    au: f32,
+    av: f32,
+    visible: bool,
+    wi: Vec3,
+    wo: Vec3,
+) -> f32 {
+    use ptlab::bsdf::microfacet::MicrofacetDistribution;
+    if visible {
+        return 1.0;
+    }
+    let reflect = wi.z * wo.z > 0.0;
+    let eta = if wi.z > 0.0 { 1.5 } else { 1.0 / 1.5 };
+    let m = (wi + wo * if reflect { 1.0 } else { eta }).normalize();
+    let m = m * m.z.signum();
+    let d = MicrofacetDistribution::new(kind, au, av, false);
+    let mut ds = d;
+    let k = 1.2 - 0.2 * wi.z.abs().sqrt();
+    ds.alpha_u *= k;
+    ds.alpha_v *= k;
+    ds.eval(m) / d.eval(m)
+}
+
+/// roughdielectric: `sample().weight == eval / pdf` (times Mitsuba's ratio above without
+/// visible normals), `sample().pdf == pdf`, `eval_pdf` agrees with both, `eta` is 1 for reflection and η_it (1.5 from outside, 1/1.5 from
+/// inside) for refraction, at random `wi` on both sides.
+#[test]
+fn roughdielectric_sample_matches_eval_pdf() {
+    let mut r = rng(77);
+    for kind in [MicrofacetKind::Beckmann, MicrofacetKind::Ggx] {
+        for visible in [true, false] {
+            for (au, av) in [(0.25, 0.25), (0.1, 0.5)] {
+                let b = rough_glass(kind, au, av, visible);
+                assert!(b.has_smooth() && b.has_transmission());
+                let (mut max_pdf_err, mut max_w_err, mut checked) = (0.0f32, 0.0f32, 0);
+                for _ in 0..20_000 {
+                    let mut wi = dir(
+                        r.random::<f32>().max(1e-3),
+                        r.random::<f32>() * std::f32::consts::TAU,
+                    );
+                    if r.random::<f32>() < 0.5 {
+                        wi.z = -wi.z;
+                    }
+                    let Some(s) = b.sample(&SP, wi, r.random(), u2(&mut r)) else {
+                        continue;
+                    };
+                    assert!(!s.delta);
+                    let expected_eta = if s.wo.z * wi.z > 0.0 {
+                        1.0
+                    } else if wi.z > 0.0 {
+                        1.5
+                    } else {
+                        1.0 / 1.5
+                    };
+                    assert!((s.eta - expected_eta).abs() < 1e-6, "eta {}", s.eta);
+                    let (f, pdf) = (b.eval(&SP, wi, s.wo), b.pdf(&SP, wi, s.wo));
+                    if pdf < 1e-3 || s.wo.z.abs() < 1e-3 {
+                        continue; // grazing: cancellation dominates the comparison
+                    }
+                    max_pdf_err = max_pdf_err.max((s.pdf - pdf).abs() / pdf);
+                    let w = f / pdf * mitsuba_weight_ratio(kind, au, av, visible, wi, s.wo);
+                    for c in 0..3 {
+                        max_w_err =
+                            max_w_err.max((s.weight[c] - w[c]).abs() / w[c].abs().max(1e-4));
+                    }
+                    let (f2, pdf2) = b.eval_pdf(&SP, wi, s.wo);
+                    assert!(f2 == f && pdf2 == pdf);
+                    checked += 1;
+                }
+                println!(
+                    "{kind:?} ({au},{av}) vis={visible}: pdf {max_pdf_err:.2e}, weight {max_w_err:.2e}"
+                );
+                // As tests/bsdf.rs: Beckmann full-distribution sampling has the f32
+                // discrepancy of its closed-form pdf (Mitsuba shares it).
+                assert!(
+                    max_pdf_err < 5e-3 && max_w_err < 5e-3,
+                    "{kind:?} ({au},{av}) vis={visible}: pdf {max_pdf_err}, weight {max_w_err}"
+                );
+                assert!(checked > 5_000, "only {checked} samples checked");
+            }
+        }
+    }
+}
+
+/// Energy of roughdielectric with white `specular_*`: the mean of `weight · η²` (the
+/// radiance factor undone, i.e. the fraction of energy scattered) never exceeds 1, and for
+/// a nearly smooth surface (GGX α = 0.02) it is 1 within 1 % — the smooth limit.
+#[test]
+fn roughdielectric_energy() {
+    for (alpha, lo) in [(0.02f32, 0.99), (0.3, 0.7), (0.8, 0.3)] {
+        for wi in [dir(1.0, 0.0), dir(0.5, 1.0), -dir(0.9, 2.0), -dir(0.5, 0.3)] {
+            let b = rough_glass(MicrofacetKind::Ggx, alpha, alpha, true);
+            let mut r = rng(31);
+            let n = 200_000;
+            let (mut s1, mut s2) = (0.0f64, 0.0f64);
+            for _ in 0..n {
+                let w = b
+                    .sample(&SP, wi, r.random(), u2(&mut r))
+                    .map_or(0.0, |s| (s.weight.x * s.eta * s.eta) as f64);
+                s1 += w;
+                s2 += w * w;
+            }
+            let m = s1 / n as f64;
+            let se = ((s2 / n as f64 - m * m) / n as f64).sqrt();
+            println!("α={alpha} wi={wi:?}: {m:.5} ± {se:.5}");
+            assert!(
+                m <= 1.0 + 5.0 * se + 1e-4,
+                "α={alpha} wi={wi:?}: {m} ± {se}"
+            );
+            assert!(m >= lo, "α={alpha} wi={wi:?}: {m}");
+        }
+    }
+}
+
+/// Loader: `roughdielectric` takes the dielectric IORs (defaults bk7/air) and the
+/// microfacet parameters (defaults beckmann, α = 0.1, sample_visible true); equal IORs are
+/// an error, as in Mitsuba.
+#[test]
+fn loader_roughdielectric() {
+    let b = only_bsdf(r#"<bsdf type="roughdielectric"/>"#);
+    let Bsdf::RoughDielectric {
+        distribution,
+        alpha_u,
+        alpha_v,
+        eta,
+        sample_visible,
+        ..
+    } = b
+    else {
+        panic!("{b:?}")
+    };
+    assert_eq!(distribution, MicrofacetKind::Beckmann);
+    assert_eq!((alpha_u, alpha_v, sample_visible), (0.1, 0.1, true));
+    assert_eq!(eta, 1.5046f32 / 1.000_277f32);
+    let b = only_bsdf(
+        r#"<bsdf type="roughdielectric"><string name="distribution" value="GGX"/>
+            <float name="alpha_u" value="0.2"/><float name="alpha_v" value="0.4"/>
+            <boolean name="sample_visible" value="false"/>
+            <float name="int_ior" value="1.7"/><string name="ext_ior" value="water"/></bsdf>"#,
+    );
+    assert!(matches!(
+        b,
+        Bsdf::RoughDielectric {
+            distribution: MicrofacetKind::Ggx,
+            alpha_u: 0.2,
+            alpha_v: 0.4,
+            sample_visible: false,
+            eta,
+            ..
+        } if eta == 1.7f32 / 1.333f32
+    ));
+    let e = load(
+        r#"<shape type="sphere"><bsdf type="roughdielectric"><float name="int_ior" value="1.2"/><float name="ext_ior" value="1.2"/></bsdf></shape>"#,
+    )
+    .expect_err("equal IORs")
+    .to_string();
+    assert!(e.contains("differ"), "{e}");
+    let e = load(
+        r#"<shape type="sphere"><bsdf type="roughdielectric"><float name="alpha_u" value="0.2"/></bsdf></shape>"#,
+    )
+    .expect_err("alpha_u alone")
+    .to_string();
+    assert!(e.contains("alpha_v"), "{e}");
 }

@@ -18,6 +18,7 @@ pub mod fresnel;
 pub mod ior;
 pub mod microfacet;
 pub mod roughconductor;
+pub mod roughdielectric;
 pub mod thindielectric;
 pub mod twosided;
 
@@ -25,6 +26,7 @@ use crate::math::{Rgb, Vec2, Vec3};
 use crate::texture::Texture;
 use microfacet::MicrofacetDistribution;
 use roughconductor::RoughConductor;
+use roughdielectric::RoughDielectric;
 use serde::{Deserialize, Serialize};
 
 /// What a BSDF needs of the surface besides directions.
@@ -92,6 +94,18 @@ pub enum Bsdf {
         specular_reflectance: Texture,
         specular_transmittance: Texture,
     },
+    /// `roughdielectric` (Walter et al. 2007 microfacet reflection and refraction).
+    /// Scatters on both sides.
+    RoughDielectric {
+        distribution: MicrofacetKind,
+        alpha_u: f32,
+        alpha_v: f32,
+        /// `int_ior / ext_ior`.
+        eta: f32,
+        specular_reflectance: Texture,
+        specular_transmittance: Texture,
+        sample_visible: bool,
+    },
     /// `twosided`: `front` on the side of the normal, `back` (evaluated with flipped
     /// directions) on the other; Mitsuba uses the same BSDF twice when one is nested.
     TwoSided { front: Box<Bsdf>, back: Box<Bsdf> },
@@ -116,6 +130,9 @@ impl Bsdf {
                 specular_reflectance,
             } => conductor::sample(*eta, *k, specular_reflectance, sp, wi),
             Bsdf::RoughConductor { .. } => self.rough().and_then(|r| r.sample(sp, wi, u)),
+            Bsdf::RoughDielectric { .. } => self
+                .rough_dielectric()
+                .and_then(|r| r.sample(sp, wi, u_lobe, u)),
             Bsdf::Dielectric {
                 eta,
                 specular_reflectance,
@@ -151,6 +168,9 @@ impl Bsdf {
                 Rgb::ZERO
             }
             Bsdf::RoughConductor { .. } => self.rough().map_or(Rgb::ZERO, |r| r.eval(sp, wi, wo)),
+            Bsdf::RoughDielectric { .. } => self
+                .rough_dielectric()
+                .map_or(Rgb::ZERO, |r| r.eval(sp, wi, wo)),
             Bsdf::TwoSided { front, back } => twosided::eval(front, back, sp, wi, wo),
         }
     }
@@ -160,6 +180,7 @@ impl Bsdf {
             Bsdf::Diffuse { .. } => diffuse::pdf(wi, wo),
             Bsdf::Conductor { .. } | Bsdf::Dielectric { .. } | Bsdf::ThinDielectric { .. } => 0.0,
             Bsdf::RoughConductor { .. } => self.rough().map_or(0.0, |r| r.pdf(wi, wo)),
+            Bsdf::RoughDielectric { .. } => self.rough_dielectric().map_or(0.0, |r| r.pdf(wi, wo)),
             Bsdf::TwoSided { front, back } => twosided::pdf(front, back, sp, wi, wo),
         }
     }
@@ -175,13 +196,20 @@ impl Bsdf {
             Bsdf::RoughConductor { .. } => self
                 .rough()
                 .map_or((Rgb::ZERO, 0.0), |r| r.eval_pdf(sp, wi, wo, true)),
+            // Mitsuba's `eval_pdf` adds the side filter of `pdf` to `eval`, where Smith's G
+            // already vanishes, so it equals the pair.
+            Bsdf::RoughDielectric { .. } => self
+                .rough_dielectric()
+                .map_or((Rgb::ZERO, 0.0), |r| (r.eval(sp, wi, wo), r.pdf(wi, wo))),
             Bsdf::TwoSided { front, back } => twosided::eval_pdf(front, back, sp, wi, wo),
         }
     }
     /// Has a non-delta lobe, so emitter sampling applies (Mitsuba's `BSDFFlags::Smooth`).
     pub fn has_smooth(&self) -> bool {
         match self {
-            Bsdf::Diffuse { .. } | Bsdf::RoughConductor { .. } => true,
+            Bsdf::Diffuse { .. } | Bsdf::RoughConductor { .. } | Bsdf::RoughDielectric { .. } => {
+                true
+            }
             Bsdf::Conductor { .. } | Bsdf::Dielectric { .. } | Bsdf::ThinDielectric { .. } => false,
             Bsdf::TwoSided { front, back } => front.has_smooth() || back.has_smooth(),
         }
@@ -191,9 +219,38 @@ impl Bsdf {
     /// includes `Null`): such BSDFs cannot be nested in `twosided`.
     pub fn has_transmission(&self) -> bool {
         match self {
-            Bsdf::Dielectric { .. } | Bsdf::ThinDielectric { .. } => true,
+            Bsdf::Dielectric { .. }
+            | Bsdf::ThinDielectric { .. }
+            | Bsdf::RoughDielectric { .. } => true,
             Bsdf::Diffuse { .. } | Bsdf::Conductor { .. } | Bsdf::RoughConductor { .. } => false,
             Bsdf::TwoSided { front, back } => front.has_transmission() || back.has_transmission(),
+        }
+    }
+
+    /// The microfacet view of a `RoughDielectric` variant.
+    #[inline]
+    fn rough_dielectric(&self) -> Option<RoughDielectric<'_>> {
+        match self {
+            Bsdf::RoughDielectric {
+                distribution,
+                alpha_u,
+                alpha_v,
+                eta,
+                specular_reflectance,
+                specular_transmittance,
+                sample_visible,
+            } => Some(RoughDielectric {
+                distr: MicrofacetDistribution::new(
+                    *distribution,
+                    *alpha_u,
+                    *alpha_v,
+                    *sample_visible,
+                ),
+                eta: *eta,
+                specular_reflectance,
+                specular_transmittance,
+            }),
+            _ => None,
         }
     }
 

@@ -560,6 +560,38 @@ impl Builder<'_> {
         }
     }
 
+    /// `distribution` (beckmann|ggx, default beckmann), `alpha` (default 0.1) or both
+    /// `alpha_u` and `alpha_v`, as Mitsuba's `roughconductor.cpp`/`roughdielectric.cpp`
+    /// constructors read them.
+    fn microfacet_params(p: &Props) -> crate::Result<(MicrofacetKind, f64, f64)> {
+        let distribution = match p.string("distribution")? {
+            None => MicrofacetKind::Beckmann,
+            Some((d, prop)) => match d.to_ascii_lowercase().as_str() {
+                "beckmann" => MicrofacetKind::Beckmann,
+                "ggx" => MicrofacetKind::Ggx,
+                _ => {
+                    return Err(p.err_at(
+                        prop,
+                        format!("invalid distribution \"{d}\", must be \"beckmann\" or \"ggx\""),
+                    ));
+                }
+            },
+        };
+        let (alpha_u, alpha_v) = if p.has("alpha_u") || p.has("alpha_v") {
+            if !(p.has("alpha_u") && p.has("alpha_v")) {
+                return Err(p.err("both 'alpha_u' and 'alpha_v' must be specified"));
+            }
+            if p.has("alpha") {
+                return Err(p.err("specify either 'alpha' or 'alpha_u'/'alpha_v'"));
+            }
+            (p.float_or("alpha_u", 0.1)?, p.float_or("alpha_v", 0.1)?)
+        } else {
+            let a = p.float_or("alpha", 0.1)?;
+            (a, a)
+        };
+        Ok((distribution, alpha_u, alpha_v))
+    }
+
     /// An index of refraction as Mitsuba's `lookup_ior(props, name, default)`
     /// (`include/mitsuba/render/ior.h`): a `<float>`, or a `<string>` naming an entry of
     /// [`ior::IOR_DATA`] (case-insensitive); absent means the named `default`. Returned in
@@ -606,7 +638,8 @@ impl Builder<'_> {
     /// (`eta`/`k`/`material`, `specular_reflectance` 1); `roughconductor` (additionally
     /// `distribution` beckmann|ggx default beckmann, `alpha` 0.1 or `alpha_u` + `alpha_v`,
     /// `sample_visible` true); `dielectric` and `thindielectric` (`int_ior` "bk7",
-    /// `ext_ior` "air", `specular_reflectance` 1, `specular_transmittance` 1); `twosided`
+    /// `ext_ior` "air", `specular_reflectance` 1, `specular_transmittance` 1);
+    /// `roughdielectric` (those plus the microfacet parameters of `roughconductor`); `twosided`
     /// (one nested BSDF for both sides, or two, neither transmissive).
     fn bsdf(&mut self, idx: usize) -> crate::Result<Bsdf> {
         let g = self.g;
@@ -626,33 +659,7 @@ impl Builder<'_> {
             }
             "roughconductor" => {
                 let (eta, k) = self.conductor_ior(&p)?;
-                let distribution = match p.string("distribution")? {
-                    None => MicrofacetKind::Beckmann,
-                    Some((d, prop)) => {
-                        match d.to_ascii_lowercase().as_str() {
-                            "beckmann" => MicrofacetKind::Beckmann,
-                            "ggx" => MicrofacetKind::Ggx,
-                            _ => {
-                                return Err(p.err_at(
-                                prop,
-                                format!("invalid distribution \"{d}\", must be \"beckmann\" or \"ggx\""),
-                            ));
-                            }
-                        }
-                    }
-                };
-                let (alpha_u, alpha_v) = if p.has("alpha_u") || p.has("alpha_v") {
-                    if !(p.has("alpha_u") && p.has("alpha_v")) {
-                        return Err(p.err("both 'alpha_u' and 'alpha_v' must be specified"));
-                    }
-                    if p.has("alpha") {
-                        return Err(p.err("specify either 'alpha' or 'alpha_u'/'alpha_v'"));
-                    }
-                    (p.float_or("alpha_u", 0.1)?, p.float_or("alpha_v", 0.1)?)
-                } else {
-                    let a = p.float_or("alpha", 0.1)?;
-                    (a, a)
-                };
+                let (distribution, alpha_u, alpha_v) = Self::microfacet_params(&p)?;
                 Bsdf::RoughConductor {
                     distribution,
                     alpha_u: f32_of(alpha_u),
@@ -677,6 +684,32 @@ impl Builder<'_> {
                 specular_reflectance: self.texture_param(&p, "specular_reflectance", 1.0)?,
                 specular_transmittance: self.texture_param(&p, "specular_transmittance", 1.0)?,
             },
+            // `roughdielectric.cpp`: IORs as `dielectric` but they must also differ;
+            // microfacet parameters as `roughconductor` (beckmann, alpha 0.1,
+            // sample_visible true); `specular_*` default 1.
+            "roughdielectric" => {
+                let int_ior = Self::ior_param(&p, "int_ior", "bk7")?;
+                let ext_ior = Self::ior_param(&p, "ext_ior", "air")?;
+                if int_ior < 0.0 || ext_ior < 0.0 || int_ior == ext_ior {
+                    return Err(p.err(
+                        "the interior and exterior indices of refraction must be positive and differ",
+                    ));
+                }
+                let (distribution, alpha_u, alpha_v) = Self::microfacet_params(&p)?;
+                Bsdf::RoughDielectric {
+                    distribution,
+                    alpha_u: f32_of(alpha_u),
+                    alpha_v: f32_of(alpha_v),
+                    eta: int_ior / ext_ior,
+                    specular_reflectance: self.texture_param(&p, "specular_reflectance", 1.0)?,
+                    specular_transmittance: self.texture_param(
+                        &p,
+                        "specular_transmittance",
+                        1.0,
+                    )?,
+                    sample_visible: p.bool_or("sample_visible", true)?,
+                }
+            }
             "twosided" => {
                 let mut sides = Vec::new();
                 for prop in p.objects() {
@@ -724,7 +757,7 @@ impl Builder<'_> {
                 return Err(unsupported(
                     &p,
                     "bsdf",
-                    "diffuse, conductor, roughconductor, dielectric, thindielectric, twosided",
+                    "diffuse, conductor, roughconductor, dielectric, thindielectric, roughdielectric, twosided",
                 ));
             }
         };
