@@ -12,7 +12,7 @@ use super::camera::{self, Camera, FovAxis};
 use super::mitsuba::hash_chunk;
 use super::props::{Class, Graph, Prop, Props, Value};
 use super::{FilmDesc, Filter, Fnv1a, IntegratorDesc, Mesh, SceneDesc, Sphere, shapes, transform};
-use crate::bsdf::{Bsdf, MicrofacetKind};
+use crate::bsdf::{Bsdf, MicrofacetKind, ior};
 use crate::emitter::{AreaShape, Emitter, Envmap};
 use crate::math::{Mat4, Rgb, Vec3};
 use crate::texture::{BitmapOptions, TexFilter, Texture, WrapMode};
@@ -560,10 +560,87 @@ impl Builder<'_> {
         }
     }
 
+    /// `distribution` (beckmann|ggx, default beckmann), `alpha` (default 0.1) or both
+    /// `alpha_u` and `alpha_v`, as Mitsuba's `roughconductor.cpp`/`roughdielectric.cpp`
+    /// constructors read them.
+    fn microfacet_params(p: &Props) -> crate::Result<(MicrofacetKind, f64, f64)> {
+        let distribution = match p.string("distribution")? {
+            None => MicrofacetKind::Beckmann,
+            Some((d, prop)) => match d.to_ascii_lowercase().as_str() {
+                "beckmann" => MicrofacetKind::Beckmann,
+                "ggx" => MicrofacetKind::Ggx,
+                _ => {
+                    return Err(p.err_at(
+                        prop,
+                        format!("invalid distribution \"{d}\", must be \"beckmann\" or \"ggx\""),
+                    ));
+                }
+            },
+        };
+        let (alpha_u, alpha_v) = if p.has("alpha_u") || p.has("alpha_v") {
+            if !(p.has("alpha_u") && p.has("alpha_v")) {
+                return Err(p.err("both 'alpha_u' and 'alpha_v' must be specified"));
+            }
+            if p.has("alpha") {
+                return Err(p.err("specify either 'alpha' or 'alpha_u'/'alpha_v'"));
+            }
+            (p.float_or("alpha_u", 0.1)?, p.float_or("alpha_v", 0.1)?)
+        } else {
+            let a = p.float_or("alpha", 0.1)?;
+            (a, a)
+        };
+        Ok((distribution, alpha_u, alpha_v))
+    }
+
+    /// An index of refraction as Mitsuba's `lookup_ior(props, name, default)`
+    /// (`include/mitsuba/render/ior.h`): a `<float>`, or a `<string>` naming an entry of
+    /// [`ior::IOR_DATA`] (case-insensitive); absent means the named `default`. Returned in
+    /// f32, as Mitsuba's `ScalarFloat`.
+    fn ior_param(p: &Props, name: &'static str, default: &str) -> crate::Result<f32> {
+        let Some(prop) = p.get(name) else {
+            return Ok(ior::lookup_ior(default).expect("default IOR names are in the table"));
+        };
+        match &prop.value {
+            Value::Float(v) => Ok(f32_of(*v)),
+            Value::Str(s) => ior::lookup_ior(s).ok_or_else(|| {
+                p.err_at(
+                    prop,
+                    format!(
+                        "unable to find an IOR value for \"{}\"; valid choices are: {}",
+                        s.to_lowercase(),
+                        ior::ior_names()
+                    ),
+                )
+            }),
+            other => Err(p.err_at(
+                prop,
+                format!(
+                    "parameter \"{name}\" must be a <float> or a <string> naming a material, but a {} was given",
+                    other.type_name()
+                ),
+            )),
+        }
+    }
+
+    /// `eta = int_ior / ext_ior` of `dielectric`/`thindielectric` with Mitsuba's defaults
+    /// `int_ior` = "bk7" (1.5046) and `ext_ior` = "air" (1.000277) (`dielectric.cpp`,
+    /// `thindielectric.cpp` constructors), and their check that both are non-negative.
+    fn dielectric_eta(p: &Props) -> crate::Result<f32> {
+        let int_ior = Self::ior_param(p, "int_ior", "bk7")?;
+        let ext_ior = Self::ior_param(p, "ext_ior", "air")?;
+        if int_ior < 0.0 || ext_ior < 0.0 {
+            return Err(p.err("the interior and exterior indices of refraction must be positive"));
+        }
+        Ok(int_ior / ext_ior)
+    }
+
     /// BSDFs (`src/bsdfs/*.cpp`): `diffuse` (`reflectance` 0.5); `conductor`
     /// (`eta`/`k`/`material`, `specular_reflectance` 1); `roughconductor` (additionally
     /// `distribution` beckmann|ggx default beckmann, `alpha` 0.1 or `alpha_u` + `alpha_v`,
-    /// `sample_visible` true); `twosided` (one nested BSDF for both sides, or two).
+    /// `sample_visible` true); `dielectric` and `thindielectric` (`int_ior` "bk7",
+    /// `ext_ior` "air", `specular_reflectance` 1, `specular_transmittance` 1);
+    /// `roughdielectric` (those plus the microfacet parameters of `roughconductor`); `twosided`
+    /// (one nested BSDF for both sides, or two, neither transmissive).
     fn bsdf(&mut self, idx: usize) -> crate::Result<Bsdf> {
         let g = self.g;
         let obj = &g.objs[idx];
@@ -582,33 +659,7 @@ impl Builder<'_> {
             }
             "roughconductor" => {
                 let (eta, k) = self.conductor_ior(&p)?;
-                let distribution = match p.string("distribution")? {
-                    None => MicrofacetKind::Beckmann,
-                    Some((d, prop)) => {
-                        match d.to_ascii_lowercase().as_str() {
-                            "beckmann" => MicrofacetKind::Beckmann,
-                            "ggx" => MicrofacetKind::Ggx,
-                            _ => {
-                                return Err(p.err_at(
-                                prop,
-                                format!("invalid distribution \"{d}\", must be \"beckmann\" or \"ggx\""),
-                            ));
-                            }
-                        }
-                    }
-                };
-                let (alpha_u, alpha_v) = if p.has("alpha_u") || p.has("alpha_v") {
-                    if !(p.has("alpha_u") && p.has("alpha_v")) {
-                        return Err(p.err("both 'alpha_u' and 'alpha_v' must be specified"));
-                    }
-                    if p.has("alpha") {
-                        return Err(p.err("specify either 'alpha' or 'alpha_u'/'alpha_v'"));
-                    }
-                    (p.float_or("alpha_u", 0.1)?, p.float_or("alpha_v", 0.1)?)
-                } else {
-                    let a = p.float_or("alpha", 0.1)?;
-                    (a, a)
-                };
+                let (distribution, alpha_u, alpha_v) = Self::microfacet_params(&p)?;
                 Bsdf::RoughConductor {
                     distribution,
                     alpha_u: f32_of(alpha_u),
@@ -616,6 +667,46 @@ impl Builder<'_> {
                     eta,
                     k,
                     specular_reflectance: self.texture_param(&p, "specular_reflectance", 1.0)?,
+                    sample_visible: p.bool_or("sample_visible", true)?,
+                }
+            }
+            // `dielectric.cpp`: IORs as above; `specular_reflectance` and
+            // `specular_transmittance` default to 1 (Mitsuba leaves the texture unset and
+            // uses 1).
+            "dielectric" => Bsdf::Dielectric {
+                eta: Self::dielectric_eta(&p)?,
+                specular_reflectance: self.texture_param(&p, "specular_reflectance", 1.0)?,
+                specular_transmittance: self.texture_param(&p, "specular_transmittance", 1.0)?,
+            },
+            // `thindielectric.cpp`: the same parameters and defaults as `dielectric`.
+            "thindielectric" => Bsdf::ThinDielectric {
+                eta: Self::dielectric_eta(&p)?,
+                specular_reflectance: self.texture_param(&p, "specular_reflectance", 1.0)?,
+                specular_transmittance: self.texture_param(&p, "specular_transmittance", 1.0)?,
+            },
+            // `roughdielectric.cpp`: IORs as `dielectric` but they must also differ;
+            // microfacet parameters as `roughconductor` (beckmann, alpha 0.1,
+            // sample_visible true); `specular_*` default 1.
+            "roughdielectric" => {
+                let int_ior = Self::ior_param(&p, "int_ior", "bk7")?;
+                let ext_ior = Self::ior_param(&p, "ext_ior", "air")?;
+                if int_ior < 0.0 || ext_ior < 0.0 || int_ior == ext_ior {
+                    return Err(p.err(
+                        "the interior and exterior indices of refraction must be positive and differ",
+                    ));
+                }
+                let (distribution, alpha_u, alpha_v) = Self::microfacet_params(&p)?;
+                Bsdf::RoughDielectric {
+                    distribution,
+                    alpha_u: f32_of(alpha_u),
+                    alpha_v: f32_of(alpha_v),
+                    eta: int_ior / ext_ior,
+                    specular_reflectance: self.texture_param(&p, "specular_reflectance", 1.0)?,
+                    specular_transmittance: self.texture_param(
+                        &p,
+                        "specular_transmittance",
+                        1.0,
+                    )?,
                     sample_visible: p.bool_or("sample_visible", true)?,
                 }
             }
@@ -635,7 +726,16 @@ impl Builder<'_> {
                             p.err_at(prop, "a twosided BSDF cannot contain another twosided BSDF")
                         );
                     }
-                    sides.push(self.bsdf(c)?);
+                    let side = self.bsdf(c)?;
+                    // `twosided.cpp`: "Only materials without a transmission component can
+                    // be nested!"
+                    if side.has_transmission() {
+                        return Err(p.err_at(
+                            prop,
+                            "only materials without a transmission component can be nested in a twosided BSDF",
+                        ));
+                    }
+                    sides.push(side);
                 }
                 match sides.len() {
                     0 => return Err(p.err("needs a nested BSDF")),
@@ -657,7 +757,7 @@ impl Builder<'_> {
                 return Err(unsupported(
                     &p,
                     "bsdf",
-                    "diffuse, conductor, roughconductor, twosided",
+                    "diffuse, conductor, roughconductor, dielectric, thindielectric, roughdielectric, twosided",
                 ));
             }
         };
