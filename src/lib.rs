@@ -14,6 +14,7 @@ pub mod film;
 pub mod kernel;
 pub mod math;
 pub mod metrics;
+pub mod plot;
 pub mod provenance;
 pub mod sampler;
 pub mod scene;

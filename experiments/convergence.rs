@@ -1,0 +1,240 @@
+//! `convergence`: error against the Mitsuba references as a function of samples per pixel,
+//! for every scene × sampler × replicate seed of a config profile.
+//!
+//! Each (scene, sampler, seed) is **one progressive render**: samples `[2^k, 2^(k+1))`
+//! are added to the same film and the image is compared with the reference after every
+//! power of two. Because the kernel accumulates each pixel's samples in index order, the
+//! prefix after `n` samples is bit-identical to a fresh `n`-spp render, so one render
+//! gives the whole curve at the cost of its largest point.
+//!
+//! ```text
+//! cargo run --release --bin convergence -- --profile quick [--out reports]
+//! ```
+//!
+//! Outputs (under `--out`, default `reports/`):
+//! * `results/convergence/<profile>.csv` — one row per (scene, sampler, seed, spp), appended
+//!   and flushed as it goes; a rerun skips complete (scene, sampler, seed) combos and redoes
+//!   partial ones (their rows are removed first, atomically);
+//! * `results/convergence/<profile>.json` — provenance (git commit, config, machine, crate
+//!   version, every reference's provenance JSON);
+//! * `results/convergence/<profile>_slopes.csv` — least-squares log-log slope of MSE vs spp
+//!   over spp ≥ `fit_min_spp`, per replicate and as mean ± t·sd/√R over replicates, and
+//!   each sampler's MSE at the largest spp relative to the independent sampler's;
+//! * `figures/convergence_<scene>.{svg,png}` (MSE vs spp, with reference slopes −1, −1.5,
+//!   −2) and `figures/convergence_<scene>_time.{svg,png}` (MSE vs render seconds: the
+//!   equal-time comparison).
+//!
+//! Testing aid: `PTLAB_EXPERIMENT_MAX_ROWS=N` stops the process after N rows (exit code 3),
+//! a deterministic interruption for the resume test.
+
+#[path = "common/mod.rs"]
+mod common;
+
+use anyhow::{Context, Result, bail};
+use clap::Parser;
+use common::*;
+use ptlab::provenance::{CRATE_VERSION, GIT_COMMIT, Machine};
+use ptlab::sampler::registry::{self, SamplerConfig};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(
+    name = "convergence",
+    about = "MSE vs spp against the Mitsuba references"
+)]
+struct Args {
+    /// TOML config with one table per profile.
+    #[arg(long, default_value = "experiments/configs/convergence.toml")]
+    config: PathBuf,
+    /// Profile (table) of the config to run.
+    #[arg(long, default_value = "quick")]
+    profile: String,
+    /// Output root: results go to `<out>/results/convergence/`, figures to `<out>/figures/`.
+    #[arg(long, default_value = "reports")]
+    out: PathBuf,
+}
+
+/// One profile of `experiments/configs/convergence.toml`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Profile {
+    /// Scene names: `data/scenes/<name>/scene.xml` with reference `data/references/<name>.*`.
+    pub scenes: Vec<String>,
+    /// Samplers (the library's `SamplerConfig`; `seed` and `spp` are set per replicate).
+    pub samplers: Vec<SamplerConfig>,
+    /// Largest spp (a power of two); levels are 1, 2, 4, … up to it.
+    pub max_spp: u32,
+    /// Replicates: seeds `seed0 .. seed0 + replicates`.
+    pub replicates: u32,
+    #[serde(default)]
+    pub seed0: u64,
+    /// Render at the reference's resolution divided by this (reference box-filtered).
+    #[serde(default = "one")]
+    pub downsample: u32,
+    /// Worker threads.
+    #[serde(default = "two")]
+    pub threads: usize,
+    /// Slopes are fitted over spp ≥ this (the first samples are pre-asymptotic).
+    #[serde(default = "four")]
+    pub fit_min_spp: u32,
+}
+
+fn one() -> u32 {
+    1
+}
+fn two() -> usize {
+    2
+}
+fn four() -> u32 {
+    4
+}
+
+const HEADER: [&str; 12] = [
+    "scene",
+    "sampler",
+    "seed",
+    "spp",
+    "mse",
+    "relmse",
+    "mse_corrected",
+    "wall_s",
+    "width",
+    "height",
+    "sampler_desc",
+    "git_commit",
+];
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    let root = repo_root()?;
+    let config_path = if args.config.is_absolute() {
+        args.config.clone()
+    } else {
+        root.join(&args.config)
+    };
+    let text = std::fs::read_to_string(&config_path)
+        .with_context(|| format!("reading {}", config_path.display()))?;
+    let mut profiles: BTreeMap<String, Profile> =
+        toml::from_str(&text).with_context(|| format!("parsing {}", config_path.display()))?;
+    let Some(profile) = profiles.remove(&args.profile) else {
+        bail!(
+            "{} has no profile `{}` (has: {})",
+            config_path.display(),
+            args.profile,
+            profiles.keys().cloned().collect::<Vec<_>>().join(", ")
+        );
+    };
+    let levels = spp_levels(profile.max_spp)?;
+    let results = args.out.join("results/convergence");
+    let csv_path = results.join(format!("{}.csv", args.profile));
+    let json_path = results.join(format!("{}.json", args.profile));
+    guard_config(&json_path, &profile)?;
+
+    let t0 = std::time::Instant::now();
+    let mut scenes = Vec::new();
+    for s in &profile.scenes {
+        scenes.push(load_ref_scene(&root, s, profile.downsample)?);
+    }
+    let provenance = serde_json::json!({
+        "experiment": "convergence",
+        "profile": args.profile,
+        "config": profile,
+        "git_commit": GIT_COMMIT,
+        "crate_version": CRATE_VERSION,
+        "machine": Machine::detect(),
+        "references": scenes.iter().map(|s| (s.name.clone(), s.ref_provenance.clone()))
+            .collect::<BTreeMap<_, _>>(),
+        "downsample_note": "downsample f > 1: rendered at reference resolution / f, reference box-filtered f×f",
+    });
+    write_json(&json_path, &provenance)?;
+
+    let mut csv = ResumableCsv::open(&csv_path, &HEADER, 3, levels.len())?;
+    for rs in &scenes {
+        for cfg in &profile.samplers {
+            let label = sampler_label(cfg);
+            for r in 0..profile.replicates {
+                let seed = profile.seed0 + r as u64;
+                let key = vec![rs.name.clone(), label.clone(), seed.to_string()];
+                if csv.is_complete(&key) {
+                    continue;
+                }
+                let sampler = registry::build(&SamplerConfig {
+                    seed,
+                    spp: profile.max_spp as u64,
+                    ..cfg.clone()
+                })?;
+                let desc = sampler.describe();
+                progressive(rs, &sampler, &levels, profile.threads, |p| {
+                    csv.append(&[
+                        rs.name.clone(),
+                        label.clone(),
+                        seed.to_string(),
+                        p.spp.to_string(),
+                        fmt(p.mse),
+                        fmt(p.relmse),
+                        fmt(p.mse_corrected),
+                        format!("{:.6}", p.wall_s),
+                        rs.width.to_string(),
+                        rs.height.to_string(),
+                        desc.clone(),
+                        GIT_COMMIT.to_string(),
+                    ])
+                })?;
+                eprintln!(
+                    "{} {label} seed {seed}: done ({:.1} s elapsed)",
+                    rs.name,
+                    t0.elapsed().as_secs_f64()
+                );
+            }
+        }
+    }
+    let rows = csv.read_all()?;
+    let slopes = fit_slopes(&rows, profile.fit_min_spp, profile.max_spp, "independent")?;
+    write_csv(
+        &results.join(format!("{}_slopes.csv", args.profile)),
+        &SLOPE_HEADER,
+        &slopes,
+    )?;
+    for rs in &scenes {
+        plot_scene(
+            &args
+                .out
+                .join("figures")
+                .join(format!("convergence_{}", rs.name)),
+            &rs.name,
+            &rows,
+            &PlotSpec {
+                replicates: profile.replicates,
+                threads: profile.threads,
+                fit_min_spp: profile.fit_min_spp,
+                max_spp: profile.max_spp,
+                baseline: "independent",
+            },
+        )?;
+    }
+    eprintln!(
+        "wrote {} ({} rows) in {:.1} s",
+        csv_path.display(),
+        rows.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// Refuses to resume into results made with a different profile configuration: rows of
+/// two configurations under one file name would be silently mixed.
+fn guard_config(json_path: &std::path::Path, profile: &Profile) -> Result<()> {
+    if let Ok(text) = std::fs::read_to_string(json_path) {
+        let old: serde_json::Value = serde_json::from_str(&text)?;
+        if old.get("config") != Some(&serde_json::to_value(profile)?) {
+            bail!(
+                "{} was made with another configuration of this profile; move the results \
+                 away (or delete them) to start afresh",
+                json_path.display()
+            );
+        }
+    }
+    Ok(())
+}
