@@ -10,7 +10,8 @@
 //!    dimensions are fed by a set **with** property A (the identity map) and by sets
 //!    **without** it, and compare MSE and its log-log slope. `auto-fail` in the config
 //!    stands for the first `offset:K` (K ≥ `search_from`) whose set `K+1 … K+check_dims`
-//!    fails the analytic check; the CSV records every map's check result.
+//!    fails the analytic check, `auto-pass` for the first K ≥ 1 whose set passes it (a
+//!    control off the identity); the CSV records every map's check result.
 //!    → `<profile>.csv` (resumable, like `convergence`), `<profile>_slopes.csv`,
 //!    `figures/property_a_<scene>.{svg,png}` (+ `_time`).
 //!
@@ -61,7 +62,8 @@ struct Profile {
     scene: String,
     /// Sobol randomisation shared by every map (owen: scrambling preserves property A).
     randomize: String,
-    /// Dimension maps to compare: `identity`, `offset:K`, `list:…`, or `auto-fail`.
+    /// Dimension maps to compare: `identity`, `offset:K`, `list:…`, `auto-fail` or
+    /// `auto-pass` (see [`auto_offset`]).
     maps: Vec<String>,
     /// Kernel dimensions whose Sobol set is checked (11 = film 2D, lens 2D and the first
     /// bounce's seven: every dimension of a one-bounce path with next-event estimation).
@@ -118,16 +120,22 @@ fn mapped_set(map: &DimensionMap, n: usize) -> Result<Vec<usize>> {
         .collect()
 }
 
-/// The first `offset:K`, K ≥ `from`, whose `n` dimensions fail property A.
-fn auto_fail(from: u32, n: usize) -> Result<DimensionMap> {
+/// The first `offset:K`, K ≥ `from`, whose `n` dimensions have property A iff `want`.
+/// `auto-fail` is the set lacking it; `auto-pass` (searched from K ≥ 1) is a control that
+/// also leaves the identity's dimensions yet keeps property A, so a difference between
+/// `auto-fail` and `auto-pass` is not merely "other dimensions".
+fn auto_offset(from: u32, n: usize, want: bool) -> Result<DimensionMap> {
     let table = ptlab::sampler::sobol::NUM_DIMENSIONS as u32;
     for k in from..table - n as u32 {
         let m = DimensionMap::Offset(k);
-        if !analytic_set(Property::A, &mapped_set(&m, n)?)? {
+        if analytic_set(Property::A, &mapped_set(&m, n)?)? == want {
             return Ok(m);
         }
     }
-    bail!("no offset ≥ {from} gives a {n}-dimensional set without property A")
+    bail!(
+        "no offset ≥ {from} gives a {n}-dimensional set {} property A",
+        if want { "with" } else { "without" }
+    )
 }
 
 fn main() -> Result<()> {
@@ -207,10 +215,10 @@ fn main() -> Result<()> {
     // Part 2: renders with vs without property A.
     let mut maps = Vec::new();
     for m in &p.maps {
-        let map = if m == "auto-fail" {
-            auto_fail(p.search_from, p.check_dims)?
-        } else {
-            m.parse::<DimensionMap>()?
+        let map = match m.as_str() {
+            "auto-fail" => auto_offset(p.search_from, p.check_dims, false)?,
+            "auto-pass" => auto_offset(p.search_from.max(1), p.check_dims, true)?,
+            _ => m.parse::<DimensionMap>()?,
         };
         let has_a = analytic_set(Property::A, &mapped_set(&map, p.check_dims)?)?;
         eprintln!(
