@@ -1066,23 +1066,13 @@ fn external_scenes() {
         assert!(e.contains("spectral") && e.contains(".xml:"), "{f}: {e}");
     }
 
-    // Bunny: the envmap needs `Envmap::load`; until that lands it must fail exactly there.
+    // Bunny: the whole scene, envmap included.
     let bunny_xml = root.join("bunny_envmap/scene.xml");
-    match scene::load(&bunny_xml, &[]) {
-        Ok(d) => {
-            assert_eq!(d.triangle_count(), 69451 + 2);
-            assert_eq!(d.emitters.len(), 1);
-            assert!(matches!(d.emitters[0], Emitter::Envmap(_)));
-        }
-        Err(e) => {
-            let e = e.to_string();
-            assert!(
-                e.contains("envmap.exr") && e.contains("envmap: not yet built"),
-                "{e}"
-            );
-        }
-    }
-    // Everything but the envmap, checked now.
+    let d = scene::load(&bunny_xml, &[]).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(d.triangle_count(), 69451 + 2);
+    assert_eq!(d.emitters.len(), 1);
+    assert!(matches!(d.emitters[0], Emitter::Envmap(_)));
+    // The same scene without its envmap, through `load_str`.
     let text = std::fs::read_to_string(&bunny_xml).unwrap();
     let start = text.find("<emitter type=\"envmap\">").unwrap();
     let end = start + text[start..].find("</emitter>").unwrap() + "</emitter>".len();
