@@ -4,6 +4,7 @@
 use super::render::RenderArgs;
 use super::{parse_defines, write_images, write_stats};
 use anyhow::Result;
+use ptlab::provenance::RenderProvenance;
 use ptlab::scene::{self, Scene};
 use std::time::Instant;
 
@@ -48,6 +49,20 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
     let mut prov = args.provenance(&scene, scene_hash, spp, &sampler);
     prov.ranks = mpi.size as usize;
     let fail = |e: anyhow::Error| -> ! { mpi.fail(&format!("{e:#}")) };
+    // Rank 0, after either scheduler: complete the provenance and write the images.
+    let finish = |prov: &mut RenderProvenance, film: &ptlab::film::Film, nonfinite: u64| {
+        prov.wall_s = t.elapsed().as_secs_f64();
+        prov.nonfinite = nonfinite;
+        prov.film_hash = format!("{:016x}", film.hash());
+        write_images(
+            &args.output,
+            args.stderr_out.as_deref(),
+            args.png.as_deref(),
+            film,
+            prov,
+        )
+        .unwrap_or_else(|e| fail(e));
+    };
     match args.sched.scheduler.as_str() {
         "mpi-master-worker" => {
             let opts = master_worker::Options {
@@ -75,17 +90,7 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
                     "mpi-master-worker(job={}, protocol={:?}, prefetch={}, master_renders={})",
                     opts.shape, opts.protocol, opts.prefetch, opts.master_renders
                 );
-                prov.wall_s = t.elapsed().as_secs_f64();
-                prov.nonfinite = out.kernel.nonfinite;
-                prov.film_hash = format!("{:016x}", out.film.hash());
-                write_images(
-                    &args.output,
-                    args.stderr_out.as_deref(),
-                    args.png.as_deref(),
-                    &out.film,
-                    &prov,
-                )
-                .unwrap_or_else(|e| fail(e));
+                finish(&mut prov, &out.film, out.kernel.nonfinite);
                 if let Some(p) = &args.stats {
                     let v = serde_json::json!({
                         "broadcast": bcast,
@@ -125,17 +130,7 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
                 prov.scheduler = format!("mpi-static-rows(frames={frames}, format={format:?})");
                 prov.spp = frames;
                 prov.spp_completed = frames;
-                prov.wall_s = t.elapsed().as_secs_f64();
-                prov.nonfinite = out.kernel.nonfinite;
-                prov.film_hash = format!("{:016x}", out.film.hash());
-                write_images(
-                    &args.output,
-                    args.stderr_out.as_deref(),
-                    args.png.as_deref(),
-                    &out.film,
-                    &prov,
-                )
-                .unwrap_or_else(|e| fail(e));
+                finish(&mut prov, &out.film, out.kernel.nonfinite);
                 // Nearest-rank percentiles, as the shared-memory interactive mode reports.
                 let mut lat: Vec<u64> =
                     out.frame_seconds.iter().map(|s| (s * 1e9) as u64).collect();
