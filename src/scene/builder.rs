@@ -108,3 +108,65 @@ pub fn quad(p: [Vec3; 4], bsdf: u32, emitter: Option<u32>) -> Mesh {
         ..Default::default()
     }
 }
+
+/// A height field `y = height(x, z)` over `[-half, half]²`, tessellated into `n × n` cells
+/// of two triangles each (`2n²` triangles, `(n+1)²` vertices), facing +Y; no shading
+/// normals, so the geometric normal shades. Sampling one smooth `height` at several `n`
+/// gives the same surface at different triangle counts, which is what a render-time vs
+/// triangle-count sweep needs.
+pub fn heightfield(n: u32, half: f32, height: impl Fn(f32, f32) -> f32, bsdf: u32) -> Mesh {
+    assert!(n >= 1, "a height field needs at least one cell");
+    let side = n + 1;
+    let step = 2.0 * half / n as f32;
+    let mut positions = Vec::with_capacity((side * side) as usize);
+    for j in 0..side {
+        let z = -half + j as f32 * step;
+        for i in 0..side {
+            let x = -half + i as f32 * step;
+            positions.push(Vec3::new(x, height(x, z), z));
+        }
+    }
+    let mut indices = Vec::with_capacity(2 * (n * n) as usize);
+    for j in 0..n {
+        for i in 0..n {
+            let a = j * side + i;
+            let (b, c, d) = (a + 1, a + side, a + side + 1);
+            // (c−a) × (b−a) = +z × +x = +y: counter-clockwise seen from above.
+            indices.push([a, c, b]);
+            indices.push([b, c, d]);
+        }
+    }
+    Mesh {
+        name: format!("heightfield {n}x{n}"),
+        positions,
+        indices,
+        bsdf,
+        ..Default::default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The sweep bench relies on `2n²` triangles tiling the square once, all facing +Y
+    /// (Mitsuba's diffuse is one-sided, so a flipped triangle would render black).
+    #[test]
+    fn heightfield_tiles_the_square_facing_up() {
+        let n = 7;
+        let m = heightfield(n, 2.0, |x, z| 0.1 * x * z, 0);
+        assert_eq!(m.indices.len(), 2 * (n * n) as usize);
+        assert_eq!(m.positions.len(), ((n + 1) * (n + 1)) as usize);
+        let mut area_xz = 0.0f64;
+        for t in &m.indices {
+            let [a, b, c] = t.map(|i| m.positions[i as usize]);
+            let normal = (b - a).cross(c - a);
+            assert!(normal.y > 0.0, "triangle {t:?} faces down");
+            area_xz += 0.5 * normal.y as f64;
+        }
+        assert!(
+            (area_xz - 16.0).abs() < 1e-4,
+            "projected area {area_xz} != 4²"
+        );
+    }
+}
