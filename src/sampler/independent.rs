@@ -23,13 +23,22 @@ impl Independent {
     pub fn seed(&self) -> u64 {
         self.seed
     }
+    /// The per-pixel half of the hash, shared by every dimension of a sample: batched
+    /// draws (`sample_2d`, `sample_4d`) compute it once instead of per dimension, with the
+    /// same values as `sample_1d`.
+    #[inline]
+    fn pixel_key(&self, key: SampleKey) -> u64 {
+        pixel_hash(key.pixel, self.key)
+    }
+    #[inline]
+    fn bits_with(h: u64, index: u32, dim: u32) -> u32 {
+        let c =
+            mix64(h ^ (((index as u64) << 32) | dim as u64).wrapping_mul(0xd6e8_feb8_6659_fd93));
+        (c >> 32) as u32
+    }
     #[inline]
     fn bits(&self, key: SampleKey, dim: u32) -> u32 {
-        let h = pixel_hash(key.pixel, self.key);
-        let c = mix64(
-            h ^ (((key.index as u64) << 32) | dim as u64).wrapping_mul(0xd6e8_feb8_6659_fd93),
-        );
-        (c >> 32) as u32
+        Self::bits_with(self.pixel_key(key), key.index, dim)
     }
 }
 
@@ -46,6 +55,16 @@ impl Sampler for Independent {
     #[inline]
     fn sample_1d(&self, key: SampleKey, dim: u32) -> f32 {
         u32_to_unit_f32(self.bits(key, dim))
+    }
+    #[inline]
+    fn sample_2d(&self, key: SampleKey, dim: u32) -> [f32; 2] {
+        let h = self.pixel_key(key);
+        [0, 1].map(|k| u32_to_unit_f32(Self::bits_with(h, key.index, dim + k)))
+    }
+    #[inline]
+    fn sample_4d(&self, key: SampleKey, dim: u32) -> [f32; 4] {
+        let h = self.pixel_key(key);
+        [0, 1, 2, 3].map(|k| u32_to_unit_f32(Self::bits_with(h, key.index, dim + k)))
     }
 }
 
@@ -65,6 +84,21 @@ mod tests {
         };
         assert_eq!(a.sample_1d(k, 7).to_bits(), b.sample_1d(k, 7).to_bits());
         assert_ne!(a.sample_1d(k, 7).to_bits(), c.sample_1d(k, 7).to_bits());
+    }
+
+    /// The batched draws are the 1D draws, bit for bit (the kernel mixes both, and images
+    /// must not depend on which one a code path uses).
+    #[test]
+    fn batched_draws_equal_1d() {
+        let s = Independent::new(9);
+        for (px, index, dim) in [([0, 0], 0, 0), ([17, 3], 5, 4), ([255, 255], 1023, 60)] {
+            let k = SampleKey { pixel: px, index };
+            let one: Vec<u32> = (0..4).map(|d| s.sample_1d(k, dim + d).to_bits()).collect();
+            let two = s.sample_2d(k, dim).map(f32::to_bits);
+            let four = s.sample_4d(k, dim).map(f32::to_bits);
+            assert_eq!(&one[..2], &two[..]);
+            assert_eq!(&one[..], &four[..]);
+        }
     }
 
     /// Uniformity: a χ² test over 64 bins of 64k values, each dimension of a few pixels
