@@ -17,6 +17,7 @@ pub mod math;
 pub mod metrics;
 pub mod plot;
 pub mod provenance;
+pub mod resources;
 pub mod sampler;
 pub mod scene;
 pub mod sched;

@@ -6,6 +6,7 @@ use anyhow::{Result, bail};
 use ptlab::checkpoint::{Checkpoint, JobIdentity, PassPlan, render_passes};
 use ptlab::film::Film;
 use ptlab::provenance::{CRATE_VERSION, GIT_COMMIT, RenderProvenance};
+use ptlab::resources::Usage;
 use ptlab::sampler::registry::{self, AnySampler, SamplerConfig};
 use ptlab::scene::{self, Scene, SceneDesc};
 use ptlab::sched::AnyScheduler;
@@ -435,6 +436,7 @@ fn render_offline(
     let mut plan = PassPlan::new(pass_secs);
     let mut last_ckpt = Instant::now();
     let mut wrote_ckpt = false;
+    let usage0 = Usage::now();
     let t = Instant::now();
     let report = render_passes(scheduler, &job, &mut film, &mut plan, |film, done| {
         if let Some(every) = args.checkpoint_every
@@ -449,6 +451,8 @@ fn render_offline(
     })?;
     bar.finish();
     prov.wall_s = t.elapsed().as_secs_f64();
+    let usage1 = Usage::now();
+    let res = ResourceReport::new(tris, load_s, scene, prov.wall_s, usage0, usage1);
     prov.scheduler = report.stats.as_ref().map_or_else(
         || sched::Scheduler::name(scheduler),
         |s| s.scheduler.clone(),
@@ -460,7 +464,7 @@ fn render_offline(
         let s = stats.summary();
         write_stats(
             p,
-            serde_json::json!({"format": "ptlab-run-stats/1", "summary": s, "run": stats}),
+            serde_json::json!({"format": "ptlab-run-stats/1", "summary": s, "run": stats, "resources": res}),
             &prov,
         )?;
     }
@@ -501,11 +505,12 @@ fn render_offline(
             )
         });
         eprintln!(
-            "{}: {width}x{height}, {tris} triangles, {threads} threads, {}, load {load_s:.2} s, BVH {:.2} s, render {:.2} s, {spp} spp{} in {} passes, {rate:.3} M samples/s, {rays:.2} M rays/s, imbalance {imb:.3}{}",
+            "{}: {width}x{height}, {tris} triangles, {threads} threads, {}, {}, render {:.2} s (CPU {:.2} s), {spp} spp{} in {} passes, {rate:.3} M samples/s, {rays:.2} M rays/s, imbalance {imb:.3}{}",
             args.output.display(),
             prov.scheduler,
-            scene.bvh_build_time().as_secs_f64(),
+            res.scale_summary(),
             prov.wall_s,
+            res.render_cpu_s,
             if start > 0 {
                 format!(" (resumed at {start})")
             } else {
@@ -520,4 +525,66 @@ fn render_offline(
         );
     }
     Ok(())
+}
+
+/// Load, build and memory cost of a render, absolute and per million triangles (issue #9:
+/// "scale with the work"), written to the summary line and `--stats` (`resources`).
+#[derive(serde::Serialize)]
+struct ResourceReport {
+    triangles: usize,
+    load_s: f64,
+    bvh_s: f64,
+    /// Peak resident set of the whole process (scene, BVH, film), bytes.
+    peak_rss_bytes: u64,
+    render_wall_s: f64,
+    /// CPU seconds (all threads) spent in the render call: the denominator of the peer
+    /// harness's samples per CPU-second.
+    render_cpu_s: f64,
+    load_s_per_mtri: f64,
+    bvh_s_per_mtri: f64,
+    peak_rss_mib_per_mtri: f64,
+}
+
+impl ResourceReport {
+    fn new(
+        tris: usize,
+        load_s: f64,
+        scene: &Scene,
+        render_wall_s: f64,
+        before: Usage,
+        after: Usage,
+    ) -> Self {
+        let mtri = tris as f64 / 1e6;
+        let per = |v: f64| if tris > 0 { v / mtri } else { f64::NAN };
+        let bvh_s = scene.bvh_build_time().as_secs_f64();
+        let peak = after.peak_rss_bytes;
+        ResourceReport {
+            triangles: tris,
+            load_s,
+            bvh_s,
+            peak_rss_bytes: peak,
+            render_wall_s,
+            render_cpu_s: after.cpu_s - before.cpu_s,
+            load_s_per_mtri: per(load_s),
+            bvh_s_per_mtri: per(bvh_s),
+            peak_rss_mib_per_mtri: per(peak as f64 / (1u64 << 20) as f64),
+        }
+    }
+
+    /// `load … s, BVH … s, peak RSS … MiB`, with per-million-triangle figures for meshes of
+    /// at least 10 k triangles (below that the fixed costs dominate and the ratio misleads).
+    fn scale_summary(&self) -> String {
+        let rss = self.peak_rss_bytes as f64 / (1u64 << 20) as f64;
+        let mut s = format!(
+            "load {:.2} s, BVH {:.2} s, peak RSS {rss:.0} MiB",
+            self.load_s, self.bvh_s
+        );
+        if self.triangles >= 10_000 {
+            s += &format!(
+                " (per M triangles: load {:.2} s, BVH {:.2} s, {:.0} MiB)",
+                self.load_s_per_mtri, self.bvh_s_per_mtri, self.peak_rss_mib_per_mtri
+            );
+        }
+        s
+    }
 }

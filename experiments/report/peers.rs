@@ -1,0 +1,161 @@
+//! Report section of the `peers` experiment (issue #9): ptlab's throughput relative to
+//! Mitsuba 3 per scene and variant, and the CPU time each renderer needs to reach a relMSE
+//! target against the Mitsuba references. Reads `results/peers/<profile>_ratios.csv` and
+//! `<profile>_time_to_error.csv`, preferring the `full` profile over `quick` over `tiny`.
+
+#![allow(dead_code)] // the report binary uses `section`, the peers binary `section_for`
+
+use anyhow::{Context, Result};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Columns of `<profile>_ratios.csv` (written by `experiments/peers.rs`).
+pub const RATIO_HEADER: [&str; 11] = [
+    "scene",
+    "peer",
+    "metric",
+    "runs",
+    "ptlab_median",
+    "peer_median",
+    "ratio_min",
+    "ratio_median",
+    "ratio_max",
+    "target",
+    "meets_target",
+];
+
+/// Columns of `<profile>_time_to_error.csv`.
+pub const TTE_HEADER: [&str; 5] = ["scene", "renderer", "relmse_target", "cpu_s", "method"];
+
+/// The section for the most complete profile present, `None` when no results exist.
+pub fn section(results: &Path) -> Result<Option<String>> {
+    for p in ["full", "quick", "tiny"] {
+        if let Some(s) = section_for(results, p)? {
+            return Ok(Some(s));
+        }
+    }
+    Ok(None)
+}
+
+fn rows(path: &Path) -> Result<Vec<BTreeMap<String, String>>> {
+    let mut rdr =
+        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
+    let h: Vec<String> = rdr.headers()?.iter().map(str::to_string).collect();
+    let mut out = Vec::new();
+    for r in rdr.records() {
+        let r = r.with_context(|| format!("reading {}", path.display()))?;
+        out.push(
+            h.iter()
+                .cloned()
+                .zip(r.iter().map(str::to_string))
+                .collect(),
+        );
+    }
+    Ok(out)
+}
+
+fn g(v: &str) -> String {
+    match v.parse::<f64>() {
+        Ok(x) if x.is_finite() => {
+            if x.abs() >= 1e4 {
+                format!("{:.3} M", x / 1e6)
+            } else {
+                format!("{x:.3}")
+            }
+        }
+        _ => "–".into(),
+    }
+}
+
+/// The section for one profile, `None` when its ratio table is missing.
+pub fn section_for(results: &Path, profile: &str) -> Result<Option<String>> {
+    let dir = results.join("peers");
+    let ratios = dir.join(format!("{profile}_ratios.csv"));
+    if !ratios.is_file() {
+        return Ok(None);
+    }
+    let mut s = String::new();
+    writeln!(s, "## Peers: ptlab vs Mitsuba 3 (profile `{profile}`)\n")?;
+    let prov: serde_json::Value = std::fs::read_to_string(dir.join(format!("{profile}.json")))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or(serde_json::Value::Null);
+    let cfg = &prov["config"];
+    if !cfg.is_null() {
+        writeln!(
+            s,
+            "{}×{} px, {} spp, `max_depth` {}, {} threads, independent sampler, {} alternating runs; \
+             rates are samples per CPU-second of the render call (getrusage, all threads), \
+             Mitsuba's JIT variants after a warm-up render. Machine: {}; load average at the end: {}.\n",
+            cfg["res"],
+            cfg["res"],
+            cfg["spp"],
+            cfg["max_depth"],
+            cfg["threads"],
+            cfg["runs"],
+            prov["machine"]["cpu_model"].as_str().unwrap_or("?"),
+            prov["loadavg_end"].as_str().unwrap_or("?"),
+        )?;
+    }
+    if let Some(r) = prov["mitsuba_skipped"].as_str() {
+        writeln!(s, "**Mitsuba peers skipped:** {r}\n")?;
+    }
+    writeln!(
+        s,
+        "| scene | peer | ptlab M samples/CPU-s | peer M samples/CPU-s | ratio min | median | max | target | met |"
+    )?;
+    writeln!(s, "|---|---|---|---|---|---|---|---|---|")?;
+    for r in rows(&ratios)?
+        .iter()
+        .filter(|r| r["metric"] == "samples_per_cpu_s")
+    {
+        let m = |k: &str| {
+            r[k].parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .map_or("–".into(), |x| format!("{:.3}", x / 1e6))
+        };
+        writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            r["scene"],
+            r["peer"],
+            m("ptlab_median"),
+            m("peer_median"),
+            g(&r["ratio_min"]),
+            g(&r["ratio_median"]),
+            g(&r["ratio_max"]),
+            g(&r["target"]),
+            if r["meets_target"].is_empty() {
+                "–"
+            } else {
+                &r["meets_target"]
+            },
+        )?;
+    }
+    let tte = dir.join(format!("{profile}_time_to_error.csv"));
+    if tte.is_file() {
+        let t = rows(&tte)?;
+        if let Some(first) = t.first() {
+            writeln!(
+                s,
+                "\nCPU seconds to reach relMSE {} against the Mitsuba reference:\n",
+                g(&first["relmse_target"])
+            )?;
+            writeln!(s, "| scene | renderer | CPU s | how |")?;
+            writeln!(s, "|---|---|---|---|")?;
+            for r in &t {
+                writeln!(
+                    s,
+                    "| {} | {} | {} | {} |",
+                    r["scene"],
+                    r["renderer"],
+                    g(&r["cpu_s"]),
+                    r["method"]
+                )?;
+            }
+        }
+    }
+    Ok(Some(s))
+}
