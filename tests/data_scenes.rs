@@ -58,6 +58,11 @@ fn hdri_studio_renders() {
     check("hdri-studio");
 }
 #[test]
+fn materials_renders() {
+    check("materials");
+}
+
+#[test]
 fn large_mesh_renders() {
     check("large-mesh");
 }

@@ -628,9 +628,9 @@ fn unknown_plugins_tags_and_attributes() {
     let dir = tmpdir("unknown");
     fails(
         &dir,
-        r#"    <shape type="rectangle"><bsdf type="plastic"/></shape>"#,
-        "plastic",
-        &["unsupported bsdf plugin \"plastic\""],
+        r#"    <shape type="rectangle"><bsdf type="principled"/></shape>"#,
+        "principled",
+        &["unsupported bsdf plugin \"principled\""],
     );
     fails(
         &dir,
@@ -688,12 +688,6 @@ fn unknown_plugins_tags_and_attributes() {
         r#"    <shape type="sphere"><string name="radius" value="1"/></shape>"#,
         "radius",
         &["parameter \"radius\" must be a <float>, but a string was given"],
-    );
-    fails(
-        &dir,
-        r#"    <bsdf type="conductor"><string name="material" value="Au"/></bsdf>"#,
-        "material",
-        &["named conductor material \"Au\""],
     );
     fails(
         &dir,
@@ -1163,4 +1157,199 @@ fn truncated_inputs_never_panic() {
     }
     assert!(scene::load_str(&xml, &dir, &[]).is_ok());
     assert!(loaded <= 2, "only (nearly) complete documents load");
+}
+
+/// `plastic`, `roughplastic`, `mask` and named conductors: Mitsuba's defaults when omitted
+/// (plastic: int_ior "polypropylene" 1.49 over "air", diffuse 0.5, linear; roughplastic:
+/// Beckmann, α 0.1, visible-normal sampling; mask: opacity 0.5), explicit values when given,
+/// and a file:line error for each kind of bad parameter.
+#[test]
+fn plastics_mask_and_named_conductors() {
+    let dir = tmpdir("materials");
+    let sphere = |bsdf: &str| {
+        format!("<shape type=\"sphere\"><float name=\"radius\" value=\"1\"/>{bsdf}</shape>")
+    };
+    let body = [
+        sphere(r#"<bsdf type="plastic"/>"#),
+        sphere(
+            r#"<bsdf type="plastic"><float name="int_ior" value="1.7"/><string name="ext_ior" value="water"/>
+               <rgb name="diffuse_reflectance" value="0.2, 0.3, 0.4"/><boolean name="nonlinear" value="true"/></bsdf>"#,
+        ),
+        sphere(r#"<bsdf type="roughplastic"/>"#),
+        sphere(
+            r#"<bsdf type="roughplastic"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/>
+               <boolean name="sample_visible" value="false"/></bsdf>"#,
+        ),
+        sphere(r#"<bsdf type="mask"><bsdf type="diffuse"/></bsdf>"#),
+        sphere(r#"<bsdf type="conductor"><string name="material" value="Au"/></bsdf>"#),
+        sphere(
+            r#"<bsdf type="roughconductor"><string name="material" value="Cu"/></bsdf>"#,
+        ),
+        sphere(r#"<bsdf type="conductor"><string name="material" value="none"/></bsdf>"#),
+    ]
+    .join("\n");
+    let d = ok(&dir, &body);
+    let b = |i: usize| &d.bsdfs[d.spheres[i].bsdf as usize];
+    match b(0) {
+        Bsdf::Plastic(p) => {
+            assert_eq!(p.eta, 1.49f32 / 1.000_277);
+            assert!(!p.nonlinear);
+            assert!(matches!(p.diffuse_reflectance, Texture::Constant(c) if c == Vec3::splat(0.5)));
+        }
+        other => panic!("{other:?}"),
+    }
+    match b(1) {
+        Bsdf::Plastic(p) => {
+            assert_eq!(p.eta, 1.7f32 / 1.333);
+            assert!(p.nonlinear);
+            assert!(
+                matches!(p.diffuse_reflectance, Texture::Constant(c) if c == Vec3::new(0.2, 0.3, 0.4))
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+    match b(2) {
+        Bsdf::RoughPlastic(p) => {
+            assert_eq!(
+                (p.distribution, p.alpha, p.sample_visible),
+                (MicrofacetKind::Beckmann, 0.1, true)
+            );
+            assert_eq!(p.eta, 1.49f32 / 1.000_277);
+            // The precomputed coating: nearly all light enters at normal incidence
+            // (1 − F(0) ≈ 0.96), much less at grazing; internal reflectance near the
+            // smooth interface's Fdr(1/1.49) = 0.59.
+            assert!(
+                (p.transmittance(1.0) - 0.961).abs() < 0.01,
+                "{}",
+                p.transmittance(1.0)
+            );
+            assert!(
+                p.transmittance(0.0) < 0.5 * p.transmittance(1.0),
+                "grazing transmittance {}",
+                p.transmittance(0.0)
+            );
+            assert!(
+                (p.internal_reflectance() - 0.59).abs() < 0.05,
+                "{}",
+                p.internal_reflectance()
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+    match b(3) {
+        Bsdf::RoughPlastic(p) => {
+            assert_eq!(
+                (p.distribution, p.alpha, p.sample_visible),
+                (MicrofacetKind::Ggx, 0.3, false)
+            )
+        }
+        other => panic!("{other:?}"),
+    }
+    match b(4) {
+        Bsdf::Mask { opacity, nested } => {
+            assert!(matches!(opacity, Texture::Constant(c) if *c == Vec3::splat(0.5)));
+            assert!(matches!(**nested, Bsdf::Diffuse { .. }));
+        }
+        other => panic!("{other:?}"),
+    }
+    // Mitsuba 3.9.1's RGB values (src/bsdf/named_conductors.rs).
+    match b(5) {
+        Bsdf::Conductor { eta, k, .. } => {
+            assert_eq!(*eta, Vec3::new(0.143_035_98, 0.375_307_08, 1.442_045_3));
+            assert_eq!(*k, Vec3::new(3.982_997, 2.385_556_5, 1.603_359_2));
+        }
+        other => panic!("{other:?}"),
+    }
+    match b(6) {
+        Bsdf::RoughConductor {
+            eta,
+            k,
+            distribution,
+            alpha_u,
+            ..
+        } => {
+            assert_eq!(*eta, Vec3::new(0.201_005_47, 0.923_749_5, 1.102_215_4));
+            assert_eq!(*k, Vec3::new(3.913_262_1, 2.453_045_1, 2.142_089_8));
+            assert_eq!((*distribution, *alpha_u), (MicrofacetKind::Beckmann, 0.1));
+        }
+        other => panic!("{other:?}"),
+    }
+    match b(7) {
+        Bsdf::Conductor { eta, k, .. } => assert_eq!((*eta, *k), (Vec3::ZERO, Vec3::ONE)),
+        other => panic!("{other:?}"),
+    }
+
+    fails(
+        &dir,
+        &sphere(r#"<bsdf type="plastic"><float name="int_ior" value="-1"/></bsdf>"#),
+        "plastic",
+        &["indices of refraction must be positive"],
+    );
+    fails(
+        &dir,
+        &sphere(r#"<bsdf type="plastic"><string name="int_ior" value="unobtainium"/></bsdf>"#),
+        "unobtainium",
+        &["unable to find an IOR value for \"unobtainium\""],
+    );
+    fails(
+        &dir,
+        &sphere(r#"<bsdf type="plastic"><float name="diffuse_reflectanse" value="0.3"/></bsdf>"#),
+        "diffuse_reflectanse",
+        &["diffuse_reflectance"],
+    );
+    fails(
+        &dir,
+        &sphere(r#"<bsdf type="roughplastic"><float name="int_ior" value="1.000277"/></bsdf>"#),
+        "roughplastic",
+        &["must be positive and differ"],
+    );
+    fails(
+        &dir,
+        &sphere(
+            r#"<bsdf type="roughplastic"><float name="alpha_u" value="0.1"/><float name="alpha_v" value="0.3"/></bsdf>"#,
+        ),
+        "roughplastic",
+        &["anisotropic"],
+    );
+    fails(
+        &dir,
+        &sphere(r#"<bsdf type="roughplastic"><string name="distribution" value="phong"/></bsdf>"#),
+        "phong",
+        &["invalid distribution \"phong\""],
+    );
+    fails(
+        &dir,
+        &sphere(r#"<bsdf type="mask"><float name="opacity" value="0.3"/></bsdf>"#),
+        "mask",
+        &["child BSDF not specified"],
+    );
+    fails(
+        &dir,
+        &sphere("<bsdf type=\"mask\"><bsdf type=\"diffuse\"/>\n<bsdf type=\"conductor\"/></bsdf>"),
+        "conductor",
+        &["more than one child BSDF"],
+    );
+    fails(
+        &dir,
+        &sphere(r#"<bsdf type="conductor"><string name="material" value="Gold"/></bsdf>"#),
+        "Gold",
+        &["unknown conductor material \"Gold\"", "Au", "none"],
+    );
+    fails(
+        &dir,
+        &sphere(
+            r#"<bsdf type="conductor"><string name="material" value="Au"/><rgb name="k" value="1"/></bsdf>"#,
+        ),
+        "conductor",
+        &["either (eta, k) or material"],
+    );
+    // A mask (null lobe = transmission) cannot be nested in twosided, as in Mitsuba.
+    fails(
+        &dir,
+        &sphere(
+            "<bsdf type=\"twosided\">\n<bsdf type=\"mask\"><bsdf type=\"diffuse\"/></bsdf></bsdf>",
+        ),
+        "mask",
+        &["transmission"],
+    );
 }

@@ -2,12 +2,13 @@
 //! (`data/references/<scene>.exr`, made by `scripts/references.py`).
 //!
 //! Property held (as for the shared scenes): per-channel image means within 1 % and 4σ,
-//! at most 1 % of 8×8 blocks beyond 4σ and none beyond 6σ. The second test shows the check
-//! can fail: the same render made 1 % darker is rejected.
+//! at most 1 % of 8×8 blocks beyond 4σ and none beyond 6σ. Two tests show the check can
+//! fail: the same render made 1 % darker is rejected, and so is a kernel without the MIS
+//! weight.
 
 mod common;
 
-use common::{assert_agrees, render_and_compare};
+use common::{assert_agrees, render_and_compare, render_and_compare_with};
 use std::path::PathBuf;
 
 fn paths(name: &str) -> (PathBuf, PathBuf, PathBuf) {
@@ -49,6 +50,31 @@ fn hdri_studio_agrees_with_mitsuba() {
 #[test]
 fn large_mesh_agrees_with_mitsuba() {
     check("large-mesh", 256);
+}
+
+#[test]
+fn materials_agrees_with_mitsuba() {
+    // plastic, roughplastic, named conductors, mask, JPEG texture.
+    check("materials", 512);
+}
+
+/// The agreement check has teeth against a kernel bug too: with the MIS weights removed
+/// (`disable_mis`, test-only), emitter sampling and BSDF sampling both count direct light
+/// at full weight, and the render must be rejected. 64 spp is plenty: the double-counted
+/// light is a large bias, not a subtle one.
+#[test]
+fn a_kernel_without_the_mis_weight_is_rejected() {
+    let (xml, r, se) = paths("cornell-box");
+    let c = render_and_compare_with(&xml, &r, &se, 64, |d| d.integrator.disable_mis = true);
+    eprintln!(
+        "cornell-box without MIS: mean {:?} vs reference {:?}",
+        c.mean_test, c.mean_ref
+    );
+    let r = std::panic::catch_unwind(|| assert_agrees("cornell-box without MIS", &c));
+    assert!(
+        r.is_err(),
+        "a kernel without the MIS weight passed the agreement check"
+    );
 }
 
 /// The agreement check has teeth: scaling a correct render by 0.99 must fail it.

@@ -128,7 +128,7 @@ fn png_16bit_grey_and_palette() {
     assert_eq!(t.eval(Vec2::new(0.8, 0.5)), Rgb::new(0.0, 0.0, 1.0));
 }
 
-/// EXR textures load linear and unrounded; JPEG is refused with an explicit message.
+/// EXR textures load linear and unrounded; a missing JPEG is an error naming the file.
 #[test]
 fn exr_texture_and_jpeg_error() {
     let p = tmp("tex.exr");
@@ -151,9 +151,13 @@ fn exr_texture_and_jpeg_error() {
         BitmapOptions::default(),
     )
     .unwrap_err();
+    assert!(err.to_string().contains("photo.jpg"), "{err}");
+    let p = tmp("broken.jpg");
+    std::fs::write(&p, b"\xff\xd8\xff\xe0 not really a jpeg").unwrap();
+    let err = Texture::load_bitmap(&p, BitmapOptions::default()).unwrap_err();
     assert!(
-        err.to_string().contains("JPEG textures are not supported")
-            && err.to_string().contains("photo.jpg")
+        err.to_string().contains("not a readable JPEG") && err.to_string().contains("broken.jpg"),
+        "{err}"
     );
     let err = Texture::load_bitmap(Path::new("/nonexistent/a.png"), BitmapOptions::default())
         .unwrap_err();
@@ -257,4 +261,48 @@ fn checkerboard() {
     };
     assert_eq!(s.eval(Vec2::new(0.15, 0.05)), c1); // uv' = (0.6, 0.2)
     assert_eq!(t.max_value(), 0.4);
+}
+
+/// JPEG textures decode like Mitsuba's (libjpeg, sRGB → linear, FP16 texels). The reference
+/// values are Mitsuba 3.9.1's decoded linear channel means, printed by
+/// `scripts/make-materials-jpeg.py`. Greyscale agrees to 10⁻⁴; the colour file (4:2:0
+/// chroma) only to 0.5 %, because `jpeg-decoder`'s chroma upsampling and colour conversion
+/// round differently from libjpeg's (measured: +0.03 %, −0.07 %, +0.40 %) — which is why
+/// the `materials` scene uses the greyscale file.
+#[test]
+fn jpeg_textures_decode_like_mitsuba() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/scenes/materials/textures");
+    let mean = |name: &str| {
+        let Texture::Bitmap(b) =
+            Texture::load_bitmap(&dir.join(name), BitmapOptions::default()).unwrap()
+        else {
+            panic!("{name}: not a bitmap");
+        };
+        assert_eq!((b.width, b.height), (64, 64));
+        let mut m = [0f64; 3];
+        for p in &b.pixels {
+            for (a, v) in m.iter_mut().zip(p.to_array()) {
+                *a += v as f64 / b.pixels.len() as f64;
+            }
+        }
+        m
+    };
+    let grey = mean("tiles.jpg");
+    for g in grey {
+        assert!(
+            (g / 0.187_333_8 - 1.0).abs() < 1e-4,
+            "greyscale mean {g} vs Mitsuba 0.1873338"
+        );
+    }
+    let rgb = mean("tiles-rgb.jpg");
+    for (ch, want) in [0.266_633_3, 0.241_801_0, 0.157_654_2]
+        .into_iter()
+        .enumerate()
+    {
+        assert!(
+            (rgb[ch] / want - 1.0).abs() < 5e-3,
+            "channel {ch}: mean {} vs Mitsuba {want}",
+            rgb[ch]
+        );
+    }
 }

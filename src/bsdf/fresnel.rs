@@ -81,6 +81,22 @@ pub fn fresnel_dielectric(cos_theta_i: f32, eta: f32) -> (f32, f32, f32, f32) {
     (r, cos_theta_t, eta_it, eta_ti)
 }
 
+/// Mitsuba's `fresnel_diffuse_reflectance(eta)` ("Fdr"): the fraction of uniformly diffuse
+/// illumination a dielectric boundary with relative IOR `eta` reflects. Mitsuba's fast
+/// fits: Egan and Hilgeman (1973) for `eta < 1`, d'Eon and Irving (2011) otherwise.
+pub fn fresnel_diffuse_reflectance(eta: f32) -> f32 {
+    if eta < 1.0 {
+        -1.4399 * (eta * eta) + 0.7099 * eta + 0.6681 + 0.0636 / eta
+    } else {
+        let inv = 1.0 / eta;
+        let inv2 = inv * inv;
+        let inv3 = inv2 * inv;
+        let inv4 = inv3 * inv;
+        let inv5 = inv4 * inv;
+        0.919317 - 3.4793 * inv + 6.75335 * inv2 - 7.80989 * inv3 + 4.98554 * inv4 - 1.36881 * inv5
+    }
+}
+
 /// Mirror reflection in the local frame (Mitsuba's `reflect(wi)`).
 #[inline]
 pub fn reflect_local(wi: Vec3) -> Vec3 {
@@ -138,6 +154,15 @@ mod tests {
         assert_eq!((r3, ct3), (1.0, 0.0));
         assert_eq!(fresnel_dielectric(0.3, 1.0).0, 0.0);
         assert_eq!(fresnel_dielectric(0.0, 1.5).0, 1.0);
+    }
+
+    /// Mitsuba 3.9.1 prints `fdr_int = 0.590479, fdr_ext = 0.090239` for the default
+    /// `plastic` (η = 1.49 / 1.000277 = 1.48959); `fdr_int` is Fdr(1/η).
+    #[test]
+    fn diffuse_reflectance_matches_mitsuba_plastic() {
+        let eta = 1.49f32 / 1.000_277;
+        assert!((fresnel_diffuse_reflectance(1.0 / eta) - 0.590_479).abs() < 2e-6);
+        assert!((fresnel_diffuse_reflectance(eta) - 0.090_239).abs() < 2e-6);
     }
 
     /// `eta = 0` (Mitsuba's default `roughconductor`, eta 0 / k 1) is a perfect mirror.

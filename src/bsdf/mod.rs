@@ -6,8 +6,9 @@
 //! weight `eval / pdf`. One-sided BSDFs are black from below (`wi.z <= 0`), as Mitsuba's.
 //!
 //! Each BSDF lives in its own module (`diffuse`, `conductor`, `roughconductor`,
-//! `dielectric`, `thindielectric`, `twosided`, with the shared `microfacet`, `fresnel` and
-//! `ior` definitions); this module keeps
+//! `dielectric`, `thindielectric`, `roughdielectric`, `plastic`, `roughplastic`, `twosided`,
+//! `mask`, with the shared `microfacet`, `fresnel`, `ior` and `named_conductors`
+//! definitions); this module keeps
 //! the enum and dispatches with `match` — no trait objects and no allocation, because these
 //! calls are the kernel's hot loop.
 
@@ -16,17 +17,23 @@ pub mod dielectric;
 pub mod diffuse;
 pub mod fresnel;
 pub mod ior;
+pub mod mask;
 pub mod microfacet;
+pub mod named_conductors;
+pub mod plastic;
 pub mod roughconductor;
 pub mod roughdielectric;
+pub mod roughplastic;
 pub mod thindielectric;
 pub mod twosided;
 
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::texture::Texture;
 use microfacet::MicrofacetDistribution;
+use plastic::Plastic;
 use roughconductor::RoughConductor;
 use roughdielectric::RoughDielectric;
+use roughplastic::RoughPlastic;
 use serde::{Deserialize, Serialize};
 
 /// What a BSDF needs of the surface besides directions.
@@ -109,6 +116,13 @@ pub enum Bsdf {
     /// `twosided`: `front` on the side of the normal, `back` (evaluated with flipped
     /// directions) on the other; Mitsuba uses the same BSDF twice when one is nested.
     TwoSided { front: Box<Bsdf>, back: Box<Bsdf> },
+    /// `plastic`: smooth dielectric coating over a diffuse base (front side only).
+    Plastic(Box<Plastic>),
+    /// `roughplastic`: rough dielectric coating over a diffuse base (front side only).
+    RoughPlastic(Box<RoughPlastic>),
+    /// `mask`: `nested` where `opacity` says the surface is there, a null pass-through lobe
+    /// elsewhere. Scatters on both sides (the null lobe).
+    Mask { opacity: Texture, nested: Box<Bsdf> },
 }
 
 impl Bsdf {
@@ -158,6 +172,9 @@ impl Bsdf {
                 u_lobe,
             )),
             Bsdf::TwoSided { front, back } => twosided::sample(front, back, sp, wi, u_lobe, u),
+            Bsdf::Plastic(p) => p.sample(sp, wi, u_lobe, u),
+            Bsdf::RoughPlastic(p) => p.sample(sp, wi, u_lobe, u),
+            Bsdf::Mask { opacity, nested } => mask::sample(opacity, nested, sp, wi, u_lobe, u),
         }
     }
     /// `f(wi, wo) · |cos θo|`.
@@ -172,6 +189,9 @@ impl Bsdf {
                 .rough_dielectric()
                 .map_or(Rgb::ZERO, |r| r.eval(sp, wi, wo)),
             Bsdf::TwoSided { front, back } => twosided::eval(front, back, sp, wi, wo),
+            Bsdf::Plastic(p) => p.eval(sp, wi, wo),
+            Bsdf::RoughPlastic(p) => p.eval(sp, wi, wo),
+            Bsdf::Mask { opacity, nested } => mask::eval(opacity, nested, sp, wi, wo),
         }
     }
     /// Solid-angle pdf with which `sample` produces `wo`.
@@ -182,6 +202,9 @@ impl Bsdf {
             Bsdf::RoughConductor { .. } => self.rough().map_or(0.0, |r| r.pdf(wi, wo)),
             Bsdf::RoughDielectric { .. } => self.rough_dielectric().map_or(0.0, |r| r.pdf(wi, wo)),
             Bsdf::TwoSided { front, back } => twosided::pdf(front, back, sp, wi, wo),
+            Bsdf::Plastic(p) => p.pdf(wi, wo),
+            Bsdf::RoughPlastic(p) => p.pdf(sp, wi, wo),
+            Bsdf::Mask { opacity, nested } => mask::pdf(opacity, nested, sp, wi, wo),
         }
     }
     /// `eval` and `pdf` together (cheaper for most BSDFs).
@@ -202,16 +225,22 @@ impl Bsdf {
                 .rough_dielectric()
                 .map_or((Rgb::ZERO, 0.0), |r| (r.eval(sp, wi, wo), r.pdf(wi, wo))),
             Bsdf::TwoSided { front, back } => twosided::eval_pdf(front, back, sp, wi, wo),
+            Bsdf::Plastic(p) => p.eval_pdf(sp, wi, wo),
+            Bsdf::RoughPlastic(p) => p.eval_pdf(sp, wi, wo),
+            Bsdf::Mask { opacity, nested } => mask::eval_pdf(opacity, nested, sp, wi, wo),
         }
     }
     /// Has a non-delta lobe, so emitter sampling applies (Mitsuba's `BSDFFlags::Smooth`).
     pub fn has_smooth(&self) -> bool {
         match self {
-            Bsdf::Diffuse { .. } | Bsdf::RoughConductor { .. } | Bsdf::RoughDielectric { .. } => {
-                true
-            }
+            Bsdf::Diffuse { .. }
+            | Bsdf::RoughConductor { .. }
+            | Bsdf::RoughDielectric { .. }
+            | Bsdf::Plastic(_)
+            | Bsdf::RoughPlastic(_) => true,
             Bsdf::Conductor { .. } | Bsdf::Dielectric { .. } | Bsdf::ThinDielectric { .. } => false,
             Bsdf::TwoSided { front, back } => front.has_smooth() || back.has_smooth(),
+            Bsdf::Mask { nested, .. } => nested.has_smooth(),
         }
     }
 
@@ -221,8 +250,13 @@ impl Bsdf {
         match self {
             Bsdf::Dielectric { .. }
             | Bsdf::ThinDielectric { .. }
-            | Bsdf::RoughDielectric { .. } => true,
-            Bsdf::Diffuse { .. } | Bsdf::Conductor { .. } | Bsdf::RoughConductor { .. } => false,
+            | Bsdf::RoughDielectric { .. }
+            | Bsdf::Mask { .. } => true,
+            Bsdf::Diffuse { .. }
+            | Bsdf::Conductor { .. }
+            | Bsdf::RoughConductor { .. }
+            | Bsdf::Plastic(_)
+            | Bsdf::RoughPlastic(_) => false,
             Bsdf::TwoSided { front, back } => front.has_transmission() || back.has_transmission(),
         }
     }

@@ -35,7 +35,7 @@ fn mulsign(v: Vec3, s: f32) -> Vec3 {
 
 /// Mitsuba's `refract(wi, m, cos_theta_t, eta_ti)`.
 #[inline]
-fn refract_m(wi: Vec3, m: Vec3, cos_theta_t: f32, eta_ti: f32) -> Vec3 {
+pub(super) fn refract_m(wi: Vec3, m: Vec3, cos_theta_t: f32, eta_ti: f32) -> Vec3 {
     m * wi.dot(m).mul_add(eta_ti, cos_theta_t) - wi * eta_ti
 }
 

@@ -24,6 +24,24 @@ pub fn radiance<S: Sampler + ?Sized>(
     scene: &Scene,
     sampler: &S,
     key: SampleKey,
+    ray: Ray,
+    stats: &mut KernelStats,
+) -> Rgb {
+    // One branch per camera ray; the path loop is compiled once per setting, so the
+    // production loop carries no test switch.
+    if scene.integrator().disable_mis {
+        trace::<S, false>(scene, sampler, key, ray, stats)
+    } else {
+        trace::<S, true>(scene, sampler, key, ray, stats)
+    }
+}
+
+/// The path loop; `MIS = false` is the test-only kernel that weighs both strategies 1.
+#[inline]
+fn trace<S: Sampler + ?Sized, const MIS: bool>(
+    scene: &Scene,
+    sampler: &S,
+    key: SampleKey,
     mut ray: Ray,
     stats: &mut KernelStats,
 ) -> Rgb {
@@ -54,7 +72,7 @@ pub fn radiance<S: Sampler + ?Sized>(
         let Some(si) = hit else {
             if let (true, Some((_, env))) = (visible_emitter, scene.environment()) {
                 let le = env.eval_environment(ray.d);
-                let w = if prev_delta {
+                let w = if prev_delta || !MIS {
                     1.0
                 } else {
                     mis_power(prev_pdf, env.pdf_environment(ray.d) * sel_pdf)
@@ -68,7 +86,7 @@ pub fn radiance<S: Sampler + ?Sized>(
             let e = &emitters[ei as usize];
             let le = e.eval_surface(si.frame.n, -ray.d);
             if le != Rgb::ZERO {
-                let w = if prev_delta {
+                let w = if prev_delta || !MIS {
                     1.0
                 } else {
                     let em_pdf = e.pdf_surface(prev_p, si.p, si.frame.n, ray.d, si.t) * sel_pdf;
@@ -101,7 +119,7 @@ pub fn radiance<S: Sampler + ?Sized>(
                 if f != Rgb::ZERO {
                     stats.shadow_rays += 1;
                     if !scene.occluded(&si.spawn_shadow_ray(es.d, es.dist)) {
-                        let w = if es.delta {
+                        let w = if es.delta || !MIS {
                             1.0
                         } else {
                             mis_power(es.pdf * sel_pdf, bsdf_pdf)

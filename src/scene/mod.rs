@@ -32,6 +32,12 @@ pub struct IntegratorDesc {
     pub rr_depth: i32,
     /// Hide emitters seen directly by the camera.
     pub hide_emitters: bool,
+    /// Test-only: add emitter-sampled and BSDF-sampled light at full weight (no MIS), which
+    /// counts direct light twice. The XML loader never sets it; it exists so a test can show
+    /// that the statistical agreement check rejects such a kernel.
+    #[doc(hidden)]
+    #[serde(default)]
+    pub disable_mis: bool,
 }
 
 impl Default for IntegratorDesc {
@@ -40,6 +46,7 @@ impl Default for IntegratorDesc {
             max_depth: -1,
             rr_depth: 5,
             hide_emitters: false,
+            disable_mis: false,
         }
     }
 }

@@ -12,6 +12,9 @@ use super::camera::{self, Camera, FovAxis};
 use super::mitsuba::hash_chunk;
 use super::props::{Class, Graph, Prop, Props, Value};
 use super::{FilmDesc, Filter, Fnv1a, IntegratorDesc, Mesh, SceneDesc, Sphere, shapes, transform};
+use crate::bsdf::named_conductors::NAMED_CONDUCTORS;
+use crate::bsdf::plastic::Plastic;
+use crate::bsdf::roughplastic::RoughPlastic;
 use crate::bsdf::{Bsdf, MicrofacetKind, ior};
 use crate::emitter::{AreaShape, Emitter, Envmap};
 use crate::math::{Mat4, Rgb, Vec3};
@@ -533,10 +536,11 @@ impl Builder<'_> {
         Ok(i)
     }
 
-    /// `eta`, `k` and `material` of `conductor`/`roughconductor`: Mitsuba's default material
-    /// is `none`, a perfect mirror with η = 0, k = 1; explicit `eta` requires `material` to
-    /// stay `none`. Named materials need Mitsuba's spectral IOR tables (converted to RGB at
-    /// load), which ptlab does not ship: they are an error asking for RGB η and k.
+    /// `eta`, `k` and `material` of `conductor`/`roughconductor` (`conductor.cpp`): the
+    /// default material is `none`, a perfect mirror with η = 0, k = 1; explicit `eta`
+    /// requires `material` to stay `none`; other names take Mitsuba's RGB values from
+    /// [`named_conductors`] (every name Mitsuba 3.9.1 ships spectra for, case-sensitive as
+    /// its file lookup).
     fn conductor_ior(&mut self, p: &Props) -> crate::Result<(Rgb, Rgb)> {
         let material = p.string("material")?;
         let name = material.map(|m| m.0).unwrap_or("none");
@@ -549,14 +553,23 @@ impl Builder<'_> {
             Ok((eta, k))
         } else {
             let prop = material.expect("named material").1;
-            Err(p.err_at(
-                prop,
-                format!(
-                    "named conductor material \"{name}\" is not supported (its IOR comes from Mitsuba's \
-                     spectral data files); give <rgb name=\"eta\"> and <rgb name=\"k\"> instead, or \
-                     material \"none\" for a perfect mirror"
-                ),
-            ))
+            if p.has("k") {
+                return Err(p.err("should specify either (eta, k) or material, not both"));
+            }
+            match NAMED_CONDUCTORS.iter().find(|(n, _, _)| *n == name) {
+                Some((_, eta, k)) => Ok((Rgb::from_array(*eta), Rgb::from_array(*k))),
+                None => Err(p.err_at(
+                    prop,
+                    format!(
+                        "unknown conductor material \"{name}\"; valid choices are: none, {}",
+                        NAMED_CONDUCTORS
+                            .iter()
+                            .map(|(n, _, _)| *n)
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                )),
+            }
         }
     }
 
@@ -753,16 +766,91 @@ impl Builder<'_> {
                     }
                 }
             }
+            "plastic" | "roughplastic" | "mask" => self.coated_or_mask_bsdf(&p)?,
             _ => {
                 return Err(unsupported(
                     &p,
                     "bsdf",
-                    "diffuse, conductor, roughconductor, dielectric, thindielectric, roughdielectric, twosided",
+                    "diffuse, conductor, roughconductor, dielectric, thindielectric, roughdielectric, twosided, plastic, roughplastic, mask",
                 ));
             }
         };
         p.finish(g)?;
         Ok(b)
+    }
+
+    /// `plastic`, `roughplastic` (`plastic.cpp`, `roughplastic.cpp`) and `mask`
+    /// (`mask.cpp`).
+    ///
+    /// Plastics: `int_ior` default "polypropylene" (1.49), `ext_ior` "air" (1.000277), both
+    /// non-negative (and different for `roughplastic`); `diffuse_reflectance` 0.5;
+    /// `specular_reflectance` unset = 1; `nonlinear` false. `roughplastic` adds the microfacet
+    /// parameters of `roughconductor` (beckmann, `alpha` 0.1, `sample_visible` true) and, as
+    /// Mitsuba, refuses anisotropic roughness.
+    ///
+    /// Mask: `opacity` (float or texture, default 0.5) and exactly one nested BSDF.
+    fn coated_or_mask_bsdf(&mut self, p: &Props) -> crate::Result<Bsdf> {
+        let g = self.g;
+        let ty = p.obj.ty.as_str();
+        if ty == "mask" {
+            let opacity = self.texture_param(p, "opacity", 0.5)?;
+            let mut nested = None;
+            for prop in p.objects() {
+                let c = g.resolve(prop)?.expect("object property");
+                if g.objs[c].class != Class::Bsdf {
+                    continue;
+                }
+                p.consume(prop);
+                if nested.is_some() {
+                    return Err(p.err_at(prop, "cannot specify more than one child BSDF"));
+                }
+                nested = Some(self.bsdf(c)?);
+            }
+            let Some(nested) = nested else {
+                return Err(p.err("child BSDF not specified"));
+            };
+            return Ok(Bsdf::Mask {
+                opacity,
+                nested: Box::new(nested),
+            });
+        }
+        let int_ior = Self::ior_param(p, "int_ior", "polypropylene")?;
+        let ext_ior = Self::ior_param(p, "ext_ior", "air")?;
+        let rough = ty == "roughplastic";
+        if int_ior < 0.0 || ext_ior < 0.0 || (rough && int_ior == ext_ior) {
+            return Err(p.err(if rough {
+                "the interior and exterior indices of refraction must be positive and differ"
+            } else {
+                "the interior and exterior indices of refraction must be positive"
+            }));
+        }
+        let eta = int_ior / ext_ior;
+        let diffuse_reflectance = self.texture_param(p, "diffuse_reflectance", 0.5)?;
+        let specular_reflectance = self.texture_param(p, "specular_reflectance", 1.0)?;
+        let nonlinear = p.bool_or("nonlinear", false)?;
+        if !rough {
+            return Ok(Bsdf::Plastic(Box::new(Plastic::new(
+                diffuse_reflectance,
+                specular_reflectance,
+                eta,
+                nonlinear,
+            ))));
+        }
+        let (distribution, alpha_u, alpha_v) = Self::microfacet_params(p)?;
+        if alpha_u != alpha_v {
+            return Err(p.err(
+                "the roughplastic plugin does not support anisotropic microfacet distributions",
+            ));
+        }
+        Ok(Bsdf::RoughPlastic(Box::new(RoughPlastic::new(
+            distribution,
+            f32_of(alpha_u),
+            p.bool_or("sample_visible", true)?,
+            eta,
+            diffuse_reflectance,
+            specular_reflectance,
+            nonlinear,
+        ))))
     }
 
     // ---------------------------------------------------------------- textures
@@ -1120,6 +1208,7 @@ impl Builder<'_> {
             max_depth: max_depth as i32,
             rr_depth: rr_depth as i32,
             hide_emitters,
+            disable_mis: false,
         })
     }
 }

@@ -34,7 +34,7 @@ fn to_f16(x: f32) -> f32 {
     half::f16::from_f32(x).to_f32()
 }
 
-/// Loads PNG or EXR (by extension) into a [`Bitmap`]; JPEG is refused explicitly.
+/// Loads PNG, JPEG or EXR (by extension) into a [`Bitmap`].
 pub fn load(path: &Path, options: BitmapOptions) -> Result<Bitmap> {
     let ext = path
         .extension()
@@ -47,11 +47,11 @@ pub fn load(path: &Path, options: BitmapOptions) -> Result<Bitmap> {
             let (w, h, px) = load_exr_rgb(path)?;
             (w, h, px)
         }
-        "jpg" | "jpeg" => return Err(Error::format(path, "JPEG textures are not supported")),
+        "jpg" | "jpeg" => load_jpeg(path, options.raw)?,
         _ => {
             return Err(Error::format(
                 path,
-                format!("unsupported bitmap format \".{ext}\" (expected .png or .exr)"),
+                format!("unsupported bitmap format \".{ext}\" (expected .png, .jpg/.jpeg or .exr)"),
             ));
         }
     };
@@ -120,6 +120,50 @@ fn load_png(path: &Path, raw: bool) -> Result<(u32, u32, Vec<Rgb>)> {
         }
     }
     Ok((info.width, info.height, pixels))
+}
+
+/// Baseline and progressive JPEG (greyscale, YCbCr or CMYK → RGB by `jpeg-decoder`, which
+/// upsamples chroma like libjpeg's default "fancy" upsampling). Mitsuba reads JPEG through
+/// libjpeg as 8-bit sRGB, so the texels get the same sRGB decoding and FP16 rounding as an
+/// 8-bit PNG.
+fn load_jpeg(path: &Path, raw: bool) -> Result<(u32, u32, Vec<Rgb>)> {
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut decoder = jpeg_decoder::Decoder::new(std::io::BufReader::new(file));
+    let bad = |e: jpeg_decoder::Error| Error::format(path, format!("not a readable JPEG: {e}"));
+    let data = decoder.decode().map_err(bad)?;
+    let info = decoder
+        .info()
+        .ok_or_else(|| Error::format(path, "JPEG without a frame header"))?;
+    let (w, h) = (info.width as usize, info.height as usize);
+    let channels = match info.pixel_format {
+        jpeg_decoder::PixelFormat::L8 => 1,
+        jpeg_decoder::PixelFormat::RGB24 => 3,
+        f => {
+            return Err(Error::format(
+                path,
+                format!("unsupported JPEG pixel format {f:?} (expected 8-bit greyscale or colour)"),
+            ));
+        }
+    };
+    if data.len() < w * h * channels {
+        return Err(Error::format(path, "truncated JPEG image data"));
+    }
+    let decode = |v: u8| {
+        let v = v as f32 / 255.0;
+        to_f16(if raw { v } else { srgb_to_linear(v) })
+    };
+    let pixels = data
+        .chunks_exact(channels)
+        .take(w * h)
+        .map(|px| {
+            if channels == 1 {
+                Vec3::splat(decode(px[0]))
+            } else {
+                Vec3::new(decode(px[0]), decode(px[1]), decode(px[2]))
+            }
+        })
+        .collect();
+    Ok((info.width as u32, info.height as u32, pixels))
 }
 
 /// Reads the first RGB(A) layer of an EXR (any channel order, f16/f32/u32 samples),

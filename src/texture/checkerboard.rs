@@ -15,3 +15,13 @@ pub fn eval(color0: Rgb, color1: Rgb, to_uv: &Mat3, uv: Vec2) -> Rgb {
         color1
     }
 }
+
+/// Mitsuba's `Checkerboard::eval_1` (the scalar lookup that e.g. `mask`'s `opacity` uses):
+/// its test is `neq` where `eval`'s is `eq`, so the colours are **swapped** relative to
+/// [`eval`] — `color0` where exactly one fractional part is `> 0.5`. Reproduced on purpose
+/// (checked against Mitsuba 3.9.1: color0 = 1, color1 = 0 gives `eval` 1 but `eval_1` 0 at
+/// uv (0.25, 0.25)).
+#[inline]
+pub fn eval_1_colors(color0: Rgb, color1: Rgb, to_uv: &Mat3, uv: Vec2) -> Rgb {
+    eval(color1, color0, to_uv, uv)
+}

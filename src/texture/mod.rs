@@ -69,9 +69,14 @@ pub enum Texture {
     },
 }
 
+/// `dr::mean` of an RGB triple.
+#[inline]
+fn channel_mean(c: Rgb) -> f32 {
+    (c.x + c.y + c.z) / 3.0
+}
+
 impl Texture {
-    /// Loads a PNG or EXR file as Mitsuba's `bitmap` does (JPEG: an explicit error, no
-    /// decoder is available to the project).
+    /// Loads a PNG, JPEG or EXR file as Mitsuba's `bitmap` does.
     pub fn load_bitmap(path: &Path, options: BitmapOptions) -> crate::Result<Texture> {
         bitmap::load(path, options).map(Texture::Bitmap)
     }
@@ -85,6 +90,42 @@ impl Texture {
                 color1,
                 to_uv,
             } => checkerboard::eval(*color0, *color1, to_uv, uv),
+        }
+    }
+    /// Mitsuba's `Texture::eval_1` in RGB variants, for scalar parameters such as `mask`'s
+    /// `opacity`: a constant colour gives the mean of its channels (`srgb.cpp`), a bitmap the
+    /// luminance of its filtered RGB (`bitmap.cpp`), a checkerboard its colours' `eval_1`
+    /// with the two colours swapped (see [`checkerboard::eval_1_colors`]). (Checked against
+    /// Mitsuba 3.9.1: `rgb` (0.7, 0.12, 0.08) → 0.3, a red texel → 0.212671.)
+    #[inline]
+    pub fn eval_1(&self, uv: Vec2) -> f32 {
+        match self {
+            Texture::Constant(c) => channel_mean(*c),
+            Texture::Bitmap(b) => crate::math::luminance(bitmap::eval(b, uv)),
+            Texture::Checkerboard {
+                color0,
+                color1,
+                to_uv,
+            } => channel_mean(checkerboard::eval_1_colors(*color0, *color1, to_uv, uv)),
+        }
+    }
+    /// Mitsuba's `Texture::mean()` in RGB variants (what `plastic`/`roughplastic` weigh their
+    /// lobes with): the channel mean of a constant, the mean texel luminance of a bitmap
+    /// (`bitmap.cpp` `rebuild_internals`), half the sum of a checkerboard's colour means.
+    pub fn mean(&self) -> f32 {
+        match self {
+            Texture::Constant(c) => channel_mean(*c),
+            Texture::Bitmap(b) => {
+                let sum: f64 = b
+                    .pixels
+                    .iter()
+                    .map(|&p| crate::math::luminance(p) as f64)
+                    .sum();
+                (sum / b.pixels.len() as f64) as f32
+            }
+            Texture::Checkerboard { color0, color1, .. } => {
+                0.5 * (channel_mean(*color0) + channel_mean(*color1))
+            }
         }
     }
     /// Largest channel over the whole texture (albedo bounds, light power).

@@ -57,13 +57,27 @@ pub fn render_and_compare(
     ref_stderr: &Path,
     spp: u32,
 ) -> Comparison {
+    render_and_compare_with(scene_xml, reference, ref_stderr, spp, |_| {})
+}
+
+/// [`render_and_compare`] with the loaded scene description changed by `edit` first (e.g.
+/// the test-only integrator switches).
+#[allow(dead_code)]
+pub fn render_and_compare_with(
+    scene_xml: &Path,
+    reference: &Path,
+    ref_stderr: &Path,
+    spp: u32,
+    edit: impl FnOnce(&mut ptlab::scene::SceneDesc),
+) -> Comparison {
     let reference = exr_io::read_rgb(reference).unwrap();
     let ref_se = exr_io::read_rgb(ref_stderr).unwrap();
     let defines = vec![
         ("res".to_string(), reference.width.to_string()),
         ("max_depth".to_string(), "8".to_string()),
     ];
-    let desc = scene::load(scene_xml, &defines).unwrap();
+    let mut desc = scene::load(scene_xml, &defines).unwrap();
+    edit(&mut desc);
     assert_eq!(
         (desc.film.width, desc.film.height),
         (reference.width, reference.height)
