@@ -8,8 +8,8 @@
 
 The scene uses the greyscale file because ptlab's decoder (jpeg-decoder) is not bit-exact
 with libjpeg on colour JPEGs: measured on tiles-rgb.jpg, the linear channel means differ by
-up to 0.4 % (blue), enough to fail the 4-sigma image-mean check at 512 spp; on greyscale they
-agree to 2e-5. The script prints Mitsuba's decoded linear channel means of both files, the
+up to 0.4 % (blue), enough to fail the 4-sigma image-mean check at 512 spp; on greyscale
+(IDCT rounding only) the mean differs by 0.05 %. The script prints Mitsuba's decoded linear channel means of both files, the
 values tests/texture.rs holds ptlab's decoder to. Deterministic: rerunning it reproduces the
 committed files.
 """

@@ -1,4 +1,4 @@
-//! Textures: sRGB decoding, FP16 storage, Mitsuba's uv → texel mapping (no v flip, texel
+//! Textures: sRGB decoding, texel precision (f32 for 8-bit, FP16 for 16-bit, as Mitsuba 3.9.1), Mitsuba's uv → texel mapping (no v flip, texel
 //! centres at half-integers), filters and wrap modes, `to_uv`, checkerboard, file loading.
 
 use ptlab::math::{Mat3, Rgb, Vec2, Vec3};
@@ -30,19 +30,19 @@ fn write_png(
     enc.write_header().unwrap().write_image_data(data).unwrap();
 }
 
-/// Mitsuba's sRGB → linear curve, then rounded to f16 as Mitsuba stores 8-bit textures.
+/// Mitsuba's sRGB → linear curve in f32: Mitsuba 3.9.1 keeps 8-bit textures as `uint8` and
+/// decodes at lookup (no FP16 rounding; its texel values equal this to 10⁻⁷).
 fn mitsuba_8bit(v: u8) -> f32 {
     let x = v as f32 / 255.0;
-    let l = if x <= 0.04045 {
+    if x <= 0.04045 {
         x / 12.92
     } else {
         ((x + 0.055) / 1.055).powf(2.4)
-    };
-    half::f16::from_f32(l).to_f32()
+    }
 }
 
-/// 8-bit RGB: texels are sRGB-decoded (hand values 128 → 0.21586, 10 → 0.003035) and
-/// f16-rounded; `raw` keeps `v/255`. uv (¼, ¼) of a 2×2 image is the centre of the top-left
+/// 8-bit RGB: texels are sRGB-decoded in f32 (Mitsuba 3.9.1's values for 128 and 10:
+/// 0.21586041, 0.0030352699); `raw` keeps `v/255`. uv (¼, ¼) of a 2×2 image is the centre of the top-left
 /// texel, i.e. the first pixel of the file (no v flip).
 #[test]
 fn png_srgb_decoding_and_orientation() {
@@ -65,7 +65,7 @@ fn png_srgb_decoding_and_orientation() {
         c,
         Rgb::new(mitsuba_8bit(128), mitsuba_8bit(10), mitsuba_8bit(255))
     );
-    assert!((c.x - 0.215_861).abs() < 2e-4 && (c.y - 0.003_035).abs() < 2e-6 && c.z == 1.0);
+    assert!((c.x - 0.215_860_41).abs() < 2e-7 && (c.y - 0.003_035_27).abs() < 2e-9 && c.z == 1.0);
     assert_eq!(t.eval(Vec2::new(0.75, 0.75)), Rgb::splat(mitsuba_8bit(64)));
     let raw = Texture::load_bitmap(
         &p,
@@ -75,13 +75,11 @@ fn png_srgb_decoding_and_orientation() {
         },
     )
     .unwrap();
-    assert_eq!(
-        raw.eval(Vec2::new(0.25, 0.25)).x,
-        half::f16::from_f32(128.0 / 255.0).to_f32()
-    );
+    assert_eq!(raw.eval(Vec2::new(0.25, 0.25)).x, 128.0 / 255.0);
 }
 
-/// 16-bit grey is decoded with the same curve and broadcast; palette images are expanded.
+/// 16-bit grey is decoded with the same curve, rounded to f16 (Mitsuba stores 16-bit
+/// textures as FP16) and broadcast; palette images are expanded.
 #[test]
 fn png_16bit_grey_and_palette() {
     let p = tmp("grey16.png");
@@ -263,12 +261,13 @@ fn checkerboard() {
     assert_eq!(t.max_value(), 0.4);
 }
 
-/// JPEG textures decode like Mitsuba's (libjpeg, sRGB → linear, FP16 texels). The reference
+/// JPEG textures decode like Mitsuba's (libjpeg, sRGB → linear in f32). The reference
 /// values are Mitsuba 3.9.1's decoded linear channel means, printed by
-/// `scripts/make-materials-jpeg.py`. Greyscale agrees to 10⁻⁴; the colour file (4:2:0
-/// chroma) only to 0.5 %, because `jpeg-decoder`'s chroma upsampling and colour conversion
-/// round differently from libjpeg's (measured: +0.03 %, −0.07 %, +0.40 %) — which is why
-/// the `materials` scene uses the greyscale file.
+/// `scripts/make-materials-jpeg.py`. `jpeg-decoder` is not bit-exact with libjpeg: its
+/// integer IDCT rounds differently from libjpeg's `islow` (greyscale mean measured +0.053 %,
+/// held to 0.1 %), and its chroma upsampling and colour conversion add more on the 4:2:0
+/// colour file (measured +0.03 %, −0.07 %, +0.40 %, held to 0.5 %) — which is why the
+/// `materials` scene uses the greyscale file.
 #[test]
 fn jpeg_textures_decode_like_mitsuba() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/scenes/materials/textures");
@@ -290,7 +289,7 @@ fn jpeg_textures_decode_like_mitsuba() {
     let grey = mean("tiles.jpg");
     for g in grey {
         assert!(
-            (g / 0.187_333_8 - 1.0).abs() < 1e-4,
+            (g / 0.187_333_8 - 1.0).abs() < 1e-3,
             "greyscale mean {g} vs Mitsuba 0.1873338"
         );
     }

@@ -7,9 +7,12 @@
 //! * Bilinear: `p = uv · res − 0.5`, texels `⌊p⌋` and `⌊p⌋ + 1`, weights `p − ⌊p⌋`
 //!   (texel centres at half-integers); nearest: texel `⌊uv · res⌋`. The integer texel
 //!   coordinates are then wrapped (repeat / mirror / clamp as `dr::Texture`).
-//! * 8- and 16-bit images are decoded with the sRGB curve unless `raw`, then stored as
-//!   half floats (Mitsuba's `format = "auto"` keeps ≤ 2-byte channels as FP16), so texel
-//!   values are rounded to f16 as Mitsuba's are. Float EXRs stay linear f32.
+//! * 8- and 16-bit images are decoded with the sRGB curve unless `raw`. Mitsuba 3.9.1 keeps
+//!   8-bit data as `uint8` texels and decodes them to f32 at lookup, so 8-bit PNG and JPEG
+//!   texels are exact f32 decodes; 16-bit images it stores as FP16 after decoding, so those
+//!   texels are rounded to f16 (both measured with `mi.load_dict({'type': 'bitmap', …})`,
+//!   `scalar_rgb` and `llvm_ad_rgb`: 8-bit texels equal the f64 curve to 10⁻⁷, 16-bit ones
+//!   its f16 rounding). Float EXRs stay linear f32.
 //! * Alpha is dropped (`Bitmap::convert` to RGB); grey images broadcast to RGB.
 
 use super::{BitmapOptions, TexFilter, WrapMode};
@@ -98,7 +101,8 @@ fn load_png(path: &Path, raw: bool) -> Result<(u32, u32, Vec<Rgb>)> {
     let (w, h) = (info.width as usize, info.height as usize);
     let decode = |v: f32| {
         let v = v / max;
-        to_f16(if raw { v } else { srgb_to_linear(v) })
+        let lin = if raw { v } else { srgb_to_linear(v) };
+        if bytes == 1 { lin } else { to_f16(lin) }
     };
     let mut pixels = Vec::with_capacity(w * h);
     for y in 0..h {
@@ -124,8 +128,7 @@ fn load_png(path: &Path, raw: bool) -> Result<(u32, u32, Vec<Rgb>)> {
 
 /// Baseline and progressive JPEG (greyscale, YCbCr or CMYK → RGB by `jpeg-decoder`, which
 /// upsamples chroma like libjpeg's default "fancy" upsampling). Mitsuba reads JPEG through
-/// libjpeg as 8-bit sRGB, so the texels get the same sRGB decoding and FP16 rounding as an
-/// 8-bit PNG.
+/// libjpeg as 8-bit sRGB, so the texels get the same sRGB decoding as an 8-bit PNG.
 fn load_jpeg(path: &Path, raw: bool) -> Result<(u32, u32, Vec<Rgb>)> {
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let mut decoder = jpeg_decoder::Decoder::new(std::io::BufReader::new(file));
@@ -150,7 +153,7 @@ fn load_jpeg(path: &Path, raw: bool) -> Result<(u32, u32, Vec<Rgb>)> {
     }
     let decode = |v: u8| {
         let v = v as f32 / 255.0;
-        to_f16(if raw { v } else { srgb_to_linear(v) })
+        if raw { v } else { srgb_to_linear(v) }
     };
     let pixels = data
         .chunks_exact(channels)
