@@ -369,9 +369,9 @@ fn roughplastic_albedo_matches_quadrature_of_eval() {
                 }
             }
             let cell = 2.0 * std::f64::consts::PI / (nz * np) as f64;
-            for ch in 0..3 {
-                let quad = q[ch] * cell;
-                let m = mc.to_array()[ch] as f64;
+            for (ch, (qc, mc)) in q.iter().zip(mc.to_array()).enumerate() {
+                let quad = qc * cell;
+                let m = mc as f64;
                 // Beckmann α 0.1 is peaked: the midpoint rule resolves it to ≈ 1 %.
                 let tol = if name == "beckmann" { 0.02 } else { 0.01 };
                 assert!(

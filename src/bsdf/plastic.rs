@@ -101,7 +101,7 @@ impl Plastic {
         let prob_diffuse = 1.0 - prob_specular;
         let wo = square_to_cosine_hemisphere(u);
         let pdf = prob_diffuse * square_to_cosine_hemisphere_pdf(wo);
-        if !(pdf > 0.0) {
+        if pdf.is_nan() || pdf <= 0.0 {
             return None;
         }
         let f_o = fresnel_dielectric(wo.z, self.eta).0;

@@ -221,7 +221,7 @@ impl RoughPlastic {
             square_to_cosine_hemisphere(u)
         };
         let (value, pdf) = self.eval_pdf(sp, wi, wo);
-        if !(pdf > 0.0) {
+        if pdf.is_nan() || pdf <= 0.0 {
             return None;
         }
         let weight = value / pdf;
