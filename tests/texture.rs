@@ -1,4 +1,4 @@
-//! Textures: sRGB decoding, FP16 storage, Mitsuba's uv → texel mapping (no v flip, texel
+//! Textures: sRGB decoding, texel precision (f32 for 8-bit, FP16 for 16-bit, as Mitsuba 3.9.1), Mitsuba's uv → texel mapping (no v flip, texel
 //! centres at half-integers), filters and wrap modes, `to_uv`, checkerboard, file loading.
 
 use ptlab::math::{Mat3, Rgb, Vec2, Vec3};
@@ -30,19 +30,19 @@ fn write_png(
     enc.write_header().unwrap().write_image_data(data).unwrap();
 }
 
-/// Mitsuba's sRGB → linear curve, then rounded to f16 as Mitsuba stores 8-bit textures.
+/// Mitsuba's sRGB → linear curve in f32: Mitsuba 3.9.1 keeps 8-bit textures as `uint8` and
+/// decodes at lookup (no FP16 rounding; its texel values equal this to 10⁻⁷).
 fn mitsuba_8bit(v: u8) -> f32 {
     let x = v as f32 / 255.0;
-    let l = if x <= 0.04045 {
+    if x <= 0.04045 {
         x / 12.92
     } else {
         ((x + 0.055) / 1.055).powf(2.4)
-    };
-    half::f16::from_f32(l).to_f32()
+    }
 }
 
-/// 8-bit RGB: texels are sRGB-decoded (hand values 128 → 0.21586, 10 → 0.003035) and
-/// f16-rounded; `raw` keeps `v/255`. uv (¼, ¼) of a 2×2 image is the centre of the top-left
+/// 8-bit RGB: texels are sRGB-decoded in f32 (Mitsuba 3.9.1's values for 128 and 10:
+/// 0.21586041, 0.0030352699); `raw` keeps `v/255`. uv (¼, ¼) of a 2×2 image is the centre of the top-left
 /// texel, i.e. the first pixel of the file (no v flip).
 #[test]
 fn png_srgb_decoding_and_orientation() {
@@ -65,7 +65,7 @@ fn png_srgb_decoding_and_orientation() {
         c,
         Rgb::new(mitsuba_8bit(128), mitsuba_8bit(10), mitsuba_8bit(255))
     );
-    assert!((c.x - 0.215_861).abs() < 2e-4 && (c.y - 0.003_035).abs() < 2e-6 && c.z == 1.0);
+    assert!((c.x - 0.215_860_41).abs() < 2e-7 && (c.y - 0.003_035_27).abs() < 2e-9 && c.z == 1.0);
     assert_eq!(t.eval(Vec2::new(0.75, 0.75)), Rgb::splat(mitsuba_8bit(64)));
     let raw = Texture::load_bitmap(
         &p,
@@ -75,13 +75,11 @@ fn png_srgb_decoding_and_orientation() {
         },
     )
     .unwrap();
-    assert_eq!(
-        raw.eval(Vec2::new(0.25, 0.25)).x,
-        half::f16::from_f32(128.0 / 255.0).to_f32()
-    );
+    assert_eq!(raw.eval(Vec2::new(0.25, 0.25)).x, 128.0 / 255.0);
 }
 
-/// 16-bit grey is decoded with the same curve and broadcast; palette images are expanded.
+/// 16-bit grey is decoded with the same curve, rounded to f16 (Mitsuba stores 16-bit
+/// textures as FP16) and broadcast; palette images are expanded.
 #[test]
 fn png_16bit_grey_and_palette() {
     let p = tmp("grey16.png");
@@ -128,7 +126,7 @@ fn png_16bit_grey_and_palette() {
     assert_eq!(t.eval(Vec2::new(0.8, 0.5)), Rgb::new(0.0, 0.0, 1.0));
 }
 
-/// EXR textures load linear and unrounded; JPEG is refused with an explicit message.
+/// EXR textures load linear and unrounded; a missing JPEG is an error naming the file.
 #[test]
 fn exr_texture_and_jpeg_error() {
     let p = tmp("tex.exr");
@@ -151,9 +149,13 @@ fn exr_texture_and_jpeg_error() {
         BitmapOptions::default(),
     )
     .unwrap_err();
+    assert!(err.to_string().contains("photo.jpg"), "{err}");
+    let p = tmp("broken.jpg");
+    std::fs::write(&p, b"\xff\xd8\xff\xe0 not really a jpeg").unwrap();
+    let err = Texture::load_bitmap(&p, BitmapOptions::default()).unwrap_err();
     assert!(
-        err.to_string().contains("JPEG textures are not supported")
-            && err.to_string().contains("photo.jpg")
+        err.to_string().contains("not a readable JPEG") && err.to_string().contains("broken.jpg"),
+        "{err}"
     );
     let err = Texture::load_bitmap(Path::new("/nonexistent/a.png"), BitmapOptions::default())
         .unwrap_err();
@@ -257,4 +259,49 @@ fn checkerboard() {
     };
     assert_eq!(s.eval(Vec2::new(0.15, 0.05)), c1); // uv' = (0.6, 0.2)
     assert_eq!(t.max_value(), 0.4);
+}
+
+/// JPEG textures decode like Mitsuba's (libjpeg, sRGB → linear in f32). The reference
+/// values are Mitsuba 3.9.1's decoded linear channel means, printed by
+/// `scripts/make-materials-jpeg.py`. `jpeg-decoder` is not bit-exact with libjpeg: its
+/// integer IDCT rounds differently from libjpeg's `islow` (greyscale mean measured +0.053 %,
+/// held to 0.1 %), and its chroma upsampling and colour conversion add more on the 4:2:0
+/// colour file (measured +0.03 %, −0.07 %, +0.40 %, held to 0.5 %) — which is why the
+/// `materials` scene uses the greyscale file.
+#[test]
+fn jpeg_textures_decode_like_mitsuba() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/scenes/materials/textures");
+    let mean = |name: &str| {
+        let Texture::Bitmap(b) =
+            Texture::load_bitmap(&dir.join(name), BitmapOptions::default()).unwrap()
+        else {
+            panic!("{name}: not a bitmap");
+        };
+        assert_eq!((b.width, b.height), (64, 64));
+        let mut m = [0f64; 3];
+        for p in &b.pixels {
+            for (a, v) in m.iter_mut().zip(p.to_array()) {
+                *a += v as f64 / b.pixels.len() as f64;
+            }
+        }
+        m
+    };
+    let grey = mean("tiles.jpg");
+    for g in grey {
+        assert!(
+            (g / 0.187_333_8 - 1.0).abs() < 1e-3,
+            "greyscale mean {g} vs Mitsuba 0.1873338"
+        );
+    }
+    let rgb = mean("tiles-rgb.jpg");
+    for (ch, want) in [0.266_633_3, 0.241_801_0, 0.157_654_2]
+        .into_iter()
+        .enumerate()
+    {
+        assert!(
+            (rgb[ch] / want - 1.0).abs() < 5e-3,
+            "channel {ch}: mean {} vs Mitsuba {want}",
+            rgb[ch]
+        );
+    }
 }
