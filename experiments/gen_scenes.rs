@@ -9,6 +9,10 @@
 //! * `glossy-plates/scene.xml` — Veach's multiple-importance-sampling test scene layout,
 //!   with plate orientations computed so each plate mirrors the lights into the camera.
 //!
+//! * `features/meshes/shapes.serialized` — Mitsuba's serialized format (version 4), two
+//!   meshes: a torus with normals and uvs in double precision (`shape_index` 0) and a
+//!   faceted bipyramid "gem" in single precision with the face-normals flag (index 1).
+//!
 //! Usage: `gen-scenes [DATA_SCENES_DIR] [--only NAME]` (default `data/scenes`).
 
 use anyhow::{Context, Result};
@@ -432,6 +436,87 @@ fn glossy_plates(dir: &Path) -> Result<()> {
     write_file(&dir.join("scene.xml"), x.as_bytes())
 }
 
+/// A torus about +Y (major radius `big`, minor `small`), `nu × nv` quads, with analytic
+/// normals and (u, v) ∈ [0, 1]²; the seam vertices are duplicated for the uvs.
+fn torus(big: f32, small: f32, nu: u32, nv: u32) -> ptlab::scene::Mesh {
+    use ptlab::math::{Vec2, Vec3};
+    let mut m = ptlab::scene::Mesh::default();
+    for j in 0..=nv {
+        let v = j as f32 / nv as f32;
+        let phi = v * std::f32::consts::TAU;
+        for i in 0..=nu {
+            let u = i as f32 / nu as f32;
+            let theta = u * std::f32::consts::TAU;
+            let dir = Vec3::new(theta.cos(), 0.0, -theta.sin());
+            let n = dir * phi.cos() + Vec3::Y * phi.sin();
+            m.positions.push(dir * big + n * small);
+            m.normals.push(n);
+            m.uvs.push(Vec2::new(u, v));
+        }
+    }
+    let row = nu + 1;
+    for j in 0..nv {
+        for i in 0..nu {
+            let a = j * row + i;
+            let (b, c, d) = (a + 1, a + row, a + row + 1);
+            // Counter-clockwise seen from outside: geometric and file normals agree.
+            m.indices.push([a, b, c]);
+            m.indices.push([b, d, c]);
+        }
+    }
+    m
+}
+
+/// A bipyramid with `n` sides (apexes at ±`h`, equator radius 1), faceted.
+fn gem(n: u32, h: f32) -> ptlab::scene::Mesh {
+    use ptlab::math::Vec3;
+    let mut m = ptlab::scene::Mesh::default();
+    m.positions.push(Vec3::new(0.0, h, 0.0));
+    m.positions.push(Vec3::new(0.0, -h, 0.0));
+    for i in 0..n {
+        let a = i as f32 / n as f32 * std::f32::consts::TAU;
+        m.positions.push(Vec3::new(a.cos(), 0.0, -a.sin()));
+    }
+    for i in 0..n {
+        let (p, q) = (2 + i, 2 + (i + 1) % n);
+        m.indices.push([0, p, q]);
+        m.indices.push([1, q, p]);
+    }
+    m
+}
+
+fn features(dir: &Path) -> Result<()> {
+    use ptlab::scene::serialized::{WriteMesh, write};
+    let t = torus(0.6, 0.22, 48, 24);
+    let g = gem(8, 1.4);
+    let bytes = write(
+        &[
+            WriteMesh {
+                name: "torus",
+                positions: &t.positions,
+                normals: &t.normals,
+                uvs: &t.uvs,
+                colors: &[],
+                indices: &t.indices,
+                face_normals: false,
+                double: true,
+            },
+            WriteMesh {
+                name: "gem",
+                positions: &g.positions,
+                normals: &[],
+                uvs: &[],
+                colors: &[],
+                indices: &g.indices,
+                face_normals: true,
+                double: false,
+            },
+        ],
+        4,
+    );
+    write_file(&dir.join("meshes/shapes.serialized"), &bytes)
+}
+
 fn main() -> Result<()> {
     let mut args = std::env::args().skip(1);
     let mut root = PathBuf::from("data/scenes");
@@ -441,7 +526,7 @@ fn main() -> Result<()> {
             "--only" => only = Some(args.next().context("--only needs a scene name")?),
             "-h" | "--help" => {
                 println!(
-                    "usage: gen-scenes [DATA_SCENES_DIR] [--only cornell-box|glossy-plates|hdri-studio|large-mesh]"
+                    "usage: gen-scenes [DATA_SCENES_DIR] [--only cornell-box|glossy-plates|hdri-studio|features|large-mesh]"
                 );
                 return Ok(());
             }
@@ -457,6 +542,9 @@ fn main() -> Result<()> {
     }
     if want("hdri-studio") {
         sky(&root.join("hdri-studio/textures/sky.exr"), 512, 256)?;
+    }
+    if want("features") {
+        features(&root.join("features"))?;
     }
     if want("large-mesh") {
         let ply = root.join("large-mesh/meshes/terrain.ply");

@@ -89,8 +89,10 @@ def render(name, spp, pass_spp, res, max_depth, variant):
     scene = mi.load_file(xml, res=str(res), max_depth=str(max_depth), spp=str(pass_spp))
     film = scene.sensors()[0].film()
     rfilter = str(film.rfilter())
-    if "Box" not in rfilter:
-        sys.exit(f"{name}: film's rfilter is {rfilter}; references are made with box filters")
+    # ptlab reproduces these by filter importance sampling (same mean image); the per-pixel
+    # standard error still comes from the spread of independent passes.
+    if not any(k in rfilter for k in ("Box", "Tent", "Gaussian")):
+        sys.exit(f"{name}: film's rfilter is {rfilter}; ptlab reproduces box, tent and gaussian only")
     t0 = time.time()
     cpu0 = time.process_time()
     s = None

@@ -110,7 +110,7 @@ fn check_against(scene: &Scene, spp: u32, analytic: impl Fn(Vec2) -> Option<f32>
 
 /// Ray from the camera through film position `f` hitting the plane y = 0 at x.
 fn plane_point(scene: &Scene, f: Vec2) -> Option<Vec3> {
-    let r = scene.camera().generate_ray(f);
+    let r = scene.camera().generate_ray(f, [0.5; 2]);
     if r.d.y >= 0.0 {
         return None;
     }
@@ -148,7 +148,7 @@ fn sphere_light_direct_lighting_closed_form() {
     check_against(&scene, 128, move |f| {
         let x = plane_point(s2, f)?;
         // Skip film positions whose ray hits the light sphere first.
-        let ray = s2.camera().generate_ray(f);
+        let ray = s2.camera().generate_ray(f, [0.5; 2]);
         let light = ptlab::accel::sphere::SphereGeom {
             center: c,
             radius: r,
@@ -207,7 +207,7 @@ fn quad_light_direct_lighting_closed_form() {
     let s2 = &scene;
     check_against(&scene, 128, move |f| {
         let x = plane_point(s2, f)?;
-        let ray = s2.camera().generate_ray(f);
+        let ray = s2.camera().generate_ray(f, [0.5; 2]);
         // Skip film positions that see the light quad (from above: its dark back side).
         let t = (1.2 - ray.o.y) / ray.d.y;
         let q = ray.o + ray.d * t;
@@ -243,6 +243,89 @@ fn point_light_closed_form() {
         let d2 = v.length_squared();
         Some(rho / std::f32::consts::PI * i * (v.y / d2.sqrt()) / d2)
     });
+}
+
+/// A spot light (`src/emitters/spot.cpp`) of intensity I aimed straight down from height
+/// h with cutoff 30° and beam width 20°: `Lo(x) = ρ/π · I · falloff(θ) · cosθ / d²`, the
+/// falloff 1 inside the beam, linear in θ to 0 at the cutoff (delta light, no MIS). The
+/// receiver pixels include the whole cone edge.
+#[test]
+fn spot_light_closed_form() {
+    let cam = look_at(Vec3::new(0.0, 3.0, 4.0), Vec3::new(0.0, 0.0, 0.0), Vec3::Y);
+    let mut d = empty_scene(48, 48, cam, 50.0, 2);
+    let rho = 0.5f32;
+    let (p, i) = (Vec3::new(0.2, 1.5, -0.1), 6.0f32);
+    let plane = diffuse(&mut d, Vec3::splat(rho));
+    let to_world = ptlab::math::Mat4::from_translation(p)
+        * ptlab::math::Mat4::from_rotation_x(std::f32::consts::FRAC_PI_2);
+    emitter(
+        &mut d,
+        Emitter::Spot(ptlab::emitter::spot::Spot::new(
+            to_world,
+            Vec3::splat(i),
+            30.0,
+            20.0,
+        )),
+    );
+    d.meshes
+        .push(quad_y(0.0, -20.0, 20.0, -20.0, 20.0, plane, true));
+    let scene = Scene::build(d).unwrap();
+    let s2 = &scene;
+    check_against(&scene, 32, move |f| {
+        let x = plane_point(s2, f)?;
+        let v = p - x;
+        let d2 = v.length_squared();
+        let cos = v.y / d2.sqrt();
+        let theta = cos.acos().to_degrees();
+        let falloff = if theta >= 30.0 {
+            0.0
+        } else if theta <= 20.0 {
+            1.0
+        } else {
+            (30.0 - theta) / 10.0
+        };
+        Some(rho / std::f32::consts::PI * i * falloff * cos / d2)
+    });
+}
+
+/// A directional light of irradiance E arriving at angle θ to the normal of a diffuse
+/// plane: `Lo = ρ/π · E · cosθ` everywhere on the plane (delta direction, no MIS), with
+/// the shadow rays bounded by the fitted bounding sphere (they must not be blocked by
+/// nothing, nor reach past it).
+#[test]
+fn directional_light_closed_form() {
+    let cam = look_at(Vec3::new(0.0, 3.0, 4.0), Vec3::new(0.0, 0.0, 0.0), Vec3::Y);
+    let mut d = empty_scene(48, 48, cam, 50.0, 2);
+    let rho = 0.8f32;
+    let e_irr = 2.5f32;
+    let dir = Vec3::new(0.4, -1.0, 0.3).normalize();
+    let plane = diffuse(&mut d, Vec3::splat(rho));
+    emitter(
+        &mut d,
+        Emitter::Directional(ptlab::emitter::directional::Directional {
+            direction: dir,
+            irradiance: Vec3::splat(e_irr),
+            bsphere_radius: 0.0,
+        }),
+    );
+    d.meshes
+        .push(quad_y(0.0, -20.0, 20.0, -20.0, 20.0, plane, true));
+    let scene = Scene::build(d).unwrap();
+    // Every sample on the plane has the same value, so compare pixels directly.
+    let want = rho / std::f32::consts::PI * e_irr * -dir.y;
+    let film = render(&scene, &Independent::new(5), 4, 2);
+    let mut n = 0;
+    for y in 0..film.height {
+        for x in 0..film.width {
+            if pixel_average(x, y, |f| plane_point(&scene, f).map(|_| 0.0)).is_none() {
+                continue;
+            }
+            let m = film.pixel(x, y).mean()[1] as f32;
+            assert!(close(m, want, 1e-5, 0.0), "pixel ({x}, {y}): {m} vs {want}");
+            n += 1;
+        }
+    }
+    assert!(n > 1000, "too few receiver pixels ({n})");
 }
 
 /// `max_depth = 1` shows emitters only: a lit diffuse plane must be black, the

@@ -58,6 +58,11 @@ fn hdri_studio_renders() {
     check("hdri-studio");
 }
 #[test]
+fn features_renders() {
+    check("features");
+}
+
+#[test]
 fn large_mesh_renders() {
     check("large-mesh");
 }
@@ -68,7 +73,7 @@ fn large_mesh_renders() {
 fn generated_scene_files_are_reproducible() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/scenes");
     let tmp = std::env::temp_dir().join(format!("ptlab-gen-{}", std::process::id()));
-    for only in ["cornell-box", "glossy-plates", "hdri-studio"] {
+    for only in ["cornell-box", "glossy-plates", "hdri-studio", "features"] {
         let st = std::process::Command::new(env!("CARGO_BIN_EXE_gen-scenes"))
             .arg(&tmp)
             .args(["--only", only])
@@ -83,6 +88,7 @@ fn generated_scene_files_are_reproducible() {
         "cornell-box/meshes/light.obj",
         "cornell-box/meshes/shortblock.obj",
         "cornell-box/meshes/tallblock.obj",
+        "features/meshes/shapes.serialized",
     ];
     for f in files {
         let a = std::fs::read(root.join(f)).unwrap();

@@ -176,6 +176,94 @@ fn point_light() {
     assert!(!e.is_environment());
 }
 
+/// Spot light (`src/emitters/spot.cpp`): delta position, pdf 1, weight
+/// `I · falloff(θ) / r²`, where the falloff values are those Mitsuba 3.9.1 returns
+/// (`mi.load_dict({'type': 'spot', 'cutoff_angle': 20})`, `sample_direction` from a point
+/// at unit distance and angle θ off the axis, scalar_rgb): 1 inside the beam width
+/// (default ¾ · 20° = 15°), then linear in θ (not smoothstep) to 0 at the cutoff. The light
+/// frame comes from `to_world` (here the axis is rotated to −Y).
+#[test]
+fn spot_light() {
+    use ptlab::emitter::spot::Spot;
+    let pos = Vec3::new(0.5, 3.0, -1.0);
+    // Axis +Z rotated to −Y: rotation about +X by +90°.
+    let to_world = Mat4::from_translation(pos) * Mat4::from_rotation_x(std::f32::consts::FRAC_PI_2);
+    let e = Emitter::Spot(Spot::new(to_world, Rgb::new(2.0, 3.0, 4.0), 20.0, 15.0));
+    let axis = Vec3::new(0.0, -1.0, 0.0);
+    for (deg, mitsuba) in [
+        (0.0, 1.0),
+        (10.0, 1.0),
+        (14.0, 1.0),
+        (16.0, 0.800_000_07),
+        (17.0, 0.600_003_7),
+        (18.0, 0.400_000_87),
+        (19.0, 0.199_998_9),
+        (19.9, 0.019_999_82),
+        (20.5, 0.0),
+    ] {
+        let t = (deg as f32).to_radians();
+        // A point at distance 2 from the light, θ off the axis (tilted towards +X).
+        let dir = axis * t.cos() + Vec3::X * t.sin();
+        let p = pos + dir * 2.0;
+        match e.sample_direction(p, [0.3, 0.6]) {
+            None => assert_eq!(mitsuba, 0.0, "{deg}°: no sample"),
+            Some(s) => {
+                assert!(s.delta && s.pdf == 1.0, "{deg}°");
+                assert!(close(s.dist, 2.0, 1e-5, 0.0) && (s.d + dir).length() < 1e-5);
+                for (c, i) in [(s.weight.x, 2.0), (s.weight.y, 3.0), (s.weight.z, 4.0)] {
+                    let want = i * mitsuba as f32 / 4.0;
+                    assert!(close(c, want, 1e-4, 1e-6), "{deg}°: {c} vs Mitsuba {want}");
+                }
+            }
+        }
+    }
+    assert!(!e.is_environment());
+    assert_eq!(e.eval_environment(axis), Rgb::ZERO);
+}
+
+/// Directional light (`src/emitters/directional.cpp`): delta direction, pdf 1, weight `E`
+/// (irradiance), direction `−d` for every reference point, and the shadow-ray distance
+/// `2R`, R the radius of the scene's bounding sphere as `Scene::build` fits it (Mitsuba's
+/// `set_scene`: `BoundingBox::bounding_sphere`, enlarged by `RayEpsilon`).
+#[test]
+fn directional_light() {
+    use ptlab::emitter::directional::Directional;
+    let cam = common::look_at(Vec3::new(0.0, 1.0, 5.0), Vec3::ZERO, Vec3::Y);
+    let mut d = common::empty_scene(8, 8, cam, 40.0, 2);
+    let b = common::diffuse(&mut d, Vec3::splat(0.5));
+    // A quad spanning [−3, 1] × [−2, 2] at y = 0: bounding-box half diagonal √(2² + 2²).
+    d.meshes
+        .push(common::quad_y(0.0, -3.0, 1.0, -2.0, 2.0, b, true));
+    let dir = Vec3::new(0.3, -1.0, 0.2).normalize();
+    common::emitter(
+        &mut d,
+        Emitter::Directional(Directional {
+            direction: dir,
+            irradiance: Rgb::new(1.0, 2.0, 3.0),
+            bsphere_radius: 0.0,
+        }),
+    );
+    let scene = ptlab::scene::Scene::build(d).unwrap();
+    let e = &scene.desc.emitters[0];
+    let r = 8f32.sqrt();
+    for p in [
+        Vec3::ZERO,
+        Vec3::new(-2.0, 0.0, 1.5),
+        Vec3::new(0.7, 0.0, -1.9),
+    ] {
+        let s = e.sample_direction(p, [0.9, 0.1]).unwrap();
+        assert!(s.delta && s.pdf == 1.0 && s.d == -dir);
+        assert_eq!(s.weight, Rgb::new(1.0, 2.0, 3.0));
+        assert!(
+            close(s.dist, 2.0 * r, 1e-5, 0.0),
+            "{} vs {}",
+            s.dist,
+            2.0 * r
+        );
+    }
+    assert!(!e.is_environment());
+}
+
 /// Constant environment: uniform sphere, pdf 1/4π, weight `4π L`, infinite distance.
 #[test]
 fn constant_environment() {

@@ -5,7 +5,7 @@
 use ptlab::bsdf::{Bsdf, MicrofacetKind};
 use ptlab::emitter::{AreaShape, Emitter};
 use ptlab::math::{Mat4, Vec2, Vec3};
-use ptlab::scene::{self, SceneDesc};
+use ptlab::scene::{self, Filter, SceneDesc};
 use ptlab::texture::Texture;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -640,9 +640,9 @@ fn unknown_plugins_tags_and_attributes() {
     );
     fails(
         &dir,
-        r#"    <emitter type="spot"/>"#,
-        "spot",
-        &["unsupported emitter plugin \"spot\""],
+        r#"    <emitter type="projector"/>"#,
+        "projector",
+        &["unsupported emitter plugin \"projector\""],
     );
     fails(
         &dir,
@@ -927,13 +927,43 @@ fn film_filter_and_integrator_checks() {
             "<scene version=\"3.0.0\">\n<sensor type=\"perspective\">\n<film type=\"hdrfilm\">\n{film}\n</film>\n</sensor>\n</scene>\n"
         )
     };
-    let e = load_in(&dir, &sensor(""), &[]).unwrap_err().to_string();
-    assert!(e.contains("scene.xml:3:") && e.contains("hdrfilm without <rfilter>: Mitsuba's default is gaussian, which ptlab does not support yet"), "{e}");
-    let e = load_in(&dir, &sensor("<rfilter type=\"gaussian\"/>"), &[])
+    // `src/render/film.cpp`: an hdrfilm without <rfilter> gets Mitsuba's default gaussian.
+    let d = load_in(&dir, &sensor(""), &[]).unwrap();
+    assert_eq!(d.film.filter, Filter::Gaussian { stddev: 0.5 });
+    let d = load_in(&dir, &sensor("<rfilter type=\"tent\"/>"), &[]).unwrap();
+    assert_eq!(d.film.filter, Filter::Tent { radius: 1.0 });
+    let d = load_in(
+        &dir,
+        &sensor("<rfilter type=\"gaussian\"><float name=\"stddev\" value=\"0.8\"/></rfilter>"),
+        &[],
+    )
+    .unwrap();
+    assert_eq!(d.film.filter, Filter::Gaussian { stddev: 0.8 });
+    // A sensor without a film gets Mitsuba's default hdrfilm (768×576, gaussian).
+    let d = load_in(
+        &dir,
+        "<scene version=\"3.0.0\">\n<sensor type=\"perspective\"/>\n</scene>\n",
+        &[],
+    )
+    .unwrap();
+    assert_eq!((d.film.width, d.film.height), (768, 576));
+    assert_eq!(d.film.filter, Filter::MITSUBA_DEFAULT);
+    let e = load_in(&dir, &sensor("<rfilter type=\"mitchell\"/>"), &[])
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("scene.xml:4:") && e.contains("rfilter \"gaussian\""),
+        e.contains("scene.xml:4:") && e.contains("negative lobes"),
+        "{e}"
+    );
+    let e = load_in(
+        &dir,
+        &sensor("<rfilter type=\"tent\"><float name=\"radius\" value=\"-1\"/></rfilter>"),
+        &[],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("scene.xml:4:") && e.contains("radius = -1"),
         "{e}"
     );
     let e = load_in(
@@ -1163,4 +1193,335 @@ fn truncated_inputs_never_panic() {
     }
     assert!(scene::load_str(&xml, &dir, &[]).is_ok());
     assert!(loaded <= 2, "only (nearly) complete documents load");
+}
+
+/// A serialized mesh file written byte by byte from Mitsuba's format description
+/// (`src/shapes/serialized.cpp`), independently of ptlab's writer: version 3 (no name,
+/// `u32` end-of-file offsets), `raw` the uncompressed payload of each mesh.
+fn serialized_v3(raws: &[Vec<u8>]) -> Vec<u8> {
+    use std::io::Write;
+    let mut out = Vec::new();
+    let mut offsets = Vec::new();
+    for raw in raws {
+        offsets.push(out.len() as u32);
+        out.extend_from_slice(&0x041Cu16.to_le_bytes());
+        out.extend_from_slice(&3u16.to_le_bytes());
+        let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::fast());
+        z.write_all(raw).unwrap();
+        out.extend_from_slice(&z.finish().unwrap());
+    }
+    for o in &offsets {
+        out.extend_from_slice(&o.to_le_bytes());
+    }
+    out.extend_from_slice(&(raws.len() as u32).to_le_bytes());
+    out
+}
+
+/// One triangle `(0,0,0) (1,0,0) (0,1,0)` (+ optional normals +Z and uvs), single precision.
+fn raw_triangle(normals: bool, uvs: bool, colors: bool, shift: f32) -> Vec<u8> {
+    let mut flags = 0x1000u32;
+    if normals {
+        flags |= 0x0001;
+    }
+    if uvs {
+        flags |= 0x0002;
+    }
+    if colors {
+        flags |= 0x0008;
+    }
+    let mut r = flags.to_le_bytes().to_vec();
+    r.extend_from_slice(&3u64.to_le_bytes());
+    r.extend_from_slice(&1u64.to_le_bytes());
+    let f =
+        |r: &mut Vec<u8>, v: &[f32]| v.iter().for_each(|x| r.extend_from_slice(&x.to_le_bytes()));
+    f(
+        &mut r,
+        &[shift, 0.0, 0.0, shift + 1.0, 0.0, 0.0, shift, 1.0, 0.0],
+    );
+    if normals {
+        f(&mut r, &[0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0]);
+    }
+    if uvs {
+        f(&mut r, &[0.0, 0.0, 1.0, 0.0, 0.0, 1.0]);
+    }
+    if colors {
+        f(&mut r, &[1.0; 9]);
+    }
+    for i in [0u32, 1, 2] {
+        r.extend_from_slice(&i.to_le_bytes());
+    }
+    r
+}
+
+/// `serialized` (`src/shapes/serialized.cpp`): version-3 files written by hand load with
+/// their positions, normals (transformed), uvs, skipped vertex colours and `shape_index`;
+/// version-4 double-precision files from ptlab's writer round-trip with names; bad input
+/// (wrong magic, out-of-range `shape_index`, truncation, bad index) is an error naming the
+/// scene line and the file.
+#[test]
+fn serialized_meshes() {
+    let dir = tmpdir("serialized");
+    write(
+        &dir,
+        "m.serialized",
+        serialized_v3(&[
+            raw_triangle(true, true, true, 0.0),
+            raw_triangle(false, false, false, 5.0),
+        ]),
+    );
+    let d = ok(
+        &dir,
+        r#"    <shape type="serialized">
+        <string name="filename" value="m.serialized"/>
+        <transform name="to_world"><rotate x="1" angle="90"/></transform>
+    </shape>"#,
+    );
+    let m = &d.meshes[0];
+    assert_eq!(m.indices, vec![[0, 1, 2]]);
+    assert!((m.positions[2] - Vec3::new(0.0, 0.0, 1.0)).length() < 1e-6);
+    // The file's +Z normals rotate with the shape (about +X by 90°: +Z → −Y).
+    assert!(
+        (m.normals[0] - Vec3::new(0.0, -1.0, 0.0)).length() < 1e-6,
+        "{:?}",
+        m.normals
+    );
+    assert_eq!(m.uvs[1], Vec2::new(1.0, 0.0));
+    let d = ok(
+        &dir,
+        r#"    <shape type="serialized">
+        <string name="filename" value="m.serialized"/>
+        <integer name="shape_index" value="1"/>
+    </shape>"#,
+    );
+    let m = &d.meshes[0];
+    assert_eq!(m.positions[0], Vec3::new(5.0, 0.0, 0.0));
+    // No normals in the file: Mitsuba recomputes smooth vertex normals.
+    assert_eq!(m.normals, vec![Vec3::Z; 3]);
+    assert!(m.uvs.is_empty());
+    let d = ok(
+        &dir,
+        r#"    <shape type="serialized">
+        <string name="filename" value="m.serialized"/>
+        <boolean name="face_normals" value="true"/>
+    </shape>"#,
+    );
+    assert!(d.meshes[0].normals.is_empty());
+
+    // Version 4, double precision, names, via ptlab's writer.
+    let pos = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z];
+    let idx = [[0u32, 1, 2], [0, 2, 3]];
+    let mesh = |name, double| ptlab::scene::serialized::WriteMesh {
+        name,
+        positions: &pos,
+        normals: &[],
+        uvs: &[],
+        colors: &[],
+        indices: &idx,
+        face_normals: false,
+        double,
+    };
+    let bytes = ptlab::scene::serialized::write(&[mesh("a", false), mesh("b", true)], 4);
+    write(&dir, "v4.serialized", &bytes);
+    let d = ok(
+        &dir,
+        r#"    <shape type="serialized">
+        <string name="filename" value="v4.serialized"/>
+        <integer name="shape_index" value="1"/>
+    </shape>"#,
+    );
+    assert_eq!(d.meshes[0].positions, pos.to_vec());
+    assert_eq!(d.meshes[0].indices, idx.to_vec());
+    assert!(
+        d.meshes[0].name.contains("v4.serialized@1"),
+        "{}",
+        d.meshes[0].name
+    );
+
+    let shape = |file: &str, index: i32| {
+        format!(
+            "    <shape type=\"serialized\">\n        <string name=\"filename\" value=\"{file}\"/>\n        <integer name=\"shape_index\" value=\"{index}\"/>\n    </shape>"
+        )
+    };
+    fails(
+        &dir,
+        &shape("m.serialized", 2),
+        "shape type",
+        &["m.serialized", "shape_index 2 is out of range", "2 meshes"],
+    );
+    fails(
+        &dir,
+        &shape("m.serialized", -1),
+        "shape type",
+        &["shape_index = -1"],
+    );
+    write(&dir, "bad.serialized", b"\x1c\x05\x03\x00garbage");
+    fails(
+        &dir,
+        &shape("bad.serialized", 0),
+        "shape type",
+        &["bad.serialized", "invalid file format identifier 0x051C"],
+    );
+    let mut cut = serialized_v3(&[raw_triangle(true, false, false, 0.0)]);
+    cut.truncate(cut.len() - 16);
+    write(&dir, "cut.serialized", &cut);
+    fails(
+        &dir,
+        &shape("cut.serialized", 0),
+        "shape type",
+        &["cut.serialized", "mesh 0"],
+    );
+    let mut raw = raw_triangle(false, false, false, 0.0);
+    let n = raw.len();
+    raw[n - 4..].copy_from_slice(&7u32.to_le_bytes());
+    write(&dir, "index.serialized", serialized_v3(&[raw]));
+    fails(
+        &dir,
+        &shape("index.serialized", 0),
+        "shape type",
+        &["vertex index 7, but there are 3 vertices"],
+    );
+}
+
+/// `shapegroup` + `instance` (`src/shapes/{shapegroup,instance}.cpp`): a group renders only
+/// through instances, each placing the members with `instance.to_world · shape.to_world`;
+/// nested groups, emitters inside a group and instances without a group are errors.
+#[test]
+fn shapegroups_and_instances() {
+    let dir = tmpdir("instance");
+    let d = ok(
+        &dir,
+        r#"    <shape type="shapegroup" id="g">
+        <shape type="rectangle">
+            <transform name="to_world"><translate x="1"/></transform>
+        </shape>
+    </shape>
+    <shape type="instance">
+        <ref id="g"/>
+        <transform name="to_world"><scale value="2"/></transform>
+    </shape>
+    <shape type="instance">
+        <ref id="g"/>
+        <transform name="to_world"><translate y="10"/></transform>
+    </shape>"#,
+    );
+    assert_eq!(d.meshes.len(), 2, "the group itself is not rendered");
+    let lo = |m: &ptlab::scene::Mesh| {
+        m.positions
+            .iter()
+            .fold(Vec3::splat(f32::INFINITY), |a, &p| a.min(p))
+    };
+    // Rectangle [−1,1]² → translate x 1 → [0,2]×[−1,1] → scale 2 → [0,4]×[−2,2].
+    assert_eq!(lo(&d.meshes[0]), Vec3::new(0.0, -2.0, 0.0));
+    assert_eq!(lo(&d.meshes[1]), Vec3::new(0.0, 9.0, 0.0));
+    assert!(d.meshes[0].name.starts_with(ptlab::scene::INSTANCE_PREFIX));
+    fails(
+        &dir,
+        r#"    <shape type="shapegroup" id="g">
+        <shape type="rectangle"><emitter type="area"/></shape>
+    </shape>"#,
+        "<shape type=\"rectangle\"",
+        &["instancing of emitters is not supported"],
+    );
+    fails(
+        &dir,
+        r#"    <shape type="shapegroup" id="g">
+        <shape type="shapegroup"/>
+    </shape>"#,
+        "<shape type=\"shapegroup\"/>",
+        &["nested instancing is not permitted"],
+    );
+    fails(
+        &dir,
+        r#"    <shape type="instance"/>"#,
+        "instance",
+        &["an instance needs a shapegroup"],
+    );
+}
+
+/// `spot` and `directional` (`src/emitters/{spot,directional}.cpp`) with Mitsuba's
+/// defaults (cutoff 20°, beam width ¾ of it; irradiance 1), `direction` or `to_world`.
+#[test]
+fn spot_and_directional_emitters() {
+    let dir = tmpdir("spot");
+    let d = ok(
+        &dir,
+        r#"    <emitter type="spot">
+        <transform name="to_world"><lookat origin="0,2,0" target="0,0,0" up="0,0,1"/></transform>
+    </emitter>
+    <emitter type="directional">
+        <vector name="direction" value="0,0,-2"/>
+        <rgb name="irradiance" value="3"/>
+    </emitter>
+    <emitter type="directional">
+        <transform name="to_world"><rotate x="1" angle="90"/></transform>
+    </emitter>"#,
+    );
+    let Emitter::Spot(s) = &d.emitters[0] else {
+        panic!("{:?}", d.emitters[0])
+    };
+    assert_eq!(s.position, Vec3::new(0.0, 2.0, 0.0));
+    assert!((s.cutoff_angle - 20f32.to_radians()).abs() < 1e-6);
+    assert!((s.cos_beam_width - 15f32.to_radians().cos()).abs() < 1e-6);
+    assert_eq!(s.intensity, Vec3::ONE);
+    let Emitter::Directional(a) = &d.emitters[1] else {
+        panic!()
+    };
+    assert_eq!(
+        (a.direction, a.irradiance),
+        (Vec3::new(0.0, 0.0, -1.0), Vec3::splat(3.0))
+    );
+    let Emitter::Directional(b) = &d.emitters[2] else {
+        panic!()
+    };
+    assert!(
+        (b.direction - Vec3::new(0.0, -1.0, 0.0)).length() < 1e-6,
+        "{:?}",
+        b.direction
+    );
+    assert_eq!(b.irradiance, Vec3::ONE);
+    fails(
+        &dir,
+        r#"    <emitter type="spot"><float name="cutoff_angle" value="10"/><float name="beam_width" value="12"/></emitter>"#,
+        "spot",
+        &["beam_width = 12"],
+    );
+    fails(
+        &dir,
+        r#"    <emitter type="directional"><vector name="direction" value="0,0,0"/></emitter>"#,
+        "directional",
+        &["non-zero"],
+    );
+}
+
+/// `thinlens` (`src/sensors/thinlens.cpp`): `aperture_radius` is required, `focus_distance`
+/// defaults to `far_clip`; `perspective` has no lens.
+#[test]
+fn thinlens_sensor() {
+    let dir = tmpdir("thinlens");
+    let xml = |params: &str| {
+        format!(
+            "<scene version=\"3.0.0\">\n<sensor type=\"thinlens\">\n{params}\n<film type=\"hdrfilm\"><rfilter type=\"box\"/></film>\n</sensor>\n</scene>\n"
+        )
+    };
+    let d = load_in(
+        &dir,
+        &xml("<float name=\"aperture_radius\" value=\"0.1\"/><float name=\"focus_distance\" value=\"3\"/>"),
+        &[],
+    )
+    .unwrap();
+    let l = d.camera.lens.unwrap();
+    assert_eq!((l.aperture_radius, l.focus_distance), (0.1, 3.0));
+    let d = load_in(
+        &dir,
+        &xml("<float name=\"aperture_radius\" value=\"0.1\"/><float name=\"far_clip\" value=\"50\"/>"),
+        &[],
+    )
+    .unwrap();
+    assert_eq!(d.camera.lens.unwrap().focus_distance, 50.0);
+    let e = load_in(&dir, &xml(""), &[]).unwrap_err().to_string();
+    assert!(
+        e.contains("scene.xml:2:") && e.contains("aperture_radius"),
+        "{e}"
+    );
+    assert!(ok(&dir, "").camera.lens.is_none());
 }

@@ -46,6 +46,14 @@ fn hdri_studio_agrees_with_mitsuba() {
     check("hdri-studio", 512);
 }
 
+/// Serialized meshes, a shapegroup with three instances, spot + directional lights, the
+/// gaussian rfilter (filter importance sampling against Mitsuba's splatting: equal means)
+/// and a thin-lens camera.
+#[test]
+fn features_agrees_with_mitsuba() {
+    check("features", 512);
+}
+
 #[test]
 fn large_mesh_agrees_with_mitsuba() {
     check("large-mesh", 256);

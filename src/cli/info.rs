@@ -22,6 +22,27 @@ pub fn info(scene: &Path, define: &[String]) -> Result<()> {
         desc.meshes.len(),
         desc.triangle_count()
     );
+    let inst: Vec<_> = desc
+        .meshes
+        .iter()
+        .filter(|m| m.name.starts_with(ptlab::scene::INSTANCE_PREFIX))
+        .collect();
+    if !inst.is_empty() {
+        let tris: usize = inst.iter().map(|m| m.indices.len()).sum();
+        let bytes: usize = inst
+            .iter()
+            .map(|m| {
+                m.positions.len() * 12
+                    + m.normals.len() * 12
+                    + m.uvs.len() * 8
+                    + m.indices.len() * 12
+            })
+            .sum();
+        println!(
+            "instanced    {} meshes flattened from shapegroups ({tris} triangles, {bytes} bytes of mesh data)",
+            inst.len()
+        );
+    }
     println!("spheres      {}", desc.spheres.len());
     println!("bsdfs        {}", desc.bsdfs.len());
     println!("emitters     {}", desc.emitters.len());

@@ -1,14 +1,16 @@
 //! Emitters matching Mitsuba 3 (`src/emitters/*.cpp`) and light selection.
 //!
-//! One module per emitter (`area`, `point`, `constant`, `envmap`) plus the sampling
+//! One module per emitter (`area`, `point`, `spot`, `directional`, `constant`, `envmap`) plus the sampling
 //! distributions they share (`distribution`); this module keeps the enum and dispatches
 //! with `match` (no trait objects, no allocation in any per-sample method).
 
 pub mod area;
 pub mod constant;
+pub mod directional;
 pub mod distribution;
 pub mod envmap;
 pub mod point;
+pub mod spot;
 
 use crate::math::{Mat4, Rgb, Vec3};
 use serde::{Deserialize, Serialize};
@@ -98,6 +100,10 @@ pub enum Emitter {
         position: Vec3,
         intensity: Rgb,
     },
+    /// `spot`: a delta position with Mitsuba's angular falloff.
+    Spot(spot::Spot),
+    /// `directional`: a delta direction (sun-like), never hit by rays.
+    Directional(directional::Directional),
     /// `constant` environment.
     Constant {
         radiance: Rgb,
@@ -116,6 +122,8 @@ impl Emitter {
                 position,
                 intensity,
             } => point::sample_direction(*position, *intensity, p),
+            Emitter::Spot(s) => s.sample_direction(p),
+            Emitter::Directional(d) => d.sample_direction(),
             Emitter::Constant { radiance } => constant::sample_direction(*radiance, u),
             Emitter::Envmap(e) => e.sample(u),
         }

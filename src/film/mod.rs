@@ -7,6 +7,7 @@
 //! checkpoints) is bit-identical to one built in a single pass.
 
 pub mod exr_io;
+pub mod filter;
 pub mod png_io;
 
 use crate::math::Rgb;

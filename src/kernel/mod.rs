@@ -9,7 +9,6 @@ pub mod dims;
 pub mod path;
 
 use crate::film::{PixelAccum, Rect};
-use crate::math::Vec2;
 use crate::sampler::{SampleKey, Sampler};
 use crate::scene::{Camera, Scene};
 use std::ops::Range;
@@ -92,11 +91,17 @@ pub fn render_pixel_with_camera<S: Sampler + ?Sized>(
     acc: &mut PixelAccum,
     stats: &mut KernelStats,
 ) {
+    let film_sampler = scene.film_sampler();
     for index in samples {
         let key = SampleKey { pixel, index };
         let u = sampler.sample_2d(key, dims::FILM);
-        let film = Vec2::new(pixel[0] as f32 + u[0], pixel[1] as f32 + u[1]);
-        let ray = camera.generate_ray(film);
+        let film = film_sampler.position(pixel, u, camera.width, camera.height);
+        let lens = if camera.has_lens() {
+            sampler.sample_2d(key, dims::LENS)
+        } else {
+            [0.5; 2]
+        };
+        let ray = camera.generate_ray(film, lens);
         let l = path::radiance(scene, sampler, key, ray, stats);
         stats.samples += 1;
         if !l.is_finite() {

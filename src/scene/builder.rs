@@ -32,6 +32,7 @@ pub fn empty_scene(width: u32, height: u32, cam: Mat4, fov_x: f32, max_depth: i3
             far_clip: 1e4,
             width,
             height,
+            lens: None,
         },
         film: FilmDesc {
             width,

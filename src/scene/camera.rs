@@ -1,4 +1,5 @@
-//! Mitsuba's `perspective` sensor (`src/sensors/perspective.cpp`).
+//! Mitsuba's `perspective` and `thinlens` sensors (`src/sensors/perspective.cpp`,
+//! `src/sensors/thinlens.cpp`).
 //!
 //! Camera space is Mitsuba's: +Z looks forward, +Y is up and +X points to the *left* of the
 //! image (its `lookat` builds `left = up × dir`), so film x grows towards camera −X.
@@ -15,6 +16,19 @@ pub struct Camera {
     pub far_clip: f32,
     pub width: u32,
     pub height: u32,
+    /// `thinlens`: a circular aperture focused on a plane; `None` is the pinhole
+    /// `perspective` camera.
+    pub lens: Option<ThinLens>,
+}
+
+/// Mitsuba's `thinlens` aperture and focus.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ThinLens {
+    /// Aperture radius in scene units (Mitsuba raises 0 to `dr::Epsilon`).
+    pub aperture_radius: f32,
+    /// Distance from the aperture to the plane in focus, along the view axis (Mitsuba's
+    /// `ProjectiveCamera` default: `far_clip`).
+    pub focus_distance: f32,
 }
 
 /// Which axis Mitsuba's `fov` parameter refers to.
@@ -76,19 +90,58 @@ pub fn fov_x_from_axis(fov_deg: f32, axis: FovAxis, aspect: f32) -> f32 {
 }
 
 impl Camera {
-    /// Primary ray through continuous film position `film` (pixels; x right, y down).
+    /// Whether rays use the lens dimensions (`kernel::dims::LENS`).
+    #[inline]
+    pub fn has_lens(&self) -> bool {
+        self.lens.is_some()
+    }
+
+    /// Primary ray through continuous film position `film` (pixels; x right, y down) and,
+    /// for a thin lens, aperture sample `lens ∈ [0,1)²` (ignored by the pinhole).
     /// Like Mitsuba, the ray starts on the near plane and ends on the far plane.
     #[inline]
-    pub fn generate_ray(&self, film: Vec2) -> Ray {
+    pub fn generate_ray(&self, film: Vec2, lens: [f32; 2]) -> Ray {
+        match self.lens {
+            None => self.pinhole_ray(film),
+            Some(l) => self.thin_lens_ray(film, lens, l),
+        }
+    }
+
+    /// Camera-space point on the `z = 1` plane seen through film position `film`.
+    #[inline]
+    fn film_to_plane(&self, film: Vec2) -> Vec3 {
         let aspect = self.width as f32 / self.height as f32;
         let tan_half = (self.fov_x_deg.to_radians() * 0.5).tan();
         let sx = film.x / self.width as f32;
         let sy = film.y / self.height as f32;
-        let local = Vec3::new(
+        Vec3::new(
             (1.0 - 2.0 * sx) * tan_half,
             (1.0 - 2.0 * sy) * tan_half / aspect,
             1.0,
-        );
+        )
+    }
+
+    /// Mitsuba's `ThinLensCamera::sample_ray`: the aperture point is
+    /// `r · square_to_uniform_disk_concentric(lens)` on the camera's `z = 0` plane, the ray
+    /// aims at the point of the focal plane (`z = focus_distance`) that the pinhole ray
+    /// through `film` reaches, and starts where it crosses the near plane.
+    #[inline]
+    fn thin_lens_ray(&self, film: Vec2, lens: [f32; 2], l: ThinLens) -> Ray {
+        let focus_p = self.film_to_plane(film) * l.focus_distance;
+        let a = crate::warp::square_to_uniform_disk_concentric(lens) * l.aperture_radius;
+        let aperture_p = Vec3::new(a.x, a.y, 0.0);
+        let d_local = (focus_p - aperture_p).normalize();
+        let d = self.to_world.transform_vector3(d_local).normalize();
+        let o = self.to_world.transform_point3(aperture_p);
+        let inv_z = 1.0 / d_local.z;
+        let t_near = self.near_clip * inv_z;
+        let t_far = self.far_clip * inv_z;
+        Ray::new(o + d * t_near, d, t_far - t_near)
+    }
+
+    #[inline]
+    fn pinhole_ray(&self, film: Vec2) -> Ray {
+        let local = self.film_to_plane(film);
         let inv_len = 1.0 / local.length();
         let d_local = local * inv_len;
         let d = self.to_world.transform_vector3(d_local).normalize();
@@ -129,12 +182,13 @@ mod tests {
             far_clip: 1000.0,
             width: 64,
             height: 64,
+            lens: None,
         };
-        let r = cam.generate_ray(Vec2::new(32.0, 32.0));
+        let r = cam.generate_ray(Vec2::new(32.0, 32.0), [0.5; 2]);
         assert!((r.d - Vec3::Z).length() < 1e-6);
-        let left = cam.generate_ray(Vec2::new(0.0, 32.0));
+        let left = cam.generate_ray(Vec2::new(0.0, 32.0), [0.5; 2]);
         assert!(left.d.x > 0.0, "film left edge must map to camera +X");
-        let top = cam.generate_ray(Vec2::new(32.0, 0.0));
+        let top = cam.generate_ray(Vec2::new(32.0, 0.0), [0.5; 2]);
         assert!(top.d.y > 0.0);
         // 90° horizontal fov: the left edge ray is at 45°.
         assert!((left.d.x - left.d.z).abs() < 1e-6);

@@ -10,10 +10,11 @@ mod plugins;
 pub mod ply;
 pub mod props;
 pub mod render;
+pub mod serialized;
 pub mod shapes;
 pub mod transform;
 
-pub use camera::Camera;
+pub use camera::{Camera, ThinLens};
 pub use mitsuba::{load, load_str};
 pub use render::{Scene, SurfaceHit};
 
@@ -44,12 +45,7 @@ impl Default for IntegratorDesc {
     }
 }
 
-/// Reconstruction filter of the film.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub enum Filter {
-    /// Mitsuba's `box` (radius 0.5 px): every sample counts for the pixel it falls in.
-    Box,
-}
+pub use crate::film::filter::Filter;
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FilmDesc {
@@ -78,6 +74,10 @@ pub struct Mesh {
     /// Mitsuba's `flip_normals`: geometric and shading normals are negated.
     pub flip_normals: bool,
 }
+
+/// Mesh names of shapes placed by an `instance` (flattened into world space) start with
+/// this.
+pub const INSTANCE_PREFIX: &str = "instance ";
 
 /// Mitsuba's analytic `sphere`.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]

@@ -8,10 +8,13 @@
 //! `independent stratified multijitter orthogonal ldsampler` (recorded, not used: ptlab's
 //! `--sampler` chooses); integrator `path`.
 
-use super::camera::{self, Camera, FovAxis};
+use super::camera::{self, Camera, FovAxis, ThinLens};
 use super::mitsuba::hash_chunk;
 use super::props::{Class, Graph, Prop, Props, Value};
-use super::{FilmDesc, Filter, Fnv1a, IntegratorDesc, Mesh, SceneDesc, Sphere, shapes, transform};
+use super::{
+    FilmDesc, Filter, Fnv1a, INSTANCE_PREFIX, IntegratorDesc, Mesh, SceneDesc, Sphere, shapes,
+    transform,
+};
 use crate::bsdf::{Bsdf, MicrofacetKind, ior};
 use crate::emitter::{AreaShape, Emitter, Envmap};
 use crate::math::{Mat4, Rgb, Vec3};
@@ -87,6 +90,8 @@ pub(crate) fn build(g: &Graph, search: Vec<PathBuf>, hash: &mut Fnv1a) -> crate:
                 let e = b.emitter(idx)?;
                 b.emitters.push(e);
             }
+            Class::Shape if obj.ty == "shapegroup" => b.shapegroup(idx).map(|_| ())?,
+            Class::Shape if obj.ty == "instance" => b.instance(idx)?,
             Class::Shape => b.shape(idx)?,
             Class::Bsdf => {
                 b.bsdf_index(idx)?;
@@ -110,9 +115,8 @@ pub(crate) fn build(g: &Graph, search: Vec<PathBuf>, hash: &mut Fnv1a) -> crate:
     p.finish(g)?;
     let Some(sensor) = b.sensor else {
         return Err(root.loc.err(
-            "the scene has no <sensor>: Mitsuba's default camera uses an hdrfilm with its \
-             default gaussian rfilter, which ptlab does not support yet; add a perspective \
-             sensor with <rfilter type=\"box\"/>",
+            "the scene has no <sensor>: Mitsuba then places a default camera from the scene's \
+             bounding box, which ptlab does not reproduce; add a perspective or thinlens sensor",
         ));
     };
     Ok(SceneDesc {
@@ -276,6 +280,12 @@ impl Builder<'_> {
     /// emitter.
     fn shape(&mut self, idx: usize) -> crate::Result<()> {
         self.once(idx)?;
+        self.shape_in(idx, None)
+    }
+
+    /// [`Builder::shape`] placed by an instance: `parent` is the instance's `to_world`
+    /// (applied after the shape's own) and its name, for the mesh name.
+    fn shape_in(&mut self, idx: usize, parent: Option<(&DMat4, &str)>) -> crate::Result<()> {
         let g = self.g;
         let obj = &g.objs[idx];
         let p = Props::new(obj);
@@ -301,13 +311,21 @@ impl Builder<'_> {
                 _ => {}
             }
         }
-        let to_world = Self::to_world(&p)?;
+        let own = p.transform("to_world")?.unwrap_or(DMat4::IDENTITY);
+        let to_world = transform::to_f32(&match parent {
+            Some((m, _)) => *m * own,
+            None => own,
+        });
         let flip_normals = p.bool_or("flip_normals", false)?;
         enum Geo {
             File {
                 obj: bool,
                 face_normals: bool,
                 flip_tex: bool,
+            },
+            Serialized {
+                face_normals: bool,
+                shape_index: u32,
             },
             Rectangle,
             Disk,
@@ -330,6 +348,15 @@ impl Builder<'_> {
                 face_normals: p.bool_or("face_normals", false)?,
                 flip_tex: false,
             },
+            // `src/shapes/serialized.cpp`: `shape_index` 0, `face_normals` false.
+            "serialized" => Geo::Serialized {
+                face_normals: p.bool_or("face_normals", false)?,
+                shape_index: {
+                    let i = p.int_or("shape_index", 0)?;
+                    u32::try_from(i)
+                        .map_err(|_| p.err(format!("shape_index = {i} must be non-negative")))?
+                },
+            },
             "rectangle" => Geo::Rectangle,
             "disk" => Geo::Disk,
             "cube" => Geo::Cube {
@@ -343,13 +370,13 @@ impl Builder<'_> {
                 return Err(unsupported(
                     &p,
                     "shape",
-                    "obj, ply, rectangle, cube, disk, sphere",
+                    "obj, ply, serialized, rectangle, cube, disk, sphere, shapegroup, instance",
                 ));
             }
         };
         // File names are read before `finish` so that "filename" counts as used.
         let file = match geo {
-            Geo::File { .. } => Some(self.filename(&p)?),
+            Geo::File { .. } | Geo::Serialized { .. } => Some(self.filename(&p)?),
             _ => None,
         };
         p.finish(g)?;
@@ -392,6 +419,24 @@ impl Builder<'_> {
                 m.name = format!("{} {}", obj.ty, m.name);
                 m
             }
+            Geo::Serialized {
+                face_normals,
+                shape_index,
+            } => {
+                let (path, bytes) = file.expect("read above");
+                let parsed =
+                    super::serialized::parse(&bytes, &path, shape_index).map_err(|e| p.err(e))?;
+                let mut m = parsed.mesh;
+                // The file's face-normals flag (0x0010) is documented but not acted on by
+                // Mitsuba 3.9.1 (`mi.load_dict` still yields vertex normals), so only the
+                // `face_normals` parameter selects them, as there.
+                let _ = parsed.face_normals;
+                shapes::finish_mesh(&mut m, &to_world, face_normals)
+                    .map_err(|e| p.err(format!("{}: {e}", path.display())))?;
+                let file_name = path.file_name().unwrap_or_default().to_string_lossy();
+                m.name = format!("serialized {file_name}@{shape_index} {}", m.name);
+                m
+            }
             Geo::Rectangle => shapes::rectangle(&to_world),
             Geo::Disk => shapes::disk(&to_world),
             Geo::Cube { face_normals } => {
@@ -405,6 +450,9 @@ impl Builder<'_> {
         };
         mesh.bsdf = bsdf;
         mesh.flip_normals = flip_normals;
+        if let Some((_, name)) = parent {
+            mesh.name = format!("{INSTANCE_PREFIX}{name}: {}", mesh.name);
+        }
         if let Some(e) = emitter {
             if mesh.indices.is_empty() {
                 return Err(p.err("an area emitter needs a shape with at least one triangle"));
@@ -413,6 +461,93 @@ impl Builder<'_> {
             mesh.emitter = Some(self.area_emitter(e, shape)?);
         }
         self.meshes.push(mesh);
+        Ok(())
+    }
+
+    /// `shapegroup` (`src/shapes/shapegroup.cpp`): a set of nested shapes that renders only
+    /// through `instance`s. Like Mitsuba, it may not hold emitters, sensors or further
+    /// groups/instances. Returns its member shapes.
+    fn shapegroup(&mut self, idx: usize) -> crate::Result<Vec<usize>> {
+        let g = self.g;
+        let obj = &g.objs[idx];
+        let p = Props::new(obj);
+        let mut members = Vec::new();
+        for prop in p.objects() {
+            let c = g.resolve(prop)?.expect("object property");
+            let child = &g.objs[c];
+            match child.class {
+                Class::Shape if child.ty == "shapegroup" || child.ty == "instance" => {
+                    return Err(p.err_at(prop, "nested instancing is not permitted"));
+                }
+                Class::Shape => {
+                    if g.objs[c]
+                        .props
+                        .iter()
+                        .filter_map(|q| g.resolve(q).ok().flatten())
+                        .any(|o| g.objs[o].class == Class::Emitter)
+                    {
+                        return Err(child
+                            .loc
+                            .err("shapegroup: instancing of emitters is not supported"));
+                    }
+                    p.consume(prop);
+                    members.push(c);
+                }
+                _ => {
+                    return Err(p.err_at(
+                        prop,
+                        format!(
+                            "a shapegroup may only contain shapes, but {} was given",
+                            child.what()
+                        ),
+                    ));
+                }
+            }
+        }
+        p.finish(g)?;
+        Ok(members)
+    }
+
+    /// `instance` (`src/shapes/instance.cpp`): one referenced or nested `shapegroup` placed
+    /// with the instance's `to_world`. ptlab **flattens** instances: each member shape is
+    /// transformed by `instance.to_world · shape.to_world` into world-space triangles of
+    /// the one BVH, so memory grows with the number of instances (`ptlab info` reports the
+    /// flattened triangles and their bytes). Results equal Mitsuba's two-level instancing.
+    fn instance(&mut self, idx: usize) -> crate::Result<()> {
+        let g = self.g;
+        let obj = &g.objs[idx];
+        let p = Props::new(obj);
+        let mut group = None;
+        for prop in p.objects() {
+            let c = g.resolve(prop)?.expect("object property");
+            let child = &g.objs[c];
+            if child.class != Class::Shape || child.ty != "shapegroup" {
+                return Err(p.err_at(
+                    prop,
+                    format!(
+                        "an instance must reference a shapegroup, but {} was given",
+                        child.what()
+                    ),
+                ));
+            }
+            if group.replace(c).is_some() {
+                return Err(p.err_at(prop, "an instance can reference only one shapegroup"));
+            }
+            p.consume(prop);
+        }
+        let Some(group) = group else {
+            return Err(p.err("an instance needs a shapegroup (nested or <ref>)"));
+        };
+        let to_world = p.transform("to_world")?.unwrap_or(DMat4::IDENTITY);
+        p.finish(g)?;
+        let name = format!(
+            "{} of {}",
+            obj.id.as_deref().unwrap_or("(unnamed)"),
+            g.objs[group].id.as_deref().unwrap_or("(unnamed group)")
+        );
+        for member in self.shapegroup(group)? {
+            self.shape_in(member, Some((&to_world, &name)))?;
+        }
         Ok(())
     }
 
@@ -478,6 +613,8 @@ impl Builder<'_> {
                     intensity,
                 }
             }
+            "spot" => self.spot_emitter(&p)?,
+            "directional" => self.directional_emitter(&p)?,
             "constant" => {
                 let radiance = self.color_param(&p, "radiance", 1.0)?;
                 Emitter::Constant { radiance }
@@ -506,7 +643,7 @@ impl Builder<'_> {
                 return Err(unsupported(
                     &p,
                     "emitter",
-                    "area (inside a shape), point, constant, envmap",
+                    "area (inside a shape), point, spot, directional, constant, envmap",
                 ));
             }
         };
@@ -518,6 +655,67 @@ impl Builder<'_> {
             self.has_environment = true;
         }
         Ok(e)
+    }
+
+    /// `spot` (`src/emitters/spot.cpp`): `to_world` (position and +Z axis), `intensity`
+    /// (default 1), `cutoff_angle` (default 20°), `beam_width` (default ¾ of the cutoff).
+    /// Mitsuba's optional spatially varying `texture` is not supported.
+    fn spot_emitter(&mut self, p: &Props) -> crate::Result<Emitter> {
+        if p.has("texture") {
+            return Err(p.err(
+                "spot: the projected \"texture\" is not supported by ptlab (only a constant intensity)",
+            ));
+        }
+        let to_world = Self::to_world(p)?;
+        let intensity = self.color_param(p, "intensity", 1.0)?;
+        let cutoff = p.float_or("cutoff_angle", 20.0)?;
+        let beam = p.float_or("beam_width", cutoff * 3.0 / 4.0)?;
+        if !(cutoff > 0.0 && cutoff <= 180.0) {
+            return Err(p.err(format!(
+                "spot: cutoff_angle = {cutoff} must be in (0, 180] degrees"
+            )));
+        }
+        if !(beam >= 0.0 && beam < cutoff) {
+            return Err(p.err(format!(
+                "spot: beam_width = {beam} must be in [0, cutoff_angle = {cutoff}) degrees"
+            )));
+        }
+        Ok(Emitter::Spot(crate::emitter::spot::Spot::new(
+            to_world,
+            intensity,
+            cutoff as f32,
+            beam as f32,
+        )))
+    }
+
+    /// `directional` (`src/emitters/directional.cpp`): `irradiance` (default 1) and either
+    /// `direction` (Mitsuba builds `to_world` as `Transform::to_frame(Frame(normalize(d)))`,
+    /// whose +Z is `d`) or `to_world` (its +Z); the bounding sphere is fitted by
+    /// `Scene::build`.
+    fn directional_emitter(&mut self, p: &Props) -> crate::Result<Emitter> {
+        let direction = match p.point("direction")? {
+            Some(d) => {
+                if p.has("to_world") {
+                    return Err(p.err(
+                        "only one of the parameters 'direction' and 'to_world' can be specified at the same time",
+                    ));
+                }
+                d.as_vec3()
+            }
+            None => Self::to_world(p)?.transform_vector3(Vec3::Z),
+        };
+        let direction = direction.normalize();
+        if !direction.is_finite() {
+            return Err(p.err("directional: the direction must be a non-zero vector"));
+        }
+        let irradiance = self.color_param(p, "irradiance", 1.0)?;
+        Ok(Emitter::Directional(
+            crate::emitter::directional::Directional {
+                direction,
+                irradiance,
+                bsphere_radius: 0.0,
+            },
+        ))
     }
 
     // ---------------------------------------------------------------- BSDFs
@@ -850,8 +1048,8 @@ impl Builder<'_> {
                 .err("more than one <sensor>: ptlab renders a single camera"));
         }
         let p = Props::new(obj);
-        if obj.ty != "perspective" {
-            return Err(unsupported(&p, "sensor", "perspective"));
+        if obj.ty != "perspective" && obj.ty != "thinlens" {
+            return Err(unsupported(&p, "sensor", "perspective, thinlens"));
         }
         let mut film = None;
         let mut sampler = None;
@@ -873,13 +1071,16 @@ impl Builder<'_> {
                 _ => {}
             }
         }
-        let Some(film) = film else {
-            return Err(p.err(
-                "no <film>: Mitsuba's default hdrfilm uses a gaussian rfilter, which ptlab \
-                 does not support yet; add <film type=\"hdrfilm\"> with <rfilter type=\"box\"/>",
-            ));
+        // `Sensor::Sensor` (`src/render/sensor.cpp`): without a nested film, an `hdrfilm`
+        // with its defaults (768 × 576, gaussian rfilter).
+        let film = match film {
+            Some(f) => self.film(f)?,
+            None => FilmDesc {
+                width: 768,
+                height: 576,
+                filter: Filter::MITSUBA_DEFAULT,
+            },
         };
-        let film = self.film(film)?;
         let (sampler, spp) = match sampler {
             Some(s) => self.sampler(s)?,
             None => ("independent".to_string(), 4),
@@ -941,9 +1142,14 @@ impl Builder<'_> {
         if near_clip >= far_clip {
             return Err(p.err("the 'near_clip' parameter must be smaller than 'far_clip'"));
         }
-        // A pinhole has no focus: Mitsuba's perspective reads `focus_distance` (in
-        // `ProjectiveCamera`) without using it, and shutter times only matter for motion.
-        p.float("focus_distance")?;
+        // `ProjectiveCamera` reads `focus_distance` (default `far_clip`) for every projective
+        // camera; only `thinlens` uses it. Shutter times only matter for motion.
+        let focus_distance = f32_of(p.float_or("focus_distance", far_clip as f64)?);
+        let lens = if obj.ty == "thinlens" {
+            Some(Self::thin_lens(&p, focus_distance)?)
+        } else {
+            None
+        };
         p.float("shutter_open")?;
         p.float("shutter_close")?;
         for name in ["principal_point_offset_x", "principal_point_offset_y"] {
@@ -960,6 +1166,7 @@ impl Builder<'_> {
                 far_clip,
                 width: film.width,
                 height: film.height,
+                lens,
             },
             film,
             spp,
@@ -968,9 +1175,36 @@ impl Builder<'_> {
         Ok(())
     }
 
+    /// `thinlens` (`src/sensors/thinlens.cpp`): `aperture_radius` is required (Mitsuba's
+    /// `props.get` without default) and 0 becomes `dr::Epsilon<float>` (2⁻²⁴), as there.
+    fn thin_lens(p: &Props, focus_distance: f32) -> crate::Result<ThinLens> {
+        let Some(r) = p.float("aperture_radius")? else {
+            return Err(p.err("thinlens: the parameter \"aperture_radius\" is required"));
+        };
+        if !(r.is_finite() && r >= 0.0) {
+            return Err(p.err(format!(
+                "thinlens: aperture_radius = {r} must be finite and non-negative"
+            )));
+        }
+        if !(focus_distance.is_finite() && focus_distance > 0.0) {
+            return Err(p.err(format!(
+                "thinlens: focus_distance = {focus_distance} must be positive"
+            )));
+        }
+        let aperture_radius = if r == 0.0 {
+            f32::EPSILON / 2.0
+        } else {
+            r as f32
+        };
+        Ok(ThinLens {
+            aperture_radius,
+            focus_distance,
+        })
+    }
+
     /// `hdrfilm` (`src/films/hdrfilm.cpp`): `width` 768, `height` 576, `pixel_format`
     /// rgb|rgba, `component_format` and `file_format` (storage only), no crop, no
-    /// `sample_border`; its rfilter must be `box` (Mitsuba's default is gaussian).
+    /// `sample_border`; rfilter as [`Builder::rfilter`], default gaussian as Mitsuba's.
     fn film(&mut self, idx: usize) -> crate::Result<FilmDesc> {
         let g = self.g;
         let obj = &g.objs[idx];
@@ -1035,29 +1269,56 @@ impl Builder<'_> {
             if filter.is_some() {
                 return Err(p.err_at(prop, "only one <rfilter> per film"));
             }
-            let f = &g.objs[c];
-            let fp = Props::new(f);
-            if f.ty != "box" {
-                return Err(f.loc.err(format!(
-                    "rfilter \"{}\" is not supported by ptlab yet (only \"box\")",
-                    f.ty
-                )));
-            }
-            fp.finish(g)?;
-            filter = Some(Filter::Box);
+            filter = Some(self.rfilter(c)?);
         }
-        let Some(filter) = filter else {
-            return Err(p.err(
-                "hdrfilm without <rfilter>: Mitsuba's default is gaussian, which ptlab does not \
-                 support yet; add <rfilter type=\"box\"/>",
-            ));
-        };
+        // `Film::Film` (`src/render/film.cpp`): without a nested rfilter, a `gaussian` with
+        // its defaults.
+        let filter = filter.unwrap_or(Filter::MITSUBA_DEFAULT);
         p.finish(g)?;
         Ok(FilmDesc {
             width,
             height,
             filter,
         })
+    }
+
+    /// Reconstruction filters (`src/rfilters/*.cpp`), all sampled by filter importance
+    /// sampling (`film::filter`): `box`, `tent` (`radius` 1) and `gaussian` (`stddev` 0.5,
+    /// truncated at 4·stddev). Filters with negative lobes cannot be sampled with weight 1
+    /// and are rejected.
+    fn rfilter(&mut self, idx: usize) -> crate::Result<Filter> {
+        let g = self.g;
+        let f = &g.objs[idx];
+        let p = Props::new(f);
+        let positive = |name: &'static str, default: f64| -> crate::Result<f32> {
+            let v = p.float_or(name, default)?;
+            if !(v.is_finite() && v > 0.0 && v <= 64.0) {
+                return Err(p.err(format!(
+                    "rfilter \"{}\": {name} = {v} must be positive and at most 64 pixels",
+                    f.ty
+                )));
+            }
+            Ok(v as f32)
+        };
+        let filter = match f.ty.as_str() {
+            "box" => Filter::Box,
+            "tent" => Filter::Tent {
+                radius: positive("radius", 1.0)?,
+            },
+            "gaussian" => Filter::Gaussian {
+                stddev: positive("stddev", 0.5)?,
+            },
+            "mitchell" | "catmullrom" | "lanczos" => {
+                return Err(f.loc.err(format!(
+                    "rfilter \"{}\" has negative lobes, which filter importance sampling (ptlab's \
+                     film) cannot reproduce; use box, tent or gaussian",
+                    f.ty
+                )));
+            }
+            _ => return Err(unsupported(&p, "rfilter", "box, tent, gaussian")),
+        };
+        p.finish(g)?;
+        Ok(filter)
     }
 
     /// Samplers (`src/samplers/*.cpp`): the type and `sample_count` (default 4) are recorded;

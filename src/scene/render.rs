@@ -4,6 +4,7 @@ use super::{Camera, IntegratorDesc, SceneDesc};
 use crate::accel::{Accel, Prim, sphere::SphereGeom};
 use crate::bsdf::Bsdf;
 use crate::emitter::Emitter;
+use crate::film::filter::FilmSampler;
 use crate::math::{Frame, INV_PI, INV_TWO_PI, Ray, Vec2, Vec3, ray_offset_scale};
 use crate::{Error, Result};
 use std::time::Duration;
@@ -45,6 +46,42 @@ impl SurfaceHit {
     }
 }
 
+/// Mitsuba's `Emitter::set_scene` for `directional`: the radius of the bounding sphere of
+/// the scene's bounding box (`BoundingBox::bounding_sphere`: centre at the box centre,
+/// radius to a corner), enlarged by `RayEpsilon` (`89 · 2⁻²⁴`), at least `RayEpsilon`.
+fn fit_directional_lights(desc: &mut SceneDesc) {
+    if !desc
+        .emitters
+        .iter()
+        .any(|e| matches!(e, Emitter::Directional(_)))
+    {
+        return;
+    }
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for m in &desc.meshes {
+        for &p in &m.positions {
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+    }
+    for s in &desc.spheres {
+        lo = lo.min(s.center - Vec3::splat(s.radius));
+        hi = hi.max(s.center + Vec3::splat(s.radius));
+    }
+    let ray_epsilon = 89.0 * f32::EPSILON / 2.0;
+    let radius = if lo.x <= hi.x {
+        (hi - (lo + hi) * 0.5).length()
+    } else {
+        0.0
+    };
+    let radius = (radius * (1.0 + ray_epsilon)).max(ray_epsilon);
+    for e in &mut desc.emitters {
+        if let Emitter::Directional(d) = e {
+            d.bsphere_radius = radius;
+        }
+    }
+}
+
 /// The scene, ready to render.
 pub struct Scene {
     pub desc: SceneDesc,
@@ -55,12 +92,15 @@ pub struct Scene {
     mesh_first_tri: Vec<u32>,
     /// The environment emitter (`constant`/`envmap`), at most one, as in Mitsuba.
     env: Option<u32>,
+    /// Film position sampling from the reconstruction filter.
+    film_sampler: FilmSampler,
 }
 
 impl Scene {
     /// Builds the acceleration structure; checks cross-references so the kernel can index
     /// without bounds surprises.
-    pub fn build(desc: SceneDesc) -> Result<Scene> {
+    pub fn build(mut desc: SceneDesc) -> Result<Scene> {
+        fit_directional_lights(&mut desc);
         let nb = desc.bsdfs.len() as u32;
         let ne = desc.emitters.len() as u32;
         let mut tris = Vec::with_capacity(desc.triangle_count());
@@ -124,6 +164,7 @@ impl Scene {
         let accel = Accel::build(&tris, spheres);
         Ok(Scene {
             env: envs.first().copied(),
+            film_sampler: FilmSampler::new(desc.film.filter),
             desc,
             accel,
             tri_mesh,
@@ -133,6 +174,10 @@ impl Scene {
 
     pub fn camera(&self) -> &Camera {
         &self.desc.camera
+    }
+    /// Maps a sample's film dimensions to a film position (filter importance sampling).
+    pub fn film_sampler(&self) -> &FilmSampler {
+        &self.film_sampler
     }
     pub fn integrator(&self) -> &IntegratorDesc {
         &self.desc.integrator

@@ -247,10 +247,10 @@ fn look_at_point<S: Sampler + ?Sized>(
     job: &RenderJob<'_, S>,
     camera: &Camera,
 ) -> crate::Result<Vec3> {
-    let ray = camera.generate_ray(Vec2::new(
-        camera.width as f32 * 0.5,
-        camera.height as f32 * 0.5,
-    ));
+    let ray = camera.generate_ray(
+        Vec2::new(camera.width as f32 * 0.5, camera.height as f32 * 0.5),
+        [0.5; 2],
+    );
     job.scene.intersect(&ray).map(|h| h.p).ok_or_else(|| {
         crate::Error::Invalid(
             "orbit: the camera's central ray hits nothing; give the orbit an explicit centre"
@@ -282,6 +282,7 @@ mod tests {
             far_clip: 100.0,
             width: 8,
             height: 8,
+            lens: None,
         };
         let o = Orbit::per_frame(90.0);
         let c = o.camera_at(&base, Vec3::ZERO, Vec3::Y, 1);
