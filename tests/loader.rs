@@ -1479,11 +1479,24 @@ fn spot_and_directional_emitters() {
         b.direction
     );
     assert_eq!(b.irradiance, Vec3::ONE);
-    fails(
+    // A beam width past the cutoff is Mitsuba's hard-edged cone (falloff 1 up to the cutoff).
+    let d = ok(
         &dir,
         r#"    <emitter type="spot"><float name="cutoff_angle" value="10"/><float name="beam_width" value="12"/></emitter>"#,
+    );
+    let Emitter::Spot(s) = &d.emitters[0] else {
+        panic!()
+    };
+    let inside = Vec3::new(9.9f32.to_radians().sin(), 0.0, 9.9f32.to_radians().cos());
+    assert_eq!(
+        (s.falloff(inside), s.falloff(Vec3::new(0.2, 0.0, 1.0))),
+        (1.0, 0.0)
+    );
+    fails(
+        &dir,
+        r#"    <emitter type="spot"><float name="beam_width" value="-1"/></emitter>"#,
         "spot",
-        &["beam_width = 12"],
+        &["beam_width = -1"],
     );
     fails(
         &dir,

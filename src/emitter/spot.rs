@@ -23,7 +23,8 @@ pub struct Spot {
 }
 
 impl Spot {
-    /// From Mitsuba's parameters (angles in degrees, `beam_width ≤ cutoff_angle`).
+    /// From Mitsuba's parameters (angles in degrees, `beam_width ≤ cutoff_angle`; equal
+    /// angles give a hard-edged cone, the transition branch is then never reached).
     pub fn new(to_world: Mat4, intensity: Rgb, cutoff_deg: f32, beam_width_deg: f32) -> Spot {
         let cutoff = cutoff_deg.to_radians();
         let beam = beam_width_deg.to_radians();

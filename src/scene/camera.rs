@@ -193,4 +193,62 @@ mod tests {
         // 90° horizontal fov: the left edge ray is at 45°.
         assert!((left.d.x - left.d.z).abs() < 1e-6);
     }
+
+    /// Thin lens (Mitsuba's `thinlens.cpp`): every lens sample's ray through one film
+    /// position passes through the same point of the focal plane — the point the pinhole
+    /// ray through that position reaches at depth `focus_distance` — and starts on the near
+    /// plane, displaced from the axis by at most the aperture radius.
+    #[test]
+    fn thin_lens_rays_meet_on_the_focal_plane() {
+        let to_world =
+            Mat4::from_translation(Vec3::new(1.0, 2.0, 3.0)) * Mat4::from_rotation_y(0.4);
+        let pinhole = Camera {
+            to_world,
+            fov_x_deg: 50.0,
+            near_clip: 0.1,
+            far_clip: 100.0,
+            width: 40,
+            height: 30,
+            lens: None,
+        };
+        let lens = ThinLens {
+            aperture_radius: 0.2,
+            focus_distance: 4.0,
+        };
+        let cam = Camera {
+            lens: Some(lens),
+            ..pinhole
+        };
+        let inv = to_world.inverse();
+        for film in [
+            Vec2::new(20.0, 15.0),
+            Vec2::new(3.5, 27.25),
+            Vec2::new(39.0, 1.0),
+        ] {
+            let p = pinhole.generate_ray(film, [0.5; 2]);
+            let pd = inv.transform_vector3(p.d);
+            let focus =
+                inv.transform_point3(p.o) + pd * ((4.0 - inv.transform_point3(p.o).z) / pd.z);
+            for u in [[0.5, 0.5], [0.0, 0.3], [0.9, 0.99], [0.25, 0.7]] {
+                let r = cam.generate_ray(film, u);
+                let (o, d) = (inv.transform_point3(r.o), inv.transform_vector3(r.d));
+                assert!((o.z - 0.1).abs() < 1e-5, "starts on the near plane: {o:?}");
+                let at_focus = o + d * ((4.0 - o.z) / d.z);
+                assert!(
+                    (at_focus - focus).length() < 1e-4,
+                    "{at_focus:?} vs {focus:?}"
+                );
+                let aperture = o - d * (o.z / d.z);
+                assert!(aperture.truncate().length() <= 0.2 + 1e-5, "{aperture:?}");
+                // The far end is on the far plane.
+                assert!(((o + d * r.tmax).z - 100.0).abs() < 1e-2);
+            }
+        }
+        // The lens centre reproduces the pinhole ray.
+        let (a, b) = (
+            cam.generate_ray(Vec2::new(7.0, 9.0), [0.5, 0.5]),
+            pinhole.generate_ray(Vec2::new(7.0, 9.0), [0.5, 0.5]),
+        );
+        assert!((a.d - b.d).length() < 1e-5 && (a.o - b.o).length() < 1e-5);
+    }
 }

@@ -2,9 +2,10 @@
 //! with Mitsuba 3's names and defaults (cited per plugin below) and everything else is an
 //! error naming the plugin or parameter and its file and line.
 //!
-//! Supported: shapes `obj ply rectangle cube disk sphere`; BSDFs `diffuse conductor
-//! roughconductor twosided`; textures `bitmap checkerboard`; emitters `area point constant
-//! envmap`; sensor `perspective` with film `hdrfilm`, rfilter `box` and samplers
+//! Supported: shapes `obj ply serialized rectangle cube disk sphere shapegroup instance`;
+//! BSDFs `diffuse conductor roughconductor twosided`; textures `bitmap checkerboard`;
+//! emitters `area point spot directional constant envmap`; sensors `perspective thinlens`
+//! with film `hdrfilm`, rfilters `box tent gaussian` and samplers
 //! `independent stratified multijitter orthogonal ldsampler` (recorded, not used: ptlab's
 //! `--sampler` chooses); integrator `path`.
 
@@ -675,16 +676,18 @@ impl Builder<'_> {
                 "spot: cutoff_angle = {cutoff} must be in (0, 180] degrees"
             )));
         }
-        if !(beam >= 0.0 && beam < cutoff) {
+        if !(beam >= 0.0 && beam.is_finite()) {
             return Err(p.err(format!(
-                "spot: beam_width = {beam} must be in [0, cutoff_angle = {cutoff}) degrees"
+                "spot: beam_width = {beam} must be a non-negative angle in degrees"
             )));
         }
+        // Mitsuba's `falloff_curve` zeroes everything beyond the cutoff first, so a beam
+        // width at or past the cutoff is a hard-edged cone: the same as `beam = cutoff`.
         Ok(Emitter::Spot(crate::emitter::spot::Spot::new(
             to_world,
             intensity,
             cutoff as f32,
-            beam as f32,
+            beam.min(cutoff) as f32,
         )))
     }
 
