@@ -102,6 +102,12 @@ impl Filter {
     }
 }
 
+/// The largest f32 below `size ≥ 1` (`f32::next_down`, which needs Rust 1.86; MSRV is 1.85).
+#[inline]
+fn below(size: u32) -> f32 {
+    f32::from_bits((size as f32).to_bits() - 1)
+}
+
 /// Bins of the tabulated profile over `[−r, r]`. The density is piecewise linear between
 /// the nodes (exact for `tent`, whose kink at 0 is a node; for the default gaussian the
 /// interpolation error is below 1e-4 of the peak).
@@ -175,8 +181,8 @@ impl FilmSampler {
         // Rounding to f32 may reach the far film edge; keep positions in [0, size) as the
         // box filter's `pixel + u` does.
         Vec2::new(
-            ((cx + dx) as f32).min((width as f32).next_down()),
-            ((cy + dy) as f32).min((height as f32).next_down()),
+            ((cx + dx) as f32).min(below(width)),
+            ((cy + dy) as f32).min(below(height)),
         )
     }
 

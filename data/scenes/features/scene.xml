@@ -14,7 +14,7 @@
 
     <sensor type="thinlens">
         <float name="fov" value="40"/>
-        <float name="aperture_radius" value="0.06"/>
+        <float name="aperture_radius" value="0.25"/>
         <float name="focus_distance" value="4.6"/>
         <transform name="to_world">
             <lookat origin="0, 2.2, 4.2" target="0, 0.45, 0" up="0, 1, 0"/>
