@@ -24,16 +24,22 @@ use ptlab::sched::{
 
 const THREADS: [usize; 4] = [1, 2, 3, 8];
 
-/// Two programmatic scenes and the project's `cornell-box` through the XML loader.
+/// Two programmatic scenes and the project's `cornell-box` and `features` (gaussian filter
+/// importance sampling, thin lens, spot/directional lights, instances) through the XML
+/// loader.
 fn scenes() -> Vec<(&'static str, Scene)> {
-    let cbox =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenes/cornell-box/scene.xml");
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenes");
     let defines = [("res".to_string(), "24".to_string())];
-    let cbox = ptlab::scene::load(&cbox, &defines).unwrap_or_else(|e| panic!("cornell-box: {e}"));
+    let load = |name: &str| {
+        let xml = data.join(name).join("scene.xml");
+        Scene::build(ptlab::scene::load(&xml, &defines).unwrap_or_else(|e| panic!("{name}: {e}")))
+            .unwrap()
+    };
     vec![
         ("box", Scene::build(box_scene(40, 30)).unwrap()),
         ("spheres", Scene::build(spheres_scene(37, 29)).unwrap()),
-        ("cornell-box", Scene::build(cbox).unwrap()),
+        ("cornell-box", load("cornell-box")),
+        ("features", load("features")),
     ]
 }
 
