@@ -191,3 +191,248 @@ threads = 2
     assert!(dir.join("figures/property_a_cornell-box.svg").is_file());
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// Runs `bin --profile tiny` with the committed config `config` (repo-relative) into `out`.
+fn run_committed(bin: &str, config: &str, out: &Path, max_rows: Option<u32>) -> i32 {
+    run(
+        bin,
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join(config),
+        out,
+        max_rows,
+    )
+}
+
+fn keys(rows: &Rows, cols: &[&str]) -> Vec<Vec<String>> {
+    let mut k: Vec<Vec<String>> = rows
+        .iter()
+        .map(|r| cols.iter().map(|c| r[*c].clone()).collect())
+        .collect();
+    k.sort();
+    k
+}
+
+fn f(r: &BTreeMap<String, String>, k: &str) -> f64 {
+    r[k].parse().unwrap_or_else(|_| panic!("{k} = `{}`", r[k]))
+}
+
+const SCALING_KEY: [&str; 7] = [
+    "scene",
+    "mode",
+    "backend",
+    "scheduler",
+    "ranks",
+    "threads",
+    "repeat",
+];
+
+/// Properties held: the tiny profile writes one row per (scene, mode, backend, scheduler,
+/// ranks, threads, repeat) — MPI rows included when built with MPI; every run of one
+/// (scene, mode) has the same film hash (the determinism contract, MPI included); the
+/// summary's speedup and efficiency equal T(1)/T(p) and S/p recomputed here from the raw
+/// rows (best of repeats); an interrupted run resumes to the same keys and film hashes.
+#[test]
+fn scaling_tiny_profile_and_resume() {
+    let bin = env!("CARGO_BIN_EXE_scaling");
+    let cfg = "experiments/configs/scaling.toml";
+    let dir = tmp_dir("scaling");
+    let (full, part) = (dir.join("full"), dir.join("part"));
+    assert_eq!(run_committed(bin, cfg, &full, None), 0);
+    let (_, rows) = read(&full.join("results/scaling/tiny.csv"));
+    // 1 scene × 2 modes × 2 thread counts × 4 variants × 2 repeats, + MPI: 2 rank counts ×
+    // (1 master–worker protocol + static rows).
+    let mpi = if cfg!(feature = "mpi") { 4 } else { 0 };
+    assert_eq!(rows.len(), 32 + mpi);
+    assert_eq!(rows.iter().filter(|r| r["backend"] == "mpi").count(), mpi);
+    let k = keys(&rows, &SCALING_KEY);
+    let mut dedup = k.clone();
+    dedup.dedup();
+    assert_eq!(dedup.len(), k.len(), "duplicate keys");
+    for mode in ["offline", "interactive"] {
+        let hashes: std::collections::BTreeSet<&String> = rows
+            .iter()
+            .filter(|r| r["mode"] == mode)
+            .map(|r| &r["film_hash"])
+            .collect();
+        assert_eq!(hashes.len(), 1, "{mode}: films differ: {hashes:?}");
+    }
+    // Speedup / efficiency from the raw rows.
+    let mut best: BTreeMap<(String, String, String, String, String), f64> = BTreeMap::new();
+    for r in &rows {
+        let key = (
+            r["mode"].clone(),
+            r["backend"].clone(),
+            r["scheduler"].clone(),
+            r["ranks"].clone(),
+            r["threads"].clone(),
+        );
+        let t = f(r, "time_s");
+        let e = best.entry(key).or_insert(t);
+        *e = e.min(t);
+    }
+    let (_, summary) = read(&full.join("results/scaling/tiny_summary.csv"));
+    assert_eq!(summary.len(), best.len());
+    for s in &summary {
+        let k = |ranks: &str, threads: &str| {
+            (
+                s["mode"].clone(),
+                s["backend"].clone(),
+                s["scheduler"].clone(),
+                ranks.to_string(),
+                threads.to_string(),
+            )
+        };
+        let tp = best[&k(&s["ranks"], &s["threads"])];
+        let t1 = best[&k("1", "1")];
+        let p = f(s, "workers");
+        assert!((f(s, "speedup") / (t1 / tp) - 1.0).abs() < 1e-5, "{s:?}");
+        assert!(
+            (f(s, "efficiency") / (t1 / tp / p) - 1.0).abs() < 1e-5,
+            "{s:?}"
+        );
+    }
+    let (_, slopes) = read(&full.join("results/scaling/tiny_slopes.csv"));
+    assert!(slopes.iter().all(|r| !r["strong_scaling_slope"].is_empty()));
+    for fig in [
+        "scaling_speedup_cornell-box_offline",
+        "scaling_unit_cornell-box_interactive",
+        "scaling_gantt_static-rows",
+        "scaling_gantt_dynamic-rows",
+        "scaling_gantt_tile-stack",
+    ] {
+        assert!(full.join(format!("figures/{fig}.png")).is_file(), "{fig}");
+        assert!(full.join(format!("figures/{fig}.svg")).is_file(), "{fig}");
+    }
+    let prov: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(full.join("results/scaling/tiny.json")).unwrap(),
+    )
+    .unwrap();
+    assert!(prov["loadavg_at_start"].is_string());
+    assert!(prov["mpi"].is_string());
+
+    assert_eq!(run_committed(bin, cfg, &part, Some(5)), 3, "stops early");
+    assert_eq!(read(&part.join("results/scaling/tiny.csv")).1.len(), 5);
+    assert_eq!(run_committed(bin, cfg, &part, None), 0);
+    let (_, resumed) = read(&part.join("results/scaling/tiny.csv"));
+    let with_hash: Vec<&str> = SCALING_KEY.iter().copied().chain(["film_hash"]).collect();
+    assert_eq!(keys(&resumed, &with_hash), keys(&rows, &with_hash));
+    assert_eq!(run_committed(bin, cfg, &part, None), 0);
+    assert_eq!(
+        read(&part.join("results/scaling/tiny.csv")).1.len(),
+        rows.len(),
+        "a complete run adds nothing"
+    );
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// Properties held: one row per recorded frame of every (scheduler, threads) and MPI rank
+/// count; the summary's nearest-rank p50/p90 and mean equal those recomputed here from the
+/// raw rows; an interrupted run resumes to the same keys.
+#[test]
+fn interactive_tiny_profile_and_resume() {
+    let bin = env!("CARGO_BIN_EXE_interactive");
+    let cfg = "experiments/configs/interactive.toml";
+    let dir = tmp_dir("interactive");
+    let (full, part) = (dir.join("full"), dir.join("part"));
+    assert_eq!(run_committed(bin, cfg, &full, None), 0);
+    let (_, rows) = read(&full.join("results/interactive/tiny.csv"));
+    // 2 thread counts × 2 schedulers × 3 frames, + MPI 2 rank counts × 3 frames.
+    let mpi = if cfg!(feature = "mpi") { 6 } else { 0 };
+    assert_eq!(rows.len(), 12 + mpi);
+    let (_, summary) = read(&full.join("results/interactive/tiny_summary.csv"));
+    assert_eq!(summary.len(), (12 + mpi) / 3);
+    for s in &summary {
+        let mut lat: Vec<f64> = rows
+            .iter()
+            .filter(|r| {
+                ["scene", "backend", "scheduler", "ranks", "threads"]
+                    .iter()
+                    .all(|c| r[*c] == s[*c])
+            })
+            .map(|r| f(r, "latency_s") * 1e3)
+            .collect();
+        lat.sort_by(f64::total_cmp);
+        assert_eq!(lat.len(), 3);
+        // Nearest rank of 3 values: p50 → 2nd, p90 → 3rd.
+        assert!((f(s, "p50_ms") / lat[1] - 1.0).abs() < 1e-5, "{s:?}");
+        assert!((f(s, "p90_ms") / lat[2] - 1.0).abs() < 1e-5, "{s:?}");
+        let mean = lat.iter().sum::<f64>() / 3.0;
+        assert!((f(s, "mean_ms") / mean - 1.0).abs() < 1e-5, "{s:?}");
+    }
+    assert!(
+        full.join("figures/interactive_cornell-box_cdf.png")
+            .is_file()
+    );
+    assert!(
+        full.join("figures/interactive_cornell-box_p50.svg")
+            .is_file()
+    );
+
+    assert_eq!(run_committed(bin, cfg, &part, Some(4)), 3, "stops early");
+    assert_eq!(run_committed(bin, cfg, &part, None), 0);
+    let (_, resumed) = read(&part.join("results/interactive/tiny.csv"));
+    let cols = ["scene", "backend", "scheduler", "ranks", "threads", "frame"];
+    assert_eq!(keys(&resumed, &cols), keys(&rows, &cols));
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// Property held: `report` builds REPORT.md from whatever results exist — a section per
+/// experiment with results, every linked figure present, the convergence checks stated,
+/// experiments without results listed as not run — and marks a non-full run as such.
+#[test]
+fn report_from_tiny_results() {
+    let dir = tmp_dir("report");
+    let config = dir.join("convergence.toml");
+    std::fs::write(
+        &config,
+        r#"
+[tiny]
+scenes = ["cornell-box"]
+max_spp = 16
+replicates = 2
+downsample = 4
+threads = 2
+[[tiny.samplers]]
+name = "independent"
+[[tiny.samplers]]
+name = "sobol"
+randomize = "owen"
+"#,
+    )
+    .unwrap();
+    assert_eq!(
+        run(env!("CARGO_BIN_EXE_convergence"), &config, &dir, None),
+        0
+    );
+    assert_eq!(
+        run_committed(
+            env!("CARGO_BIN_EXE_scaling"),
+            "experiments/configs/scaling.toml",
+            &dir,
+            None
+        ),
+        0
+    );
+    let o = Command::new(env!("CARGO_BIN_EXE_report"))
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(dir.join("REPORT.md")).unwrap();
+    assert!(md.contains("## Convergence"));
+    assert!(md.contains("## Scaling"));
+    assert!(!md.contains("## Interactive"));
+    assert!(md.contains("Not run (no results): property_a, interactive"));
+    assert!(md.contains("This is a `tiny` run"));
+    assert!(md.contains("independent sampler's slope"));
+    assert!(md.contains("Owen-scrambled Sobol' slope"));
+    assert!(md.contains("offline E("));
+    let mut links = 0;
+    for part in md.split("](").skip(1) {
+        let link = &part[..part.find(')').unwrap()];
+        assert!(dir.join(link).is_file(), "broken figure link {link}");
+        links += 1;
+    }
+    assert!(links >= 6, "{links} figure links");
+    let _ = std::fs::remove_dir_all(dir);
+}

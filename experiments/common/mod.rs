@@ -406,6 +406,17 @@ pub fn write_json(path: &Path, v: &serde_json::Value) -> Result<()> {
     Ok(())
 }
 
+/// Writes a text file atomically (temporary sibling, then rename).
+pub fn write_text(path: &Path, text: &str) -> Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    ptlab::film::write_atomic(path, |tmp| {
+        std::fs::write(tmp, text).map_err(|e| ptlab::Error::io(tmp, e))
+    })?;
+    Ok(())
+}
+
 /// Least-squares slope of `log y` on `log x` (both natural logs; the slope is base-free).
 /// `None` with fewer than two points or a non-positive value.
 pub fn loglog_slope(pts: &[(f64, f64)]) -> Option<f64> {
@@ -677,6 +688,51 @@ pub fn plot_scene(
     time_stem.push("_time");
     time_chart.write(Path::new(&time_stem))?;
     Ok(())
+}
+
+/// Refuses to resume into results made with a different profile configuration: rows of
+/// two configurations under one file name would be silently mixed.
+pub fn guard_profile<T: serde::Serialize>(json_path: &Path, profile: &T) -> Result<()> {
+    if let Ok(text) = std::fs::read_to_string(json_path) {
+        let old: serde_json::Value = serde_json::from_str(&text)?;
+        if old.get("config") != Some(&serde_json::to_value(profile)?) {
+            bail!(
+                "{} was made with another configuration of this profile; move the results \
+                 away (or delete them) to start afresh",
+                json_path.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// The 1-, 5- and 15-minute load averages (`/proc/loadavg`), recorded with timing
+/// results because other processes on a shared machine depress measured efficiency.
+pub fn loadavg() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|_| "unknown".into())
+}
+
+/// A scheduler from its `ptlab render` arguments (`dynamic-rows --chunk 4`), parsed and
+/// checked by the CLI's own `SchedulerArgs`, so configs say exactly what the CLI says.
+pub fn parse_scheduler(spec: &str) -> Result<ptlab::sched::AnyScheduler> {
+    use clap::Parser;
+    #[derive(Parser)]
+    struct P {
+        #[command(flatten)]
+        s: ptlab::sched::SchedulerArgs,
+    }
+    let mut words = spec.split_whitespace();
+    let name = words
+        .next()
+        .context("empty scheduler entry in the config")?;
+    let argv: Vec<&str> = ["scheduler", "--scheduler", name]
+        .into_iter()
+        .chain(words)
+        .collect();
+    let p = P::try_parse_from(&argv).map_err(|e| anyhow::anyhow!("scheduler `{spec}`: {e}"))?;
+    Ok(ptlab::sched::build(&p.s)?)
 }
 
 #[cfg(test)]

@@ -13,6 +13,9 @@ use plotters::style::{FontStyle, register_font};
 use std::path::Path;
 use std::sync::Once;
 
+mod gantt;
+pub use gantt::{Bar, Gantt};
+
 /// Legend placement (plotters' own enum, re-exported so callers need no plotters import).
 pub use plotters::chart::SeriesLabelPosition as LegendPosition;
 
@@ -77,7 +80,7 @@ pub struct Chart {
 }
 
 /// Colour-blind-safe palette (Okabe–Ito) so samplers stay distinguishable.
-const PALETTE: [RGBColor; 8] = [
+pub(crate) const PALETTE: [RGBColor; 8] = [
     RGBColor(0, 114, 178),
     RGBColor(213, 94, 0),
     RGBColor(0, 158, 115),
@@ -119,37 +122,7 @@ impl Chart {
 
     /// Writes `<stem>.svg` and `<stem>.png` (each through a temporary file and rename).
     pub fn write(&self, stem: &Path) -> crate::Result<()> {
-        register_fonts();
-        if let Some(dir) = stem.parent() {
-            std::fs::create_dir_all(dir).map_err(|e| crate::Error::io(dir, e))?;
-        }
-        let svg = stem.with_extension("svg");
-        crate::film::write_atomic(&svg, |tmp| {
-            let root = SVGBackend::new(tmp, SIZE).into_drawing_area();
-            self.draw(&root)?;
-            root.present().map_err(plot_err)
-        })?;
-        let png = stem.with_extension("png");
-        crate::film::write_atomic(&png, |tmp| {
-            // The bitmap encoder picks the format from the extension; the temporary name
-            // ends in `.tmp`, so render to a buffer and encode it ourselves.
-            let (w, h) = SIZE;
-            let mut buf = vec![0u8; (w * h * 3) as usize];
-            {
-                let root = BitMapBackend::with_buffer(&mut buf, SIZE).into_drawing_area();
-                self.draw(&root)?;
-                root.present().map_err(plot_err)?;
-            }
-            let file = std::fs::File::create(tmp).map_err(|e| crate::Error::io(tmp, e))?;
-            let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
-            enc.set_color(png::ColorType::Rgb);
-            enc.set_depth(png::BitDepth::Eight);
-            let mut wr = enc
-                .write_header()
-                .map_err(|e| crate::Error::Invalid(format!("{}: {e}", tmp.display())))?;
-            wr.write_image_data(&buf)
-                .map_err(|e| crate::Error::Invalid(format!("{}: {e}", tmp.display())))
-        })
+        write_figure(self, stem)
     }
 
     /// Data range of all finite (and, on log axes, positive) points, padded a little.
@@ -183,7 +156,7 @@ impl Chart {
         })
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> crate::Result<()> {
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> crate::Result<()> {
         root.fill(&WHITE).map_err(plot_err)?;
         let (x0, x1) = self.range(true)?;
         let (y0, y1) = self.range(false)?;
@@ -297,6 +270,54 @@ impl Chart {
     }
 }
 
+impl Figure for Chart {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> crate::Result<()> {
+        self.draw_on(root)
+    }
+}
+
+/// Something drawable on any plotters backend, so every figure kind (line [`Chart`],
+/// [`Gantt`]) is written as SVG and PNG by the one [`write_figure`].
+pub trait Figure {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> crate::Result<()>;
+}
+
+/// Writes `<stem>.svg` and `<stem>.png` of `fig` (each through a temporary file and
+/// rename), with the embedded font registered.
+pub fn write_figure<F: Figure>(fig: &F, stem: &Path) -> crate::Result<()> {
+    register_fonts();
+    if let Some(dir) = stem.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| crate::Error::io(dir, e))?;
+    }
+    let svg = stem.with_extension("svg");
+    crate::film::write_atomic(&svg, |tmp| {
+        let root = SVGBackend::new(tmp, SIZE).into_drawing_area();
+        fig.draw(&root)?;
+        root.present().map_err(plot_err)
+    })?;
+    let png = stem.with_extension("png");
+    crate::film::write_atomic(&png, |tmp| {
+        // The bitmap encoder picks the format from the extension; the temporary name
+        // ends in `.tmp`, so render to a buffer and encode it ourselves.
+        let (w, h) = SIZE;
+        let mut buf = vec![0u8; (w * h * 3) as usize];
+        {
+            let root = BitMapBackend::with_buffer(&mut buf, SIZE).into_drawing_area();
+            fig.draw(&root)?;
+            root.present().map_err(plot_err)?;
+        }
+        let file = std::fs::File::create(tmp).map_err(|e| crate::Error::io(tmp, e))?;
+        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut wr = enc
+            .write_header()
+            .map_err(|e| crate::Error::Invalid(format!("{}: {e}", tmp.display())))?;
+        wr.write_image_data(&buf)
+            .map_err(|e| crate::Error::Invalid(format!("{}: {e}", tmp.display())))
+    })
+}
+
 /// Compact tick labels: plain for moderate magnitudes, scientific otherwise.
 pub fn format_tick(v: f64) -> String {
     let a = v.abs();
@@ -310,7 +331,7 @@ pub fn format_tick(v: f64) -> String {
     }
 }
 
-fn plot_err<E: std::fmt::Debug>(e: E) -> crate::Error {
+pub(crate) fn plot_err<E: std::fmt::Debug>(e: E) -> crate::Error {
     crate::Error::Invalid(format!("plotting failed: {e:?}"))
 }
 

@@ -1,6 +1,6 @@
-//! Programmatic scenes for the scheduler tests and `sched-bench` (included by `#[path]`
-//! from the bench, so it depends on nothing but the library): a Cornell-like box with an area
-//! light, and spheres under a sky with a point light, whose per-row cost varies strongly.
+//! Programmatic scenes for the scheduler tests (it depends on nothing but the library): a
+//! Cornell-like box with an area light, and spheres under a sky with a point light, whose
+//! per-row cost varies strongly.
 #![allow(dead_code)]
 
 use ptlab::emitter::{AreaShape, Emitter};

@@ -1,0 +1,249 @@
+//! Report section of the `scaling` experiment: strong-scaling slopes and parallel
+//! efficiencies of every scheduler (threads, and MPI ranks × threads), with the speedup,
+//! unit-size and Gantt figures.
+
+use crate::common::read_rows;
+use crate::{field, figure, num, pick_profile, provenance, provenance_line, table};
+use anyhow::Result;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+type Row = BTreeMap<String, String>;
+
+pub fn section(results: &Path) -> Result<Option<String>> {
+    let dir = results.join("scaling");
+    let Some(profile) = pick_profile(&dir) else {
+        return Ok(None);
+    };
+    let summary_path = dir.join(format!("{profile}_summary.csv"));
+    let slopes_path = dir.join(format!("{profile}_slopes.csv"));
+    if !summary_path.is_file() || !slopes_path.is_file() {
+        return Ok(None);
+    }
+    let prov = provenance(&dir, &profile)?;
+    let summary = read_rows(&summary_path)?;
+    let slopes = read_rows(&slopes_path)?;
+    let c = &prov["config"];
+    let machine_cores = prov["machine"]["cores"].as_u64().unwrap_or(2);
+    // The most threads measured without oversubscription: the efficiency columns' p.
+    let cores = c["threads"]
+        .as_array()
+        .and_then(|a| {
+            a.iter()
+                .filter_map(|v| v.as_u64())
+                .filter(|&t| t <= machine_cores)
+                .max()
+        })
+        .unwrap_or(1);
+    let mut s = String::from("## Scaling: schedulers × threads × work-unit sizes\n\n");
+    let _ = writeln!(
+        s,
+        "**Question.** How close to linear does each scheduler scale with workers (threads, \
+         and MPI ranks × threads), offline (many spp) and interactive (1 spp per frame), and \
+         how does the work-unit size trade load balance against per-unit overhead?\n"
+    );
+    let list = |v: &serde_json::Value| {
+        v.as_array()
+            .map(|a| {
+                a.iter()
+                    .map(|x| {
+                        x.as_str()
+                            .map(str::to_string)
+                            .unwrap_or_else(|| x.to_string())
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            })
+            .unwrap_or_default()
+    };
+    let _ = writeln!(
+        s,
+        "**Configuration.** Scenes {} at {}²; threads {} ({machine_cores} cores: larger counts are \
+         oversubscribed, E ≤ {machine_cores}/p); offline = {} spp in one call, interactive = median \
+         latency of {} 1-spp frames; best of {} repeats; independent sampler. Speedup \
+         S(p) = T(1)/T(p) of the same configuration, efficiency E = S/p, slope = least-squares \
+         slope of log T on log p over p ≤ {machine_cores} (ideal −1). MPI: {}.\n",
+        list(&c["scenes"]),
+        c["res"],
+        list(&c["threads"]),
+        c["offline_spp"],
+        c["interactive_frames"],
+        c["repeats"],
+        prov["mpi"].as_str().unwrap_or("?"),
+    );
+    let slope_of = |scene: &str, mode: &str, backend: &str, sched: &str, tpr: &str| {
+        slopes.iter().find(|r| {
+            r["scene"] == scene
+                && r["mode"] == mode
+                && r["backend"] == backend
+                && r["scheduler"] == sched
+                && r["threads_per_rank"] == tpr
+        })
+    };
+    let find = |scene: &str, mode: &str, sched: &str, threads: u64| -> Option<&Row> {
+        summary.iter().find(|r| {
+            r["scene"] == scene
+                && r["mode"] == mode
+                && r["backend"] == "threads"
+                && r["scheduler"] == sched
+                && r["threads"] == threads.to_string()
+        })
+    };
+    let mut scenes: Vec<String> = summary.iter().map(|r| r["scene"].clone()).collect();
+    scenes.dedup();
+    let max_t = c["threads"]
+        .as_array()
+        .and_then(|a| a.iter().filter_map(|v| v.as_u64()).max())
+        .unwrap_or(cores);
+    for scene in &scenes {
+        let mut scheds: Vec<String> = Vec::new();
+        for r in summary
+            .iter()
+            .filter(|r| &r["scene"] == scene && r["backend"] == "threads")
+        {
+            if !scheds.contains(&r["scheduler"]) {
+                scheds.push(r["scheduler"].clone());
+            }
+        }
+        let _ = writeln!(s, "### `{scene}` (threads)\n");
+        let body: Vec<Vec<String>> = scheds
+            .iter()
+            .map(|sched| {
+                let off = find(scene, "offline", sched, cores);
+                let int = find(scene, "interactive", sched, cores);
+                let over = find(scene, "offline", sched, max_t);
+                vec![
+                    format!("`{sched}`"),
+                    num(off.and_then(|r| field(r, "unit_pixels")), 3),
+                    num(off.and_then(|r| field(r, "time_s")).map(|t| t * 1e3), 3),
+                    num(
+                        slope_of(scene, "offline", "threads", sched, "")
+                            .and_then(|r| field(r, "strong_scaling_slope")),
+                        3,
+                    ),
+                    num(off.and_then(|r| field(r, "efficiency")), 3),
+                    num(off.and_then(|r| field(r, "imbalance")), 3),
+                    num(
+                        off.and_then(|r| field(r, "overhead_fraction"))
+                            .map(|f| 100.0 * f),
+                        2,
+                    ),
+                    num(over.and_then(|r| field(r, "efficiency")), 3),
+                    num(int.and_then(|r| field(r, "time_s")).map(|t| t * 1e3), 3),
+                    num(int.and_then(|r| field(r, "efficiency")), 3),
+                ]
+            })
+            .collect();
+        s.push_str(&table(
+            &[
+                "scheduler",
+                "px/unit",
+                &format!("offline T({cores}) ms"),
+                "offline slope",
+                &format!("offline E({cores})"),
+                &format!("imbalance ({cores}t)"),
+                &format!("overhead % ({cores}t)"),
+                &format!("offline E({max_t})"),
+                &format!("interactive T({cores}) ms"),
+                &format!("interactive E({cores})"),
+            ],
+            &body,
+        ));
+        s.push('\n');
+        for mode in ["offline", "interactive"] {
+            for (stem, cap) in [
+                (
+                    format!("scaling_speedup_{scene}_{mode}"),
+                    format!("{scene} {mode}: speedup vs threads"),
+                ),
+                (
+                    format!("scaling_unit_{scene}_{mode}"),
+                    format!("{scene} {mode}: efficiency vs unit size"),
+                ),
+            ] {
+                if let Some(f) = figure(results, &stem, &cap) {
+                    s.push_str(&f);
+                    s.push('\n');
+                }
+            }
+        }
+    }
+    let mpi: Vec<&Row> = summary.iter().filter(|r| r["backend"] == "mpi").collect();
+    if !mpi.is_empty() {
+        let _ = writeln!(
+            s,
+            "### MPI (ranks × threads per rank)\n\nWorkers = ranks × threads; speedup against \
+             the same scheduler at 1 rank × 1 thread. Master–worker without `--master-renders` \
+             keeps rank 0 for coordination when ranks > 1 (CyclesPhi's layout), and ranks \
+             beyond {machine_cores} are oversubscribed, so E falls by construction here.\n"
+        );
+        let body: Vec<Vec<String>> = mpi
+            .iter()
+            .map(|r| {
+                vec![
+                    r["scene"].clone(),
+                    r["mode"].clone(),
+                    format!("`{}`", r["scheduler"]),
+                    r["ranks"].clone(),
+                    r["threads"].clone(),
+                    num(field(r, "time_s").map(|t| t * 1e3), 3),
+                    num(field(r, "speedup"), 3),
+                    num(field(r, "efficiency"), 3),
+                ]
+            })
+            .collect();
+        s.push_str(&table(
+            &[
+                "scene",
+                "mode",
+                "scheduler",
+                "ranks",
+                "thr/rank",
+                "T ms",
+                "speedup",
+                "E",
+            ],
+            &body,
+        ));
+        s.push('\n');
+        for scene in c["mpi"]["scenes"].as_array().into_iter().flatten() {
+            let scene = scene.as_str().unwrap_or("");
+            if let Some(f) = figure(
+                results,
+                &format!("scaling_mpi_{scene}"),
+                &format!("{scene}: MPI speedup"),
+            ) {
+                s.push_str(&f);
+                s.push('\n');
+            }
+        }
+    }
+    let figs = results.parent().map(|o| o.join("figures"));
+    let mut gantts: Vec<String> = figs
+        .and_then(|d| std::fs::read_dir(d).ok())
+        .into_iter()
+        .flatten()
+        .filter_map(|e| e.ok())
+        .filter_map(|e| e.file_name().into_string().ok())
+        .filter(|n| n.starts_with("scaling_gantt_") && n.ends_with(".png"))
+        .map(|n| n.trim_end_matches(".png").to_string())
+        .collect();
+    gantts.sort();
+    if !gantts.is_empty() {
+        let _ = writeln!(
+            s,
+            "### Gantt charts (first scene, offline, {} threads, from the `--stats` traces)\n",
+            c["gantt_threads"]
+        );
+        for g in gantts {
+            let cap = g.trim_start_matches("scaling_gantt_").to_string();
+            if let Some(f) = figure(results, &g, &cap) {
+                s.push_str(&f);
+                s.push('\n');
+            }
+        }
+    }
+    let _ = writeln!(s, "{}\n", provenance_line(&prov));
+    Ok(Some(s))
+}
