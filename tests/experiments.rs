@@ -137,6 +137,76 @@ randomize = "owen"
     );
 }
 
+/// Property held: a run killed by SIGKILL at an arbitrary moment (no cleanup, possibly
+/// mid-row) resumes to exactly the uninterrupted run's rows — the torn row, if any, and the
+/// partial combo are redone, nothing is duplicated or lost.
+#[test]
+fn convergence_killed_mid_run_resumes_to_the_uninterrupted_result() {
+    let toml = r#"
+[tiny]
+scenes = ["cornell-box"]
+max_spp = 64
+replicates = 2
+downsample = 4
+threads = 2
+[[tiny.samplers]]
+name = "independent"
+[[tiny.samplers]]
+name = "sobol"
+randomize = "owen"
+"#;
+    let bin = env!("CARGO_BIN_EXE_convergence");
+    let dir = tmp_dir("conv-kill");
+    let config = dir.join("config.toml");
+    std::fs::write(&config, toml).unwrap();
+    let (full, part) = (dir.join("full"), dir.join("part"));
+    let csv = "results/convergence/tiny.csv";
+    assert_eq!(run(bin, &config, &full, None), 0);
+    let (_, full_rows) = read(&full.join(csv));
+    // 1 scene × 2 samplers × 2 seeds × 7 levels (1 … 64 spp).
+    assert_eq!(full_rows.len(), 28);
+
+    let mut child = Command::new(bin)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .arg("--config")
+        .arg(&config)
+        .args(["--profile", "tiny", "--out"])
+        .arg(&part)
+        .env_remove("PTLAB_EXPERIMENT_MAX_ROWS")
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("binary starts");
+    // Kill once a few rows are on disk, well before the end.
+    let path = part.join(csv);
+    let t0 = std::time::Instant::now();
+    loop {
+        let lines = std::fs::read_to_string(&path).map_or(0, |t| t.lines().count());
+        if lines > 9 || t0.elapsed().as_secs() > 120 {
+            break;
+        }
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "finished before it was killed"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL on Unix
+    child.wait().unwrap();
+    // Whole lines on disk (header included); a torn last row is not counted.
+    let text = std::fs::read_to_string(&path).unwrap();
+    let whole = text.matches('\n').count();
+    assert!(whole > 1, "killed before any row was written");
+    assert!(
+        whole - 1 < full_rows.len(),
+        "killed run already had every row"
+    );
+    assert_eq!(run(bin, &config, &part, None), 0);
+    let (_, resumed) = read(&path);
+    assert_eq!(resumed.len(), full_rows.len());
+    assert_eq!(keyed(&resumed), keyed(&full_rows));
+    let _ = std::fs::remove_dir_all(dir);
+}
+
 #[test]
 fn property_a_resumes_to_the_uninterrupted_result() {
     let toml = r#"
@@ -422,7 +492,7 @@ randomize = "owen"
     assert!(md.contains("## Convergence"));
     assert!(md.contains("## Scaling"));
     assert!(!md.contains("## Interactive"));
-    assert!(md.contains("Not run (no results): property_a, interactive"));
+    assert!(md.contains("Not run (no results): property_a, interactive, peers."));
     assert!(md.contains("This is a `tiny` run"));
     assert!(md.contains("independent sampler's slope"));
     assert!(md.contains("Owen-scrambled Sobol' slope"));

@@ -216,6 +216,27 @@ pub fn progressive(
     Ok(())
 }
 
+/// Cuts a last line left without its newline by a process killed mid-write (each row is
+/// one `write` of a whole line, so only the row in flight can be torn): that row is redone.
+fn drop_torn_line(path: &Path) -> Result<()> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    if bytes.is_empty() || bytes.ends_with(b"\n") {
+        return Ok(());
+    }
+    let keep = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .and_then(|f| f.set_len(keep as u64))
+        .with_context(|| format!("truncating the torn last line of {}", path.display()))?;
+    eprintln!(
+        "{}: dropped a torn last line ({} bytes), to be redone",
+        path.display(),
+        bytes.len() - keep
+    );
+    Ok(())
+}
+
 /// An append-only CSV that resumes: rows are keyed by a *combo* (the leading key columns,
 /// e.g. scene, sampler, seed) and a combo is complete when it has `per_combo` rows.
 pub struct ResumableCsv {
@@ -241,6 +262,10 @@ impl ResumableCsv {
         }
         let mut complete = BTreeSet::new();
         if path.exists() {
+            drop_torn_line(path)?;
+        }
+        // A file cut back to nothing (killed while writing its header) starts afresh.
+        if path.exists() && std::fs::metadata(path)?.len() > 0 {
             let mut rdr = csv::Reader::from_path(path)
                 .with_context(|| format!("reading {}", path.display()))?;
             let found: Vec<String> = rdr.headers()?.iter().map(str::to_string).collect();

@@ -17,8 +17,11 @@ mod common;
 
 mod convergence;
 mod interactive;
+mod peers;
 mod property_a;
 mod scaling;
+// mod simulate; — the scheduler simulator's section (`experiments/report/simulate.rs`),
+// wired by the lead when that branch lands: one `mod` line and one SECTIONS entry.
 
 use anyhow::{Context, Result};
 use clap::Parser;
@@ -34,6 +37,8 @@ const SECTIONS: &[(&str, Section)] = &[
     ("property_a", property_a::section),
     ("scaling", scaling::section),
     ("interactive", interactive::section),
+    // ("simulate", simulate::section),
+    ("peers", peers::section),
 ];
 
 #[derive(Parser)]
