@@ -216,6 +216,27 @@ pub fn progressive(
     Ok(())
 }
 
+/// Cuts a last line left without its newline by a process killed mid-write (each row is
+/// one `write` of a whole line, so only the row in flight can be torn): that row is redone.
+fn drop_torn_line(path: &Path) -> Result<()> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    if bytes.is_empty() || bytes.ends_with(b"\n") {
+        return Ok(());
+    }
+    let keep = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .and_then(|f| f.set_len(keep as u64))
+        .with_context(|| format!("truncating the torn last line of {}", path.display()))?;
+    eprintln!(
+        "{}: dropped a torn last line ({} bytes), to be redone",
+        path.display(),
+        bytes.len() - keep
+    );
+    Ok(())
+}
+
 /// An append-only CSV that resumes: rows are keyed by a *combo* (the leading key columns,
 /// e.g. scene, sampler, seed) and a combo is complete when it has `per_combo` rows.
 pub struct ResumableCsv {
@@ -241,6 +262,10 @@ impl ResumableCsv {
         }
         let mut complete = BTreeSet::new();
         if path.exists() {
+            drop_torn_line(path)?;
+        }
+        // A file cut back to nothing (killed while writing its header) starts afresh.
+        if path.exists() && std::fs::metadata(path)?.len() > 0 {
             let mut rdr = csv::Reader::from_path(path)
                 .with_context(|| format!("reading {}", path.display()))?;
             let found: Vec<String> = rdr.headers()?.iter().map(str::to_string).collect();
@@ -402,6 +427,17 @@ pub fn write_json(path: &Path, v: &serde_json::Value) -> Result<()> {
     ptlab::film::write_atomic(path, |tmp| {
         std::fs::write(tmp, serde_json::to_string_pretty(v).expect("json"))
             .map_err(|e| ptlab::Error::io(tmp, e))
+    })?;
+    Ok(())
+}
+
+/// Writes a text file atomically (temporary sibling, then rename).
+pub fn write_text(path: &Path, text: &str) -> Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    ptlab::film::write_atomic(path, |tmp| {
+        std::fs::write(tmp, text).map_err(|e| ptlab::Error::io(tmp, e))
     })?;
     Ok(())
 }
@@ -677,6 +713,51 @@ pub fn plot_scene(
     time_stem.push("_time");
     time_chart.write(Path::new(&time_stem))?;
     Ok(())
+}
+
+/// Refuses to resume into results made with a different profile configuration: rows of
+/// two configurations under one file name would be silently mixed.
+pub fn guard_profile<T: serde::Serialize>(json_path: &Path, profile: &T) -> Result<()> {
+    if let Ok(text) = std::fs::read_to_string(json_path) {
+        let old: serde_json::Value = serde_json::from_str(&text)?;
+        if old.get("config") != Some(&serde_json::to_value(profile)?) {
+            bail!(
+                "{} was made with another configuration of this profile; move the results \
+                 away (or delete them) to start afresh",
+                json_path.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// The 1-, 5- and 15-minute load averages (`/proc/loadavg`), recorded with timing
+/// results because other processes on a shared machine depress measured efficiency.
+pub fn loadavg() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|_| "unknown".into())
+}
+
+/// A scheduler from its `ptlab render` arguments (`dynamic-rows --chunk 4`), parsed and
+/// checked by the CLI's own `SchedulerArgs`, so configs say exactly what the CLI says.
+pub fn parse_scheduler(spec: &str) -> Result<ptlab::sched::AnyScheduler> {
+    use clap::Parser;
+    #[derive(Parser)]
+    struct P {
+        #[command(flatten)]
+        s: ptlab::sched::SchedulerArgs,
+    }
+    let mut words = spec.split_whitespace();
+    let name = words
+        .next()
+        .context("empty scheduler entry in the config")?;
+    let argv: Vec<&str> = ["scheduler", "--scheduler", name]
+        .into_iter()
+        .chain(words)
+        .collect();
+    let p = P::try_parse_from(&argv).map_err(|e| anyhow::anyhow!("scheduler `{spec}`: {e}"))?;
+    Ok(ptlab::sched::build(&p.s)?)
 }
 
 #[cfg(test)]
