@@ -20,6 +20,7 @@ pub mod provenance;
 pub mod sampler;
 pub mod scene;
 pub mod sched;
+pub mod sim;
 pub mod texture;
 pub mod warp;
 

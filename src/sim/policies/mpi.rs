@@ -1,0 +1,391 @@
+//! The MPI schedulers of `sched::mpi`, message for message.
+//!
+//! A rank renders a job with all its threads in 16-pixel chunks (`master_worker::render_job`:
+//! `par_chunks_mut(16)`), modelled as greedy list scheduling of the chunks on the rank's
+//! threads, plus `job_ns` and the packing of the result. Result messages are
+//! `(7 + 8·pixels)` f64 words (`wire.rs`); a job message is one i64.
+//!
+//! * `rounds` (CyclesPhi): per round, Scatter of the job indices, Bcast of the finish flag,
+//!   every renderer renders its job, Gather of the sizes, Gatherv of the results, and the
+//!   master unpacks them — so a round lasts as long as its slowest job.
+//! * `async`: the master hands out one job (two with `prefetch`) per worker, then serves
+//!   results in arrival order, each answered with the next job (or −1); with
+//!   `master_renders` it renders a job whenever no result is waiting.
+//! * `mpi-static-rows` (interactive): per frame, Bcast of the frame number, each rank
+//!   renders its band (`static_bands`) at 1 spp with its threads over rows, packs display
+//!   pixels, Gatherv to the root.
+
+use super::super::event::EventQueue;
+use super::super::{Cluster, Costs, Job, Outcome};
+use super::{JobShape, Protocol};
+use crate::film::Rect;
+use crate::sched::UnitRecord;
+use std::collections::VecDeque;
+
+/// Pixels per rayon task inside a rank (`render_job`).
+const CHUNK_PX: u64 = 16;
+/// Result header words (`master_worker::HEADER`) and f64 words per pixel (`wire.rs`).
+const HEADER_WORDS: u64 = 7;
+const WORDS_PER_PIXEL: u64 = 8;
+
+#[derive(Clone, Copy, Debug)]
+pub struct MwOptions {
+    pub shape: JobShape,
+    pub protocol: Protocol,
+    pub prefetch: bool,
+    pub master_renders: bool,
+}
+
+/// Makespan (ns) of `tasks` (ns each, in order) greedily on `threads` threads.
+fn makespan(tasks: impl Iterator<Item = f64>, threads: usize, free: &mut Vec<f64>) -> f64 {
+    free.clear();
+    free.resize(threads, 0.0);
+    for d in tasks {
+        // The thread that frees first takes the next task (ties: lowest index).
+        let (i, _) = free
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(b.1))
+            .expect("threads ≥ 1");
+        free[i] += d;
+    }
+    free.iter().cloned().fold(0.0, f64::max)
+}
+
+/// Time (ns) for one rank to render `rect` at `spp` and pack its result.
+fn job_time(
+    costs: &Costs,
+    c: &Cluster,
+    share: f64,
+    rect: Rect,
+    spp: u32,
+    free: &mut Vec<f64>,
+) -> f64 {
+    let w = costs.width as u64;
+    let (x0, y0, rw) = (rect.x0 as u64, rect.y0 as u64, rect.width() as u64);
+    let n = rect.area();
+    let scale = spp as f64 / share;
+    let chunks = (0..n.div_ceil(CHUNK_PX)).map(|k| {
+        // Chunk k of the job's row-major pixels, split at the job's row ends.
+        let (a, b) = (k * CHUNK_PX, ((k + 1) * CHUNK_PX).min(n));
+        let mut cost = 0.0;
+        let mut i = a;
+        while i < b {
+            let (row, col) = (i / rw, i % rw);
+            let len = (rw - col).min(b - i);
+            let first = (y0 + row) * w + x0 + col;
+            cost += costs.span_ns(first, first + len);
+            i += len;
+        }
+        cost * scale
+    });
+    makespan(chunks, c.threads, free) + c.local.job_ns + n as f64 * c.local.encode_ns_per_px
+}
+
+fn result_bytes(rect: Rect) -> u64 {
+    (HEADER_WORDS + WORDS_PER_PIXEL * rect.area()) * 8
+}
+
+struct Recorder {
+    units: Vec<UnitRecord>,
+    busy: Vec<f64>,
+    record: bool,
+}
+
+impl Recorder {
+    fn unit(&mut self, rank: usize, rect: Rect, spp: u32, start: f64, end: f64) {
+        self.busy[rank] += end - start;
+        if self.record {
+            self.units.push(UnitRecord {
+                rect,
+                worker: rank as u32,
+                start_ns: start as u64,
+                end_ns: end as u64,
+                samples: rect.area() * spp as u64,
+                pixels: None,
+            });
+        }
+    }
+}
+
+pub(super) fn master_worker(
+    costs: &Costs,
+    job: &Job,
+    c: &Cluster,
+    opts: MwOptions,
+    record: bool,
+) -> Outcome {
+    let p = c.nodes;
+    let spp = job.spp();
+    let jobs = opts.shape.split(costs.width, costs.height);
+    let master_renders = opts.master_renders || p == 1;
+    let mut free = Vec::with_capacity(c.threads);
+    // Ranks of one host that render (an idle master only waits).
+    let renderers = if master_renders {
+        c.ranks_per_host
+    } else {
+        c.ranks_per_host.saturating_sub(1).max(1)
+    };
+    let share = c.thread_share(renderers);
+    let times: Vec<f64> = jobs
+        .iter()
+        .map(|&r| job_time(costs, c, share, r, spp, &mut free))
+        .collect();
+    let mut rec = Recorder {
+        units: Vec::new(),
+        busy: vec![0.0; p],
+        record,
+    };
+    let net = c.network;
+    let decode = |r: Rect| r.area() as f64 * c.local.decode_ns_per_px;
+    let (wall, master_busy, messages, bytes) = match opts.protocol {
+        Protocol::Rounds => {
+            let renderers: Vec<usize> = (0..p).filter(|&r| r != 0 || master_renders).collect();
+            let (mut t, mut next, mut master_busy) = (0.0f64, 0usize, 0.0f64);
+            let (mut messages, mut bytes) = (0u64, 0u64);
+            loop {
+                // Scatter of the assignment, Bcast of the finish flag.
+                t += (net.scatter_s(8, p) + net.bcast_s(1, p)) * 1e9;
+                messages += 2 * (p as u64 - 1);
+                if next >= jobs.len() {
+                    break;
+                }
+                let mut round = 0.0f64;
+                let mut total = 0u64;
+                let mut unpack = 0.0;
+                for &r in &renderers {
+                    if next >= jobs.len() {
+                        break;
+                    }
+                    let (rect, d) = (jobs[next], times[next]);
+                    next += 1;
+                    rec.unit(r, rect, spp, t, t + d);
+                    round = round.max(d);
+                    if r != 0 {
+                        total += result_bytes(rect);
+                    }
+                    unpack += decode(rect);
+                }
+                let comm = (net.gather_s(4 * (p as u64 - 1), p) + net.gather_s(total, p)) * 1e9;
+                messages += 2 * (p as u64 - 1);
+                bytes += total;
+                master_busy += comm + unpack;
+                t += round + comm + unpack;
+            }
+            (t, master_busy, messages, bytes)
+        }
+        Protocol::Async => async_mw(
+            costs,
+            c,
+            &jobs,
+            &times,
+            opts.prefetch,
+            master_renders,
+            spp,
+            &mut rec,
+        ),
+    };
+    Outcome {
+        work_units: jobs.len(),
+        wall_ns: wall,
+        busy_ns: rec.busy,
+        threads_per_worker: c.threads,
+        master_busy_ns: master_busy,
+        messages,
+        bytes,
+        units: rec.units,
+        ..Default::default()
+    }
+}
+
+enum Ev {
+    /// A job message (index, or None for "no more") reaches a worker.
+    JobArrives(usize, Option<usize>),
+    /// A worker finished rendering.
+    Rendered(usize, usize),
+    /// A worker may go on (its result send completed).
+    Resume(usize),
+    /// A result reaches the master.
+    ResultArrives(usize, usize),
+    /// The master finished what it was doing.
+    MasterFree,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn async_mw(
+    _costs: &Costs,
+    c: &Cluster,
+    jobs: &[Rect],
+    times: &[f64],
+    prefetch: bool,
+    master_renders: bool,
+    spp: u32,
+    rec: &mut Recorder,
+) -> (f64, f64, u64, u64) {
+    let p = c.nodes;
+    let net = c.network;
+    let (lat, o) = (net.latency_s * 1e9, net.overhead_s * 1e9);
+    let mut q = EventQueue::with_capacity(4 * p);
+    let mut queue: Vec<VecDeque<usize>> = vec![VecDeque::new(); p];
+    let mut rendering = vec![false; p];
+    let mut blocked = vec![false; p];
+    let mut next = 0usize;
+    let n_jobs = jobs.len();
+    let take = |next: &mut usize| {
+        let j = (*next < n_jobs).then_some(*next);
+        *next += 1;
+        j
+    };
+    let (mut messages, mut bytes) = (0u64, 0u64);
+    // The initial hand-out, one send after another.
+    let mut t = 0.0;
+    let mut master_busy = 0.0;
+    for _ in 0..if prefetch { 2 } else { 1 } {
+        for r in 1..p {
+            t += o;
+            master_busy += o;
+            q.push(t + lat, Ev::JobArrives(r, take(&mut next)));
+            messages += 1;
+            bytes += 8;
+        }
+    }
+    let mut pending: VecDeque<(usize, usize)> = VecDeque::new();
+    // The master starts serving once its hand-out is sent.
+    let mut master_idle = false;
+    q.push(t, Ev::MasterFree);
+    let (mut received, mut end) = (0usize, 0.0f64);
+    let start_next = |r: usize,
+                      t: f64,
+                      queue: &mut Vec<VecDeque<usize>>,
+                      rendering: &mut Vec<bool>,
+                      q: &mut EventQueue<Ev>,
+                      rec: &mut Recorder| {
+        if let Some(j) = queue[r].pop_front() {
+            rendering[r] = true;
+            rec.unit(r, jobs[j], spp, t, t + times[j]);
+            q.push(t + times[j], Ev::Rendered(r, j));
+        }
+    };
+    while let Some((t, ev)) = q.pop() {
+        match ev {
+            Ev::JobArrives(r, j) => {
+                if let Some(j) = j {
+                    queue[r].push_back(j);
+                    if !rendering[r] && !blocked[r] {
+                        start_next(r, t, &mut queue, &mut rendering, &mut q, rec);
+                    }
+                }
+            }
+            Ev::Rendered(r, j) => {
+                rendering[r] = false;
+                let b = result_bytes(jobs[j]);
+                q.push(t + net.p2p_s(b) * 1e9, Ev::ResultArrives(r, j));
+                messages += 1;
+                bytes += b;
+                if b <= net.eager_limit {
+                    q.push(t + o + b as f64 / net.link_bw * 1e9, Ev::Resume(r));
+                } else {
+                    blocked[r] = true; // rendezvous: until the master takes it
+                }
+            }
+            Ev::Resume(r) => {
+                blocked[r] = false;
+                if !rendering[r] {
+                    start_next(r, t, &mut queue, &mut rendering, &mut q, rec);
+                }
+            }
+            Ev::ResultArrives(r, j) => {
+                pending.push_back((r, j));
+                if master_idle {
+                    master_idle = false;
+                    q.push(t, Ev::MasterFree);
+                }
+            }
+            Ev::MasterFree => {
+                if let Some((r, j)) = pending.pop_front() {
+                    let b = result_bytes(jobs[j]);
+                    let service = o
+                        + b as f64 / net.root_bw * 1e9
+                        + jobs[j].area() as f64 * c.local.decode_ns_per_px
+                        + o;
+                    master_busy += service;
+                    received += 1;
+                    end = end.max(t + service);
+                    if blocked[r] {
+                        q.push(t + o + b as f64 / net.root_bw * 1e9, Ev::Resume(r));
+                    }
+                    q.push(t + service + lat, Ev::JobArrives(r, take(&mut next)));
+                    messages += 1;
+                    bytes += 8;
+                    q.push(t + service, Ev::MasterFree);
+                } else if master_renders && next < jobs.len() {
+                    let j = take(&mut next).expect("checked");
+                    rec.unit(0, jobs[j], spp, t, t + times[j]);
+                    master_busy += times[j];
+                    received += 1;
+                    end = end.max(t + times[j]);
+                    q.push(t + times[j], Ev::MasterFree);
+                } else {
+                    master_idle = true;
+                }
+            }
+        }
+    }
+    debug_assert_eq!(received, jobs.len());
+    (end, master_busy, messages, bytes)
+}
+
+pub(super) fn static_rows_frames(
+    costs: &Costs,
+    job: &Job,
+    c: &Cluster,
+    bytes_per_px: u64,
+    record: bool,
+) -> Outcome {
+    let p = c.nodes;
+    let (w, h) = (costs.width, costs.height);
+    let net = c.network;
+    let mut free = Vec::with_capacity(c.threads);
+    let scale = 1.0 / c.thread_share(c.ranks_per_host);
+    let mut rec = Recorder {
+        units: Vec::new(),
+        busy: vec![0.0; p],
+        record,
+    };
+    let bcast = net.bcast_s(4, p) * 1e9;
+    let mut frame = 0.0f64;
+    let mut remote = 0u64;
+    for r in 0..p {
+        let (y0, y1) = (
+            (h as u64 * r as u64 / p as u64) as u32,
+            ((h as u64 * (r as u64 + 1)) / p as u64) as u32,
+        );
+        let band = Rect::new(0, y0, w, y1);
+        let rows = (y0..y1).map(|y| costs.rect_ns(Rect::new(0, y, w, y + 1)) * scale);
+        let d =
+            makespan(rows, c.threads, &mut free) + band.area() as f64 * c.local.encode_ns_per_px;
+        rec.unit(r, band, 1, bcast, bcast + d);
+        frame = frame.max(d);
+        if r != 0 {
+            remote += band.area() * bytes_per_px;
+        }
+    }
+    let gather = net.gather_s(remote, p) * 1e9;
+    let frame_ns = bcast + frame + gather;
+    let frames = job.frames.max(1) as f64;
+    for b in &mut rec.busy {
+        *b *= frames;
+    }
+    Outcome {
+        work_units: p,
+        wall_ns: frame_ns * frames,
+        frame_ns,
+        busy_ns: rec.busy,
+        threads_per_worker: c.threads,
+        master_busy_ns: gather * frames,
+        messages: (2 * (p as u64 - 1)) * frames as u64,
+        bytes: remote * frames as u64,
+        units: rec.units,
+        ..Default::default()
+    }
+}
