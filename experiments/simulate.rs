@@ -95,6 +95,10 @@ const HEADER: [&str; 16] = [
 
 const MODES: [&str; 2] = ["offline", "interactive"];
 
+/// Simulated traces with more units than this are not written (a 1-pixel-chunk trace of a
+/// 1080p image is two million records, hundreds of MB of JSON).
+const MAX_TRACE_UNITS: usize = 10_000;
+
 fn main() -> Result<()> {
     let args = Args::parse();
     let root = repo_root()?;
@@ -160,7 +164,7 @@ fn main() -> Result<()> {
                 let o = ptlab::sim::simulate(policy, &costs, &job, &cluster, record)?;
                 let t = time_of(&o);
                 let t1 = *base.get_or_insert(t);
-                if record {
+                if record && o.units.len() <= MAX_TRACE_UNITS {
                     ptlab::sim::trace::write(
                         &o,
                         &traces.join(format!("{mode}_{}_n{n}.json", policy.label())),
@@ -243,30 +247,42 @@ fn num(r: &BTreeMap<String, String>, k: &str) -> f64 {
     r.get(k).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN)
 }
 
-/// Why a configuration lost efficiency, from its simulated figures: the root's message
-/// handling filling the wall (master saturation; for the interactive static rows, which
-/// only gathers, the gather's bandwidth), too few units per node (granularity), uneven
-/// busy times (imbalance), else per-unit communication.
+/// Why a configuration lost efficiency, from its simulated figures, first match wins:
+/// master–worker with a master that only hands out jobs (at 2 nodes half the ranks render);
+/// the interactive gather filling the root's time (gather bandwidth); the root's message
+/// handling filling the wall (master saturation); a fixed assignment of unequal costs
+/// (load imbalance of the static policies); fewer than four units per worker — per thread
+/// for the shared-memory policies, per rank for the MPI ones (granularity); uneven busy
+/// times (load imbalance); else per-unit communication.
 fn cause(r: &BTreeMap<String, String>) -> (String, String) {
+    let sched = r["scheduler"].as_str();
     let (nodes, units) = (num(r, "nodes"), num(r, "work_units"));
+    let workers = if sched.starts_with("mpi-") {
+        nodes
+    } else {
+        nodes * num(r, "threads_per_node")
+    };
     let (mu, imb) = (num(r, "master_utilisation"), num(r, "imbalance"));
     let detail = format!(
-        "{units} units for {nodes} nodes; root busy {:.0} % of the wall; imbalance {imb:.2}",
+        "{units} units for {workers} workers; root busy {:.0} % of the wall; imbalance {imb:.2}",
         100.0 * mu
     );
     let eff = num(r, "efficiency");
-    let c = if r["scheduler"].starts_with("mpi-mw") && eff <= (nodes - 1.0) / nodes + 0.02 {
+    let fixed = matches!(sched, "static-tiles" | "static-rows" | "mpi-static-rows");
+    let c = if sched.starts_with("mpi-mw") && eff <= (nodes - 1.0) / nodes + 0.02 {
         "idle master (rank 0 only hands out jobs)"
-    } else if mu >= 0.3 && r["scheduler"] == "mpi-static-rows" {
+    } else if mu >= 0.3 && sched == "mpi-static-rows" {
         "gather bandwidth"
     } else if mu >= 0.5 {
         "master saturation"
-    } else if units < 4.0 * nodes {
+    } else if fixed && imb > 1.1 {
+        "load imbalance (fixed assignment)"
+    } else if units < 4.0 * workers {
         "granularity"
     } else if imb > 1.1 {
         "load imbalance"
     } else if mu >= 0.1 {
-        "gather bandwidth"
+        "root message handling"
     } else {
         "communication latency"
     };

@@ -121,6 +121,15 @@ impl Cluster {
         host.min(process).min(1.0)
     }
 
+    /// A thread's share of a core while `running` threads of one process (one per host)
+    /// render: as [`Cluster::thread_share`] with the process's running threads in place of
+    /// all its threads (processor sharing, used by the static policies' tails).
+    pub fn running_share(&self, running: usize) -> f64 {
+        let k = running.max(1) as f64;
+        let host = self.cores_per_host / (k + self.background).max(1e-9);
+        (host.min(self.process_cores / k)).min(1.0)
+    }
+
     pub fn workers(&self) -> usize {
         self.nodes * self.threads
     }

@@ -157,16 +157,58 @@ impl State<'_> {
     }
 
     /// Workers render their fixed lists from `t0`; returns the pass's end.
+    ///
+    /// The threads of a node share its cores by processor sharing: while `k` of them still
+    /// render, each runs at `Cluster::running_share(k)`, so a thread whose list is done
+    /// frees its share for the others (on a machine with fewer cores than runnable threads
+    /// the last thread speeds up — the static policies' tail is shorter than their cost
+    /// imbalance alone says). All running threads of a node progress at the same rate, so
+    /// one common progress curve per node gives every unit's start and end.
     fn fixed(&mut self, lists: &[Vec<Unit>], spp: u32, t0: f64) -> f64 {
+        let threads = self.cluster.threads;
         let mut end = t0;
-        for (w, list) in lists.iter().enumerate() {
-            let mut t = t0;
-            for u in list {
-                let d = self.duration(u, spp);
-                self.done(w, u, spp, t, t + d, true);
-                t += d;
+        for (node, node_lists) in lists.chunks(threads).enumerate() {
+            // Work of each thread's list in full-core ns.
+            let work: Vec<f64> = node_lists
+                .iter()
+                .map(|l| l.iter().map(|u| u.cost * spp as f64).sum())
+                .collect();
+            // Breakpoints of the common progress curve: (progress, time) at each finish.
+            let mut sorted = work.clone();
+            sorted.sort_by(f64::total_cmp);
+            let mut curve = Vec::with_capacity(sorted.len() + 1);
+            let (mut x, mut t) = (0.0, t0);
+            curve.push((x, t));
+            for (i, &wk) in sorted.iter().enumerate() {
+                let running = sorted.len() - i;
+                if wk > x {
+                    t += (wk - x) / self.cluster.running_share(running);
+                    x = wk;
+                    curve.push((x, t));
+                }
             }
-            end = end.max(t);
+            // Time at which the common progress reaches `p`.
+            let time_at = |p: f64| -> f64 {
+                let k = curve
+                    .partition_point(|c| c.0 < p)
+                    .clamp(1, curve.len().max(2) - 1);
+                let ((xa, ta), (xb, tb)) = (curve[k - 1], curve[k.min(curve.len() - 1)]);
+                if xb > xa {
+                    ta + (p - xa) / (xb - xa) * (tb - ta)
+                } else {
+                    ta
+                }
+            };
+            for (i, list) in node_lists.iter().enumerate() {
+                let w = node * threads + i;
+                let mut p = 0.0;
+                for u in list {
+                    let (a, b) = (time_at(p), time_at(p + u.cost * spp as f64));
+                    self.done(w, u, spp, a, b, true);
+                    p += u.cost * spp as f64;
+                }
+                end = end.max(time_at(p));
+            }
         }
         end
     }
