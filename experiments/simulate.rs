@@ -336,12 +336,8 @@ fn plot(
         return Ok(());
     }
     let title = match mode {
-        "offline" => {
-            "Predicted strong scaling, offline (large-mesh 1920×1080, 1024 spp, Salomon nodes)"
-        }
-        _ => {
-            "Predicted strong scaling, interactive 1-spp frame (large-mesh 1920×1080, Salomon nodes)"
-        }
+        "offline" => "Predicted scaling, offline 1024 spp (large-mesh 1920×1080, Salomon)",
+        _ => "Predicted scaling, one 1-spp frame (large-mesh 1920×1080, Salomon)",
     };
     let mut chart = Chart::new(title, "nodes (24 cores each)", "speedup over 1 node").log_log();
     chart.legend = LegendPosition::UpperLeft;
@@ -357,7 +353,7 @@ fn plot(
         "offline" => &SLIDES_OFFLINE_S,
         _ => &SLIDES_INTERACTIVE_MS,
     };
-    chart.series.push(Series::guide(
+    chart.series.push(Series::new(
         "CyclesPhi on Salomon (slides)",
         SLIDES_NODES
             .iter()

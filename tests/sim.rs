@@ -319,3 +319,24 @@ fn validation_errors_are_within_the_stated_bounds() {
     assert!(m.blind <= 0.70, "mpi blind {m:?}");
     assert!(s.imbalance <= 0.1 && m.imbalance <= 0.1, "{s:?} {m:?}");
 }
+
+#[path = "../experiments/report/simulate.rs"]
+mod report_simulate;
+
+/// The report section renders the committed results (scaling table, below-90 % table,
+/// validation errors, figure links relative to `reports/`) and is `None` without results.
+#[test]
+fn report_section_renders_committed_results() {
+    let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("reports/results");
+    let md = report_simulate::section(&results)
+        .unwrap()
+        .expect("committed quick results");
+    assert!(md.contains("](figures/simulate_quick_offline.svg)"), "{md}");
+    assert!(md.contains("| mpi-mw-rounds |"), "{md}");
+    assert!(md.contains("first < 90 %"), "{md}");
+    assert!(md.contains("Validation on this machine"), "{md}");
+    let empty = std::env::temp_dir().join(format!("ptlab-sim-report-{}", std::process::id()));
+    std::fs::create_dir_all(&empty).unwrap();
+    assert!(report_simulate::section(&empty).unwrap().is_none());
+    std::fs::remove_dir_all(&empty).unwrap();
+}

@@ -17,7 +17,12 @@ fn read(path: &Path) -> anyhow::Result<Option<Vec<Row>>> {
     let mut out = Vec::new();
     for r in rdr.records() {
         let r = r?;
-        out.push(h.iter().cloned().zip(r.iter().map(str::to_string)).collect());
+        out.push(
+            h.iter()
+                .cloned()
+                .zip(r.iter().map(str::to_string))
+                .collect(),
+        );
     }
     Ok(Some(out))
 }
@@ -93,9 +98,15 @@ pub fn section(results: &Path) -> anyhow::Result<Option<String>> {
         md.push_str(&"---|".repeat(picks.len()));
         md.push('\n');
         for (s, e) in &by {
-            md.push_str(&format!("| {s} | {:.1} |", t1.get(s).copied().unwrap_or(f64::NAN) * scale));
+            md.push_str(&format!(
+                "| {s} | {:.1} |",
+                t1.get(s).copied().unwrap_or(f64::NAN) * scale
+            ));
             for n in picks {
-                md.push_str(&format!(" {} |", pct(e.get(&(n as u64)).copied().unwrap_or(f64::NAN))));
+                md.push_str(&format!(
+                    " {} |",
+                    pct(e.get(&(n as u64)).copied().unwrap_or(f64::NAN))
+                ));
             }
             md.push('\n');
         }
@@ -134,7 +145,11 @@ pub fn section(results: &Path) -> anyhow::Result<Option<String>> {
         let (mut worst, mut worst_m): (BTreeMap<&str, f64>, BTreeMap<&str, f64>) =
             Default::default();
         for r in &v {
-            let g = if r["run"].starts_with("mpi-") { "MPI" } else { "shared-memory" };
+            let g = if r["run"].starts_with("mpi-") {
+                "MPI"
+            } else {
+                "shared-memory"
+            };
             let e = worst.entry(g).or_default();
             *e = e.max(num(r, "error").abs());
             let e = worst_m.entry(g).or_default();

@@ -76,8 +76,9 @@ pub struct Chart {
     pub legend: LegendPosition,
 }
 
-/// Colour-blind-safe palette (Okabe–Ito) so samplers stay distinguishable.
-const PALETTE: [RGBColor; 8] = [
+/// Colour-blind-safe palette (Okabe–Ito) so samplers stay distinguishable, then three
+/// darker extra colours for charts with more series (the scheduler scaling plots).
+const PALETTE: [RGBColor; 11] = [
     RGBColor(0, 114, 178),
     RGBColor(213, 94, 0),
     RGBColor(0, 158, 115),
@@ -86,6 +87,9 @@ const PALETTE: [RGBColor; 8] = [
     RGBColor(86, 180, 233),
     RGBColor(0, 0, 0),
     RGBColor(240, 228, 66),
+    RGBColor(128, 128, 128),
+    RGBColor(136, 34, 85),
+    RGBColor(68, 68, 150),
 ];
 
 /// Pixel size of every figure.
