@@ -23,7 +23,6 @@
 //! scripts/sim-validate && cargo run --release --bin simulate -- --profile validate
 //! ```
 
-#[allow(dead_code)]
 mod common;
 
 use anyhow::{Context, Result, bail};
