@@ -331,7 +331,16 @@ fn report_section_renders_committed_results() {
     let md = report_simulate::section(&results)
         .unwrap()
         .expect("committed quick results");
-    assert!(md.contains("](figures/simulate_quick_offline.svg)"), "{md}");
+    // The full profile's results when committed, else the quick one's.
+    let profile = if results.join("simulate/full_scaling.csv").exists() {
+        "full"
+    } else {
+        "quick"
+    };
+    assert!(
+        md.contains(&format!("](figures/simulate_{profile}_offline.svg)")),
+        "{md}"
+    );
     assert!(md.contains("| mpi-mw-rounds |"), "{md}");
     assert!(md.contains("first < 90 %"), "{md}");
     assert!(md.contains("Validation on this machine"), "{md}");
