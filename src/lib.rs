@@ -21,6 +21,7 @@ pub mod resources;
 pub mod sampler;
 pub mod scene;
 pub mod sched;
+pub mod sim;
 pub mod texture;
 pub mod warp;
 

@@ -20,8 +20,7 @@ mod interactive;
 mod peers;
 mod property_a;
 mod scaling;
-// mod simulate; — the scheduler simulator's section (`experiments/report/simulate.rs`),
-// wired by the lead when that branch lands: one `mod` line and one SECTIONS entry.
+mod simulate;
 
 use anyhow::{Context, Result};
 use clap::Parser;
@@ -37,7 +36,7 @@ const SECTIONS: &[(&str, Section)] = &[
     ("property_a", property_a::section),
     ("scaling", scaling::section),
     ("interactive", interactive::section),
-    // ("simulate", simulate::section),
+    ("simulate", simulate::section),
     ("peers", peers::section),
 ];
 
