@@ -12,13 +12,13 @@
 use super::camera::{self, Camera, FovAxis, ThinLens};
 use super::mitsuba::hash_chunk;
 use super::props::{Class, Graph, Prop, Props, Value};
-use crate::bsdf::named_conductors::NAMED_CONDUCTORS;
-use crate::bsdf::plastic::Plastic;
-use crate::bsdf::roughplastic::RoughPlastic;
 use super::{
     FilmDesc, Filter, Fnv1a, INSTANCE_PREFIX, IntegratorDesc, Mesh, SceneDesc, Sphere, shapes,
     transform,
 };
+use crate::bsdf::named_conductors::NAMED_CONDUCTORS;
+use crate::bsdf::plastic::Plastic;
+use crate::bsdf::roughplastic::RoughPlastic;
 use crate::bsdf::{Bsdf, MicrofacetKind, ior};
 use crate::emitter::{AreaShape, Emitter, Envmap};
 use crate::math::{Mat4, Rgb, Vec3};
