@@ -18,6 +18,18 @@ fn main() {
         "cargo:rustc-env=PTLAB_GIT_COMMIT={commit}{}",
         if dirty { "-dirty" } else { "" }
     );
-    println!("cargo:rerun-if-changed=.git/HEAD");
-    println!("cargo:rerun-if-changed=.git/index");
+    // In a linked worktree `.git` is a file, so watch the real git directory: a watched
+    // path that does not exist makes cargo rerun this script (and rebuild the crate) always.
+    let git_dir = std::process::Command::new("git")
+        .args(["rev-parse", "--git-dir"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+    if let Some(dir) = git_dir {
+        println!("cargo:rerun-if-changed={dir}/HEAD");
+        println!("cargo:rerun-if-changed={dir}/index");
+    } else {
+        println!("cargo:rerun-if-changed=build.rs");
+    }
 }

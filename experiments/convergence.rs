@@ -35,7 +35,6 @@ use clap::Parser;
 use common::*;
 use ptlab::provenance::{CRATE_VERSION, GIT_COMMIT, Machine};
 use ptlab::sampler::registry::{self, SamplerConfig};
-use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -56,40 +55,7 @@ struct Args {
     out: PathBuf,
 }
 
-/// One profile of `experiments/configs/convergence.toml`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Profile {
-    /// Scene names: `data/scenes/<name>/scene.xml` with reference `data/references/<name>.*`.
-    pub scenes: Vec<String>,
-    /// Samplers (the library's `SamplerConfig`; `seed` and `spp` are set per replicate).
-    pub samplers: Vec<SamplerConfig>,
-    /// Largest spp (a power of two); levels are 1, 2, 4, … up to it.
-    pub max_spp: u32,
-    /// Replicates: seeds `seed0 .. seed0 + replicates`.
-    pub replicates: u32,
-    #[serde(default)]
-    pub seed0: u64,
-    /// Render at the reference's resolution divided by this (reference box-filtered).
-    #[serde(default = "one")]
-    pub downsample: u32,
-    /// Worker threads.
-    #[serde(default = "two")]
-    pub threads: usize,
-    /// Slopes are fitted over spp ≥ this (the first samples are pre-asymptotic).
-    #[serde(default = "four")]
-    pub fit_min_spp: u32,
-}
-
-fn one() -> u32 {
-    1
-}
-fn two() -> usize {
-    2
-}
-fn four() -> u32 {
-    4
-}
+use common::config::ConvergenceProfile as Profile;
 
 const HEADER: [&str; 12] = [
     "scene",
@@ -116,8 +82,8 @@ fn main() -> Result<()> {
     };
     let text = std::fs::read_to_string(&config_path)
         .with_context(|| format!("reading {}", config_path.display()))?;
-    let mut profiles: BTreeMap<String, Profile> =
-        toml::from_str(&text).with_context(|| format!("parsing {}", config_path.display()))?;
+    let mut profiles: BTreeMap<String, Profile> = config::parse_profiles(&text)
+        .with_context(|| format!("parsing {}", config_path.display()))?;
     let Some(profile) = profiles.remove(&args.profile) else {
         bail!(
             "{} has no profile `{}` (has: {})",

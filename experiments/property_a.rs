@@ -32,7 +32,6 @@ use ptlab::provenance::{CRATE_VERSION, GIT_COMMIT, Machine};
 use ptlab::sampler::registry::{self, SamplerConfig};
 use ptlab::sampler::sobol::DimensionMap;
 use ptlab::sampler::sobol::property_a::{Property, analytic_prefixes, analytic_set};
-use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -51,47 +50,7 @@ struct Args {
     out: PathBuf,
 }
 
-/// One profile of `experiments/configs/property_a.toml`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Profile {
-    /// Largest prefix checked for property A (analytic check, cheap to 1200 and beyond).
-    max_d_a: usize,
-    /// Largest prefix checked for property A′.
-    max_d_a_prime: usize,
-    scene: String,
-    /// Sobol randomisation shared by every map (owen: scrambling preserves property A).
-    randomize: String,
-    /// Dimension maps to compare: `identity`, `offset:K`, `list:…`, `auto-fail` or
-    /// `auto-pass` (see [`auto_offset`]).
-    maps: Vec<String>,
-    /// Kernel dimensions whose Sobol set is checked (11 = film 2D, lens 2D and the first
-    /// bounce's seven: every dimension of a one-bounce path with next-event estimation).
-    check_dims: usize,
-    /// `auto-fail` searches offsets from here.
-    #[serde(default)]
-    search_from: u32,
-    max_spp: u32,
-    replicates: u32,
-    #[serde(default)]
-    seed0: u64,
-    #[serde(default = "one")]
-    downsample: u32,
-    #[serde(default = "two")]
-    threads: usize,
-    #[serde(default = "four")]
-    fit_min_spp: u32,
-}
-
-fn one() -> u32 {
-    1
-}
-fn two() -> usize {
-    2
-}
-fn four() -> u32 {
-    4
-}
+use common::config::PropertyAProfile as Profile;
 
 const HEADER: [&str; 14] = [
     "scene",
@@ -148,8 +107,8 @@ fn main() -> Result<()> {
     };
     let text = std::fs::read_to_string(&config_path)
         .with_context(|| format!("reading {}", config_path.display()))?;
-    let mut profiles: BTreeMap<String, Profile> =
-        toml::from_str(&text).with_context(|| format!("parsing {}", config_path.display()))?;
+    let mut profiles: BTreeMap<String, Profile> = config::parse_profiles(&text)
+        .with_context(|| format!("parsing {}", config_path.display()))?;
     let Some(p) = profiles.remove(&args.profile) else {
         bail!(
             "{} has no profile `{}` (has: {})",

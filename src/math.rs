@@ -75,9 +75,12 @@ pub const RAY_EPSILON: f32 = 1500.0 / 16_777_216.0;
 pub const SHADOW_EPSILON: f32 = 10.0 * RAY_EPSILON;
 
 /// Offset distance for spawning rays from a surface point: scales with the magnitude of the
-/// point so that large and small scenes both avoid self-intersection (Mitsuba's
-/// `offset_p`: `RayEpsilon · (1 + max|p|)` along the geometric normal).
+/// point so that far-away geometry avoids self-intersection (Mitsuba's `offset_p`:
+/// `RayEpsilon · (1 + max|p|)` along the geometric normal). `floor` replaces Mitsuba's
+/// absolute `1`: the scene passes `min(1, its extent)`, so scenes a unit or more across
+/// get exactly Mitsuba's offset, while in a scene 1e-4 units across the offset no longer
+/// spans half the scene (`tests/robustness.rs` measures both).
 #[inline]
-pub fn ray_offset_scale(p: Vec3) -> f32 {
-    RAY_EPSILON * (1.0 + p.abs().max_element())
+pub fn ray_offset_scale(p: Vec3, floor: f32) -> f32 {
+    RAY_EPSILON * (floor + p.abs().max_element())
 }

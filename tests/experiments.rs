@@ -191,3 +191,85 @@ threads = 2
     assert!(dir.join("figures/property_a_cornell-box.svg").is_file());
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// A real kill, not the deterministic stop: SIGKILL the experiment once a few rows are on
+/// disk (inside the first combo, so a partial combo is left), tear the last line as a
+/// write cut short would, then rerun. Property held: the resumed CSV has exactly the keys
+/// of an uninterrupted run, none twice, with identical metric values.
+#[test]
+fn convergence_survives_sigkill_mid_run() {
+    let toml = r#"
+[tiny]
+scenes = ["cornell-box"]
+max_spp = 256
+replicates = 2
+downsample = 2
+threads = 2
+[[tiny.samplers]]
+name = "independent"
+[[tiny.samplers]]
+name = "sobol"
+randomize = "owen"
+"#;
+    let bin = env!("CARGO_BIN_EXE_convergence");
+    let csv = "results/convergence/tiny.csv";
+    let expect_rows = 2 * 2 * 9; // samplers × seeds × levels 1..=256
+    let dir = tmp_dir("conv-kill");
+    let config = dir.join("config.toml");
+    std::fs::write(&config, toml).unwrap();
+    let (full, part) = (dir.join("full"), dir.join("part"));
+    assert_eq!(run(bin, &config, &full, None), 0);
+    let (_, full_rows) = read(&full.join(csv));
+    assert_eq!(full_rows.len(), expect_rows);
+
+    let mut child = Command::new(bin)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .arg("--config")
+        .arg(&config)
+        .args(["--profile", "tiny", "--out"])
+        .arg(&part)
+        .env_remove("PTLAB_EXPERIMENT_MAX_ROWS")
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let part_csv = part.join(csv);
+    let lines = |p: &Path| {
+        std::fs::read_to_string(p)
+            .map(|s| s.lines().count())
+            .unwrap_or(0)
+    };
+    let t0 = std::time::Instant::now();
+    while lines(&part_csv) < 1 + 3 {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the experiment finished before it could be killed"
+        );
+        assert!(t0.elapsed().as_secs() < 300, "no rows after 300 s");
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    child.kill().unwrap(); // SIGKILL
+    let status = child.wait().unwrap();
+    assert!(
+        status.code().is_none(),
+        "killed by a signal, not exited: {status}"
+    );
+    let (_, killed_rows) = read(&part_csv);
+    assert!(
+        (3..expect_rows).contains(&killed_rows.len()),
+        "killed mid-run: {} rows",
+        killed_rows.len()
+    );
+    // A write cut short: half a row without its newline.
+    let mut f = std::fs::OpenOptions::new()
+        .append(true)
+        .open(&part_csv)
+        .unwrap();
+    std::io::Write::write_all(&mut f, b"cornell-box,independent,1,3").unwrap();
+    drop(f);
+
+    assert_eq!(run(bin, &config, &part, None), 0);
+    let (_, resumed) = read(&part_csv);
+    assert_eq!(resumed.len(), expect_rows);
+    assert_eq!(keyed(&resumed), keyed(&full_rows));
+    let _ = std::fs::remove_dir_all(dir);
+}

@@ -7,6 +7,8 @@
 
 #![allow(dead_code)] // each binary uses a different subset
 
+pub mod config;
+
 use anyhow::{Context, Result, bail};
 use ptlab::film::Film;
 use ptlab::metrics::{Inputs, compare};
@@ -240,7 +242,8 @@ impl ResumableCsv {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         }
         let mut complete = BTreeSet::new();
-        if path.exists() {
+        // An empty file (a first run killed before its header was complete) is a new file.
+        if path.exists() && drop_torn_line(path)? > 0 {
             let mut rdr = csv::Reader::from_path(path)
                 .with_context(|| format!("reading {}", path.display()))?;
             let found: Vec<String> = rdr.headers()?.iter().map(str::to_string).collect();
@@ -341,6 +344,30 @@ impl ResumableCsv {
     pub fn read_all(&self) -> Result<Vec<BTreeMap<String, String>>> {
         read_rows(&self.path)
     }
+}
+
+/// A run killed in the middle of a write can leave a last line without its newline; it
+/// is cut off (its combo then counts as partial and is redone) rather than read as a row
+/// with missing fields.
+/// Returns the length left.
+fn drop_torn_line(path: &Path) -> Result<usize> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    if bytes.is_empty() || bytes.ends_with(b"\n") {
+        return Ok(bytes.len());
+    }
+    let keep = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+    let f = std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .with_context(|| format!("opening {}", path.display()))?;
+    f.set_len(keep as u64)
+        .with_context(|| format!("truncating {}", path.display()))?;
+    eprintln!(
+        "{}: dropped a torn last line ({} bytes)",
+        path.display(),
+        bytes.len() - keep
+    );
+    Ok(keep)
 }
 
 fn key_of(r: &csv::StringRecord, n: usize) -> Vec<String> {

@@ -39,6 +39,11 @@ pub struct Accel {
     /// `tri_ids[i]` = global triangle index of `tris[i]`.
     tri_ids: Vec<u32>,
     spheres: Vec<sphere::SphereGeom>,
+    /// Power of two the triangles are scaled by inside the BVH (1 for geometry a unit or
+    /// more across). obvhs' node test ignores boxes closer than an absolute 1e-4
+    /// (`cwbvh::node::EPSILON`), which in a scene 1e-4 units across culls real hits;
+    /// scaling by a power of two is exact, so hit distances are unchanged otherwise.
+    scale: f32,
     /// Wall time of the BVH build.
     pub build_time: Duration,
 }
@@ -49,15 +54,16 @@ impl Accel {
     /// which every MPI rank relies on.
     pub fn build(triangles: &[[Vec3; 3]], spheres: Vec<sphere::SphereGeom>) -> Accel {
         let start = Instant::now();
+        let scale = bvh_scale(triangles);
         let (bvh, tris, tri_ids) = if triangles.is_empty() {
             (None, Vec::new(), Vec::new())
         } else {
             let input: Vec<Triangle> = triangles
                 .iter()
                 .map(|t| Triangle {
-                    v0: Vec3A::from(t[0]),
-                    v1: Vec3A::from(t[1]),
-                    v2: Vec3A::from(t[2]),
+                    v0: Vec3A::from(t[0] * scale),
+                    v1: Vec3A::from(t[1] * scale),
+                    v2: Vec3A::from(t[2] * scale),
                 })
                 .collect();
             let bvh = obvhs::cwbvh::builder::build_cwbvh_from_tris(
@@ -78,13 +84,19 @@ impl Accel {
             tris,
             tri_ids,
             spheres,
+            scale,
             build_time: start.elapsed(),
         }
     }
 
     #[inline]
-    fn to_obvhs(ray: &Ray) -> obvhs::ray::Ray {
-        obvhs::ray::Ray::new(Vec3A::from(ray.o), Vec3A::from(ray.d), 0.0, ray.tmax)
+    fn to_obvhs(&self, ray: &Ray, tmax: f32) -> obvhs::ray::Ray {
+        obvhs::ray::Ray::new(
+            Vec3A::from(ray.o * self.scale),
+            Vec3A::from(ray.d),
+            0.0,
+            tmax * self.scale,
+        )
     }
 
     /// Closest hit in `(0, ray.tmax)`.
@@ -102,13 +114,12 @@ impl Accel {
             }
         }
         if let Some(bvh) = &self.bvh {
-            let mut r = Self::to_obvhs(ray);
-            r.tmax = tmax;
+            let r = self.to_obvhs(ray, tmax);
             let mut hit = RayHit::none();
             let tris = &self.tris;
             if bvh.ray_traverse(r, &mut hit, |r, id| tris[id].intersect(r)) {
                 best = Some(Hit {
-                    t: hit.t,
+                    t: hit.t / self.scale,
                     prim: Prim::Triangle(self.tri_ids[hit.primitive_id as usize]),
                 });
             }
@@ -129,7 +140,7 @@ impl Accel {
         match &self.bvh {
             Some(bvh) => {
                 let tris = &self.tris;
-                !bvh.ray_traverse_miss(Self::to_obvhs(ray), |r, id| tris[id].intersect(r))
+                !bvh.ray_traverse_miss(self.to_obvhs(ray, ray.tmax), |r, id| tris[id].intersect(r))
             }
             None => false,
         }
@@ -138,4 +149,20 @@ impl Accel {
     pub fn triangle_count(&self) -> usize {
         self.tri_ids.len()
     }
+}
+
+/// The power of two that brings the triangles' largest extent to at least 1 (1 if it is
+/// already, or if there is nothing to scale).
+fn bvh_scale(triangles: &[[Vec3; 3]]) -> f32 {
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for p in triangles.iter().flatten() {
+        (lo, hi) = (lo.min(*p), hi.max(*p));
+    }
+    let extent = (hi - lo).max_element();
+    if !extent.is_finite() || extent <= 0.0 || extent >= 1.0 {
+        return 1.0;
+    }
+    // 2^k with extent · 2^k ≥ 1; k ≤ 64 keeps the scaled coordinates far from overflow.
+    let k = (-extent.log2()).ceil().clamp(0.0, 64.0) as i32;
+    2f32.powi(k)
 }

@@ -17,6 +17,7 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
     let (desc, bcast) = pmpi::broadcast::scene(&mpi, || {
         let mut d = scene::load(&args.scene, &defines)?;
         args.apply_overrides(&mut d);
+        ptlab::film::check_memory(d.film.width, d.film.height)?;
         Ok(d)
     });
     let desc = match desc {

@@ -233,6 +233,19 @@ pub fn render(args: RenderArgs) -> Result<()> {
     {
         bail!("--checkpoint-every must be a finite number of seconds ≥ 0");
     }
+    // Every output is probed before the scene is even loaded: a typo in a folder name
+    // must not cost a render.
+    for out in [
+        Some(&args.output),
+        args.stderr_out.as_ref(),
+        args.png.as_ref(),
+    ]
+    .into_iter()
+    .chain([args.stats.as_ref(), args.checkpoint.as_ref()])
+    .flatten()
+    {
+        ptlab::film::check_writable(out)?;
+    }
     if args.sched.scheduler.starts_with("mpi-") {
         #[cfg(feature = "mpi")]
         return super::mpi_render::mpi_render(args);
@@ -248,6 +261,7 @@ pub fn render(args: RenderArgs) -> Result<()> {
     let mut desc = scene::load(&args.scene, &defines)?;
     let load_s = t_load.elapsed().as_secs_f64();
     args.apply_overrides(&mut desc);
+    ptlab::film::check_memory(desc.film.width, desc.film.height)?;
     let spp = args.spp.unwrap_or(desc.spp);
     if spp == 0 {
         bail!("--spp must be at least 1");

@@ -172,6 +172,79 @@ impl Film {
     }
 }
 
+/// Peak bytes one film pixel costs over a render: its accumulator, the copy of it that
+/// `checkpoint::render_passes` keeps while a pass is in flight, and three RGB f32 images
+/// (mean, standard error, the EXR encoder's buffer).
+pub const PEAK_BYTES_PER_PIXEL: u64 = 2 * std::mem::size_of::<PixelAccum>() as u64 + 3 * 12;
+
+/// Estimated peak memory of rendering a `width × height` film ([`PEAK_BYTES_PER_PIXEL`]).
+pub fn memory_estimate(width: u32, height: u32) -> u64 {
+    width as u64 * height as u64 * PEAK_BYTES_PER_PIXEL
+}
+
+/// Refuses a film whose [`memory_estimate`] exceeds the memory available now (Linux
+/// `MemAvailable`; no limit where that cannot be read), so that an absurd resolution is
+/// an error before anything is allocated rather than an out-of-memory abort mid-render.
+pub fn check_memory(width: u32, height: u32) -> crate::Result<()> {
+    let need = memory_estimate(width, height);
+    match available_memory() {
+        Some(avail) if need > avail => Err(crate::Error::Invalid(format!(
+            "a {width}x{height} film needs about {} of memory ({PEAK_BYTES_PER_PIXEL} bytes per \
+             pixel), but only {} is available; expected a smaller resolution",
+            gib(need),
+            gib(avail)
+        ))),
+        _ => Ok(()),
+    }
+}
+
+fn gib(bytes: u64) -> String {
+    format!("{:.1} GiB", bytes as f64 / (1u64 << 30) as f64)
+}
+
+/// `MemAvailable` of `/proc/meminfo`, in bytes.
+fn available_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
+/// Checks, before any work, that `path` can be written the way [`write_atomic`] will
+/// write it: its folder exists and a file can be created there (the probe is removed).
+pub fn check_writable(path: &std::path::Path) -> crate::Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => std::path::Path::new("."),
+    };
+    let not_writable = |why: String| {
+        crate::Error::Invalid(format!(
+            "{}: output path is not writable ({why}); expected a file in an existing, \
+             writable folder",
+            path.display()
+        ))
+    };
+    if path.is_dir() {
+        return Err(not_writable("it is a folder".into()));
+    }
+    if !dir.is_dir() {
+        return Err(not_writable(format!(
+            "folder {} does not exist",
+            dir.display()
+        )));
+    }
+    let file_name = path
+        .file_name()
+        .ok_or_else(|| not_writable("no file name".into()))?;
+    let mut probe = std::ffi::OsString::from(".");
+    probe.push(file_name);
+    probe.push(format!(".{}.probe", std::process::id()));
+    let probe = dir.join(probe);
+    std::fs::File::create(&probe).map_err(|e| not_writable(e.to_string()))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
 /// Writes a file through a temporary sibling and renames it into place, so that an
 /// interrupted or failed write never leaves a half-written file under the final name.
 pub fn write_atomic(

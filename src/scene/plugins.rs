@@ -10,7 +10,7 @@
 
 use super::camera::{self, Camera, FovAxis};
 use super::mitsuba::hash_chunk;
-use super::props::{Class, Graph, Prop, Props, Value};
+use super::props::{Class, Graph, Prop, Props, Value, suggestion};
 use super::{FilmDesc, Filter, Fnv1a, IntegratorDesc, Mesh, SceneDesc, Sphere, shapes, transform};
 use crate::bsdf::{Bsdf, MicrofacetKind, ior};
 use crate::emitter::{AreaShape, Emitter, Envmap};
@@ -131,8 +131,9 @@ pub(crate) fn build(g: &Graph, search: Vec<PathBuf>, hash: &mut Fnv1a) -> crate:
 }
 
 fn unsupported(p: &Props, class: &str, supported: &str) -> crate::Error {
+    let hint = suggestion(&p.obj.ty, supported.split(", "));
     p.obj.loc.err(format!(
-        "unsupported {class} plugin \"{}\" (ptlab supports {supported})",
+        "unsupported {class} plugin \"{}\"{hint} (ptlab supports {supported})",
         p.obj.ty
     ))
 }
@@ -410,6 +411,13 @@ impl Builder<'_> {
                 return Err(p.err("an area emitter needs a shape with at least one triangle"));
             }
             let shape = AreaShape::triangles(&mesh.positions, &mesh.indices);
+            let area = shape.surface_area();
+            if !(area > 0.0 && area.is_finite()) {
+                return Err(p.err(format!(
+                    "the area emitter's shape has surface area {area}; expected a positive, \
+                     finite area (a zero-area light emits nothing)"
+                )));
+            }
             mesh.emitter = Some(self.area_emitter(e, shape)?);
         }
         self.meshes.push(mesh);
@@ -987,6 +995,7 @@ impl Builder<'_> {
         };
         let width = dim("width", 768)?;
         let height = dim("height", 576)?;
+        crate::film::check_memory(width, height).map_err(|e| p.err(e.to_string()))?;
         if let Some((f, prop)) = p.string("pixel_format")? {
             if !matches!(f.to_ascii_lowercase().as_str(), "rgb" | "rgba") {
                 return Err(p.err_at(
@@ -1084,7 +1093,10 @@ impl Builder<'_> {
         }
         let spp = p.int_or("sample_count", 4)?;
         if !(1..=u32::MAX as i64).contains(&spp) {
-            return Err(p.err(format!("sample_count = {spp} must be positive")));
+            return Err(p.err(format!(
+                "sample_count = {spp} is out of range (expected 1 to {})",
+                u32::MAX
+            )));
         }
         p.int("seed")?;
         if ty != "independent" && ty != "ldsampler" {

@@ -20,6 +20,8 @@ pub struct SurfaceHit {
     pub uv: Vec2,
     pub bsdf: u32,
     pub emitter: Option<u32>,
+    /// Distance spawned rays start off the surface ([`ray_offset_scale`] at `p`).
+    pub offset: f32,
 }
 
 impl SurfaceHit {
@@ -27,21 +29,31 @@ impl SurfaceHit {
     /// the geometric normal (Mitsuba's `spawn_ray`).
     #[inline]
     pub fn spawn_ray(&self, d: Vec3) -> Ray {
-        let mag = ray_offset_scale(self.p).copysign(self.ng.dot(d));
-        Ray::new(self.p + self.ng * mag, d, f32::INFINITY)
+        Ray::new(self.offset_origin(d), d, f32::INFINITY)
     }
 
-    /// A shadow ray towards unit direction `d` stopping `SHADOW_EPSILON` short of `dist`
-    /// (Mitsuba's `spawn_ray_to`); `dist = ∞` for environment emitters.
+    #[inline]
+    fn offset_origin(&self, d: Vec3) -> Vec3 {
+        self.p + self.ng * self.offset.copysign(self.ng.dot(d))
+    }
+
+    /// A shadow ray towards the point `dist` along unit direction `d`, stopping
+    /// `SHADOW_EPSILON` short of it; `dist = ∞` for environment emitters. As Mitsuba's
+    /// `spawn_ray_to`, the ray is aimed at the point from the *offset* origin: keeping `d`
+    /// would displace its end sideways by the offset, which far from the origin (offset
+    /// ≈ 9 units at 1e5) runs shadow rays into the light's own surface.
     #[inline]
     pub fn spawn_shadow_ray(&self, d: Vec3, dist: f32) -> Ray {
-        let mut r = self.spawn_ray(d);
-        if dist.is_finite() {
-            // Distance from the offset origin, shortened by Mitsuba's shadow epsilon.
-            let target = self.p + d * dist;
-            r.tmax = (target - r.o).length() * (1.0 - crate::math::SHADOW_EPSILON);
+        if !dist.is_finite() {
+            return self.spawn_ray(d);
         }
-        r
+        let o = self.offset_origin(d);
+        let to = self.p + d * dist - o;
+        let len = to.length();
+        if len.is_nan() || len <= 0.0 {
+            return Ray::new(o, d, 0.0);
+        }
+        Ray::new(o, to / len, len * (1.0 - crate::math::SHADOW_EPSILON))
     }
 }
 
@@ -55,6 +67,8 @@ pub struct Scene {
     mesh_first_tri: Vec<u32>,
     /// The environment emitter (`constant`/`envmap`), at most one, as in Mitsuba.
     env: Option<u32>,
+    /// `floor` of [`ray_offset_scale`]: `min(1, largest extent of the geometry's bounds)`.
+    offset_floor: f32,
 }
 
 impl Scene {
@@ -121,8 +135,23 @@ impl Scene {
                 radius: s.radius,
             })
             .collect();
+        let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+        for p in tris.iter().flatten() {
+            (lo, hi) = (lo.min(*p), hi.max(*p));
+        }
+        for s in &desc.spheres {
+            let r = Vec3::splat(s.radius);
+            (lo, hi) = (lo.min(s.center - r), hi.max(s.center + r));
+        }
+        let extent = (hi - lo).max_element();
+        let offset_floor = if extent > 0.0 && extent.is_finite() {
+            extent.min(1.0)
+        } else {
+            1.0
+        };
         let accel = Accel::build(&tris, spheres);
         Ok(Scene {
+            offset_floor,
             env: envs.first().copied(),
             desc,
             accel,
@@ -198,9 +227,11 @@ impl Scene {
                 } else {
                     m.uvs[i0] * b0 + m.uvs[i1] * b1 + m.uvs[i2] * b2
                 };
+                let p = if p.is_finite() { p } else { p_ray };
                 SurfaceHit {
                     t: hit.t,
-                    p: if p.is_finite() { p } else { p_ray },
+                    p,
+                    offset: ray_offset_scale(p, self.offset_floor),
                     ng,
                     frame: Frame::from_normal(ns),
                     uv,
@@ -225,6 +256,7 @@ impl Scene {
                 SurfaceHit {
                     t: hit.t,
                     p,
+                    offset: ray_offset_scale(p, self.offset_floor),
                     ng: n,
                     frame: Frame::from_normal(n),
                     uv: Vec2::new(u, v),

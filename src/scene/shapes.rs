@@ -173,6 +173,22 @@ pub fn finish_mesh(mesh: &mut Mesh, to_world: &Mat4, face_normals: bool) -> Resu
             return Err("mesh contains invalid (non-finite) vertex positions".into());
         }
     }
+    if mesh.uvs.iter().any(|uv| !uv.is_finite()) {
+        return Err("mesh contains invalid (non-finite) texture coordinates".into());
+    }
+    // Some degenerate triangles are harmless (they are never hit); a mesh made only of
+    // them is a broken file, and as an emitter it would have zero area.
+    if !mesh.indices.is_empty()
+        && mesh.indices.iter().all(|t| {
+            let [a, b, c] = t.map(|i| mesh.positions[i as usize]);
+            (b - a).cross(c - a).length_squared() <= 0.0
+        })
+    {
+        return Err(format!(
+            "all {} triangles are degenerate (zero area); expected a mesh with surface",
+            mesh.indices.len()
+        ));
+    }
     if face_normals {
         mesh.normals.clear();
     } else if mesh.normals.is_empty() {

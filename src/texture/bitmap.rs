@@ -34,6 +34,11 @@ fn to_f16(x: f32) -> f32 {
     half::f16::from_f32(x).to_f32()
 }
 
+/// Largest texture accepted, in texels (16 384 × 16 384): Mitsuba sets no limit, but a
+/// texture beyond this would take over 3 GiB as RGB f32, and a corrupt or hostile header
+/// must be an error before the allocation, not an out-of-memory abort.
+pub const MAX_TEXELS: u64 = 1 << 28;
+
 /// Loads PNG or EXR (by extension) into a [`Bitmap`]; JPEG is refused explicitly.
 pub fn load(path: &Path, options: BitmapOptions) -> Result<Bitmap> {
     let ext = path
@@ -41,12 +46,8 @@ pub fn load(path: &Path, options: BitmapOptions) -> Result<Bitmap> {
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase())
         .unwrap_or_default();
-    let (width, height, pixels) = match ext.as_str() {
-        "png" => load_png(path, options.raw)?,
-        "exr" => {
-            let (w, h, px) = load_exr_rgb(path)?;
-            (w, h, px)
-        }
+    match ext.as_str() {
+        "png" | "exr" => {}
         "jpg" | "jpeg" => return Err(Error::format(path, "JPEG textures are not supported")),
         _ => {
             return Err(Error::format(
@@ -54,9 +55,49 @@ pub fn load(path: &Path, options: BitmapOptions) -> Result<Bitmap> {
                 format!("unsupported bitmap format \".{ext}\" (expected .png or .exr)"),
             ));
         }
-    };
+    }
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    if ext == "png" {
+        decode_png(&bytes, path, options)
+    } else {
+        decode_exr(&bytes, path, options)
+    }
+}
+
+/// A PNG file's bytes as a [`Bitmap`]; `path` only names the file in messages.
+pub fn decode_png(bytes: &[u8], path: &Path, options: BitmapOptions) -> Result<Bitmap> {
+    let (width, height, pixels) = load_png(bytes, path, options.raw)?;
+    finish(path, width, height, pixels, options)
+}
+
+/// An OpenEXR file's bytes as a [`Bitmap`]; `path` only names the file in messages.
+pub fn decode_exr(bytes: &[u8], path: &Path, options: BitmapOptions) -> Result<Bitmap> {
+    let (width, height, pixels) = decode_exr_rgb(bytes, path)?;
+    finish(path, width, height, pixels, options)
+}
+
+fn finish(
+    path: &Path,
+    width: u32,
+    height: u32,
+    pixels: Vec<Rgb>,
+    options: BitmapOptions,
+) -> Result<Bitmap> {
     if width == 0 || height == 0 {
         return Err(Error::format(path, "image has zero size"));
+    }
+    // A NaN or infinite texel would poison every path that reads it; Mitsuba loads it
+    // silently, ptlab refuses the file.
+    if let Some(i) = pixels.iter().position(|p| !p.is_finite()) {
+        return Err(Error::format(
+            path,
+            format!(
+                "texel ({}, {}) is {:?}: expected finite texel values",
+                i % width as usize,
+                i / width as usize,
+                pixels[i].to_array()
+            ),
+        ));
     }
     Ok(Bitmap {
         width,
@@ -66,13 +107,30 @@ pub fn load(path: &Path, options: BitmapOptions) -> Result<Bitmap> {
     })
 }
 
-fn load_png(path: &Path, raw: bool) -> Result<(u32, u32, Vec<Rgb>)> {
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+/// Refuses images larger than [`MAX_TEXELS`] before anything is allocated for them.
+fn check_size(path: &Path, width: u64, height: u64) -> Result<()> {
+    if width.saturating_mul(height) > MAX_TEXELS {
+        return Err(Error::format(
+            path,
+            format!(
+                "image header claims {width} × {height} pixels; at most {MAX_TEXELS} \
+                 pixels are accepted"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn load_png(bytes: &[u8], path: &Path, raw: bool) -> Result<(u32, u32, Vec<Rgb>)> {
+    let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
     // Palette → RGB(A), low bit depths → 8 bit, tRNS → alpha.
     decoder.set_transformations(png::Transformations::EXPAND);
     let bad = |e: png::DecodingError| Error::format(path, format!("not a readable PNG: {e}"));
     let mut reader = decoder.read_info().map_err(bad)?;
+    {
+        let info = reader.info();
+        check_size(path, info.width as u64, info.height as u64)?;
+    }
     let size = reader
         .output_buffer_size()
         .ok_or_else(|| Error::format(path, "PNG too large"))?;
@@ -122,24 +180,47 @@ fn load_png(path: &Path, raw: bool) -> Result<(u32, u32, Vec<Rgb>)> {
     Ok((info.width, info.height, pixels))
 }
 
-/// Reads the first RGB(A) layer of an EXR (any channel order, f16/f32/u32 samples),
+/// Reads the first RGB(A) layer of an EXR file (any channel order, f16/f32/u32 samples),
 /// top row first; alpha is ignored.
 pub fn load_exr_rgb(path: &Path) -> Result<(u32, u32, Vec<Rgb>)> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    decode_exr_rgb(&bytes, path)
+}
+
+/// [`load_exr_rgb`] on the file's bytes; `path` only names the file in messages. The
+/// header's data window is checked against [`MAX_TEXELS`] before the pixel buffer exists.
+pub fn decode_exr_rgb(bytes: &[u8], path: &Path) -> Result<(u32, u32, Vec<Rgb>)> {
+    let bad = |e: exr::error::Error| {
+        Error::format(path, format!("not a readable RGB(A) OpenEXR image: {e}"))
+    };
+    let meta =
+        exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false).map_err(bad)?;
+    for header in &meta.headers {
+        let size = header.layer_size;
+        check_size(path, size.width() as u64, size.height() as u64)?;
+    }
     struct Px {
         w: usize,
         data: Vec<Rgb>,
     }
-    let image = exr::prelude::read_first_rgba_layer_from_file(
-        path,
-        |res, _| Px {
-            w: res.width(),
-            data: vec![Rgb::ZERO; res.width() * res.height()],
-        },
-        |px: &mut Px, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
-            px.data[pos.y() * px.w + pos.x()] = Vec3::new(r, g, b);
-        },
-    )
-    .map_err(|e| Error::format(path, format!("not a readable RGB(A) OpenEXR image: {e}")))?;
+    use exr::prelude::ReadChannels;
+    use exr::prelude::ReadLayers;
+    let image = exr::prelude::read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgba_channels(
+            |res, _| Px {
+                w: res.width(),
+                data: vec![Rgb::ZERO; res.width() * res.height()],
+            },
+            |px: &mut Px, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+                px.data[pos.y() * px.w + pos.x()] = Vec3::new(r, g, b);
+            },
+        )
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(std::io::Cursor::new(bytes))
+        .map_err(bad)?;
     let size = image.layer_data.size;
     Ok((
         size.width() as u32,

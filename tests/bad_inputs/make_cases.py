@@ -1,0 +1,138 @@
+#!/usr/bin/env python3
+"""Writes the bad-input corpus (one folder per case) that tests/bad_inputs.rs runs.
+
+Each case is a faulty variant of control.xml; `expected` lists message fragments (the
+first one is the fault's file:line where the format has lines), `args` extra CLI args.
+The EXR cases need Mitsuba 3 (scripts/setup-mitsuba). Run from this folder:
+    python3 make_cases.py
+"""
+import os, struct
+import numpy as np
+import mitsuba as mi
+
+HEAD = '''<scene version="3.0.0">
+    <integrator type="path"><integer name="max_depth" value="3"/></integrator>
+    <sensor type="perspective">
+        <float name="fov" value="40"/>
+        <transform name="to_world"><lookat origin="0, 0, 4" target="0, 0, 0" up="0, 1, 0"/></transform>
+        <sampler type="independent"><integer name="sample_count" value="2"/></sampler>
+        <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/><rfilter type="box"/></film>
+    </sensor>
+'''
+LIGHT = '''    <shape type="sphere"><point name="center" x="0" y="3" z="2"/><float name="radius" value="0.5"/>
+        <emitter type="area"><rgb name="radiance" value="10"/></emitter></shape>
+'''
+
+
+def scene(body, light=True, head=HEAD):
+    return head + (LIGHT if light else '') + body + '</scene>\n'
+
+
+def case(name, files, expected, args=None):
+    os.makedirs(name, exist_ok=True)
+    for fn, content in files.items():
+        mode = 'wb' if isinstance(content, bytes) else 'w'
+        with open(os.path.join(name, fn), mode) as f:
+            f.write(content)
+    with open(os.path.join(name, 'expected'), 'w') as f:
+        f.write('\n'.join(expected) + '\n')
+    if args:
+        with open(os.path.join(name, 'args'), 'w') as f:
+            f.write('\n'.join(args) + '\n')
+
+
+def line(xml, needle):
+    return next(i + 1 for i, l in enumerate(xml.splitlines()) if needle in l)
+
+
+def ply_header(nv, nf, fmt='ascii', extra=''):
+    return ('ply\nformat %s 1.0\nelement vertex %d\nproperty float x\nproperty float y\nproperty float z\n%s'
+            'element face %d\nproperty list uchar int vertex_indices\nend_header\n' % (fmt, nv, extra, nf))
+
+
+QUAD_V = '-1 -1 0\n1 -1 0\n1 1 0\n-1 1 0\n'
+QUAD_F = '3 0 1 2\n3 0 2 3\n'
+PLY_SHAPE = '    <shape type="ply"><string name="filename" value="mesh.ply"/></shape>\n'
+
+# The control: the same scene with a valid mesh renders (tests/bad_inputs.rs checks it).
+with open('control.xml', 'w') as f:
+    f.write(scene('    <shape type="rectangle"/>\n'))
+
+x = scene(PLY_SHAPE)
+# Truncated binary PLY: the header promises 4 vertices + 2 faces, the body stops early.
+body = struct.pack('<9f', -1, -1, 0, 1, -1, 0, 1, 1, 0)[:20]
+case('ply_truncated', {'scene.xml': x, 'mesh.ply': ply_header(4, 2, 'binary_little_endian').encode() + body},
+     ['scene.xml:%d:' % line(x, 'mesh.ply'), 'mesh.ply', 'only 20 bytes follow the header'])
+# Lying header: 10^12 vertices in a 100-byte file is an error, not an allocation.
+case('ply_lying_header', {'scene.xml': x, 'mesh.ply': ply_header(10**12, 2) + QUAD_V + QUAD_F},
+     ['scene.xml:%d:' % line(x, 'mesh.ply'), 'mesh.ply:3:', 'header claims 1000000000000 "vertex" elements'])
+case('ply_nan_vertex', {'scene.xml': x, 'mesh.ply': ply_header(4, 2) + '-1 -1 0\n1 nan 0\n1 1 0\n-1 1 0\n' + QUAD_F},
+     ['scene.xml:%d:' % line(x, 'mesh.ply'), 'mesh.ply', 'non-finite) vertex positions'])
+xo = scene('    <shape type="obj"><string name="filename" value="mesh.obj"/></shape>\n')
+case('obj_inf_vertex', {'scene.xml': xo, 'mesh.obj': 'v -1 -1 0\nv 1 -1 0\nv inf 1 0\nf 1 2 3\n'},
+     ['scene.xml:%d:' % line(xo, 'mesh.obj'), 'mesh.obj', 'non-finite) vertex positions'])
+case('ply_nan_uv', {'scene.xml': x, 'mesh.ply': ply_header(3, 1, extra='property float u\nproperty float v\n')
+                    + '-1 -1 0 0 0\n1 -1 0 nan 0\n1 1 0 1 1\n3 0 1 2\n'},
+     ['scene.xml:%d:' % line(x, 'mesh.ply'), 'mesh.ply', 'non-finite) texture coordinates'])
+# Every triangle degenerate (collinear vertices).
+case('degenerate_triangles', {'scene.xml': x, 'mesh.ply': ply_header(4, 2) + '0 0 0\n1 0 0\n2 0 0\n3 0 0\n3 0 1 2\n3 1 2 3\n'},
+     ['scene.xml:%d:' % line(x, 'mesh.ply'), 'mesh.ply', 'all 2 triangles are degenerate'])
+# Zero-area light: a rectangle emitter flattened by a zero scale.
+xz = scene('''    <shape type="rectangle">
+        <transform name="to_world"><scale x="0" y="1" z="1"/></transform>
+        <emitter type="area"><rgb name="radiance" value="1"/></emitter>
+    </shape>
+''', light=False)
+case('zero_area_light', {'scene.xml': xz},
+     ['scene.xml:%d:' % line(xz, 'type="rectangle"'), 'surface area 0', 'expected a positive, finite area'])
+xu = scene('    <shape type="sphere"><bsdf type="difuse"/></shape>\n')
+case('unknown_plugin', {'scene.xml': xu},
+     ['scene.xml:%d:' % line(xu, 'difuse'), 'unsupported bsdf plugin "difuse" (did you mean "diffuse"?)'])
+xp = scene('    <shape type="sphere"><bsdf type="diffuse"><rgb name="reflectanse" value="0.5"/></bsdf></shape>\n')
+case('misspelled_parameter', {'scene.xml': xp},
+     ['scene.xml:%d:' % line(xp, 'reflectanse'), 'reflectanse', 'did you mean "reflectance"'])
+xw = scene('    <shape type="sphere"><string name="radius" value="big"/></shape>\n')
+case('wrong_type', {'scene.xml': xw},
+     ['scene.xml:%d:' % line(xw, 'value="big"'), 'parameter "radius" must be a <float>, but a string was given'])
+# Cyclic include: scene.xml -> a.xml -> b.xml -> a.xml.
+xc = scene('    <include filename="a.xml"/>\n')
+case('cyclic_include', {'scene.xml': xc,
+                        'a.xml': '<scene version="3.0.0">\n    <include filename="b.xml"/>\n</scene>\n',
+                        'b.xml': '<scene version="3.0.0">\n\n    <include filename="a.xml"/>\n</scene>\n'},
+     ['b.xml:3:', 'cyclic <include>'])
+xr = scene('    <shape type="sphere"><ref id="gold"/></shape>\n')
+case('missing_ref', {'scene.xml': xr}, ['scene.xml:%d:' % line(xr, 'ref id'), 'no object has id "gold"'])
+# Absurd resolutions: the memory estimate refuses them before anything is allocated.
+xa = scene('', head=HEAD.replace('value="8"/><integer name="height" value="8"',
+                                 'value="65536"/><integer name="height" value="65536"'))
+case('absurd_resolution_xml', {'scene.xml': xa},
+     ['scene.xml:%d:' % line(xa, 'hdrfilm'), '65536x65536 film needs about', 'expected a smaller resolution'])
+case('absurd_resolution_cli', {'scene.xml': scene('')},
+     ['65536x65536 film needs about', 'expected a smaller resolution'], args=['--res', '65536x65536'])
+# Absurd spp: more than a u32 holds.
+xs = scene('', head=HEAD.replace('name="sample_count" value="2"', 'name="sample_count" value="99999999999"'))
+case('absurd_spp', {'scene.xml': xs},
+     ['scene.xml:%d:' % line(xs, 'sample_count'), 'sample_count = 99999999999 is out of range (expected 1 to'])
+case('absurd_spp_cli', {'scene.xml': scene('')}, ["'99999999999' for '--spp", 'is not in 0..=4294967295'],
+     args=['--spp', '99999999999'])
+# Unwritable output path (its folder does not exist): refused before loading or rendering.
+case('unwritable_output', {'scene.xml': scene('')},
+     ['no-such-folder/out.exr', 'output path is not writable', 'does not exist'],
+     args=['-o', '{dir}/no-such-folder/out.exr'])
+
+mi.set_variant('scalar_rgb')
+os.makedirs('texture_nan', exist_ok=True)
+a = np.full((4, 4, 3), 0.5, np.float32)
+a[1, 2, 0] = np.nan
+mi.Bitmap(a).write('texture_nan/tex.exr')
+xt = scene('''    <shape type="sphere"><bsdf type="diffuse"><texture type="bitmap" name="reflectance">
+        <string name="filename" value="tex.exr"/></texture></bsdf></shape>
+''')
+case('texture_nan', {'scene.xml': xt},
+     ['scene.xml:%d:' % line(xt, 'bitmap'), 'tex.exr', 'texel (2, 1)', 'expected finite texel values'])
+os.makedirs('envmap_inf', exist_ok=True)
+e = np.full((8, 16, 3), 1.0, np.float32)
+e[3, 5, 1] = np.inf
+mi.Bitmap(e).write('envmap_inf/env.exr')
+xe = scene('    <emitter type="envmap"><string name="filename" value="env.exr"/></emitter>\n', light=False)
+case('envmap_inf', {'scene.xml': xe}, ['scene.xml:%d:' % line(xe, 'envmap'), 'env.exr', 'texel (5, 3)', 'finite and non-negative'])
