@@ -234,8 +234,12 @@ impl PassPlan {
 pub struct PassReport {
     /// Every pixel of the film holds samples `0..spp_completed`.
     pub spp_completed: u32,
-    /// The stop flag ended the render before the job's last sample.
+    /// A stop flag ([`RenderJob::finish`] or [`RenderJob::cancel`]) ended the render
+    /// before the job's last sample.
     pub cancelled: bool,
+    /// The pass in flight when [`RenderJob::cancel`] was set was discarded (false when
+    /// the render stopped at a pass boundary).
+    pub discarded_pass: bool,
     /// Passes completed in this call.
     pub passes: u32,
     /// The completed passes' statistics, merged: units of later passes are shifted by the
@@ -247,9 +251,11 @@ pub struct PassReport {
 /// `0..job.samples.start`) as a sequence of whole-image passes sized by `plan`, calling
 /// `after_pass(film, spp_completed)` after each completed pass (periodic checkpoints).
 ///
-/// When the job's stop flag is set, the pass in flight is discarded — the film is restored
-/// to its state before that pass — and the report says `cancelled`; the film then holds
-/// exactly samples `0..spp_completed`. Any other error is returned as is.
+/// When the job's gentle stop flag ([`RenderJob::finish`]) is set, the pass in flight
+/// completes and no further pass starts. When its cancel flag is set, the pass in flight is
+/// discarded — the film is restored to its state before that pass. Either way the report
+/// says `cancelled` and the film holds exactly samples `0..spp_completed`. Any other error
+/// is returned as is.
 pub fn render_passes<Sc: Scheduler, S: Sampler + ?Sized>(
     scheduler: &Sc,
     job: &RenderJob<'_, S>,
@@ -262,6 +268,7 @@ pub fn render_passes<Sc: Scheduler, S: Sampler + ?Sized>(
     let mut report = PassReport {
         spp_completed: done,
         cancelled: false,
+        discarded_pass: false,
         passes: 0,
         stats: None,
     };
@@ -269,7 +276,7 @@ pub fn render_passes<Sc: Scheduler, S: Sampler + ?Sized>(
     // One backup buffer for the whole render, refilled before each pass.
     let mut backup = film.clone();
     while done < end {
-        if job.cancelled() {
+        if job.cancelled() || job.finishing() {
             report.cancelled = true;
             break;
         }
@@ -289,6 +296,7 @@ pub fn render_passes<Sc: Scheduler, S: Sampler + ?Sized>(
             Err(crate::Error::Cancelled { .. }) => {
                 film.pixels.copy_from_slice(&backup.pixels);
                 report.cancelled = true;
+                report.discarded_pass = true;
                 break;
             }
             Err(e) => return Err(e),

@@ -117,7 +117,7 @@ fn every_bad_input_is_a_clear_error_without_output() {
         .filter(|p| p.is_dir())
         .collect();
     // The corpus covers the list; a lost directory must not pass silently.
-    assert!(cases.len() >= 18, "only {} cases found", cases.len());
+    assert!(cases.len() >= 25, "only {} cases found", cases.len());
     let mut failures = Vec::new();
     for case in &cases {
         let out_dir = root.join(case.file_name().unwrap());

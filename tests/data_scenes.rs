@@ -27,6 +27,7 @@ fn render(name: &str, res: u32, spp: u32) -> Option<Film> {
         camera: None,
         pool: None,
         cancel: None,
+        finish: None,
     };
     DynamicRows::default().render(&job, &mut film).unwrap();
     Some(film)

@@ -130,7 +130,9 @@ fn sigint_writes_partial_image_and_checkpoint_then_resume_is_bit_identical() {
     let msg = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(130), "{msg}");
     assert!(
-        msg.contains("interrupted by SIGINT") && msg.contains("--resume"),
+        msg.contains("interrupted by SIGINT")
+            && msg.contains("the pass in flight was finished")
+            && msg.contains("--resume"),
         "{msg}"
     );
     let done: u32 = attr(&out, "ptlab.spp_completed").parse().unwrap();
@@ -175,6 +177,48 @@ fn sigterm_exits_143_with_the_completed_spp() {
     let done: u32 = attr(&out, "ptlab.spp_completed").parse().unwrap();
     assert!(done < SPP);
     assert_eq!(Checkpoint::read(&ckpt).unwrap().spp_completed, done);
+}
+
+/// Two SIGINTs in a row (the user who will not wait): the second abandons the pass in
+/// flight if one is still running; either way the image and checkpoint agree on the spp
+/// completed and resuming reaches the uninterrupted bits. Three exit at once, writing
+/// nothing but the periodic checkpoint.
+#[test]
+fn repeated_sigint_escalates_and_stays_resumable() {
+    let d = dir("sigint2");
+    let out = d.join("i2.exr");
+    let ckpt = d.join("i2.exr.ckpt");
+    let mut child = render_cmd(&out, 0, &["--checkpoint-every", "0"])
+        .spawn()
+        .unwrap();
+    wait_for(&ckpt, &mut child);
+    kill("-INT", &child);
+    kill("-INT", &child);
+    let o = child.wait_with_output().unwrap();
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{msg}");
+    let done: u32 = attr(&out, "ptlab.spp_completed").parse().unwrap();
+    assert!((1..SPP).contains(&done), "{done}");
+    assert_eq!(Checkpoint::read(&ckpt).unwrap().spp_completed, done);
+    resume(&out, &ckpt);
+
+    let out3 = d.join("i3.exr");
+    let ckpt3 = d.join("i3.exr.ckpt");
+    let mut child = render_cmd(&out3, 0, &["--checkpoint-every", "0"])
+        .spawn()
+        .unwrap();
+    wait_for(&ckpt3, &mut child);
+    for _ in 0..3 {
+        kill("-INT", &child);
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let o = child.wait_with_output().unwrap();
+    assert!(!o.status.success());
+    if !out3.exists() {
+        // Exited on the third signal: the periodic checkpoint is intact.
+        assert_eq!(o.status.code(), Some(130));
+        assert!(Checkpoint::read(&ckpt3).unwrap().spp_completed >= 1);
+    }
 }
 
 #[test]
@@ -357,9 +401,35 @@ fn passes_are_exact_and_a_cancelled_pass_is_discarded() {
         |_, _| Ok(()),
     )
     .unwrap();
-    assert!(r.cancelled);
+    assert!(r.cancelled && r.discarded_pass);
     assert_eq!((r.passes, r.spp_completed), (2, 1 + 2));
     assert_eq!(film.hash(), full_render(&scene, &sampler, 3).hash());
+
+    // The gentle stop (first SIGINT) set at the same point lets that 3rd pass (4 spp)
+    // complete and starts no 4th: the film holds exactly 1 + 2 + 4 samples per pixel.
+    let finish = AtomicBool::new(false);
+    let progress = CancelAfter {
+        units: AtomicU64::new(0),
+        after: 8 * 2 + 3,
+        flag: &finish,
+    };
+    let job = RenderJob {
+        progress: &progress,
+        finish: Some(&finish),
+        ..RenderJob::new(&scene, &sampler, 0..spp, 1)
+    };
+    let mut film = Film::new(12, 8);
+    let r = render_passes(
+        &DynamicRows::default(),
+        &job,
+        &mut film,
+        &mut PassPlan::new(1e9),
+        |_, _| Ok(()),
+    )
+    .unwrap();
+    assert!(r.cancelled && !r.discarded_pass);
+    assert_eq!((r.passes, r.spp_completed), (3, 1 + 2 + 4));
+    assert_eq!(film.hash(), full_render(&scene, &sampler, 7).hash());
 
     // Resuming from there (any scheduler) reaches the uninterrupted bits.
     let job = RenderJob::new(&scene, &sampler, r.spp_completed..spp, 2);

@@ -69,6 +69,7 @@ fn check(name: &str, spp: u32, tolerance: f64) {
             camera: None,
             pool: None,
             cancel: None,
+            finish: None,
         };
         DynamicRows::default().render(&job, &mut film).unwrap();
         assert_eq!(film.dropped(), 0);

@@ -349,27 +349,47 @@ pub fn render(args: RenderArgs) -> Result<()> {
     Ok(())
 }
 
-/// Which signal stopped the render (0 = none) and the stop flag the schedulers check.
+/// Which signal stopped the render (0 = none) and the two stop flags of the job.
 struct StopSignals {
-    flag: Arc<AtomicBool>,
+    /// Set by the first signal: the pass in flight completes, no further pass starts.
+    finish: Arc<AtomicBool>,
+    /// Set by the second: the pass in flight is abandoned (and discarded).
+    cancel: Arc<AtomicBool>,
     signal: Arc<AtomicUsize>,
 }
 
 impl StopSignals {
-    /// SIGINT and SIGTERM set the stop flag (and record which one came); a second signal
-    /// while the flag is already set exits at once with 128 + the signal, for a user who
-    /// will not wait for the pass in flight to stop.
+    /// SIGINT and SIGTERM escalate, as Blender's and most renderers' Ctrl-C does: the
+    /// first finishes the samples in flight (a pass lasts about a second) and stops, the
+    /// second abandons the pass in flight (its samples are discarded so the film stays
+    /// exact), the third exits at once with 128 + the signal, writing nothing. A thread
+    /// counts the signals (signal_hook's iterator), so no code runs in the handler itself.
     fn install() -> Result<StopSignals> {
         use signal_hook::consts::{SIGINT, SIGTERM};
-        let flag = Arc::new(AtomicBool::new(false));
-        let signal = Arc::new(AtomicUsize::new(0));
-        for sig in [SIGINT, SIGTERM] {
-            // Registered first, so it sees the flag as it was before this signal.
-            signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, flag.clone())?;
-            signal_hook::flag::register_usize(sig, signal.clone(), sig as usize)?;
-            signal_hook::flag::register(sig, flag.clone())?;
-        }
-        Ok(StopSignals { flag, signal })
+        let stop = StopSignals {
+            finish: Arc::new(AtomicBool::new(false)),
+            cancel: Arc::new(AtomicBool::new(false)),
+            signal: Arc::new(AtomicUsize::new(0)),
+        };
+        let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])?;
+        let (finish, cancel, signal) = (
+            stop.finish.clone(),
+            stop.cancel.clone(),
+            stop.signal.clone(),
+        );
+        std::thread::Builder::new()
+            .name("ptlab-signals".into())
+            .spawn(move || {
+                for (n, sig) in signals.forever().enumerate() {
+                    signal.store(sig as usize, Ordering::SeqCst);
+                    match n {
+                        0 => finish.store(true, Ordering::SeqCst),
+                        1 => cancel.store(true, Ordering::SeqCst),
+                        _ => std::process::exit(128 + sig),
+                    }
+                }
+            })?;
+        Ok(stop)
     }
 
     fn name(&self) -> &'static str {
@@ -437,7 +457,8 @@ fn render_offline(
     let stop = StopSignals::install()?;
     let job = RenderJob {
         progress: bar,
-        cancel: Some(&stop.flag),
+        cancel: Some(&stop.cancel),
+        finish: Some(&stop.finish),
         ..RenderJob::new(scene, sampler, start..spp, threads)
     };
     // Passes of about a second bound the work an interrupt discards; a shorter
@@ -489,11 +510,16 @@ fn render_offline(
         Checkpoint::write_parts(&ckpt_path, &identity, report.spp_completed, &film)?;
         let sig = stop.signal.load(Ordering::Relaxed) as i32;
         eprintln!(
-            "interrupted by {}: wrote {} with {} of {spp} spp completed (pass in flight \
-             discarded) and checkpoint {}; continue with the same command plus `--resume {}`",
+            "interrupted by {}: wrote {} with {} of {spp} spp completed ({}) and \
+             checkpoint {}; continue with the same command plus `--resume {}`",
             stop.name(),
             args.output.display(),
             report.spp_completed,
+            if report.discarded_pass {
+                "the pass in flight was discarded"
+            } else {
+                "the pass in flight was finished"
+            },
             ckpt_path.display(),
             ckpt_path.display()
         );

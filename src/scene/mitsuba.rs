@@ -572,7 +572,7 @@ impl Parser {
     ) -> crate::Result<()> {
         attrs.check(loc, "include", &["filename"], &["filename"])?;
         let rel = Path::new(attrs.req("filename"));
-        let candidates: Vec<PathBuf> = if rel.is_absolute() {
+        let mut candidates: Vec<PathBuf> = if rel.is_absolute() {
             vec![rel.to_path_buf()]
         } else {
             self.search
@@ -582,6 +582,9 @@ impl Parser {
                 .map(|d| d.join(rel))
                 .collect()
         };
+        // The scene's folder is often also the including file's: name each place once.
+        let mut seen = std::collections::HashSet::new();
+        candidates.retain(|c| seen.insert(c.clone()));
         let Some(path) = candidates.iter().find(|p| p.is_file()).cloned() else {
             return Err(loc.err(format!(
                 "<include>: file \"{}\" not found (looked for {})",

@@ -167,14 +167,23 @@ pub fn sphere(to_world: &Mat4, center: Vec3, radius: f32) -> Result<(Vec3, f32, 
 /// are computed from the world-space positions ([`vertex_normals`]). Fails on non-finite
 /// transformed data, as Mitsuba does.
 pub fn finish_mesh(mesh: &mut Mesh, to_world: &Mat4, face_normals: bool) -> Result<(), String> {
-    for p in &mut mesh.positions {
-        *p = transform::point(to_world, *p);
+    for (i, p) in mesh.positions.iter_mut().enumerate() {
+        let file = *p;
+        *p = transform::point(to_world, file);
         if !p.is_finite() {
-            return Err("mesh contains invalid (non-finite) vertex positions".into());
+            return Err(format!(
+                "mesh contains invalid (non-finite) vertex positions: vertex {i} is {file} \
+                 ({} after to_world); expected finite coordinates",
+                *p
+            ));
         }
     }
-    if mesh.uvs.iter().any(|uv| !uv.is_finite()) {
-        return Err("mesh contains invalid (non-finite) texture coordinates".into());
+    if let Some(i) = mesh.uvs.iter().position(|uv| !uv.is_finite()) {
+        return Err(format!(
+            "mesh contains invalid (non-finite) texture coordinates: vertex {i} has uv {}; \
+             expected finite values",
+            mesh.uvs[i]
+        ));
     }
     // Some degenerate triangles are harmless (they are never hit); a mesh made only of
     // them is a broken file, and as an emitter it would have zero area.

@@ -93,6 +93,10 @@ pub struct RenderJob<'a, S: Sampler + ?Sized> {
     /// the film of the last completed pass). A pass whose units had all started before the
     /// flag was set completes normally. Shared-memory schedulers only; the MPI ones ignore it.
     pub cancel: Option<&'a AtomicBool>,
+    /// Gentle stop flag: [`crate::checkpoint::render_passes`] lets the pass in flight
+    /// complete and starts no further pass once it is set (the first SIGINT/SIGTERM of
+    /// `ptlab render`; a second one sets [`RenderJob::cancel`]). Schedulers ignore it.
+    pub finish: Option<&'a AtomicBool>,
 }
 
 impl<'a, S: Sampler + ?Sized> RenderJob<'a, S> {
@@ -107,6 +111,7 @@ impl<'a, S: Sampler + ?Sized> RenderJob<'a, S> {
             camera: None,
             pool: None,
             cancel: None,
+            finish: None,
         }
     }
 
@@ -114,6 +119,12 @@ impl<'a, S: Sampler + ?Sized> RenderJob<'a, S> {
     #[inline]
     pub fn cancelled(&self) -> bool {
         self.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
+    }
+
+    /// Whether the job's gentle stop flag ([`RenderJob::finish`]) is set.
+    #[inline]
+    pub fn finishing(&self) -> bool {
+        self.finish.is_some_and(|c| c.load(Ordering::Relaxed))
     }
 
     /// The camera the job renders through.
@@ -132,6 +143,7 @@ impl<'a, S: Sampler + ?Sized> RenderJob<'a, S> {
             camera: self.camera,
             pool: self.pool,
             cancel: self.cancel,
+            finish: self.finish,
         }
     }
 

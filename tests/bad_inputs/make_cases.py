@@ -67,13 +67,13 @@ case('ply_truncated', {'scene.xml': x, 'mesh.ply': ply_header(4, 2, 'binary_litt
 case('ply_lying_header', {'scene.xml': x, 'mesh.ply': ply_header(10**12, 2) + QUAD_V + QUAD_F},
      ['scene.xml:%d:' % line(x, 'mesh.ply'), 'mesh.ply:3:', 'header claims 1000000000000 "vertex" elements'])
 case('ply_nan_vertex', {'scene.xml': x, 'mesh.ply': ply_header(4, 2) + '-1 -1 0\n1 nan 0\n1 1 0\n-1 1 0\n' + QUAD_F},
-     ['scene.xml:%d:' % line(x, 'mesh.ply'), 'mesh.ply', 'non-finite) vertex positions'])
+     ['scene.xml:%d:' % line(x, 'mesh.ply'), 'mesh.ply', 'non-finite) vertex positions: vertex 1 is'])
 xo = scene('    <shape type="obj"><string name="filename" value="mesh.obj"/></shape>\n')
 case('obj_inf_vertex', {'scene.xml': xo, 'mesh.obj': 'v -1 -1 0\nv 1 -1 0\nv inf 1 0\nf 1 2 3\n'},
-     ['scene.xml:%d:' % line(xo, 'mesh.obj'), 'mesh.obj', 'non-finite) vertex positions'])
+     ['scene.xml:%d:' % line(xo, 'mesh.obj'), 'mesh.obj', 'non-finite) vertex positions: vertex 2 is'])
 case('ply_nan_uv', {'scene.xml': x, 'mesh.ply': ply_header(3, 1, extra='property float u\nproperty float v\n')
                     + '-1 -1 0 0 0\n1 -1 0 nan 0\n1 1 0 1 1\n3 0 1 2\n'},
-     ['scene.xml:%d:' % line(x, 'mesh.ply'), 'mesh.ply', 'non-finite) texture coordinates'])
+     ['scene.xml:%d:' % line(x, 'mesh.ply'), 'mesh.ply', 'non-finite) texture coordinates: vertex 1 has uv'])
 # Every triangle degenerate (collinear vertices).
 case('degenerate_triangles', {'scene.xml': x, 'mesh.ply': ply_header(4, 2) + '0 0 0\n1 0 0\n2 0 0\n3 0 0\n3 0 1 2\n3 1 2 3\n'},
      ['scene.xml:%d:' % line(x, 'mesh.ply'), 'mesh.ply', 'all 2 triangles are degenerate'])
@@ -119,6 +119,25 @@ case('absurd_spp_cli', {'scene.xml': scene('')}, ["'99999999999' for '--spp", 'i
 case('unwritable_output', {'scene.xml': scene('')},
      ['no-such-folder/out.exr', 'output path is not writable', 'does not exist'],
      args=['-o', '{dir}/no-such-folder/out.exr'])
+
+# Face indices past the vertex list (PLY: by face number; OBJ: by line).
+case('ply_bad_index', {'scene.xml': x, 'mesh.ply': ply_header(3, 1) + '0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n'},
+     ['scene.xml:%d:' % line(x, 'mesh.ply'), 'face 0 references vertex 7, but there are only 3 vertices'])
+case('obj_bad_index', {'scene.xml': xo, 'mesh.obj': 'v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n'},
+     ['scene.xml:%d:' % line(xo, 'mesh.obj'), 'mesh.obj:4:', 'face references vertex 9 but only 3 are defined'])
+# Referenced files that are missing or are not what their extension says.
+xm = scene('    <shape type="sphere"><bsdf type="diffuse"><texture type="bitmap" name="reflectance">\n'
+           '        <string name="filename" value="missing.png"/></texture></bsdf></shape>\n')
+case('missing_texture', {'scene.xml': xm}, ['scene.xml:%d:' % line(xm, 'missing.png'), 'file "missing.png" not found'])
+xf = scene('    <shape type="sphere"><bsdf type="diffuse"><texture type="bitmap" name="reflectance">\n'
+           '        <string name="filename" value="fake.png"/></texture></bsdf></shape>\n')
+case('not_a_png', {'scene.xml': xf, 'fake.png': 'this is not a PNG file\n'},
+     ['scene.xml:%d:' % line(xf, 'type="bitmap"'), 'fake.png', 'not a readable PNG'])
+xi = scene('    <include filename="missing.xml"/>\n')
+case('missing_include', {'scene.xml': xi}, ['scene.xml:%d:' % line(xi, 'missing.xml'), 'file "missing.xml" not found'])
+# Malformed XML: an element left open is reported where the parser found the mismatch.
+xx = scene('    <shape type="sphere"><bsdf type="diffuse">\n')
+case('malformed_xml', {'scene.xml': xx}, ['scene.xml:%d:' % (line(xx, '</scene>')), 'malformed XML', "expected 'bsdf' tag"])
 
 mi.set_variant('scalar_rgb')
 os.makedirs('texture_nan', exist_ok=True)

@@ -45,6 +45,7 @@ pub fn render<S: Sampler>(scene: &Scene, sampler: &S, spp: u32, threads: usize) 
         camera: None,
         pool: None,
         cancel: None,
+        finish: None,
     };
     DynamicRows::default().render(&job, &mut film).unwrap();
     film
@@ -82,6 +83,7 @@ pub fn render_and_compare(
         camera: None,
         pool: None,
         cancel: None,
+        finish: None,
     };
     DynamicRows::default().render(&job, &mut film).unwrap();
     assert_eq!(film.dropped(), 0, "non-finite samples");
