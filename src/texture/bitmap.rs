@@ -109,12 +109,17 @@ fn finish(
 
 /// Refuses images larger than [`MAX_TEXELS`] before anything is allocated for them.
 fn check_size(path: &Path, width: u64, height: u64) -> Result<()> {
-    if width.saturating_mul(height) > MAX_TEXELS {
+    check_texels(path, width, height, MAX_TEXELS)
+}
+
+/// Refuses images of more than `max` texels before anything is allocated for them.
+fn check_texels(path: &Path, width: u64, height: u64, max: u64) -> Result<()> {
+    if width.saturating_mul(height) > max {
         return Err(Error::format(
             path,
             format!(
-                "image header claims {width} × {height} pixels; at most {MAX_TEXELS} \
-                 pixels are accepted"
+                "image header claims {width} × {height} pixels; at most {max} pixels are \
+                 accepted (at most {MAX_TEXELS}, and no more than the file's size can encode)"
             ),
         ));
     }
@@ -195,12 +200,22 @@ pub fn decode_exr_rgb(bytes: &[u8], path: &Path) -> Result<(u32, u32, Vec<Rgb>)>
     };
     let meta =
         exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false).map_err(bad)?;
+    // No codec the exr crate decodes (RLE, ZIP, PIZ, PXR24, B44) packs more than a few
+    // hundred texels into one byte (deflate's ratio peaks near 1032:1 and a texel is ≥ 6
+    // bytes), so a header claiming more than 1024 texels per byte of file is a lie, and
+    // is refused before its buffer is zeroed (a 583-byte fuzzed file asked for 2^28).
+    let max_texels = MAX_TEXELS.min(bytes.len() as u64 * 1024 + 65_536);
     for header in &meta.headers {
         let size = header.layer_size;
-        check_size(path, size.width() as u64, size.height() as u64)?;
+        check_texels(path, size.width() as u64, size.height() as u64, max_texels)?;
     }
+    // The reader parses the headers again and may not see the sizes the pre-check saw (a
+    // fuzzed 583-byte file — `fuzz/regressions/exr_texture/` — passed it and then asked
+    // for a 10^9-texel buffer), so the size is checked where the buffer is made, too; an
+    // oversized layer gets no buffer and is refused after the read.
     struct Px {
         w: usize,
+        h: usize,
         data: Vec<Rgb>,
     }
     use exr::prelude::ReadChannels;
@@ -209,24 +224,41 @@ pub fn decode_exr_rgb(bytes: &[u8], path: &Path) -> Result<(u32, u32, Vec<Rgb>)>
         .no_deep_data()
         .largest_resolution_level()
         .rgba_channels(
-            |res, _| Px {
-                w: res.width(),
-                data: vec![Rgb::ZERO; res.width() * res.height()],
+            |res, _| {
+                let (w, h) = (res.width(), res.height());
+                let fits = (w as u64).saturating_mul(h as u64) <= max_texels;
+                Px {
+                    w,
+                    h,
+                    data: if fits {
+                        vec![Rgb::ZERO; w * h]
+                    } else {
+                        Vec::new()
+                    },
+                }
             },
             |px: &mut Px, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
-                px.data[pos.y() * px.w + pos.x()] = Vec3::new(r, g, b);
+                if let Some(p) = px.data.get_mut(pos.y() * px.w + pos.x()) {
+                    *p = Vec3::new(r, g, b);
+                }
             },
         )
         .first_valid_layer()
         .all_attributes()
         .from_buffered(std::io::Cursor::new(bytes))
         .map_err(bad)?;
-    let size = image.layer_data.size;
-    Ok((
-        size.width() as u32,
-        size.height() as u32,
-        image.layer_data.channel_data.pixels.data,
-    ))
+    let px = image.layer_data.channel_data.pixels;
+    if px.data.len() != px.w * px.h {
+        check_texels(path, px.w as u64, px.h as u64, max_texels)?;
+    }
+    let (w, h) = (u32::try_from(px.w), u32::try_from(px.h));
+    match (w, h) {
+        (Ok(w), Ok(h)) if px.data.len() == px.w * px.h => Ok((w, h, px.data)),
+        _ => Err(Error::format(
+            path,
+            format!("image of {} × {} pixels cannot be read", px.w, px.h),
+        )),
+    }
 }
 
 /// `dr::Texture`'s integer wrap of a texel coordinate into `[0, n)`.
