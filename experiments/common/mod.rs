@@ -7,6 +7,8 @@
 
 #![allow(dead_code)] // each binary uses a different subset
 
+pub mod config;
+
 use anyhow::{Context, Result, bail};
 use ptlab::film::Film;
 use ptlab::metrics::{Inputs, compare};

@@ -37,6 +37,11 @@ fn to_f16(x: f32) -> f32 {
     half::f16::from_f32(x).to_f32()
 }
 
+/// Largest texture accepted, in texels (16 384 × 16 384): Mitsuba sets no limit, but a
+/// texture beyond this would take over 3 GiB as RGB f32, and a corrupt or hostile header
+/// must be an error before the allocation, not an out-of-memory abort.
+pub const MAX_TEXELS: u64 = 1 << 28;
+
 /// Loads PNG, JPEG or EXR (by extension) into a [`Bitmap`].
 pub fn load(path: &Path, options: BitmapOptions) -> Result<Bitmap> {
     let ext = path
@@ -44,22 +49,63 @@ pub fn load(path: &Path, options: BitmapOptions) -> Result<Bitmap> {
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase())
         .unwrap_or_default();
-    let (width, height, pixels) = match ext.as_str() {
-        "png" => load_png(path, options.raw)?,
-        "exr" => {
-            let (w, h, px) = load_exr_rgb(path)?;
-            (w, h, px)
-        }
-        "jpg" | "jpeg" => load_jpeg(path, options.raw)?,
+    match ext.as_str() {
+        "png" | "exr" | "jpg" | "jpeg" => {}
         _ => {
             return Err(Error::format(
                 path,
                 format!("unsupported bitmap format \".{ext}\" (expected .png, .jpg/.jpeg or .exr)"),
             ));
         }
-    };
+    }
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    match ext.as_str() {
+        "png" => decode_png(&bytes, path, options),
+        "jpg" | "jpeg" => decode_jpeg(&bytes, path, options),
+        _ => decode_exr(&bytes, path, options),
+    }
+}
+
+/// A JPEG file's bytes as a [`Bitmap`]; `path` only names the file in messages.
+pub fn decode_jpeg(bytes: &[u8], path: &Path, options: BitmapOptions) -> Result<Bitmap> {
+    let (width, height, pixels) = load_jpeg(bytes, path, options.raw)?;
+    finish(path, width, height, pixels, options)
+}
+
+/// A PNG file's bytes as a [`Bitmap`]; `path` only names the file in messages.
+pub fn decode_png(bytes: &[u8], path: &Path, options: BitmapOptions) -> Result<Bitmap> {
+    let (width, height, pixels) = load_png(bytes, path, options.raw)?;
+    finish(path, width, height, pixels, options)
+}
+
+/// An OpenEXR file's bytes as a [`Bitmap`]; `path` only names the file in messages.
+pub fn decode_exr(bytes: &[u8], path: &Path, options: BitmapOptions) -> Result<Bitmap> {
+    let (width, height, pixels) = decode_exr_rgb(bytes, path)?;
+    finish(path, width, height, pixels, options)
+}
+
+fn finish(
+    path: &Path,
+    width: u32,
+    height: u32,
+    pixels: Vec<Rgb>,
+    options: BitmapOptions,
+) -> Result<Bitmap> {
     if width == 0 || height == 0 {
         return Err(Error::format(path, "image has zero size"));
+    }
+    // A NaN or infinite texel would poison every path that reads it; Mitsuba loads it
+    // silently, ptlab refuses the file.
+    if let Some(i) = pixels.iter().position(|p| !p.is_finite()) {
+        return Err(Error::format(
+            path,
+            format!(
+                "texel ({}, {}) is {:?}: expected finite texel values",
+                i % width as usize,
+                i / width as usize,
+                pixels[i].to_array()
+            ),
+        ));
     }
     Ok(Bitmap {
         width,
@@ -69,13 +115,35 @@ pub fn load(path: &Path, options: BitmapOptions) -> Result<Bitmap> {
     })
 }
 
-fn load_png(path: &Path, raw: bool) -> Result<(u32, u32, Vec<Rgb>)> {
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+/// Refuses images larger than [`MAX_TEXELS`] before anything is allocated for them.
+fn check_size(path: &Path, width: u64, height: u64) -> Result<()> {
+    check_texels(path, width, height, MAX_TEXELS)
+}
+
+/// Refuses images of more than `max` texels before anything is allocated for them.
+fn check_texels(path: &Path, width: u64, height: u64, max: u64) -> Result<()> {
+    if width.saturating_mul(height) > max {
+        return Err(Error::format(
+            path,
+            format!(
+                "image header claims {width} × {height} pixels; at most {max} pixels are \
+                 accepted (at most {MAX_TEXELS}, and no more than the file's size can encode)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn load_png(bytes: &[u8], path: &Path, raw: bool) -> Result<(u32, u32, Vec<Rgb>)> {
+    let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
     // Palette → RGB(A), low bit depths → 8 bit, tRNS → alpha.
     decoder.set_transformations(png::Transformations::EXPAND);
     let bad = |e: png::DecodingError| Error::format(path, format!("not a readable PNG: {e}"));
     let mut reader = decoder.read_info().map_err(bad)?;
+    {
+        let info = reader.info();
+        check_size(path, info.width as u64, info.height as u64)?;
+    }
     let size = reader
         .output_buffer_size()
         .ok_or_else(|| Error::format(path, "PNG too large"))?;
@@ -129,10 +197,15 @@ fn load_png(path: &Path, raw: bool) -> Result<(u32, u32, Vec<Rgb>)> {
 /// Baseline and progressive JPEG (greyscale, YCbCr or CMYK → RGB by `jpeg-decoder`, which
 /// upsamples chroma like libjpeg's default "fancy" upsampling). Mitsuba reads JPEG through
 /// libjpeg as 8-bit sRGB, so the texels get the same sRGB decoding as an 8-bit PNG.
-fn load_jpeg(path: &Path, raw: bool) -> Result<(u32, u32, Vec<Rgb>)> {
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let mut decoder = jpeg_decoder::Decoder::new(std::io::BufReader::new(file));
+/// `path` only names the file in messages.
+fn load_jpeg(bytes: &[u8], path: &Path, raw: bool) -> Result<(u32, u32, Vec<Rgb>)> {
+    let mut decoder = jpeg_decoder::Decoder::new(std::io::Cursor::new(bytes));
     let bad = |e: jpeg_decoder::Error| Error::format(path, format!("not a readable JPEG: {e}"));
+    // The frame header's size is checked before the decoder allocates for it.
+    decoder.read_info().map_err(bad)?;
+    if let Some(info) = decoder.info() {
+        check_size(path, info.width as u64, info.height as u64)?;
+    }
     let data = decoder.decode().map_err(bad)?;
     let info = decoder
         .info()
@@ -169,30 +242,80 @@ fn load_jpeg(path: &Path, raw: bool) -> Result<(u32, u32, Vec<Rgb>)> {
     Ok((info.width as u32, info.height as u32, pixels))
 }
 
-/// Reads the first RGB(A) layer of an EXR (any channel order, f16/f32/u32 samples),
+/// Reads the first RGB(A) layer of an EXR file (any channel order, f16/f32/u32 samples),
 /// top row first; alpha is ignored.
 pub fn load_exr_rgb(path: &Path) -> Result<(u32, u32, Vec<Rgb>)> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    decode_exr_rgb(&bytes, path)
+}
+
+/// [`load_exr_rgb`] on the file's bytes; `path` only names the file in messages. The
+/// header's data window is checked against [`MAX_TEXELS`] before the pixel buffer exists.
+pub fn decode_exr_rgb(bytes: &[u8], path: &Path) -> Result<(u32, u32, Vec<Rgb>)> {
+    let bad = |e: exr::error::Error| {
+        Error::format(path, format!("not a readable RGB(A) OpenEXR image: {e}"))
+    };
+    let meta =
+        exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false).map_err(bad)?;
+    // No codec the exr crate decodes (RLE, ZIP, PIZ, PXR24, B44) packs more than a few
+    // hundred texels into one byte (deflate's ratio peaks near 1032:1 and a texel is ≥ 6
+    // bytes), so a header claiming more than 1024 texels per byte of file is a lie, and
+    // is refused before its buffer is zeroed (a 583-byte fuzzed file asked for 2^28).
+    let max_texels = MAX_TEXELS.min(bytes.len() as u64 * 1024 + 65_536);
+    for header in &meta.headers {
+        let size = header.layer_size;
+        check_texels(path, size.width() as u64, size.height() as u64, max_texels)?;
+    }
+    // The reader parses the headers again and may not see the sizes the pre-check saw (a
+    // fuzzed 583-byte file — `fuzz/regressions/exr_texture/` — passed it and then asked
+    // for a 10^9-texel buffer), so the size is checked where the buffer is made, too; an
+    // oversized layer gets no buffer and is refused after the read.
     struct Px {
         w: usize,
+        h: usize,
         data: Vec<Rgb>,
     }
-    let image = exr::prelude::read_first_rgba_layer_from_file(
-        path,
-        |res, _| Px {
-            w: res.width(),
-            data: vec![Rgb::ZERO; res.width() * res.height()],
-        },
-        |px: &mut Px, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
-            px.data[pos.y() * px.w + pos.x()] = Vec3::new(r, g, b);
-        },
-    )
-    .map_err(|e| Error::format(path, format!("not a readable RGB(A) OpenEXR image: {e}")))?;
-    let size = image.layer_data.size;
-    Ok((
-        size.width() as u32,
-        size.height() as u32,
-        image.layer_data.channel_data.pixels.data,
-    ))
+    use exr::prelude::ReadChannels;
+    use exr::prelude::ReadLayers;
+    let image = exr::prelude::read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgba_channels(
+            |res, _| {
+                let (w, h) = (res.width(), res.height());
+                let fits = (w as u64).saturating_mul(h as u64) <= max_texels;
+                Px {
+                    w,
+                    h,
+                    data: if fits {
+                        vec![Rgb::ZERO; w * h]
+                    } else {
+                        Vec::new()
+                    },
+                }
+            },
+            |px: &mut Px, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+                if let Some(p) = px.data.get_mut(pos.y() * px.w + pos.x()) {
+                    *p = Vec3::new(r, g, b);
+                }
+            },
+        )
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(std::io::Cursor::new(bytes))
+        .map_err(bad)?;
+    let px = image.layer_data.channel_data.pixels;
+    if px.data.len() != px.w * px.h {
+        check_texels(path, px.w as u64, px.h as u64, max_texels)?;
+    }
+    let (w, h) = (u32::try_from(px.w), u32::try_from(px.h));
+    match (w, h) {
+        (Ok(w), Ok(h)) if px.data.len() == px.w * px.h => Ok((w, h, px.data)),
+        _ => Err(Error::format(
+            path,
+            format!("image of {} × {} pixels cannot be read", px.w, px.h),
+        )),
+    }
 }
 
 /// `dr::Texture`'s integer wrap of a texel coordinate into `[0, n)`.
