@@ -139,10 +139,15 @@ fn main() -> Result<()> {
     let mut body = String::new();
     let mut missing = Vec::new();
     let mut profiles = BTreeSet::new();
+    // Sections whose results come from the `full` profile (they are reported in preference).
+    let mut full_sections = Vec::new();
     for (name, f) in SECTIONS {
         match f(&results).with_context(|| format!("report section `{name}`"))? {
             Some(md) => {
                 if let Some(p) = pick_profile(&results.join(name)) {
+                    if p == "full" {
+                        full_sections.push(*name);
+                    }
                     profiles.insert(p);
                 }
                 body.push_str(&md);
@@ -159,13 +164,27 @@ fn main() -> Result<()> {
          `results/` (run every experiment and this with `scripts/experiments quick|full`). \
          Do not edit by hand.\n"
     );
-    if profiles.iter().all(|p| p != "full") {
+    let partial: Vec<&String> = profiles.iter().filter(|p| *p != "full").collect();
+    if !partial.is_empty() {
+        let also_full = if full_sections.is_empty() {
+            String::new()
+        } else {
+            format!(
+                " except the sections {}, which come from their `full` profile",
+                full_sections.join(", ")
+            )
+        };
         let _ = writeln!(
             doc,
-            "> **This is a `{}` run** (CI-sized profile: few replicates, small images). \
-             Timings come from a shared 2-core machine and are noisy; ratios measured side by \
-             side in one run are what to read. The `full` profile gives paper-quality numbers.\n",
-            profiles.join("`/`")
+            "> **This is a `{}` run**{also_full} (CI-sized profile: few replicates, small \
+             images). Timings come from a shared 2-core machine and are noisy; ratios measured \
+             side by side in one run are what to read. The `full` profile gives paper-quality \
+             numbers.\n",
+            partial
+                .iter()
+                .map(|p| p.as_str())
+                .collect::<Vec<_>>()
+                .join("`/`")
         );
     }
     if !missing.is_empty() {
