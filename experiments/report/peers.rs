@@ -5,8 +5,7 @@
 
 #![allow(dead_code)] // the report binary uses `section`, the peers binary `section_for`
 
-use anyhow::{Context, Result};
-use std::collections::BTreeMap;
+use anyhow::Result;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -36,23 +35,6 @@ pub fn section(results: &Path) -> Result<Option<String>> {
         }
     }
     Ok(None)
-}
-
-fn rows(path: &Path) -> Result<Vec<BTreeMap<String, String>>> {
-    let mut rdr =
-        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
-    let h: Vec<String> = rdr.headers()?.iter().map(str::to_string).collect();
-    let mut out = Vec::new();
-    for r in rdr.records() {
-        let r = r.with_context(|| format!("reading {}", path.display()))?;
-        out.push(
-            h.iter()
-                .cloned()
-                .zip(r.iter().map(str::to_string))
-                .collect(),
-        );
-    }
-    Ok(out)
 }
 
 fn g(v: &str) -> String {
@@ -106,7 +88,7 @@ pub fn section_for(results: &Path, profile: &str) -> Result<Option<String>> {
         "| scene | peer | ptlab M samples/CPU-s | peer M samples/CPU-s | ratio min | median | max | target | met |"
     )?;
     writeln!(s, "|---|---|---|---|---|---|---|---|---|")?;
-    for r in rows(&ratios)?
+    for r in crate::common::read_rows(&ratios)?
         .iter()
         .filter(|r| r["metric"] == "samples_per_cpu_s")
     {
@@ -136,7 +118,7 @@ pub fn section_for(results: &Path, profile: &str) -> Result<Option<String>> {
     }
     let tte = dir.join(format!("{profile}_time_to_error.csv"));
     if tte.is_file() {
-        let t = rows(&tte)?;
+        let t = crate::common::read_rows(&tte)?;
         if let Some(first) = t.first() {
             writeln!(
                 s,
