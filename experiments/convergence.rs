@@ -30,7 +30,7 @@
 #[path = "common/mod.rs"]
 mod common;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::Parser;
 use common::*;
 use ptlab::provenance::{CRATE_VERSION, GIT_COMMIT, Machine};
@@ -75,23 +75,7 @@ const HEADER: [&str; 12] = [
 fn main() -> Result<()> {
     let args = Args::parse();
     let root = repo_root()?;
-    let config_path = if args.config.is_absolute() {
-        args.config.clone()
-    } else {
-        root.join(&args.config)
-    };
-    let text = std::fs::read_to_string(&config_path)
-        .with_context(|| format!("reading {}", config_path.display()))?;
-    let mut profiles: BTreeMap<String, Profile> = config::parse_profiles(&text)
-        .with_context(|| format!("parsing {}", config_path.display()))?;
-    let Some(profile) = profiles.remove(&args.profile) else {
-        bail!(
-            "{} has no profile `{}` (has: {})",
-            config_path.display(),
-            args.profile,
-            profiles.keys().cloned().collect::<Vec<_>>().join(", ")
-        );
-    };
+    let profile: Profile = load_profile(&root, &args.config, &args.profile)?;
     let levels = spp_levels(profile.max_spp)?;
     let results = args.out.join("results/convergence");
     let csv_path = results.join(format!("{}.csv", args.profile));

@@ -177,23 +177,7 @@ struct Ctx {
 fn main() -> Result<()> {
     let args = Args::parse();
     let root = repo_root()?;
-    let config_path = if args.config.is_absolute() {
-        args.config.clone()
-    } else {
-        root.join(&args.config)
-    };
-    let text = std::fs::read_to_string(&config_path)
-        .with_context(|| format!("reading {}", config_path.display()))?;
-    let mut profiles: BTreeMap<String, Profile> =
-        toml::from_str(&text).with_context(|| format!("parsing {}", config_path.display()))?;
-    let Some(profile) = profiles.remove(&args.profile) else {
-        bail!(
-            "{} has no profile `{}` (has: {})",
-            config_path.display(),
-            args.profile,
-            profiles.keys().cloned().collect::<Vec<_>>().join(", ")
-        );
-    };
+    let profile: Profile = common::load_profile(&root, &args.config, &args.profile)?;
     let ptlab = std::env::current_exe()?
         .parent()
         .context("executable has no directory")?

@@ -32,7 +32,6 @@ use ptlab::provenance::{CRATE_VERSION, GIT_COMMIT, Machine};
 use ptlab::sampler::registry::{self, SamplerConfig};
 use ptlab::sampler::sobol::DimensionMap;
 use ptlab::sampler::sobol::property_a::{Property, analytic_prefixes, analytic_set};
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -100,23 +99,7 @@ fn auto_offset(from: u32, n: usize, want: bool) -> Result<DimensionMap> {
 fn main() -> Result<()> {
     let args = Args::parse();
     let root = repo_root()?;
-    let config_path = if args.config.is_absolute() {
-        args.config.clone()
-    } else {
-        root.join(&args.config)
-    };
-    let text = std::fs::read_to_string(&config_path)
-        .with_context(|| format!("reading {}", config_path.display()))?;
-    let mut profiles: BTreeMap<String, Profile> = config::parse_profiles(&text)
-        .with_context(|| format!("parsing {}", config_path.display()))?;
-    let Some(p) = profiles.remove(&args.profile) else {
-        bail!(
-            "{} has no profile `{}` (has: {})",
-            config_path.display(),
-            args.profile,
-            profiles.keys().cloned().collect::<Vec<_>>().join(", ")
-        );
-    };
+    let p: Profile = load_profile(&root, &args.config, &args.profile)?;
     let t0 = std::time::Instant::now();
     let results = args.out.join("results/property_a");
     let figures = args.out.join("figures");

@@ -316,23 +316,7 @@ fn mpi_run(
 fn main() -> Result<()> {
     let args = Args::parse();
     let root = repo_root()?;
-    let config_path = if args.config.is_absolute() {
-        args.config.clone()
-    } else {
-        root.join(&args.config)
-    };
-    let text = std::fs::read_to_string(&config_path)
-        .with_context(|| format!("reading {}", config_path.display()))?;
-    let mut profiles: BTreeMap<String, Profile> =
-        toml::from_str(&text).with_context(|| format!("parsing {}", config_path.display()))?;
-    let Some(profile) = profiles.remove(&args.profile) else {
-        bail!(
-            "{} has no profile `{}` (has: {})",
-            config_path.display(),
-            args.profile,
-            profiles.keys().cloned().collect::<Vec<_>>().join(", ")
-        );
-    };
+    let profile: Profile = load_profile(&root, &args.config, &args.profile)?;
     if profile.threads.is_empty() || profile.threads.contains(&0) || profile.repeats == 0 {
         bail!("threads must be non-empty and ≥ 1, repeats ≥ 1");
     }

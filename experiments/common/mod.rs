@@ -511,6 +511,33 @@ pub fn repo_root() -> Result<PathBuf> {
     }
 }
 
+/// Profile `name` of the TOML config `config` (relative to `root` unless absolute; one table
+/// per profile), with an error naming the profiles the file has when `name` is not one.
+pub fn load_profile<P: serde::de::DeserializeOwned>(
+    root: &Path,
+    config: &Path,
+    name: &str,
+) -> Result<P> {
+    let path = if config.is_absolute() {
+        config.to_path_buf()
+    } else {
+        root.join(config)
+    };
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let mut profiles: BTreeMap<String, P> =
+        config::parse_profiles(&text).with_context(|| format!("parsing {}", path.display()))?;
+    match profiles.remove(name) {
+        Some(p) => Ok(p),
+        None => bail!(
+            "{} has no profile `{}` (has: {})",
+            path.display(),
+            name,
+            profiles.keys().cloned().collect::<Vec<_>>().join(", ")
+        ),
+    }
+}
+
 pub const SLOPE_HEADER: [&str; 10] = [
     "scene",
     "sampler",
