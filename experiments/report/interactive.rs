@@ -2,7 +2,7 @@
 //! scheduler, thread count and MPI rank count.
 
 use crate::common::read_rows;
-use crate::{field, figure, num, pick_profile, provenance, provenance_line, table};
+use crate::{field, figure, json_list, num, pick_profile, provenance, provenance_line, table};
 use anyhow::Result;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -19,20 +19,6 @@ pub fn section(results: &Path) -> Result<Option<String>> {
     let prov = provenance(&dir, &profile)?;
     let rows = read_rows(&summary_path)?;
     let c = &prov["config"];
-    let list = |v: &serde_json::Value| {
-        v.as_array()
-            .map(|a| {
-                a.iter()
-                    .map(|x| {
-                        x.as_str()
-                            .map(str::to_string)
-                            .unwrap_or_else(|| x.to_string())
-                    })
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            })
-            .unwrap_or_default()
-    };
     let mut s = String::from("## Interactive: frame latency per scheduler and rank count\n\n");
     let _ = writeln!(
         s,
@@ -46,11 +32,11 @@ pub fn section(results: &Path) -> Result<Option<String>> {
         "**Configuration.** Scenes {} at {}²; {} recorded 1-spp frames per run after {} \
          warm-up frames; threads {}; MPI `mpi-static-rows` ({}). Latency = wall time of a \
          frame (MPI: rank 0's, Gatherv included); nearest-rank percentiles.\n",
-        list(&c["scenes"]),
+        json_list(&c["scenes"]),
         c["res"],
         c["frames"],
         c["warmup_frames"],
-        list(&c["threads"]),
+        json_list(&c["threads"]),
         prov["mpi"].as_str().unwrap_or("?"),
     );
     let body: Vec<Vec<String>> = rows

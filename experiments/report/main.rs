@@ -128,6 +128,22 @@ pub fn num(v: Option<f64>, digits: usize) -> String {
     }
 }
 
+/// A JSON array of a config as a comma-separated list (strings unquoted); empty otherwise.
+pub fn json_list(v: &serde_json::Value) -> String {
+    v.as_array()
+        .map(|a| {
+            a.iter()
+                .map(|x| {
+                    x.as_str()
+                        .map(str::to_string)
+                        .unwrap_or_else(|| x.to_string())
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        })
+        .unwrap_or_default()
+}
+
 /// Parses a CSV field (empty = missing).
 pub fn field(r: &std::collections::BTreeMap<String, String>, k: &str) -> Option<f64> {
     r.get(k).and_then(|v| v.parse().ok())

@@ -3,7 +3,7 @@
 //! unit-size and Gantt figures.
 
 use crate::common::read_rows;
-use crate::{field, figure, num, pick_profile, provenance, provenance_line, table};
+use crate::{field, figure, json_list, num, pick_profile, provenance, provenance_line, table};
 use anyhow::Result;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -43,20 +43,6 @@ pub fn section(results: &Path) -> Result<Option<String>> {
          and MPI ranks × threads), offline (many spp) and interactive (1 spp per frame), and \
          how does the work-unit size trade load balance against per-unit overhead?\n"
     );
-    let list = |v: &serde_json::Value| {
-        v.as_array()
-            .map(|a| {
-                a.iter()
-                    .map(|x| {
-                        x.as_str()
-                            .map(str::to_string)
-                            .unwrap_or_else(|| x.to_string())
-                    })
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            })
-            .unwrap_or_default()
-    };
     let _ = writeln!(
         s,
         "**Configuration.** Scenes {} at {}²; threads {} ({machine_cores} cores: larger counts are \
@@ -64,9 +50,9 @@ pub fn section(results: &Path) -> Result<Option<String>> {
          latency of {} 1-spp frames; best of {} repeats; independent sampler. Speedup \
          S(p) = T(1)/T(p) of the same configuration, efficiency E = S/p, slope = least-squares \
          slope of log T on log p over p ≤ {machine_cores} (ideal −1). MPI: {}.\n",
-        list(&c["scenes"]),
+        json_list(&c["scenes"]),
         c["res"],
-        list(&c["threads"]),
+        json_list(&c["threads"]),
         c["offline_spp"],
         c["interactive_frames"],
         c["repeats"],
