@@ -22,12 +22,7 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
     });
     let desc = match desc {
         Ok(d) => d,
-        Err(msg) => {
-            if mpi.rank == 0 {
-                eprintln!("error: {msg}");
-            }
-            std::process::exit(1);
-        }
+        Err(msg) => mpi.fail_collectively(&msg),
     };
     let spp = args.spp.unwrap_or(desc.spp).max(1);
     let threads = args.threads.unwrap_or_else(|| {

@@ -62,6 +62,19 @@ impl Mpi {
         })
     }
 
+    /// Ends the job with exit status 1 after an error every rank knows about (rank 0's
+    /// broadcast load failure): rank 0 prints `msg`, then all ranks meet in a barrier and
+    /// finalise before exiting. Exiting early would make MPICH's Hydra SIGKILL the other
+    /// ranks, and a rank 0 still on its way to printing loses its message (seen in CI).
+    pub fn fail_collectively(self, msg: &str) -> ! {
+        if self.rank == 0 {
+            eprintln!("error: {msg}");
+        }
+        self.world.barrier();
+        drop(self);
+        std::process::exit(1)
+    }
+
     /// Ends the whole job from any rank with a message naming it (MPI_Abort).
     pub fn fail(&self, msg: &str) -> ! {
         eprintln!("error: rank {} of {}: {msg}", self.rank, self.size);
