@@ -31,29 +31,10 @@
 mod common;
 
 use anyhow::{Result, bail};
-use clap::Parser;
 use common::*;
 use ptlab::provenance::{CRATE_VERSION, GIT_COMMIT, Machine};
 use ptlab::sampler::registry::{self, SamplerConfig};
 use std::collections::BTreeMap;
-use std::path::PathBuf;
-
-#[derive(Parser)]
-#[command(
-    name = "convergence",
-    about = "MSE vs spp against the Mitsuba references"
-)]
-struct Args {
-    /// TOML config with one table per profile.
-    #[arg(long, default_value = "experiments/configs/convergence.toml")]
-    config: PathBuf,
-    /// Profile (table) of the config to run.
-    #[arg(long, default_value = "quick")]
-    profile: String,
-    /// Output root: results go to `<out>/results/convergence/`, figures to `<out>/figures/`.
-    #[arg(long, default_value = "reports")]
-    out: PathBuf,
-}
 
 use common::config::ConvergenceProfile as Profile;
 
@@ -73,11 +54,15 @@ const HEADER: [&str; 12] = [
 ];
 
 fn main() -> Result<()> {
-    let args = Args::parse();
+    let args = ExperimentArgs::parse_for(
+        "convergence",
+        "convergence",
+        "MSE vs spp against the Mitsuba references",
+    );
     let root = repo_root()?;
-    let profile: Profile = load_profile(&root, &args.config, &args.profile)?;
+    let profile: Profile = args.load_profile(&root)?;
     let levels = spp_levels(profile.max_spp)?;
-    let results = args.out.join("results/convergence");
+    let results = args.results_dir();
     let csv_path = results.join(format!("{}.csv", args.profile));
     let json_path = results.join(format!("{}.json", args.profile));
     guard_config(&json_path, &profile)?;

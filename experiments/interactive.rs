@@ -24,7 +24,6 @@
 mod common;
 
 use anyhow::{Context, Result, bail};
-use clap::Parser;
 use common::*;
 use ptlab::film::Film;
 use ptlab::plot::{Chart, LegendPosition, Series};
@@ -34,22 +33,7 @@ use ptlab::sched::interactive::percentile;
 use ptlab::sched::{AnyScheduler, RenderJob, render_interactive, thread_pool};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-
-#[derive(Parser)]
-#[command(
-    name = "interactive",
-    about = "Frame-latency distributions per scheduler"
-)]
-struct Args {
-    #[arg(long, default_value = "experiments/configs/interactive.toml")]
-    config: PathBuf,
-    #[arg(long, default_value = "quick")]
-    profile: String,
-    /// Output root: results go to `<out>/results/interactive/`, figures to `<out>/figures/`.
-    #[arg(long, default_value = "reports")]
-    out: PathBuf,
-}
+use std::path::Path;
 
 /// One profile of `experiments/configs/interactive.toml`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -98,9 +82,13 @@ const HEADER: [&str; 9] = [
 const KEY_COLS: usize = 5;
 
 fn main() -> Result<()> {
-    let args = Args::parse();
+    let args = ExperimentArgs::parse_for(
+        "interactive",
+        "interactive",
+        "Frame-latency distributions per scheduler",
+    );
     let root = repo_root()?;
-    let profile: Profile = load_profile(&root, &args.config, &args.profile)?;
+    let profile: Profile = args.load_profile(&root)?;
     if profile.frames == 0 || profile.threads.is_empty() || profile.threads.contains(&0) {
         bail!("frames ≥ 1 and thread counts ≥ 1 required");
     }
@@ -109,7 +97,7 @@ fn main() -> Result<()> {
         .iter()
         .map(|s| parse_scheduler(s))
         .collect::<Result<_>>()?;
-    let results = args.out.join("results/interactive");
+    let results = args.results_dir();
     let csv_path = results.join(format!("{}.csv", args.profile));
     let json_path = results.join(format!("{}.json", args.profile));
     guard_profile(&json_path, &profile)?;

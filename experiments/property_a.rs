@@ -25,29 +25,12 @@
 mod common;
 
 use anyhow::{Context, Result, bail};
-use clap::Parser;
 use common::*;
 use ptlab::plot::{Chart, LegendPosition, Series};
 use ptlab::provenance::{CRATE_VERSION, GIT_COMMIT, Machine};
 use ptlab::sampler::registry::{self, SamplerConfig};
 use ptlab::sampler::sobol::DimensionMap;
 use ptlab::sampler::sobol::property_a::{Property, analytic_prefixes, analytic_set};
-use std::path::PathBuf;
-
-#[derive(Parser)]
-#[command(
-    name = "property-a",
-    about = "Property A / A′ prefixes, and renders with vs without property A"
-)]
-struct Args {
-    #[arg(long, default_value = "experiments/configs/property_a.toml")]
-    config: PathBuf,
-    #[arg(long, default_value = "quick")]
-    profile: String,
-    /// Output root: results to `<out>/results/property_a/`, figures to `<out>/figures/`.
-    #[arg(long, default_value = "reports")]
-    out: PathBuf,
-}
 
 use common::config::PropertyAProfile as Profile;
 
@@ -97,11 +80,15 @@ fn auto_offset(from: u32, n: usize, want: bool) -> Result<DimensionMap> {
 }
 
 fn main() -> Result<()> {
-    let args = Args::parse();
+    let args = ExperimentArgs::parse_for(
+        "property-a",
+        "property_a",
+        "Property A / A′ prefixes, and renders with vs without property A",
+    );
     let root = repo_root()?;
-    let p: Profile = load_profile(&root, &args.config, &args.profile)?;
+    let p: Profile = args.load_profile(&root)?;
     let t0 = std::time::Instant::now();
-    let results = args.out.join("results/property_a");
+    let results = args.results_dir();
     let figures = args.out.join("figures");
 
     // Part 1: prefixes (deterministic and fast: always recomputed).

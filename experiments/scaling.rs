@@ -34,7 +34,6 @@
 mod common;
 
 use anyhow::{Context, Result, bail};
-use clap::Parser;
 use common::*;
 use ptlab::film::Film;
 use ptlab::plot::{Chart, Gantt, LegendPosition, Series};
@@ -45,21 +44,6 @@ use ptlab::sched::{AnyScheduler, RenderJob, RunStats, Scheduler, render_interact
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-
-#[derive(Parser)]
-#[command(
-    name = "scaling",
-    about = "Strong scaling of every scheduler (threads, MPI ranks)"
-)]
-struct Args {
-    #[arg(long, default_value = "experiments/configs/scaling.toml")]
-    config: PathBuf,
-    #[arg(long, default_value = "quick")]
-    profile: String,
-    /// Output root: results go to `<out>/results/scaling/`, figures to `<out>/figures/`.
-    #[arg(long, default_value = "reports")]
-    out: PathBuf,
-}
 
 /// One profile of `experiments/configs/scaling.toml`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -314,9 +298,13 @@ fn mpi_run(
 }
 
 fn main() -> Result<()> {
-    let args = Args::parse();
+    let args = ExperimentArgs::parse_for(
+        "scaling",
+        "scaling",
+        "Strong scaling of every scheduler (threads, MPI ranks)",
+    );
     let root = repo_root()?;
-    let profile: Profile = load_profile(&root, &args.config, &args.profile)?;
+    let profile: Profile = args.load_profile(&root)?;
     if profile.threads.is_empty() || profile.threads.contains(&0) || profile.repeats == 0 {
         bail!("threads must be non-empty and ≥ 1, repeats ≥ 1");
     }
@@ -325,7 +313,7 @@ fn main() -> Result<()> {
         .iter()
         .map(|s| parse_scheduler(s))
         .collect::<Result<_>>()?;
-    let results = args.out.join("results/scaling");
+    let results = args.results_dir();
     let figures = args.out.join("figures");
     let csv_path = results.join(format!("{}.csv", args.profile));
     let json_path = results.join(format!("{}.json", args.profile));

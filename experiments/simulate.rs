@@ -26,7 +26,6 @@
 mod common;
 
 use anyhow::{Context, Result, bail};
-use clap::Parser;
 use common::*;
 use ptlab::plot::{Chart, LegendPosition, Series};
 use ptlab::provenance::{CRATE_VERSION, GIT_COMMIT, Machine};
@@ -35,21 +34,6 @@ use ptlab::sim::{Cluster, CostMap, Costs, Job, Outcome, Policy, validation};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-
-#[derive(Parser)]
-#[command(
-    name = "simulate",
-    about = "Simulated strong scaling of every scheduler"
-)]
-struct Args {
-    #[arg(long, default_value = "experiments/configs/simulate.toml")]
-    config: PathBuf,
-    #[arg(long, default_value = "quick")]
-    profile: String,
-    /// Output root: results to `<out>/results/simulate/`, figures to `<out>/figures/`.
-    #[arg(long, default_value = "reports")]
-    out: PathBuf,
-}
 
 /// One profile of `experiments/configs/simulate.toml`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -99,21 +83,13 @@ const MODES: [&str; 2] = ["offline", "interactive"];
 const MAX_TRACE_UNITS: usize = 10_000;
 
 fn main() -> Result<()> {
-    let args = Args::parse();
+    let args = ExperimentArgs::parse_for(
+        "simulate",
+        "simulate",
+        "Simulated strong scaling of every scheduler",
+    );
     let root = repo_root()?;
-    let config_path = root.join(&args.config);
-    let text = std::fs::read_to_string(&config_path)
-        .with_context(|| format!("reading {}", config_path.display()))?;
-    let mut profiles: BTreeMap<String, Profile> =
-        toml::from_str(&text).with_context(|| format!("parsing {}", config_path.display()))?;
-    let Some(p) = profiles.remove(&args.profile) else {
-        bail!(
-            "{} has no profile `{}` (has: {})",
-            config_path.display(),
-            args.profile,
-            profiles.keys().cloned().collect::<Vec<_>>().join(", ")
-        );
-    };
+    let p: Profile = args.load_profile(&root)?;
     let out = if args.out.is_absolute() {
         args.out.clone()
     } else {

@@ -511,6 +511,57 @@ pub fn repo_root() -> Result<PathBuf> {
     }
 }
 
+/// The command line every experiment binary takes: which config, which of its profiles,
+/// and where results and figures go. One definition so the binaries cannot drift apart
+/// (`scripts/experiments` drives them all with the same three flags).
+#[derive(clap::Parser, Debug, Clone)]
+pub struct ExperimentArgs {
+    /// TOML config with one table per profile [default: experiments/configs/<experiment>.toml].
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Profile (table) of the config to run.
+    #[arg(long, default_value = "quick")]
+    pub profile: String,
+    /// Output root: results go to `<out>/results/<experiment>/`, figures to `<out>/figures/`.
+    #[arg(long, default_value = "reports")]
+    pub out: PathBuf,
+    /// The experiment's name as in its config and results folder (`property_a`).
+    #[arg(skip)]
+    pub experiment: String,
+}
+
+impl ExperimentArgs {
+    /// Parses the process arguments for binary `bin` (`property-a`) of experiment
+    /// `experiment` (`property_a`), exiting with clap's message on bad arguments.
+    pub fn parse_for(bin: &'static str, experiment: &str, about: &'static str) -> ExperimentArgs {
+        use clap::{CommandFactory, FromArgMatches};
+        let matches = ExperimentArgs::command()
+            .name(bin)
+            .about(about)
+            .get_matches();
+        let mut args = ExperimentArgs::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+        args.experiment = experiment.to_string();
+        args
+    }
+
+    /// `--config`, or the experiment's own config.
+    pub fn config_path(&self) -> PathBuf {
+        self.config.clone().unwrap_or_else(|| {
+            PathBuf::from(format!("experiments/configs/{}.toml", self.experiment))
+        })
+    }
+
+    /// The selected profile of the config (see [`load_profile`]).
+    pub fn load_profile<P: serde::de::DeserializeOwned>(&self, root: &Path) -> Result<P> {
+        load_profile(root, &self.config_path(), &self.profile)
+    }
+
+    /// `<out>/results/<experiment>`.
+    pub fn results_dir(&self) -> PathBuf {
+        self.out.join("results").join(&self.experiment)
+    }
+}
+
 /// Profile `name` of the TOML config `config` (relative to `root` unless absolute; one table
 /// per profile), with an error naming the profiles the file has when `name` is not one.
 pub fn load_profile<P: serde::de::DeserializeOwned>(
