@@ -134,6 +134,25 @@ fn check_texels(path: &Path, width: u64, height: u64, max: u64) -> Result<()> {
     Ok(())
 }
 
+/// Deflate expands at most about 1032:1 (a 258-byte match coded in 2 bits, RFC 1951), so
+/// a PNG whose scanlines need more than 1032 bytes per byte of file has a lying header;
+/// refusing it here keeps a few-hundred-byte file from making the decoder allocate and
+/// zero gigabytes (the fault the EXR reader had). Counting the scanlines' bytes rather
+/// than pixels leaves 1-bit images, which pack 8 pixels a byte, their full size.
+fn check_png_stream(path: &Path, raw_bytes: u64, file_bytes: u64) -> Result<()> {
+    let max = file_bytes.saturating_mul(1032).saturating_add(65_536);
+    if raw_bytes > max {
+        return Err(Error::format(
+            path,
+            format!(
+                "PNG header claims {raw_bytes} bytes of scanlines, but a {file_bytes}-byte \
+                 file can inflate to at most {max}: expected a header that matches the data"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 fn load_png(bytes: &[u8], path: &Path, raw: bool) -> Result<(u32, u32, Vec<Rgb>)> {
     let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
     // Palette → RGB(A), low bit depths → 8 bit, tRNS → alpha.
@@ -143,6 +162,7 @@ fn load_png(bytes: &[u8], path: &Path, raw: bool) -> Result<(u32, u32, Vec<Rgb>)
     {
         let info = reader.info();
         check_size(path, info.width as u64, info.height as u64)?;
+        check_png_stream(path, info.raw_bytes() as u64, bytes.len() as u64)?;
     }
     let size = reader
         .output_buffer_size()
@@ -369,4 +389,58 @@ pub fn eval(b: &Bitmap, uv: Vec2) -> Rgb {
 /// Largest channel over all texels.
 pub fn max_value(b: &Bitmap) -> f32 {
     b.pixels.iter().fold(0.0f32, |m, p| m.max(p.max_element()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A PNG whose header claims 16384² RGBA pixels (2²⁸, within `MAX_TEXELS`) over a
+    /// 20-byte IDAT: refused for its size before any buffer exists.
+    #[test]
+    fn png_with_lying_header_is_refused_before_allocation() {
+        let mut file = Vec::new();
+        {
+            let mut enc = png::Encoder::new(&mut file, 16_384, 16_384);
+            enc.set_color(png::ColorType::Rgba);
+            enc.set_depth(png::BitDepth::Eight);
+            let mut w = enc.write_header().unwrap();
+            w.write_chunk(
+                png::chunk::IDAT,
+                &[
+                    0x78, 0x9c, 0x63, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1,
+                ],
+            )
+            .unwrap();
+            std::mem::forget(w);
+        }
+        let t = std::time::Instant::now();
+        let e = decode_png(&file, Path::new("lie.png"), BitmapOptions::default())
+            .err()
+            .expect("a lying PNG header must be an error")
+            .to_string();
+        assert!(e.contains("lie.png") && e.contains("scanlines"), "{e}");
+        // Far below what zeroing the claimed 1 GiB would take; generous for a loaded machine.
+        assert!(t.elapsed().as_secs() < 5);
+    }
+
+    /// A legitimate 1-bit PNG packs 8 pixels per byte and compresses well: a 4096² blank
+    /// image (a few kB of file) still loads.
+    #[test]
+    fn highly_compressed_one_bit_png_still_loads() {
+        let (w, h) = (4096u32, 4096u32);
+        let mut file = Vec::new();
+        {
+            let mut enc = png::Encoder::new(&mut file, w, h);
+            enc.set_color(png::ColorType::Grayscale);
+            enc.set_depth(png::BitDepth::One);
+            enc.set_compression(png::Compression::High);
+            let mut wr = enc.write_header().unwrap();
+            wr.write_image_data(&vec![0u8; (w as usize / 8) * h as usize])
+                .unwrap();
+        }
+        let b = decode_png(&file, Path::new("blank.png"), BitmapOptions::default()).unwrap();
+        assert_eq!((b.width, b.height), (w, h));
+        assert!(b.pixels.iter().all(|p| *p == Rgb::ZERO));
+    }
 }
