@@ -119,6 +119,11 @@ case('absurd_spp_cli', {'scene.xml': scene('')}, ["'99999999999' for '--spp", 'i
 case('unwritable_output', {'scene.xml': scene('')},
      ['no-such-folder/out.exr', 'output path is not writable', 'does not exist'],
      args=['-o', '{dir}/no-such-folder/out.exr'])
+# Unwritable output folder that exists: /sys refuses new files even to root (EACCES, or
+# EROFS where it is mounted read-only), so this holds in CI's root container too.
+case('unwritable_output_folder', {'scene.xml': scene('')},
+     ['/sys/ptlab-out.exr', 'output path is not writable'],
+     args=['-o', '/sys/ptlab-out.exr'])
 
 # Face indices past the vertex list (PLY: by face number; OBJ: by line).
 case('ply_bad_index', {'scene.xml': x, 'mesh.ply': ply_header(3, 1) + '0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n'},
