@@ -492,7 +492,7 @@ randomize = "owen"
     assert!(md.contains("## Convergence"));
     assert!(md.contains("## Scaling"));
     assert!(!md.contains("## Interactive"));
-    assert!(md.contains("Not run (no results): property_a, interactive, simulate, peers."));
+    assert!(md.contains("Not run (no results): property_a, interactive, simulate, peers, rays."));
     assert!(md.contains("This is a `tiny` run"));
     assert!(md.contains("independent sampler's slope"));
     assert!(md.contains("Owen-scrambled Sobol' slope"));

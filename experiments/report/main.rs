@@ -19,6 +19,7 @@ mod convergence;
 mod interactive;
 mod peers;
 mod property_a;
+mod rays;
 mod scaling;
 mod simulate;
 
@@ -38,6 +39,7 @@ const SECTIONS: &[(&str, Section)] = &[
     ("interactive", interactive::section),
     ("simulate", simulate::section),
     ("peers", peers::section),
+    ("rays", rays::section),
 ];
 
 #[derive(Parser)]

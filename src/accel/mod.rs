@@ -31,6 +31,17 @@ pub struct Hit {
     pub prim: Prim,
 }
 
+/// A ray as the BVH traverses it (the BVH's scaled space, `tmin` 0): what ray capture
+/// records (`kernel::capture`), so that a retrace is obvhs' traversal and nothing else.
+/// A closest-hit ray's `tmax` is the ray's own, before any sphere shortens it (exact for
+/// scenes without spheres, which are all the scenes measured).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TraversalRay {
+    pub o: Vec3,
+    pub d: Vec3,
+    pub tmax: f32,
+}
+
 /// The scene's acceleration structure.
 pub struct Accel {
     bvh: Option<CwBvh>,
@@ -148,6 +159,40 @@ impl Accel {
 
     pub fn triangle_count(&self) -> usize {
         self.tri_ids.len()
+    }
+
+    /// `ray` in the BVH's space, as [`Accel::intersect`] and [`Accel::occluded`] hand it
+    /// to obvhs.
+    pub fn traversal_ray(&self, ray: &Ray) -> TraversalRay {
+        TraversalRay {
+            o: ray.o * self.scale,
+            d: ray.d,
+            tmax: ray.tmax * self.scale,
+        }
+    }
+
+    /// obvhs' closest-hit traversal alone (no spheres, no hit record), with the callback
+    /// [`Accel::intersect`] uses: the raw rate in-render throughput is measured against.
+    /// Returns the hit distance in BVH space.
+    #[inline]
+    pub fn closest_raw(&self, r: &TraversalRay) -> Option<f32> {
+        let bvh = self.bvh.as_ref()?;
+        let ray = obvhs::ray::Ray::new(Vec3A::from(r.o), Vec3A::from(r.d), 0.0, r.tmax);
+        let mut hit = RayHit::none();
+        let tris = &self.tris;
+        bvh.ray_traverse(ray, &mut hit, |r, id| tris[id].intersect(r))
+            .then_some(hit.t)
+    }
+
+    /// obvhs' occlusion traversal alone, with [`Accel::occluded`]'s callback.
+    #[inline]
+    pub fn occluded_raw(&self, r: &TraversalRay) -> bool {
+        let Some(bvh) = &self.bvh else {
+            return false;
+        };
+        let ray = obvhs::ray::Ray::new(Vec3A::from(r.o), Vec3A::from(r.d), 0.0, r.tmax);
+        let tris = &self.tris;
+        !bvh.ray_traverse_miss(ray, |r, id| tris[id].intersect(r))
     }
 }
 

@@ -5,6 +5,7 @@
 //! one at a time in index order into its own accumulator, so the result depends only on the
 //! job, never on who rendered what when.
 
+pub mod capture;
 pub mod dims;
 pub mod path;
 
@@ -91,6 +92,31 @@ pub fn render_pixel_with_camera<S: Sampler + ?Sized>(
     acc: &mut PixelAccum,
     stats: &mut KernelStats,
 ) {
+    render_pixel_logged(
+        scene,
+        sampler,
+        camera,
+        pixel,
+        samples,
+        acc,
+        stats,
+        &mut capture::NoLog,
+    );
+}
+
+/// [`render_pixel_with_camera`] reporting every traced ray to `log` ([`capture`]).
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn render_pixel_logged<S: Sampler + ?Sized, L: capture::RayLog>(
+    scene: &Scene,
+    sampler: &S,
+    camera: &Camera,
+    pixel: [u32; 2],
+    samples: Range<u32>,
+    acc: &mut PixelAccum,
+    stats: &mut KernelStats,
+    log: &mut L,
+) {
     let film_sampler = scene.film_sampler();
     for index in samples {
         let key = SampleKey { pixel, index };
@@ -102,7 +128,7 @@ pub fn render_pixel_with_camera<S: Sampler + ?Sized>(
             [0.5; 2]
         };
         let ray = camera.generate_ray(film, lens);
-        let l = path::radiance(scene, sampler, key, ray, stats);
+        let l = path::radiance(scene, sampler, key, ray, stats, log);
         stats.samples += 1;
         if !l.is_finite() {
             stats.nonfinite += 1;

@@ -12,6 +12,7 @@
 //! * `hide_emitters` hides emitters seen directly by the camera.
 
 use super::KernelStats;
+use super::capture::RayLog;
 use super::dims;
 use crate::bsdf::ShadingPoint;
 use crate::math::{Ray, Rgb, Vec3, mis_power};
@@ -20,30 +21,32 @@ use crate::scene::Scene;
 
 /// Radiance arriving along a camera ray.
 #[inline]
-pub fn radiance<S: Sampler + ?Sized>(
+pub fn radiance<S: Sampler + ?Sized, L: RayLog>(
     scene: &Scene,
     sampler: &S,
     key: SampleKey,
     ray: Ray,
     stats: &mut KernelStats,
+    log: &mut L,
 ) -> Rgb {
     // One branch per camera ray; the path loop is compiled once per setting, so the
     // production loop carries no test switch.
     if scene.integrator().disable_mis {
-        trace::<S, false>(scene, sampler, key, ray, stats)
+        trace::<S, L, false>(scene, sampler, key, ray, stats, log)
     } else {
-        trace::<S, true>(scene, sampler, key, ray, stats)
+        trace::<S, L, true>(scene, sampler, key, ray, stats, log)
     }
 }
 
 /// The path loop; `MIS = false` is the test-only kernel that weighs both strategies 1.
 #[inline]
-fn trace<S: Sampler + ?Sized, const MIS: bool>(
+fn trace<S: Sampler + ?Sized, L: RayLog, const MIS: bool>(
     scene: &Scene,
     sampler: &S,
     key: SampleKey,
     mut ray: Ray,
     stats: &mut KernelStats,
+    log: &mut L,
 ) -> Rgb {
     let integ = scene.integrator();
     let emitters = scene.emitters();
@@ -67,6 +70,7 @@ fn trace<S: Sampler + ?Sized, const MIS: bool>(
     loop {
         stats.rays += 1;
         let hit = scene.intersect(&ray);
+        log.closest(scene, &ray, hit.is_some());
         let visible_emitter = !(depth == 0 && integ.hide_emitters);
 
         let Some(si) = hit else {
@@ -118,7 +122,10 @@ fn trace<S: Sampler + ?Sized, const MIS: bool>(
                 let (f, bsdf_pdf) = bsdf.eval_pdf(&sp, wi, wo);
                 if f != Rgb::ZERO {
                     stats.shadow_rays += 1;
-                    if !scene.occluded(&si.spawn_shadow_ray(es.d, es.dist)) {
+                    let shadow = si.spawn_shadow_ray(es.d, es.dist);
+                    let occluded = scene.occluded(&shadow);
+                    log.shadow(scene, &shadow, occluded);
+                    if !occluded {
                         let w = if es.delta || !MIS {
                             1.0
                         } else {

@@ -227,6 +227,16 @@ impl Scene {
         self.accel.triangle_count()
     }
 
+    /// The acceleration structure (for raw-traversal measurements).
+    pub fn accel(&self) -> &Accel {
+        &self.accel
+    }
+
+    /// `ray` as the BVH traverses it (see [`crate::accel::TraversalRay`]).
+    pub fn traversal_ray(&self, ray: &Ray) -> crate::accel::TraversalRay {
+        self.accel.traversal_ray(ray)
+    }
+
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
         self.accel.occluded(ray)

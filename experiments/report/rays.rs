@@ -1,0 +1,121 @@
+//! Report section of the `rays` experiment (issue #9): in-render ray throughput against
+//! obvhs' raw traversal of the same captured rays, with the ≥ 0.70 target. Reads
+//! `results/rays/<profile>_summary.csv` and `<profile>.csv`.
+
+use crate::common::read_rows;
+use crate::{pick_profile, provenance, provenance_line};
+use anyhow::Result;
+use std::fmt::Write as _;
+use std::path::Path;
+
+fn mrays(v: &str) -> String {
+    v.parse::<f64>()
+        .ok()
+        .filter(|x| x.is_finite())
+        .map_or("–".into(), |x| format!("{:.2}", x / 1e6))
+}
+
+fn ratio(v: &str) -> String {
+    v.parse::<f64>()
+        .ok()
+        .filter(|x| x.is_finite())
+        .map_or("–".into(), |x| format!("{x:.3}"))
+}
+
+pub fn section(results: &Path) -> Result<Option<String>> {
+    let dir = results.join("rays");
+    let Some(profile) = pick_profile(&dir) else {
+        return Ok(None);
+    };
+    let summary_path = dir.join(format!("{profile}_summary.csv"));
+    if !summary_path.is_file() {
+        return Ok(None);
+    }
+    let prov = provenance(&dir, &profile)?;
+    let c = &prov["config"];
+    let mut s = String::from("## Rays: in-render vs raw traversal throughput\n\n");
+    writeln!(
+        s,
+        "**Question.** How close does the renderer come to obvhs' raw traversal rate on the \
+         rays it actually traces (issue #9's target: in-render ≥ {} × raw)?\n",
+        c["target"]
+    )?;
+    writeln!(
+        s,
+        "**Method.** One thread, {res}×{res} px, {spp} spp, `max_depth` {md}, independent \
+         sampler. A capture render records every ray the kernel traces (closest-hit and \
+         shadow, in order); then, alternating {runs} times, the normal kernel renders the \
+         same job (its image and ray counts checked bit-identical to the capture's) and \
+         obvhs alone traces the recorded rays (`ray_traverse` / `ray_traverse_miss` with \
+         the scene's triangle callback; every outcome checked equal to the render's). Rates \
+         are rays per CPU-second (getrusage); the ratio is formed within each run. It is \
+         about the share of render time spent in BVH traversal: the rest is hit-point \
+         reconstruction, BSDF and emitter evaluation, sampling and film accumulation.\n",
+        res = c["res"],
+        spp = c["spp"],
+        md = c["max_depth"],
+        runs = c["runs"],
+    )?;
+    writeln!(
+        s,
+        "| scene | triangles | in-render M rays/CPU-s | raw M rays/CPU-s | ratio min | median | max | target | met |"
+    )?;
+    writeln!(s, "|---|---|---|---|---|---|---|---|---|")?;
+    for r in read_rows(&summary_path)? {
+        writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            r["scene"],
+            r["triangles"],
+            mrays(&r["in_render_rays_per_cpu_s"]),
+            mrays(&r["raw_rays_per_cpu_s"]),
+            ratio(&r["ratio_min"]),
+            ratio(&r["ratio_median"]),
+            ratio(&r["ratio_max"]),
+            ratio(&r["target"]),
+            r["meets_target"],
+        )?;
+    }
+    let runs = dir.join(format!("{profile}.csv"));
+    if runs.is_file() {
+        let rows = read_rows(&runs)?;
+        writeln!(
+            s,
+            "\nRaw rates by kind (median run, M rays/CPU-s) and the rays traced per scene:\n"
+        )?;
+        writeln!(
+            s,
+            "| scene | closest-hit rays | shadow rays | raw closest-hit | raw shadow |"
+        )?;
+        writeln!(s, "|---|---|---|---|---|")?;
+        let mut seen = Vec::new();
+        for r in rows.iter().filter(|r| r["status"] == "ok") {
+            if seen.contains(&r["scene"]) {
+                continue;
+            }
+            seen.push(r["scene"].clone());
+            let mut of: Vec<&_> = rows.iter().filter(|x| x["scene"] == r["scene"]).collect();
+            of.sort_by(|a, b| {
+                let k = |x: &&std::collections::BTreeMap<String, String>| {
+                    x["ratio_cpu"].parse::<f64>().unwrap_or(f64::NAN)
+                };
+                k(a).total_cmp(&k(b))
+            });
+            let m = of[of.len() / 2];
+            writeln!(
+                s,
+                "| {} | {} | {} | {} | {} |",
+                m["scene"],
+                m["closest_rays"],
+                m["shadow_rays"],
+                mrays(&m["raw_closest_per_cpu_s"]),
+                mrays(&m["raw_shadow_per_cpu_s"]),
+            )?;
+        }
+        for r in rows.iter().filter(|r| r["status"] == "skipped") {
+            writeln!(s, "\n*{} skipped:* {}", r["scene"], r["reason"])?;
+        }
+    }
+    writeln!(s, "\n{}", provenance_line(&prov))?;
+    Ok(Some(s))
+}

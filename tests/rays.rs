@@ -1,0 +1,90 @@
+//! The `rays` experiment on its tiny profile: it writes one row per run with positive
+//! in-render and raw rates whose ratio is their quotient, a summary with the target, and a
+//! report section; an unknown profile is refused with the profiles the config has.
+
+use std::collections::BTreeMap;
+use std::process::Command;
+
+fn rows(path: &std::path::Path) -> Vec<BTreeMap<String, String>> {
+    let mut r = csv::Reader::from_path(path).expect("csv exists");
+    let h: Vec<String> = r.headers().unwrap().iter().map(str::to_string).collect();
+    r.records()
+        .map(|x| {
+            h.iter()
+                .cloned()
+                .zip(x.unwrap().iter().map(str::to_string))
+                .collect()
+        })
+        .collect()
+}
+
+fn num(r: &BTreeMap<String, String>, k: &str) -> f64 {
+    r[k].parse().unwrap_or_else(|_| panic!("{k} = {:?}", r[k]))
+}
+
+/// Every run is `ok`, traced both kinds of ray, retraced all it captured, and reports
+/// ratio = in-render rate ÷ raw rate; the summary's median lies within the runs' range.
+#[test]
+fn tiny_profile_measures_and_reports() {
+    let out = std::env::temp_dir().join(format!("ptlab-rays-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let o = Command::new(env!("CARGO_BIN_EXE_rays"))
+        .args(["--profile", "tiny", "--out"])
+        .arg(&out)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("rays runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let res = out.join("results/rays");
+    let runs = rows(&res.join("tiny.csv"));
+    assert_eq!(runs.len(), 2);
+    for r in &runs {
+        assert_eq!(r["status"], "ok");
+        let total = num(r, "closest_rays") + num(r, "shadow_rays");
+        assert!(num(r, "closest_rays") > 0.0 && num(r, "shadow_rays") > 0.0);
+        assert_eq!(num(r, "captured_rays"), total, "tiny captures every ray");
+        let (a, b) = (
+            num(r, "in_render_rays_per_cpu_s"),
+            num(r, "raw_rays_per_cpu_s"),
+        );
+        assert!(a > 0.0 && b > 0.0);
+        assert!((num(r, "ratio_cpu") - a / b).abs() <= 1e-4 * (a / b));
+    }
+    let s = rows(&res.join("tiny_summary.csv"));
+    assert_eq!(s.len(), 1);
+    let (lo, med, hi) = (
+        num(&s[0], "ratio_min"),
+        num(&s[0], "ratio_median"),
+        num(&s[0], "ratio_max"),
+    );
+    assert!(lo <= med && med <= hi);
+    assert_eq!(s[0]["meets_target"], (med >= 0.7).to_string());
+
+    let o = Command::new(env!("CARGO_BIN_EXE_report"))
+        .arg("--out")
+        .arg(&out)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
+    assert!(
+        md.contains("## Rays: in-render vs raw traversal throughput"),
+        "{md}"
+    );
+    assert!(md.contains("| cornell-box | 32 |"), "{md}");
+
+    let o = Command::new(env!("CARGO_BIN_EXE_rays"))
+        .args(["--profile", "nope", "--out"])
+        .arg(&out)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("no profile `nope`") && err.contains("quick"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
