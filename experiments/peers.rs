@@ -1,5 +1,5 @@
-//! `peers`: ptlab against Mitsuba 3.9.1 on the same scenes, resolution, spp, `max_depth`
-//! and thread count (issue #9).
+//! `peers`: ptlab against Mitsuba 3.9.1 (and, optionally, Blender Cycles 5.0.1) on the same
+//! scenes, resolution, spp, `max_depth` and thread count (issue #9).
 //!
 //! Every renderer runs in its own subprocess and measures its render call the same way:
 //! the change of `getrusage(RUSAGE_SELF)` user + system time across the call (every worker
@@ -20,6 +20,10 @@
 //!   samples, samples per CPU-second and per wall-second, peak RSS, process wall time;
 //! * `results/peers/<profile>_ratios.csv` — per scene × peer: ptlab's samples per
 //!   CPU-second over the peer's (and per wall-second), min/median/max over runs, target;
+//! * `results/peers/<profile>_agreement.csv` — per scene × run × peer: the peer's image
+//!   against ptlab's of the same run (mean ratio per channel, relMSE), so a peer that
+//!   renders a different picture shows; Mitsuba's rows give the relMSE two agreeing
+//!   renderers reach at that spp (both images are noisy);
 //! * `results/peers/<profile>_equal_error.csv` — per scene (with a Mitsuba reference) ×
 //!   renderer (each ptlab sampler, each Mitsuba variant) × spp: relMSE and CPU seconds, and
 //!   `<profile>_time_to_error.csv`: CPU seconds to reach the profile's relMSE target;
@@ -27,8 +31,13 @@
 //! * `results/peers/<profile>.md` — the report section (`experiments/report/peers.rs`);
 //! * `figures/peers_<profile>_error_<scene>.{svg,png}` — relMSE vs CPU seconds.
 //!
-//! Blender Cycles (issue #9's optional peer) is not implemented: no untested code path.
-//! `PTLAB_PEERS_PYTHON` chooses the Python interpreter (default `python3`).
+//! Blender Cycles (issue #9's optional peer, a 374 MB wheel) runs when the profile says
+//! `cycles = true` (profile `cycles`) or with `--with-cycles`: `scripts/peers_cycles.py`
+//! rebuilds the scene in Blender (the XML subset of `data/scenes/cornell-box`; other scenes'
+//! Cycles rows are `skipped` with the script's reason) under the interpreter of
+//! `scripts/setup-cycles` (`PTLAB_CYCLES_PYTHON`, default `.venv-cycles/bin/python`), after
+//! a 1-spp warm-up render. `PTLAB_PEERS_PYTHON` chooses Mitsuba's interpreter (default
+//! `python3`).
 
 #[path = "common/mod.rs"]
 mod common;
@@ -62,6 +71,9 @@ struct Args {
     /// Output root: results go to `<out>/results/peers/`, figures to `<out>/figures/`.
     #[arg(long, default_value = "reports")]
     out: PathBuf,
+    /// Also measure Blender Cycles (needs `scripts/setup-cycles`), whatever the profile says.
+    #[arg(long)]
+    with_cycles: bool,
 }
 
 /// A scene of the throughput comparison.
@@ -112,10 +124,34 @@ struct Profile {
     runs: u32,
     /// Mitsuba variants to compare with.
     variants: Vec<String>,
-    /// Target ratio of ptlab's samples per CPU-second to each variant's (issue #9).
+    /// Target ratio of ptlab's samples per CPU-second to each peer's (issue #9), keyed by
+    /// Mitsuba variant (or `cycles`).
     #[serde(default)]
     targets: BTreeMap<String, f64>,
+    /// Measure Blender Cycles too (`--with-cycles` turns it on for any profile).
+    #[serde(default)]
+    cycles: bool,
     equal_error: Option<EqualError>,
+}
+
+impl Profile {
+    /// The peers' renderer names, in the order they alternate after ptlab.
+    fn peers(&self) -> Vec<String> {
+        let mut v: Vec<String> = self
+            .variants
+            .iter()
+            .map(|v| format!("mitsuba-{v}"))
+            .collect();
+        if self.cycles {
+            v.push("cycles".into());
+        }
+        v
+    }
+}
+
+/// The target key of a peer renderer name (`mitsuba-scalar_rgb` → `scalar_rgb`).
+fn target_key(peer: &str) -> &str {
+    peer.strip_prefix("mitsuba-").unwrap_or(peer)
 }
 
 const HEADER: [&str; 17] = [
@@ -172,12 +208,17 @@ struct Ctx {
     tmp: PathBuf,
     /// Why Mitsuba cannot run here (checked once), if it cannot.
     mitsuba_missing: Option<String>,
+    /// Cycles' interpreter (bpy installed), when Cycles is measured.
+    cycles_python: String,
+    /// Why Cycles cannot run here (checked once when measured), if it cannot.
+    cycles_missing: Option<String>,
 }
 
 fn main() -> Result<()> {
     let args = Args::parse();
     let root = repo_root()?;
-    let profile: Profile = common::load_profile(&root, &args.config, &args.profile)?;
+    let mut profile: Profile = common::load_profile(&root, &args.config, &args.profile)?;
+    profile.cycles |= args.with_cycles;
     let ptlab = std::env::current_exe()?
         .parent()
         .context("executable has no directory")?
@@ -197,12 +238,26 @@ fn main() -> Result<()> {
     if let Some(r) = &mitsuba_missing {
         eprintln!("Mitsuba peers skipped: {r}");
     }
+    let cycles_python = std::env::var("PTLAB_CYCLES_PYTHON").unwrap_or_else(|_| {
+        let venv = std::env::var("PTLAB_CYCLES_VENV").unwrap_or_else(|_| ".venv-cycles".into());
+        root.join(venv).join("bin/python").display().to_string()
+    });
+    let cycles_missing = if profile.cycles {
+        check_import(&cycles_python, "bpy").map(|r| format!("{r}; run scripts/setup-cycles"))
+    } else {
+        None
+    };
+    if let Some(r) = &cycles_missing {
+        eprintln!("Cycles peer skipped: {r}");
+    }
     let ctx = Ctx {
         root: root.clone(),
         ptlab,
         python,
         tmp,
         mitsuba_missing,
+        cycles_python,
+        cycles_missing,
     };
     let t0 = Instant::now();
     let csv_path = results.join(format!("{}.csv", args.profile));
@@ -210,11 +265,19 @@ fn main() -> Result<()> {
     let _ = std::fs::remove_file(&csv_path);
     let mut csv = ResumableCsv::open(&csv_path, &HEADER, 3, 1)?;
     let mut renderers = vec!["ptlab".to_string()];
-    renderers.extend(profile.variants.iter().map(|v| format!("mitsuba-{v}")));
+    renderers.extend(profile.peers());
+    let mut agreement = Vec::new();
     for s in &profile.scenes {
         let file = resolve_scene(&root, &s.files);
         for run in 0..profile.runs {
+            let ptlab_exr = ctx.tmp.join("ptlab-run.exr");
+            let _ = std::fs::remove_file(&ptlab_exr);
             for r in &renderers {
+                let exr = if r == "ptlab" {
+                    ptlab_exr.clone()
+                } else {
+                    ctx.tmp.join("peer-run.exr")
+                };
                 let (file_str, outcome) = match &file {
                     Some(f) => (
                         f.display().to_string(),
@@ -226,7 +289,7 @@ fn main() -> Result<()> {
                             profile.spp,
                             profile.threads,
                             run as u64,
-                            None,
+                            Some(&exr),
                             "ptlab:independent",
                         ),
                     ),
@@ -235,6 +298,9 @@ fn main() -> Result<()> {
                         Err(Skip(format!("no scene file exists of {:?}", s.files))),
                     ),
                 };
+                if r != "ptlab" && outcome.is_ok() && ptlab_exr.is_file() {
+                    agreement.push(agreement_row(&s.name, run, r, &exr, &ptlab_exr));
+                }
                 csv.append(&row(&s.name, run, r, &file_str, &profile, outcome))?;
             }
             eprintln!(
@@ -250,6 +316,11 @@ fn main() -> Result<()> {
         &report_peers::RATIO_HEADER,
         &ratios(&rows, &profile),
     )?;
+    write_csv(
+        &results.join(format!("{}_agreement.csv", args.profile)),
+        &report_peers::AGREEMENT_HEADER,
+        &agreement,
+    )?;
 
     if let Some(ee) = &profile.equal_error {
         equal_error(&ctx, ee, &profile, &args, &results)?;
@@ -264,9 +335,12 @@ fn main() -> Result<()> {
         "machine": Machine::detect(),
         "mitsuba": mitsuba_versions(&ctx),
         "mitsuba_skipped": ctx.mitsuba_missing,
+        "cycles": profile.cycles.then(|| cycles_version(&ctx)),
+        "cycles_skipped": ctx.cycles_missing,
         "measurement": "render call only: wall clock and getrusage(RUSAGE_SELF) user+system \
             CPU across it (all threads), in each renderer's own subprocess; peak RSS = \
-            ru_maxrss of that process; llvm variants after one warm-up render",
+            ru_maxrss of that process; llvm variants after one warm-up render, Cycles \
+            after a 1-spp warm-up render",
         "loadavg_end": std::fs::read_to_string("/proc/loadavg").unwrap_or_default().trim(),
         "elapsed_s": t0.elapsed().as_secs_f64(),
     });
@@ -314,13 +388,18 @@ fn resolve_scene(root: &Path, files: &[String]) -> Option<PathBuf> {
 
 /// `None` when `python -c "import mitsuba"` works, else the reason.
 fn check_mitsuba(python: &str) -> Option<String> {
+    check_import(python, "mitsuba, drjit")
+}
+
+/// `None` when `python -c "import <modules>"` works, else the reason.
+fn check_import(python: &str, modules: &str) -> Option<String> {
     match Command::new(python)
-        .args(["-c", "import mitsuba, drjit"])
+        .args(["-c", &format!("import {modules}")])
         .output()
     {
         Ok(o) if o.status.success() => None,
         Ok(o) => Some(format!(
-            "`{python} -c \"import mitsuba\"` failed: {}",
+            "`{python} -c \"import {modules}\"` failed: {}",
             String::from_utf8_lossy(&o.stderr)
                 .lines()
                 .last()
@@ -328,6 +407,45 @@ fn check_mitsuba(python: &str) -> Option<String> {
         )),
         Err(e) => Some(format!("cannot run `{python}`: {e}")),
     }
+}
+
+fn cycles_version(ctx: &Ctx) -> serde_json::Value {
+    if ctx.cycles_missing.is_some() {
+        return serde_json::Value::Null;
+    }
+    Command::new(&ctx.cycles_python)
+        .args(["-c", "import bpy; print(bpy.app.version_string)"])
+        .output()
+        .ok()
+        .and_then(|o| {
+            String::from_utf8_lossy(&o.stdout)
+                .lines()
+                .last()
+                .map(str::to_string)
+        })
+        .map_or(serde_json::Value::Null, serde_json::Value::String)
+}
+
+/// The peer's image of one run against ptlab's of the same run: per-channel mean ratio
+/// (peer ÷ ptlab) and relMSE (`metrics::compare`, ptlab's image as the reference).
+fn agreement_row(scene: &str, run: u32, peer: &str, exr: &Path, ptlab: &Path) -> Vec<String> {
+    let mut r = vec![scene.to_string(), run.to_string(), peer.to_string()];
+    let scored = ptlab::film::exr_io::read_rgb(ptlab)
+        .map_err(anyhow::Error::from)
+        .and_then(|reference| score(exr, &reference));
+    match scored {
+        Ok(c) => {
+            let ratio: Vec<f64> = (0..3).map(|i| c.mean_test[i] / c.mean_ref[i]).collect();
+            r.extend(["ok".to_string(), String::new()]);
+            r.extend(ratio.iter().map(|x| fmt(*x)));
+            r.extend([fmt(ratio.iter().sum::<f64>() / 3.0), fmt(c.relmse)]);
+        }
+        Err(e) => {
+            r.extend(["skipped".to_string(), format!("{e:#}")]);
+            r.extend(std::iter::repeat_n(String::new(), 5));
+        }
+    }
+    r
 }
 
 fn mitsuba_versions(ctx: &Ctx) -> serde_json::Value {
@@ -412,22 +530,34 @@ fn measure(
             process_wall_s,
         })
     } else {
-        if let Some(r) = &ctx.mitsuba_missing {
-            return Err(Skip(r.clone()));
-        }
-        let variant = renderer.trim_start_matches("mitsuba-");
-        let mut c = Command::new(&ctx.python);
-        c.arg(ctx.root.join("scripts/peers_mitsuba.py"))
-            .arg(scene)
-            .args(["--variant", variant])
-            .args(["--spp", &spp.to_string()])
+        let (mut c, script) = if renderer == "cycles" {
+            if let Some(r) = &ctx.cycles_missing {
+                return Err(Skip(r.clone()));
+            }
+            let mut c = Command::new(&ctx.cycles_python);
+            c.arg(ctx.root.join("scripts/peers_cycles.py"))
+                .arg(scene)
+                .arg("--warmup");
+            (c, "peers_cycles.py")
+        } else {
+            if let Some(r) = &ctx.mitsuba_missing {
+                return Err(Skip(r.clone()));
+            }
+            let variant = renderer.trim_start_matches("mitsuba-");
+            let mut c = Command::new(&ctx.python);
+            c.arg(ctx.root.join("scripts/peers_mitsuba.py"))
+                .arg(scene)
+                .args(["--variant", variant]);
+            if variant.starts_with("llvm") || variant.starts_with("cuda") {
+                c.arg("--warmup");
+            }
+            (c, "peers_mitsuba.py")
+        };
+        c.args(["--spp", &spp.to_string()])
             .args(["--threads", &threads.to_string()])
             .args(["--seed", &seed.to_string()]);
         for (k, v) in defines {
             c.arg("-D").arg(format!("{k}={v}"));
-        }
-        if variant.starts_with("llvm") || variant.starts_with("cuda") {
-            c.arg("--warmup");
         }
         if exr.is_some() {
             c.arg("--exr").arg(&out_exr);
@@ -445,7 +575,7 @@ fn measure(
         if !o.status.success() || v.is_null() {
             let err = String::from_utf8_lossy(&o.stderr);
             return Err(Skip(format!(
-                "peers_mitsuba.py failed ({}): {}",
+                "{script} failed ({}): {}",
                 o.status,
                 err.lines().last().unwrap_or("")
             )));
@@ -534,8 +664,9 @@ fn ratios(rows: &[BTreeMap<String, String>], p: &Profile) -> Vec<Vec<String>> {
                 .collect()
         };
         let ours = of("ptlab");
-        for v in &p.variants {
-            let peer = of(&format!("mitsuba-{v}"));
+        for peer_name in p.peers() {
+            let v = target_key(&peer_name);
+            let peer = of(&peer_name);
             for metric in ["samples_per_cpu_s", "samples_per_wall_s"] {
                 let rs: Vec<f64> = ours
                     .iter()
@@ -548,7 +679,7 @@ fn ratios(rows: &[BTreeMap<String, String>], p: &Profile) -> Vec<Vec<String>> {
                 let peer_med = min_med_max(peer.values().map(|r| num(r, metric)).collect()).1;
                 out.push(vec![
                     s.name.clone(),
-                    format!("mitsuba-{v}"),
+                    peer_name.clone(),
                     metric.to_string(),
                     n.to_string(),
                     fmt(ours_med),

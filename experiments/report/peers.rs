@@ -1,7 +1,9 @@
 //! Report section of the `peers` experiment (issue #9): ptlab's throughput relative to
-//! Mitsuba 3 per scene and variant, and the CPU time each renderer needs to reach a relMSE
-//! target against the Mitsuba references. Reads `results/peers/<profile>_ratios.csv` and
-//! `<profile>_time_to_error.csv`, preferring the `full` profile over `quick` over `tiny`.
+//! Mitsuba 3 per scene and variant (and Blender Cycles where measured), how each peer's
+//! image agrees with ptlab's, and the CPU time each renderer needs to reach a relMSE
+//! target against the Mitsuba references. Reads `results/peers/<profile>_ratios.csv`,
+//! `<profile>_agreement.csv` and `<profile>_time_to_error.csv`, preferring the `full`
+//! profile over `quick` over `tiny`; the `cycles` profile's section follows when present.
 
 #![allow(dead_code)] // the report binary uses `section`, the peers binary `section_for`
 
@@ -24,17 +26,36 @@ pub const RATIO_HEADER: [&str; 11] = [
     "meets_target",
 ];
 
+/// Columns of `<profile>_agreement.csv` (peer image vs ptlab's of the same run).
+pub const AGREEMENT_HEADER: [&str; 10] = [
+    "scene",
+    "run",
+    "peer",
+    "status",
+    "reason",
+    "mean_ratio_r",
+    "mean_ratio_g",
+    "mean_ratio_b",
+    "mean_ratio",
+    "relmse_vs_ptlab",
+];
+
 /// Columns of `<profile>_time_to_error.csv`.
 pub const TTE_HEADER: [&str; 5] = ["scene", "renderer", "relmse_target", "cpu_s", "method"];
 
 /// The section for the most complete profile present, `None` when no results exist.
 pub fn section(results: &Path) -> Result<Option<String>> {
+    let mut out = None;
     for p in ["full", "quick", "tiny"] {
         if let Some(s) = section_for(results, p)? {
-            return Ok(Some(s));
+            out = Some(s);
+            break;
         }
     }
-    Ok(None)
+    if let Some(c) = section_for(results, "cycles")? {
+        out = Some(out.map_or(c.clone(), |s| format!("{s}\n{c}")));
+    }
+    Ok(out)
 }
 
 fn g(v: &str) -> String {
@@ -58,7 +79,12 @@ pub fn section_for(results: &Path, profile: &str) -> Result<Option<String>> {
         return Ok(None);
     }
     let mut s = String::new();
-    writeln!(s, "## Peers: ptlab vs Mitsuba 3 (profile `{profile}`)\n")?;
+    let title = if profile == "cycles" {
+        "ptlab vs Mitsuba 3 and Blender Cycles"
+    } else {
+        "ptlab vs Mitsuba 3"
+    };
+    writeln!(s, "## Peers: {title} (profile `{profile}`)\n")?;
     let prov: serde_json::Value = std::fs::read_to_string(dir.join(format!("{profile}.json")))
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok())
@@ -82,6 +108,9 @@ pub fn section_for(results: &Path, profile: &str) -> Result<Option<String>> {
     }
     if let Some(r) = prov["mitsuba_skipped"].as_str() {
         writeln!(s, "**Mitsuba peers skipped:** {r}\n")?;
+    }
+    if let Some(r) = prov["cycles_skipped"].as_str() {
+        writeln!(s, "**Cycles peer skipped:** {r}\n")?;
     }
     writeln!(
         s,
@@ -115,6 +144,33 @@ pub fn section_for(results: &Path, profile: &str) -> Result<Option<String>> {
                 &r["meets_target"]
             },
         )?;
+    }
+    let agree = dir.join(format!("{profile}_agreement.csv"));
+    if agree.is_file() {
+        let rows = crate::common::read_rows(&agree)?;
+        if !rows.is_empty() {
+            writeln!(
+                s,
+                "\nEach peer's image against ptlab's of the same run (mean ratio = peer ÷ \
+                 ptlab, averaged over R, G, B; relMSE with ptlab's image as the reference, \
+                 both noisy, so Mitsuba's value is what agreeing renderers reach):\n"
+            )?;
+            writeln!(s, "| scene | run | peer | mean ratio R | G | B | relMSE |")?;
+            writeln!(s, "|---|---|---|---|---|---|---|")?;
+            for r in &rows {
+                writeln!(
+                    s,
+                    "| {} | {} | {} | {} | {} | {} | {} |",
+                    r["scene"],
+                    r["run"],
+                    r["peer"],
+                    g(&r["mean_ratio_r"]),
+                    g(&r["mean_ratio_g"]),
+                    g(&r["mean_ratio_b"]),
+                    g(&r["relmse_vs_ptlab"]),
+                )?;
+            }
+        }
     }
     let tte = dir.join(format!("{profile}_time_to_error.csv"));
     if tte.is_file() {
