@@ -3,8 +3,8 @@
 //! throughput ≥ 70 % of obvhs' raw traversal rate on the same scene's rays").
 //!
 //! The path loop is generic over a [`RayLog`]; normal rendering uses [`NoLog`], whose
-//! empty inlined methods compile away, so the production kernel is the same machine code
-//! as before the hook existed (measured side by side: `docs/experiments.md`, rays). The
+//! empty inlined methods compile away: images are bit-identical to the kernel before the
+//! hook existed, and its render CPU time side by side within noise (README, "Rays"). The
 //! capturing kernel is a separate monomorphisation reached only through
 //! [`render_rect_captured`].
 
