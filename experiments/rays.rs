@@ -356,6 +356,15 @@ fn measure_scene(name: &str, file: &Path, p: &Profile) -> Result<Vec<Measured>> 
         let (o, shadow_cpu_s, _) =
             timed(|| shadow.iter().filter(|r| accel.occluded_raw(&r.ray)).count());
         black_box((h, o));
+        if [render_cpu_s, raw_cpu_s, closest_cpu_s, shadow_cpu_s]
+            .iter()
+            .any(|t| *t <= 0.0)
+        {
+            bail!(
+                "{name} run {run}: a timed pass took no measurable CPU time; raise the \
+                 profile's res or spp"
+            );
+        }
         out.push(Measured {
             triangles: accel.triangle_count(),
             stats,
