@@ -46,7 +46,7 @@ mod report_peers;
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
-use common::{ResumableCsv, fmt, repo_root, write_csv, write_json};
+use common::{ExperimentArgs, ResumableCsv, fmt, repo_root, write_csv, write_json};
 use ptlab::metrics::{Inputs, compare};
 use ptlab::plot::{Chart, Series};
 use ptlab::provenance::{CRATE_VERSION, GIT_COMMIT, Machine};
@@ -62,15 +62,8 @@ use std::time::Instant;
     about = "ptlab vs Mitsuba 3: throughput and time to equal error"
 )]
 struct Args {
-    /// TOML config with one table per profile.
-    #[arg(long, default_value = "experiments/configs/peers.toml")]
-    config: PathBuf,
-    /// Profile (table) of the config to run.
-    #[arg(long, default_value = "quick")]
-    profile: String,
-    /// Output root: results go to `<out>/results/peers/`, figures to `<out>/figures/`.
-    #[arg(long, default_value = "reports")]
-    out: PathBuf,
+    #[command(flatten)]
+    common: ExperimentArgs,
     /// Also measure Blender Cycles (needs `scripts/setup-cycles`), whatever the profile says.
     #[arg(long)]
     with_cycles: bool,
@@ -215,10 +208,12 @@ struct Ctx {
 }
 
 fn main() -> Result<()> {
-    let args = Args::parse();
+    let cli = Args::parse();
+    let with_cycles = cli.with_cycles;
+    let args = cli.common.for_experiment("peers");
     let root = repo_root()?;
-    let mut profile: Profile = common::load_profile(&root, &args.config, &args.profile)?;
-    profile.cycles |= args.with_cycles;
+    let mut profile: Profile = args.load_profile(&root)?;
+    profile.cycles |= with_cycles;
     let ptlab = std::env::current_exe()?
         .parent()
         .context("executable has no directory")?
@@ -230,7 +225,7 @@ fn main() -> Result<()> {
         );
     }
     let python = std::env::var("PTLAB_PEERS_PYTHON").unwrap_or_else(|_| "python3".into());
-    let results = args.out.join("results/peers");
+    let results = args.results_dir();
     std::fs::create_dir_all(&results)?;
     let tmp = std::env::temp_dir().join(format!("ptlab-peers-{}", std::process::id()));
     std::fs::create_dir_all(&tmp)?;
@@ -706,7 +701,7 @@ fn ratios(rows: &[BTreeMap<String, String>], p: &Profile) -> Vec<Vec<String>> {
 
 /// Renders each error scene at its reference's parameters with every renderer at every spp
 /// level, scores relMSE against the reference, and derives the CPU time to the target.
-fn equal_error(ctx: &Ctx, ee: &EqualError, p: &Profile, args: &Args, results: &Path) -> Result<()> {
+fn equal_error(ctx: &Ctx, ee: &EqualError, p: &Profile, args: &ExperimentArgs, results: &Path) -> Result<()> {
     let path = results.join(format!("{}_equal_error.csv", args.profile));
     let _ = std::fs::remove_file(&path);
     let mut csv = ResumableCsv::open(&path, &ERROR_HEADER, 3, 1)?;

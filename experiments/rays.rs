@@ -33,8 +33,7 @@
 mod common;
 
 use anyhow::{Context, Result, bail};
-use clap::Parser;
-use common::{fmt, repo_root, write_csv, write_json};
+use common::{ExperimentArgs, fmt, repo_root, write_csv, write_json};
 use ptlab::film::{PixelAccum, Rect};
 use ptlab::kernel::capture::{CapturedRay, RayCapture, render_rect_captured};
 use ptlab::kernel::{self, KernelStats};
@@ -46,23 +45,6 @@ use serde::{Deserialize, Serialize};
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-#[derive(Parser)]
-#[command(
-    name = "rays",
-    about = "In-render ray throughput vs obvhs' raw traversal of the same rays"
-)]
-struct Args {
-    /// TOML config with one table per profile.
-    #[arg(long, default_value = "experiments/configs/rays.toml")]
-    config: PathBuf,
-    /// Profile (table) of the config to run.
-    #[arg(long, default_value = "quick")]
-    profile: String,
-    /// Output root: results go to `<out>/results/rays/`.
-    #[arg(long, default_value = "reports")]
-    out: PathBuf,
-}
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -124,10 +106,14 @@ pub const SUMMARY_HEADER: [&str; 10] = [
 ];
 
 fn main() -> Result<()> {
-    let args = Args::parse();
+    let args = ExperimentArgs::parse_for(
+        "rays",
+        "rays",
+        "In-render ray throughput vs obvhs' raw traversal of the same rays",
+    );
     let root = repo_root()?;
-    let p: Profile = common::load_profile(&root, &args.config, &args.profile)?;
-    let results = args.out.join("results/rays");
+    let p: Profile = args.load_profile(&root)?;
+    let results = args.results_dir();
     std::fs::create_dir_all(&results)?;
     let t0 = Instant::now();
     let mut rows = Vec::new();

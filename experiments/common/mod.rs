@@ -544,6 +544,12 @@ impl ExperimentArgs {
         args
     }
 
+    /// These arguments (flattened into a binary's own `Args`) for experiment `experiment`.
+    pub fn for_experiment(mut self, experiment: &str) -> ExperimentArgs {
+        self.experiment = experiment.to_string();
+        self
+    }
+
     /// `--config`, or the experiment's own config.
     pub fn config_path(&self) -> PathBuf {
         self.config.clone().unwrap_or_else(|| {
