@@ -188,45 +188,62 @@ fn rank_pids(marker: &str, rank: u32) -> Vec<u32> {
     out
 }
 
-/// A worker killed mid-render (SIGKILL) ends the whole job within 10 s with a non-zero
-/// exit, and no output image is left under the final name.
-#[test]
-fn killed_worker_ends_the_job() {
-    let d = dir();
-    let out = d.join("killed.exr");
-    let mut child = Command::new(mpiexec())
-        .args(["-n", "3", env!("CARGO_BIN_EXE_ptlab"), "render", SCENE])
+/// The fault-test job: 32x32 at SPP spp in 32 one-row jobs (a few seconds on two
+/// oversubscribed cores, so the kill comes with most jobs left), `async` protocol,
+/// checkpoints every 0.2 s.
+fn fault_job(c: &mut Command, out: &std::path::Path, spp: u32) {
+    c.args([env!("CARGO_BIN_EXE_ptlab"), "render", SCENE])
         .args([
             "--spp",
-            "4096",
+            &spp.to_string(),
             "--res",
-            "64x64",
+            "32x32",
             "--threads",
             "1",
-            "--quiet",
-            "--scheduler",
-            "mpi-master-worker",
         ])
-        .args(["--protocol", "async", "--job", "rows:1", "-o"])
-        .arg(&out)
+        .args(["--scheduler", "mpi-master-worker", "--protocol", "async"])
+        .args(["--job", "rows:1", "--checkpoint-every", "0.2", "-o"])
+        .arg(out);
+}
+
+/// Property (issue #10, MPI faults): a worker SIGKILLed mid-job ends the whole job within
+/// 10 s with a non-zero exit and no output image; the output names the killed rank (the
+/// start-up table's `rank N = pid P`, and the watcher's `rank N (pid P on HOST) stopped
+/// responding` whenever it gets out before Hydra kills the master); the
+/// periodic checkpoint is valid and holds some but not all jobs; `--resume` (with another
+/// rank count) completes bit-identically to an uninterrupted single-process render; and
+/// the checkpoint is refused, naming the field, by a command for another spp.
+#[test]
+fn killed_worker_leaves_a_resumable_checkpoint() {
+    use ptlab::sched::mpi::job_checkpoint::JobsCheckpoint;
+    let d = dir().join("fault");
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let out = d.join("killed.exr");
+    let ckpt = d.join("killed.exr.ckpt");
+    let mut c = Command::new(mpiexec());
+    c.args(["-n", "3"]);
+    fault_job(&mut c, &out, 2048);
+    let child = c
+        .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
     let marker = out.to_string_lossy().to_string();
     let t0 = std::time::Instant::now();
-    let victim = loop {
-        if let Some(&p) = rank_pids(&marker, 1).first() {
-            break p;
-        }
-        assert!(t0.elapsed().as_secs() < 20, "rank 1 never started");
-        std::thread::sleep(std::time::Duration::from_millis(50));
-    };
-    std::thread::sleep(std::time::Duration::from_millis(300));
+    // Kill as soon as the first checkpoint exists: thousands of samples per pixel are
+    // still to come, however loaded the machine is.
+    while !ckpt.exists() {
+        assert!(t0.elapsed().as_secs() < 60, "no checkpoint after 60 s");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let victim = *rank_pids(&marker, 1).first().expect("rank 1 is running");
     Command::new("kill")
         .args(["-9", &victim.to_string()])
         .status()
         .unwrap();
     let killed_at = std::time::Instant::now();
+    let mut child = child;
     let status = loop {
         if let Some(s) = child.try_wait().unwrap() {
             break s;
@@ -237,6 +254,56 @@ fn killed_worker_ends_the_job() {
         );
         std::thread::sleep(std::time::Duration::from_millis(50));
     };
+    let o = child.wait_with_output().unwrap();
+    let text = String::from_utf8_lossy(&o.stderr).to_string() + &String::from_utf8_lossy(&o.stdout);
     assert!(!status.success());
     assert!(!out.exists(), "a killed job left an output image");
+    // The start-up table maps the victim's pid to its rank. The watcher's own message
+    // races Hydra's SIGKILL of the master (it won 6–7 of 10 runs here), so it is checked
+    // for being right whenever it is there; liveness's unit tests hold that it is sent.
+    assert!(
+        text.contains(&format!("rank 1 = pid {victim} on ")),
+        "no start-up table naming pid {victim}:\n{text}"
+    );
+    if text.contains("stopped responding") {
+        assert!(
+            text.contains(&format!("rank 1 (pid {victim} on ")),
+            "the wrong rank is named:\n{text}"
+        );
+    }
+
+    let ck = JobsCheckpoint::read(&ckpt).unwrap();
+    assert_eq!(ck.jobs, 32);
+    assert!(
+        !ck.completed.is_empty() && ck.completed.len() < 32,
+        "checkpoint holds {} of 32 jobs",
+        ck.completed.len()
+    );
+
+    // Another job's command is refused before it renders anything.
+    let mut c = Command::new(mpiexec());
+    c.args(["-n", "2"]);
+    fault_job(&mut c, &d.join("other.exr"), 1024);
+    let o = c.arg("--resume").arg(&ckpt).output().unwrap();
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        msg.contains("different job") && msg.contains("spp: checkpoint 2048, this command 1024"),
+        "{msg}"
+    );
+
+    let mut c = Command::new(mpiexec());
+    c.args(["-n", "2"]);
+    fault_job(&mut c, &out, 2048);
+    run(c.arg("--resume").arg(&ckpt));
+    assert!(!ckpt.exists(), "the completed job's checkpoint is removed");
+
+    let single = d.join("single.exr");
+    let mut c = Command::new(env!("CARGO_BIN_EXE_ptlab"));
+    c.args([
+        "render", SCENE, "--spp", "2048", "--res", "32x32", "--quiet", "-o",
+    ])
+    .arg(&single);
+    run(&mut c);
+    assert_eq!(film_hash(&out), film_hash(&single));
 }

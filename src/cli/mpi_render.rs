@@ -1,7 +1,7 @@
 //! `ptlab render --scheduler mpi-*` (feature `mpi`): rank 0 loads and broadcasts the
 //! scene, all ranks render, rank 0 writes the outputs.
 
-use super::render::RenderArgs;
+use super::render::{RenderArgs, default_checkpoint};
 use super::{parse_defines, write_images, write_stats};
 use anyhow::Result;
 use ptlab::provenance::RenderProvenance;
@@ -44,6 +44,10 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
     let t = Instant::now();
     let mut prov = args.provenance(&scene, scene_hash, spp, &sampler);
     prov.ranks = mpi.size as usize;
+    let checkpointing = match master_worker_checkpointing(&mpi, &args, &prov) {
+        Ok(c) => c,
+        Err(msg) => mpi.fail_collectively(&msg),
+    };
     let fail = |e: anyhow::Error| -> ! { mpi.fail(&format!("{e:#}")) };
     // Rank 0, after either scheduler: complete the provenance and write the images.
     let finish = |prov: &mut RenderProvenance, film: &ptlab::film::Film, nonfinite: u64| {
@@ -77,11 +81,20 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
                 master_renders: args.mpi.master_renders,
                 prefetch: args.mpi.prefetch,
                 threads,
+                announce: !args.quiet,
             };
             ptlab::kernel::validate_job(&scene, &sampler, spp).unwrap_or_else(|e| fail(e.into()));
-            let out = master_worker::render(&mpi, &scene, &sampler, 0..spp, &opts)
+            let out = master_worker::render(&mpi, &scene, &sampler, 0..spp, &opts, checkpointing)
                 .unwrap_or_else(|e| fail(e.into()));
             if let Some(out) = out {
+                if out.resumed_jobs > 0 && !args.quiet {
+                    eprintln!(
+                        "resumed {} of {} jobs from {}",
+                        out.resumed_jobs,
+                        out.units.len() + out.resumed_jobs,
+                        args.resume.as_deref().expect("resumed").display()
+                    );
+                }
                 prov.scheduler = format!(
                     "mpi-master-worker(job={}, protocol={:?}, prefetch={}, master_renders={})",
                     opts.shape, opts.protocol, opts.prefetch, opts.master_renders
@@ -95,6 +108,20 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
                         "ranks": out.comm,
                     });
                     write_stats(p, &v, &prov).unwrap_or_else(|e| fail(e));
+                }
+                // The job is complete: a checkpoint of it (written by this run, or the one
+                // resumed from at the same path) is stale and could only mislead.
+                let ckpt = args
+                    .checkpoint
+                    .clone()
+                    .unwrap_or_else(|| default_checkpoint(&args.output));
+                if out.wrote_checkpoint || args.resume.as_deref() == Some(ckpt.as_path()) {
+                    std::fs::remove_file(&ckpt).unwrap_or_else(|e| {
+                        fail(anyhow::anyhow!(
+                            "{}: cannot remove the checkpoint: {e}",
+                            ckpt.display()
+                        ))
+                    });
                 }
                 if !args.quiet {
                     eprintln!(
@@ -161,4 +188,63 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
         )),
     }
     Ok(())
+}
+
+/// Rank 0's checkpoint policy for `mpi-master-worker` (`None` elsewhere and for other
+/// schedulers), with the `--resume` checkpoint read and checked against this command's
+/// job. Collective: every rank learns whether rank 0 refused the checkpoint, so that all
+/// stop together with rank 0's message.
+fn master_worker_checkpointing(
+    mpi: &ptlab::sched::mpi::Mpi,
+    args: &RenderArgs,
+    prov: &RenderProvenance,
+) -> std::result::Result<Option<ptlab::sched::mpi::master_worker::Checkpointing>, String> {
+    use mpi::traits::*;
+    use ptlab::checkpoint::JobIdentity;
+    use ptlab::sched::mpi::job_checkpoint::JobsCheckpoint;
+    let mine = if mpi.rank == 0 && args.sched.scheduler == "mpi-master-worker" {
+        (|| -> Result<_> {
+            // `render` checked --checkpoint-every before MPI started.
+            let every = args.checkpoint_every;
+            let shape = args.mpi.job.parse().map_err(anyhow::Error::msg)?;
+            let identity = JobIdentity {
+                scene_hash: prov.scene_hash.clone(),
+                defines: args.define.clone(),
+                sampler: prov.sampler.clone(),
+                seed: args.seed,
+                width: prov.width,
+                height: prov.height,
+                max_depth: prov.max_depth,
+                spp: prov.spp,
+                crate_version: ptlab::provenance::CRATE_VERSION.into(),
+            };
+            let resume = match &args.resume {
+                Some(r) => {
+                    let ck = JobsCheckpoint::read(r)?;
+                    ck.check_job(&identity, shape, r)?;
+                    Some(ck)
+                }
+                None => None,
+            };
+            Ok(Some(ptlab::sched::mpi::master_worker::Checkpointing {
+                identity,
+                path: args
+                    .checkpoint
+                    .clone()
+                    .unwrap_or_else(|| default_checkpoint(&args.output)),
+                every,
+                resume,
+            }))
+        })()
+        .map_err(|e| format!("{e:#}"))
+    } else {
+        Ok(None)
+    };
+    let mut ok = u8::from(mine.is_ok());
+    mpi.world.process_at_rank(0).broadcast_into(&mut ok);
+    match mine {
+        Err(msg) => Err(msg),
+        Ok(_) if ok == 0 => Err("rank 0 refused the checkpoint".into()),
+        Ok(c) => Ok(c),
+    }
 }

@@ -220,12 +220,13 @@ impl Bar {
 }
 
 pub fn render(args: RenderArgs) -> Result<()> {
-    if (args.interactive || args.sched.scheduler.starts_with("mpi-"))
+    if (args.interactive || args.sched.scheduler == "mpi-static-rows")
         && (args.checkpoint.is_some() || args.checkpoint_every.is_some() || args.resume.is_some())
     {
         bail!(
-            "--checkpoint, --checkpoint-every and --resume apply to offline renders with a \
-             shared-memory scheduler (not --interactive, not mpi-*)"
+            "--checkpoint, --checkpoint-every and --resume apply to offline renders (a \
+             shared-memory scheduler or mpi-master-worker; not --interactive, not \
+             mpi-static-rows)"
         );
     }
     if args
@@ -403,7 +404,7 @@ impl StopSignals {
 }
 
 /// `<output>.ckpt`.
-fn default_checkpoint(output: &Path) -> PathBuf {
+pub fn default_checkpoint(output: &Path) -> PathBuf {
     let mut s = output.as_os_str().to_owned();
     s.push(".ckpt");
     PathBuf::from(s)

@@ -10,10 +10,19 @@
 //!
 //! Rank 0 keeps the image. With `master_renders` it renders jobs too (in `async` between
 //! serving requests), which matters at small rank counts.
+//!
+//! **Faults.** Rank 0 saves the completed jobs ([`JobsCheckpoint`]) every
+//! [`Checkpointing::every`] seconds, between messages, and skips the completed jobs of a
+//! checkpoint it resumes. A worker on rank 0's host that dies is named by
+//! [`liveness::Watcher`]; the master's waits poll (instead of blocking in MPI) so that it
+//! can then write a last checkpoint and end the job with MPI_Abort.
 
+use super::job_checkpoint::JobsCheckpoint;
 use super::jobs::{self, JobShape};
+use super::liveness::{self, CheckpointState, Watcher};
 use super::wire::{WORDS_PER_PIXEL, decode_pixels, encode_pixels};
 use super::{CommStats, Mpi, gather_comm_stats};
+use crate::checkpoint::JobIdentity;
 use crate::film::{Film, PixelAccum, Rect};
 use crate::kernel::{KernelStats, render_pixel};
 use crate::sampler::Sampler;
@@ -24,6 +33,9 @@ use mpi::traits::*;
 use rayon::prelude::*;
 use std::collections::VecDeque;
 use std::ops::Range;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -51,6 +63,22 @@ pub struct Options {
     pub prefetch: bool,
     /// Render threads per rank.
     pub threads: usize,
+    /// Rank 0 prints which process and host each rank is at start-up.
+    pub announce: bool,
+}
+
+/// Rank 0's checkpoint policy: where the completed jobs are saved, how often, and the
+/// checkpoint this render resumes.
+#[derive(Debug)]
+pub struct Checkpointing {
+    pub identity: JobIdentity,
+    pub path: PathBuf,
+    /// Seconds between periodic checkpoints (0: after every job); `None`: a checkpoint
+    /// is written only when a worker is seen to die. The write is a whole-film write, so
+    /// the period (not the job count) bounds its share of the master's time.
+    pub every: Option<f64>,
+    /// Completed jobs to skip (checked against `identity` by the caller).
+    pub resume: Option<JobsCheckpoint>,
 }
 
 /// What rank 0 gets back.
@@ -62,8 +90,16 @@ pub struct Outcome {
     pub comm: Vec<CommStats>,
     pub kernel: KernelStats,
     pub wall_ns: u64,
+    /// Jobs taken from the resumed checkpoint (0 without `--resume`).
+    pub resumed_jobs: usize,
+    /// This run wrote the checkpoint file at least once.
+    pub wrote_checkpoint: bool,
 }
 
+/// The master's poll interval while it waits for results. Sleeping (rather than spinning
+/// in MPI) leaves the core to the renderers and lets the watcher thread run the moment a
+/// worker dies; 100 µs is far below a job's time.
+const POLL: std::time::Duration = std::time::Duration::from_micros(100);
 const TAG_JOB: i32 = 11;
 const TAG_RESULT: i32 = 12;
 /// Result header words: job, start ns, end ns, samples, rays, shadow rays, non-finite.
@@ -150,17 +186,140 @@ impl<S: Sampler + ?Sized> Ctx<'_, S> {
     }
 }
 
-/// Master side: unpacks a result into the film and the trace.
+/// Master side: unpacks a result into the film and the trace, and keeps the checkpoint.
 struct Collector {
     film: Film,
     units: Vec<UnitRecord>,
     kernel: KernelStats,
     jobs: Vec<Rect>,
+    shape: JobShape,
+    /// `done[j]`: job `j` is in the film (from this run or the resumed checkpoint).
+    done: Vec<bool>,
+    /// Completed jobs, resumed ones included.
     received: usize,
+    /// Jobs still to hand out, in scanline order.
+    pending: Vec<usize>,
     scratch: Vec<PixelAccum>,
+    saver: Option<Saver>,
+    /// Shared with the watcher, which names the last checkpoint.
+    state: Arc<CheckpointState>,
+}
+
+/// The master's checkpoint writer.
+struct Saver {
+    identity: JobIdentity,
+    every: Option<f64>,
+    last: Instant,
+    /// `received` at the last write.
+    saved: usize,
+    wrote: bool,
 }
 
 impl Collector {
+    fn new(
+        jobs: Vec<Rect>,
+        shape: JobShape,
+        w: u32,
+        h: u32,
+        mut ck: Option<Checkpointing>,
+    ) -> Self {
+        let (film, done) = match ck.as_mut().and_then(|c| c.resume.take()) {
+            Some(r) => {
+                let done = r.done();
+                (r.film, done)
+            }
+            None => (Film::new(w, h), vec![false; jobs.len()]),
+        };
+        let received = done.iter().filter(|&&d| d).count();
+        let pending = (0..jobs.len()).filter(|&j| !done[j]).collect();
+        let state = Arc::new(CheckpointState {
+            path: ck.as_ref().map(|c| c.path.clone()),
+            jobs_written: usize::MAX.into(),
+            jobs_total: jobs.len(),
+        });
+        Collector {
+            film,
+            units: Vec::new(),
+            kernel: KernelStats::default(),
+            jobs,
+            shape,
+            done,
+            received,
+            pending,
+            scratch: Vec::new(),
+            saver: ck.map(|c| Saver {
+                identity: c.identity,
+                every: c.every,
+                last: Instant::now(),
+                saved: received,
+                wrote: false,
+            }),
+            state,
+        }
+    }
+
+    /// Writes the checkpoint now (nothing without a checkpoint policy).
+    fn save(&mut self) -> crate::Result<()> {
+        let (Some(s), Some(path)) = (&mut self.saver, &self.state.path) else {
+            return Ok(());
+        };
+        JobsCheckpoint::write_parts(path, &s.identity, self.shape, &self.done, &self.film)?;
+        s.last = Instant::now();
+        s.saved = self.received;
+        s.wrote = true;
+        self.state
+            .jobs_written
+            .store(self.received, Ordering::SeqCst);
+        Ok(())
+    }
+
+    /// Writes the periodic checkpoint if one is due and jobs completed since the last.
+    fn maybe_save(&mut self) -> crate::Result<()> {
+        let Some(s) = &self.saver else {
+            return Ok(());
+        };
+        match s.every {
+            Some(every)
+                if self.received > s.saved
+                    && self.received < self.jobs.len()
+                    && s.last.elapsed().as_secs_f64() >= every =>
+            {
+                self.save()
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// The next job to hand out (−1: none left).
+    fn take(&mut self, next: &mut usize) -> i64 {
+        if *next < self.pending.len() {
+            *next += 1;
+            self.pending[*next - 1] as i64
+        } else {
+            -1
+        }
+    }
+
+    /// A worker died: saves what is done and ends the job naming the rank (MPI_Abort).
+    fn give_up(&mut self, mpi: &Mpi, dead: &liveness::Peer) -> ! {
+        let saved = match (self.save(), &self.state.path) {
+            (Ok(()), Some(p)) => format!(
+                "final checkpoint of {}/{} jobs at {}; continue with the same command plus \
+                 `--resume {}`",
+                self.received,
+                self.jobs.len(),
+                p.display(),
+                p.display(),
+            ),
+            (Ok(()), None) => "no checkpoint kept".into(),
+            (Err(e), _) => format!("the final checkpoint could not be written: {e}"),
+        };
+        mpi.fail(&format!(
+            "rank {} (pid {} on {}) stopped responding; {saved}",
+            dead.rank, dead.pid, dead.host
+        ))
+    }
+
     fn accept(&mut self, rank: i32, msg: &[f64]) -> crate::Result<()> {
         if msg.len() < HEADER {
             return Err(crate::Error::Invalid(format!(
@@ -177,8 +336,14 @@ impl Collector {
                 "rank {rank}: job {job} has the wrong size"
             )));
         }
+        if self.done[job] {
+            return Err(crate::Error::Invalid(format!(
+                "rank {rank} returned job {job}, which is already complete"
+            )));
+        }
         decode_pixels(&msg[HEADER..], &mut self.scratch);
         self.film.write_rect(rect, &self.scratch);
+        self.done[job] = true;
         self.kernel.add(&KernelStats {
             samples: msg[3] as u64,
             rays: msg[4] as u64,
@@ -199,12 +364,15 @@ impl Collector {
 }
 
 /// Runs the master–worker render on every rank; rank 0 returns the image and trace.
+/// `checkpointing` is rank 0's (ignored elsewhere; `None` on rank 0 means a checkpoint
+/// beside nothing: no resume, no file).
 pub fn render<S: Sampler + ?Sized>(
     mpi: &Mpi,
     scene: &Scene,
     sampler: &S,
     samples: Range<u32>,
     opts: &Options,
+    checkpointing: Option<Checkpointing>,
 ) -> crate::Result<Option<Outcome>> {
     let cam = scene.camera();
     let (w, h) = (cam.width, cam.height);
@@ -215,16 +383,18 @@ pub fn render<S: Sampler + ?Sized>(
         rank: mpi.rank,
         ..Default::default()
     };
+    let peers = liveness::exchange(mpi);
+    if opts.announce && mpi.rank == 0 {
+        eprintln!("mpi-master-worker: {}", liveness::describe(&peers));
+    }
     mpi.world.barrier();
     let t0 = Instant::now();
-    let mut collector = (mpi.rank == 0).then(|| Collector {
-        film: Film::new(w, h),
-        units: Vec::new(),
-        kernel: KernelStats::default(),
-        jobs: job_list.clone(),
-        received: 0,
-        scratch: Vec::new(),
-    });
+    let mut collector =
+        (mpi.rank == 0).then(|| Collector::new(job_list.clone(), opts.shape, w, h, checkpointing));
+    let resumed_jobs = collector.as_ref().map_or(0, |c| c.received);
+    let watcher = collector
+        .as_ref()
+        .map(|c| Watcher::start(peers, c.state.clone()));
     let ctx = Ctx {
         mpi,
         scene,
@@ -237,14 +407,19 @@ pub fn render<S: Sampler + ?Sized>(
         t0,
     };
     let mut scratch = Vec::new();
+    let watch = watcher.as_ref();
     match opts.protocol {
-        Protocol::Rounds => rounds(&ctx, &mut collector, &mut scratch, &mut comm)?,
+        Protocol::Rounds => rounds(&ctx, &mut collector, watch, &mut scratch, &mut comm)?,
         Protocol::Async if mpi.rank == 0 => async_master(
             &ctx,
             collector.as_mut().expect("rank 0 collects"),
+            watch.expect("rank 0 watches"),
             &mut comm,
         )?,
         Protocol::Async => async_worker(&ctx, &mut scratch, &mut comm),
+    }
+    if let Some(w) = &watcher {
+        w.finish();
     }
     let wall_ns = t0.elapsed().as_nanos() as u64;
     let all = gather_comm_stats(mpi, comm);
@@ -257,6 +432,8 @@ pub fn render<S: Sampler + ?Sized>(
             comm: all.unwrap_or_default(),
             kernel: c.kernel,
             wall_ns,
+            resumed_jobs,
+            wrote_checkpoint: c.saver.is_some_and(|s| s.wrote),
         }
     }))
 }
@@ -264,21 +441,21 @@ pub fn render<S: Sampler + ?Sized>(
 fn rounds<S: Sampler + ?Sized>(
     ctx: &Ctx<'_, S>,
     collector: &mut Option<Collector>,
+    watcher: Option<&Watcher>,
     scratch: &mut Vec<PixelAccum>,
     comm: &mut CommStats,
 ) -> crate::Result<()> {
-    let (mpi, job_list, master_renders) = (ctx.mpi, &ctx.jobs, ctx.master_renders);
+    let (mpi, master_renders) = (ctx.mpi, ctx.master_renders);
     let root = mpi.world.process_at_rank(0);
     let size = mpi.size as usize;
     let renders = |r: usize| r != 0 || master_renders;
     let mut next = 0usize;
     // Initial assignment (every renderer is idle).
     let mut assign = vec![-1i64; size];
-    if mpi.rank == 0 {
+    if let Some(col) = collector.as_mut() {
         for (r, a) in assign.iter_mut().enumerate() {
-            if renders(r) && next < job_list.len() {
-                *a = next as i64;
-                next += 1;
+            if renders(r) {
+                *a = col.take(&mut next);
             }
         }
     }
@@ -302,6 +479,9 @@ fn rounds<S: Sampler + ?Sized>(
         if done == 1 {
             break;
         }
+        if let Some(col) = collector.as_mut() {
+            col.maybe_save()?;
+        }
         let packed = if my_job >= 0 {
             let j = my_job as usize;
             ctx.render_packed(j, scratch, comm)
@@ -312,7 +492,26 @@ fn rounds<S: Sampler + ?Sized>(
         let count = packed.len() as i32;
         if mpi.rank == 0 {
             let mut counts = vec![0i32; size];
-            comm.timed(|| root.gather_into_root(&count, &mut counts[..]));
+            // The sizes are gathered without blocking, so a dead worker (which never
+            // joins) is noticed; the data gather below only starts once every rank has
+            // sent its size.
+            let col = collector.as_mut().expect("rank 0 collects");
+            let watcher = watcher.expect("rank 0 watches");
+            comm.timed(|| {
+                mpi::request::scope(|scope| {
+                    let mut req = root.immediate_gather_into_root(scope, &count, &mut counts[..]);
+                    loop {
+                        match req.test() {
+                            Ok(_) => break,
+                            Err(r) => req = r,
+                        }
+                        if let Some(dead) = watcher.dead_rank() {
+                            col.give_up(mpi, dead);
+                        }
+                        std::thread::sleep(POLL);
+                    }
+                })
+            });
             let displs: Vec<i32> = counts
                 .iter()
                 .scan(0, |acc, &c| {
@@ -327,7 +526,6 @@ fn rounds<S: Sampler + ?Sized>(
                 let mut part = PartitionMut::new(&mut buf[..], &counts[..], &displs[..]);
                 root.gather_varcount_into_root(&packed[..], &mut part);
             });
-            let col = collector.as_mut().expect("rank 0 collects");
             for r in 0..size {
                 if counts[r] > 0 {
                     if r != 0 {
@@ -339,16 +537,13 @@ fn rounds<S: Sampler + ?Sized>(
             }
             // Every renderer finished its job this round: hand out the next ones.
             for (r, a) in assign.iter_mut().enumerate() {
-                *a = if renders(r) && next < job_list.len() {
-                    next += 1;
-                    (next - 1) as i64
-                } else {
-                    -1
-                };
+                *a = if renders(r) { col.take(&mut next) } else { -1 };
             }
         } else {
             comm.timed(|| {
-                root.gather_into(&count);
+                // Matches the master's non-blocking gather (blocking and non-blocking
+                // collectives never match each other).
+                mpi::request::scope(|scope| root.immediate_gather_into(scope, &count).wait());
                 root.gather_varcount_into(&packed[..]);
             });
             comm.sent(packed.len() * 8 + 4);
@@ -360,64 +555,64 @@ fn rounds<S: Sampler + ?Sized>(
 fn async_master<S: Sampler + ?Sized>(
     ctx: &Ctx<'_, S>,
     col: &mut Collector,
+    watcher: &Watcher,
     comm: &mut CommStats,
 ) -> crate::Result<()> {
-    let (mpi, job_list, master_renders, prefetch) =
-        (ctx.mpi, &ctx.jobs, ctx.master_renders, ctx.prefetch);
+    let (mpi, master_renders, prefetch) = (ctx.mpi, ctx.master_renders, ctx.prefetch);
     let world = &mpi.world;
+    let total = ctx.jobs.len();
     let mut next = 0usize;
-    let mut take = || {
-        if next < job_list.len() {
-            next += 1;
-            (next - 1) as i64
-        } else {
-            -1
-        }
-    };
     let per_worker = if prefetch { 2 } else { 1 };
     for _ in 0..per_worker {
         for r in 1..mpi.size {
-            let j = take();
+            let j = col.take(&mut next);
             comm.timed(|| world.process_at_rank(r).send_with_tag(&j, TAG_JOB));
             comm.sent(8);
         }
     }
     let mut local = Vec::new();
-    let handle = |col: &mut Collector,
-                  comm: &mut CommStats,
-                  take: &mut dyn FnMut() -> i64|
-     -> crate::Result<()> {
-        let (msg, status) =
-            comm.timed(|| world.any_process().receive_vec_with_tag::<f64>(TAG_RESULT));
+    // Receives one result (polling, so that a dead worker is noticed), files it and
+    // replies with the sender's next job.
+    let handle = |col: &mut Collector, comm: &mut CommStats, next: &mut usize| {
+        let status = comm.timed(|| {
+            loop {
+                if let Some(s) = world.any_process().immediate_probe_with_tag(TAG_RESULT) {
+                    break s;
+                }
+                if let Some(dead) = watcher.dead_rank() {
+                    col.give_up(mpi, dead);
+                }
+                std::thread::sleep(POLL);
+            }
+        });
+        let src = world.process_at_rank(status.source_rank());
+        let (msg, _) = comm.timed(|| src.receive_vec_with_tag::<f64>(TAG_RESULT));
         comm.received(msg.len() * 8);
         col.accept(status.source_rank(), &msg)?;
-        let j = take();
-        comm.timed(|| {
-            world
-                .process_at_rank(status.source_rank())
-                .send_with_tag(&j, TAG_JOB)
-        });
+        let j = col.take(next);
+        comm.timed(|| src.send_with_tag(&j, TAG_JOB));
         comm.sent(8);
-        Ok(())
+        col.maybe_save()
     };
-    while col.received < job_list.len() {
+    while col.received < total {
         if master_renders {
             // Serve whatever is waiting, then render one job locally.
             while comm
                 .timed(|| world.any_process().immediate_probe_with_tag(TAG_RESULT))
                 .is_some()
             {
-                handle(col, comm, &mut take)?;
+                handle(col, comm, &mut next)?;
             }
-            let j = take();
+            let j = col.take(&mut next);
             if j >= 0 {
                 let packed = ctx.render_packed(j as usize, &mut local, comm);
                 col.accept(0, &packed)?;
+                col.maybe_save()?;
                 continue;
             }
         }
-        if col.received < job_list.len() {
-            handle(col, comm, &mut take)?;
+        if col.received < total {
+            handle(col, comm, &mut next)?;
         }
     }
     Ok(())

@@ -13,7 +13,9 @@
 //! bit-identical to a single-process render.
 
 pub mod broadcast;
+pub mod job_checkpoint;
 pub mod jobs;
+pub mod liveness;
 pub mod master_worker;
 pub mod static_rows;
 pub mod wire;
