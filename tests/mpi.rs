@@ -188,7 +188,7 @@ fn rank_pids(marker: &str, rank: u32) -> Vec<u32> {
     out
 }
 
-/// The fault-test job: 32x32 at SPP spp in 32 one-row jobs (a few seconds on two
+/// The fault-test job: 32x32 at `spp` spp in 32 one-row jobs (a few seconds on two
 /// oversubscribed cores, so the kill comes with most jobs left), `async` protocol,
 /// checkpoints every 0.2 s.
 fn fault_job(c: &mut Command, out: &std::path::Path, spp: u32) {

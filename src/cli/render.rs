@@ -83,12 +83,14 @@ pub struct RenderArgs {
     #[arg(long, value_name = "FILE")]
     pub checkpoint: Option<PathBuf>,
     /// Also write the checkpoint every SECONDS (between sample passes; 0 = after every
-    /// pass), so that even `kill -9` loses at most the passes since.
+    /// pass), so that even `kill -9` loses at most the passes since. mpi-master-worker:
+    /// rank 0 saves its completed jobs this often (and when a worker dies).
     #[arg(long, value_name = "SECONDS")]
     pub checkpoint_every: Option<f64>,
     /// Continue the render saved in CHECKPOINT to the target spp; the command must describe
     /// the same job (scene, -D, sampler, seed, resolution, max depth, spp). The image is
-    /// bit-identical to an uninterrupted render.
+    /// bit-identical to an uninterrupted render. Under mpiexec (mpi-master-worker, also
+    /// the same --job) only the jobs the checkpoint lacks are rendered.
     #[arg(long, value_name = "CHECKPOINT")]
     pub resume: Option<PathBuf>,
     #[command(flatten)]
