@@ -72,14 +72,19 @@ fn experiment_config(data: &[u8]) {
     }
 }
 
-/// `serialized` is not in this branch (its fuzz target waits for the loader).
-const TARGETS: [Target; 6] = [
+/// `fuzz_targets/serialized.rs`: shape 0, as `<shape type="serialized">` defaults to.
+fn serialized(data: &[u8]) {
+    let _ = ptlab::scene::serialized::parse(data, Path::new("fuzz.serialized"), 0);
+}
+
+const TARGETS: [Target; 7] = [
     ("mitsuba_xml", mitsuba_xml),
     ("ply", ply),
     ("obj", obj),
     ("exr_texture", exr_texture),
     ("png_texture", png_texture),
     ("experiment_config", experiment_config),
+    ("serialized", serialized),
 ];
 
 /// SplitMix64: a tiny deterministic generator, so a failure reproduces from its seed.
