@@ -189,9 +189,8 @@ fn rank_pids(marker: &str, rank: u32) -> Vec<u32> {
 }
 
 /// The fault-test job: 32x32 at `spp` spp in 32 one-row jobs (a few seconds on two
-/// oversubscribed cores, so the kill comes with most jobs left), `async` protocol,
-/// checkpoints every 0.2 s.
-fn fault_job(c: &mut Command, out: &std::path::Path, spp: u32) {
+/// oversubscribed cores, so the kill comes with most jobs left), checkpoints every 0.2 s.
+fn fault_job(c: &mut Command, out: &std::path::Path, spp: u32, protocol: &str) {
     c.args([env!("CARGO_BIN_EXE_ptlab"), "render", SCENE])
         .args([
             "--spp",
@@ -201,7 +200,7 @@ fn fault_job(c: &mut Command, out: &std::path::Path, spp: u32) {
             "--threads",
             "1",
         ])
-        .args(["--scheduler", "mpi-master-worker", "--protocol", "async"])
+        .args(["--scheduler", "mpi-master-worker", "--protocol", protocol])
         .args(["--job", "rows:1", "--checkpoint-every", "0.2", "-o"])
         .arg(out);
 }
@@ -211,7 +210,7 @@ fn fault_job(c: &mut Command, out: &std::path::Path, spp: u32) {
 /// start-up table's `rank N = pid P`, and the watcher's `rank N (pid P on HOST) stopped
 /// responding` whenever it gets out before Hydra kills the master); the
 /// periodic checkpoint is valid and holds some but not all jobs; `--resume` (with another
-/// rank count) completes bit-identically to an uninterrupted single-process render; and
+/// rank count and protocol, the master rendering too) completes bit-identically to an uninterrupted single-process render; and
 /// the checkpoint is refused, naming the field, by a command for another spp.
 #[test]
 fn killed_worker_leaves_a_resumable_checkpoint() {
@@ -223,7 +222,7 @@ fn killed_worker_leaves_a_resumable_checkpoint() {
     let ckpt = d.join("killed.exr.ckpt");
     let mut c = Command::new(mpiexec());
     c.args(["-n", "3"]);
-    fault_job(&mut c, &out, 2048);
+    fault_job(&mut c, &out, 2048, "async");
     let child = c
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
@@ -283,7 +282,7 @@ fn killed_worker_leaves_a_resumable_checkpoint() {
     // Another job's command is refused before it renders anything.
     let mut c = Command::new(mpiexec());
     c.args(["-n", "2"]);
-    fault_job(&mut c, &d.join("other.exr"), 1024);
+    fault_job(&mut c, &d.join("other.exr"), 1024, "async");
     let o = c.arg("--resume").arg(&ckpt).output().unwrap();
     let msg = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
@@ -294,8 +293,8 @@ fn killed_worker_leaves_a_resumable_checkpoint() {
 
     let mut c = Command::new(mpiexec());
     c.args(["-n", "2"]);
-    fault_job(&mut c, &out, 2048);
-    run(c.arg("--resume").arg(&ckpt));
+    fault_job(&mut c, &out, 2048, "rounds");
+    run(c.arg("--resume").arg(&ckpt).arg("--master-renders"));
     assert!(!ckpt.exists(), "the completed job's checkpoint is removed");
 
     let single = d.join("single.exr");

@@ -364,8 +364,8 @@ impl Collector {
 }
 
 /// Runs the master–worker render on every rank; rank 0 returns the image and trace.
-/// `checkpointing` is rank 0's (ignored elsewhere; `None` on rank 0 means a checkpoint
-/// beside nothing: no resume, no file).
+/// `checkpointing` is rank 0's policy (ignored on other ranks); `None` on rank 0 renders
+/// every job and writes no checkpoint.
 pub fn render<S: Sampler + ?Sized>(
     mpi: &Mpi,
     scene: &Scene,
