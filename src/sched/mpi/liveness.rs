@@ -21,7 +21,7 @@ use super::Mpi;
 use mpi::traits::*;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicI32, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI32, AtomicU32, AtomicUsize, Ordering};
 
 /// Bytes of a host name sent at start-up (longer names are cut).
 const HOST_BYTES: usize = 64;
@@ -116,6 +116,9 @@ pub struct Watcher {
     dead: Arc<AtomicI32>,
     /// Set once every job is in: workers exiting after that are not failures.
     finished: Arc<AtomicBool>,
+    /// Per rank: jobs handed out and not yet returned. A worker that exits owing none
+    /// (an `async` worker told "no more jobs") ends normally and is not reported.
+    owed: Arc<Vec<AtomicU32>>,
     checkpoint: Arc<CheckpointState>,
     peers: Vec<Peer>,
 }
@@ -127,6 +130,7 @@ impl Watcher {
     pub fn start(peers: Vec<Peer>, checkpoint: Arc<CheckpointState>) -> Watcher {
         let dead = Arc::new(AtomicI32::new(-1));
         let finished = Arc::new(AtomicBool::new(false));
+        let owed: Arc<Vec<AtomicU32>> = Arc::new(peers.iter().map(|_| 0.into()).collect());
         let here = host_name();
         let me = std::process::id();
         let mut fds = Vec::new();
@@ -141,10 +145,15 @@ impl Watcher {
             }
         }
         if !fds.is_empty() {
-            let (dead, finished, ck) = (dead.clone(), finished.clone(), checkpoint.clone());
+            let (dead, finished, owed, ck) = (
+                dead.clone(),
+                finished.clone(),
+                owed.clone(),
+                checkpoint.clone(),
+            );
             let spawned = std::thread::Builder::new()
                 .name("ptlab-mpi-watch".into())
-                .spawn(move || watch(fds, &dead, &finished, &ck));
+                .spawn(move || watch(fds, &dead, &finished, &owed, &ck));
             if let Err(e) = spawned {
                 eprintln!(
                     "warning: cannot watch the MPI workers ({e}); a dead worker is not named"
@@ -154,6 +163,7 @@ impl Watcher {
         Watcher {
             dead,
             finished,
+            owed,
             checkpoint,
             peers,
         }
@@ -163,6 +173,16 @@ impl Watcher {
     pub fn dead_rank(&self) -> Option<&Peer> {
         let r = self.dead.load(Ordering::SeqCst);
         (r >= 0).then(|| &self.peers[r as usize])
+    }
+
+    /// Job handed to `rank`.
+    pub fn assigned(&self, rank: i32) {
+        self.owed[rank as usize].fetch_add(1, Ordering::SeqCst);
+    }
+
+    /// `rank` returned a job.
+    pub fn returned(&self, rank: i32) {
+        self.owed[rank as usize].fetch_sub(1, Ordering::SeqCst);
     }
 
     /// Every job is in: from now on a worker's exit is the normal end of the job.
@@ -176,12 +196,14 @@ impl Watcher {
 }
 
 /// The watcher thread: blocks in `poll(2)` on the pidfds until one becomes readable (its
-/// process exited), names it on stderr and records it for the master, whose waits poll
-/// [`Watcher::dead_rank`]. The descriptors live as long as the process.
+/// process exited). A worker that owed jobs is named on stderr and recorded for the
+/// master, whose waits poll [`Watcher::dead_rank`]; one that owed none is dropped from
+/// the watch. The descriptors live as long as the process.
 fn watch(
-    fds: Vec<(libc::c_int, Peer)>,
+    mut fds: Vec<(libc::c_int, Peer)>,
     dead: &AtomicI32,
     finished: &AtomicBool,
+    owed: &[AtomicU32],
     ck: &CheckpointState,
 ) {
     let mut polls: Vec<libc::pollfd> = fds
@@ -192,7 +214,7 @@ fn watch(
             revents: 0,
         })
         .collect();
-    loop {
+    while !polls.is_empty() {
         // SAFETY: `polls` is a valid array of `polls.len()` pollfd structs.
         let n = unsafe { libc::poll(polls.as_mut_ptr(), polls.len() as libc::nfds_t, -1) };
         if n < 0 {
@@ -204,6 +226,11 @@ fn watch(
         if let Some(i) = polls.iter().position(|p| p.revents != 0) {
             if finished.load(Ordering::SeqCst) {
                 return;
+            }
+            if owed[fds[i].1.rank as usize].load(Ordering::SeqCst) == 0 {
+                polls.swap_remove(i);
+                fds.swap_remove(i);
+                continue;
             }
             let p = &fds[i].1;
             eprintln!(
@@ -261,6 +288,8 @@ mod tests {
     fn names_the_process_that_died() {
         let (mut a, mut b) = (sleeper(), sleeper());
         let w = Watcher::start(peers(&[&a, &b]), state());
+        w.assigned(1);
+        w.assigned(2);
         assert!(w.dead_rank().is_none());
         b.kill().unwrap();
         let t0 = Instant::now();
@@ -282,15 +311,36 @@ mod tests {
         );
     }
 
-    /// Property: once every job is in, workers exiting is the normal end of the job and
-    /// is not reported.
+    /// Property: a worker exiting with no job owed, or after every job is in, is the
+    /// normal end of its part and is not reported; a later death of one owing a job is.
     #[test]
-    fn a_finished_job_reports_no_death() {
-        let mut a = sleeper();
-        let w = Watcher::start(peers(&[&a]), state());
-        w.finish();
+    fn a_worker_owing_nothing_is_not_reported() {
+        let (mut a, mut b) = (sleeper(), sleeper());
+        let w = Watcher::start(peers(&[&a, &b]), state());
+        w.assigned(1);
+        w.returned(1);
         a.kill().unwrap();
         a.wait().unwrap();
+        std::thread::sleep(Duration::from_millis(200));
+        assert!(w.dead_rank().is_none());
+        w.assigned(2);
+        b.kill().unwrap();
+        let t0 = Instant::now();
+        while w.dead_rank().is_none() {
+            assert!(
+                t0.elapsed() < Duration::from_secs(10),
+                "death not seen in 10 s"
+            );
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        assert_eq!(w.dead_rank().unwrap().rank, 2);
+        let _ = b.wait();
+        let mut c = sleeper();
+        let w = Watcher::start(peers(&[&c]), state());
+        w.assigned(1);
+        w.finish();
+        c.kill().unwrap();
+        c.wait().unwrap();
         std::thread::sleep(Duration::from_millis(200));
         assert!(w.dead_rank().is_none());
     }

@@ -459,6 +459,11 @@ fn rounds<S: Sampler + ?Sized>(
             }
         }
     }
+    // Every worker takes part in every round until the finish flag: its exit before
+    // then is a failure, whether or not it holds a job.
+    if let Some(w) = watcher {
+        (1..mpi.size).for_each(|r| w.assigned(r));
+    }
     loop {
         let mut my_job = -1i64;
         comm.timed(|| {
@@ -473,6 +478,9 @@ fn rounds<S: Sampler + ?Sized>(
         comm.timed(|| {
             if mpi.rank == 0 {
                 done = u8::from(assign.iter().all(|&a| a < 0));
+                if done == 1 {
+                    watcher.expect("rank 0 watches").finish();
+                }
             }
             root.broadcast_into(&mut done);
         });
@@ -566,6 +574,9 @@ fn async_master<S: Sampler + ?Sized>(
     for _ in 0..per_worker {
         for r in 1..mpi.size {
             let j = col.take(&mut next);
+            if j >= 0 {
+                watcher.assigned(r);
+            }
             comm.timed(|| world.process_at_rank(r).send_with_tag(&j, TAG_JOB));
             comm.sent(8);
         }
@@ -588,8 +599,12 @@ fn async_master<S: Sampler + ?Sized>(
         let src = world.process_at_rank(status.source_rank());
         let (msg, _) = comm.timed(|| src.receive_vec_with_tag::<f64>(TAG_RESULT));
         comm.received(msg.len() * 8);
+        watcher.returned(status.source_rank());
         col.accept(status.source_rank(), &msg)?;
         let j = col.take(next);
+        if j >= 0 {
+            watcher.assigned(status.source_rank());
+        }
         comm.timed(|| src.send_with_tag(&j, TAG_JOB));
         comm.sent(8);
         col.maybe_save()
