@@ -258,7 +258,7 @@ fn killed_worker_leaves_a_resumable_checkpoint() {
     assert!(!status.success());
     assert!(!out.exists(), "a killed job left an output image");
     // The start-up table maps the victim's pid to its rank. The watcher's own message
-    // races Hydra's SIGKILL of the master (it won 19 of 28 runs here with
+    // races Hydra's SIGKILL of the master (it won 20 of 31 runs here with
     // `-disable-auto-cleanup`, 3 of 7 without), so it is checked
     // for being right whenever it is there; liveness's unit tests hold that it is sent.
     assert!(
