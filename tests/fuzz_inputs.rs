@@ -72,7 +72,7 @@ fn experiment_config(data: &[u8]) {
     }
 }
 
-/// `fuzz_targets/serialized.rs`: shape 0 of a Mitsuba `serialized` file.
+/// `fuzz_targets/serialized.rs`: shape 0, as `<shape type="serialized">` defaults to.
 fn serialized(data: &[u8]) {
     let _ = ptlab::scene::serialized::parse(data, Path::new("fuzz.serialized"), 0);
 }

@@ -83,12 +83,14 @@ pub struct RenderArgs {
     #[arg(long, value_name = "FILE")]
     pub checkpoint: Option<PathBuf>,
     /// Also write the checkpoint every SECONDS (between sample passes; 0 = after every
-    /// pass), so that even `kill -9` loses at most the passes since.
+    /// pass), so that even `kill -9` loses at most the passes since. mpi-master-worker:
+    /// rank 0 saves its completed jobs this often (and when a worker dies).
     #[arg(long, value_name = "SECONDS")]
     pub checkpoint_every: Option<f64>,
     /// Continue the render saved in CHECKPOINT to the target spp; the command must describe
     /// the same job (scene, -D, sampler, seed, resolution, max depth, spp). The image is
-    /// bit-identical to an uninterrupted render.
+    /// bit-identical to an uninterrupted render. Under mpiexec (mpi-master-worker, also
+    /// the same --job) only the jobs the checkpoint lacks are rendered.
     #[arg(long, value_name = "CHECKPOINT")]
     pub resume: Option<PathBuf>,
     #[command(flatten)]
@@ -220,12 +222,13 @@ impl Bar {
 }
 
 pub fn render(args: RenderArgs) -> Result<()> {
-    if (args.interactive || args.sched.scheduler.starts_with("mpi-"))
+    if (args.interactive || args.sched.scheduler == "mpi-static-rows")
         && (args.checkpoint.is_some() || args.checkpoint_every.is_some() || args.resume.is_some())
     {
         bail!(
-            "--checkpoint, --checkpoint-every and --resume apply to offline renders with a \
-             shared-memory scheduler (not --interactive, not mpi-*)"
+            "--checkpoint, --checkpoint-every and --resume apply to offline renders (a \
+             shared-memory scheduler or mpi-master-worker; not --interactive, not \
+             mpi-static-rows)"
         );
     }
     if args
@@ -403,7 +406,7 @@ impl StopSignals {
 }
 
 /// `<output>.ckpt`.
-fn default_checkpoint(output: &Path) -> PathBuf {
+pub fn default_checkpoint(output: &Path) -> PathBuf {
     let mut s = output.as_os_str().to_owned();
     s.push(".ckpt");
     PathBuf::from(s)
