@@ -701,7 +701,13 @@ fn ratios(rows: &[BTreeMap<String, String>], p: &Profile) -> Vec<Vec<String>> {
 
 /// Renders each error scene at its reference's parameters with every renderer at every spp
 /// level, scores relMSE against the reference, and derives the CPU time to the target.
-fn equal_error(ctx: &Ctx, ee: &EqualError, p: &Profile, args: &ExperimentArgs, results: &Path) -> Result<()> {
+fn equal_error(
+    ctx: &Ctx,
+    ee: &EqualError,
+    p: &Profile,
+    args: &ExperimentArgs,
+    results: &Path,
+) -> Result<()> {
     let path = results.join(format!("{}_equal_error.csv", args.profile));
     let _ = std::fs::remove_file(&path);
     let mut csv = ResumableCsv::open(&path, &ERROR_HEADER, 3, 1)?;

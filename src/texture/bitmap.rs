@@ -415,10 +415,10 @@ mod tests {
             std::mem::forget(w);
         }
         let t = std::time::Instant::now();
-        let e = decode_png(&file, Path::new("lie.png"), BitmapOptions::default())
-            .err()
-            .expect("a lying PNG header must be an error")
-            .to_string();
+        let e = match decode_png(&file, Path::new("lie.png"), BitmapOptions::default()) {
+            Ok(_) => panic!("a lying PNG header must be an error"),
+            Err(e) => e.to_string(),
+        };
         assert!(e.contains("lie.png") && e.contains("scanlines"), "{e}");
         // Far below what zeroing the claimed 1 GiB would take; generous for a loaded machine.
         assert!(t.elapsed().as_secs() < 5);
