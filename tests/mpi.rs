@@ -176,8 +176,23 @@ fn rank_pids(marker: &str, rank: u32) -> Vec<u32> {
         let cmd = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
         let env = std::fs::read(format!("/proc/{pid}/environ")).unwrap_or_default();
         let cmd = String::from_utf8_lossy(&cmd);
+        // The rank itself, not its supervisor (`sched::mpi::supervisor`): the process
+        // whose parent is a ptlab process of the same job.
+        let parent_is_supervisor = std::fs::read_to_string(format!("/proc/{pid}/stat"))
+            .ok()
+            .and_then(|st| {
+                let ppid = st
+                    .rsplit(')')
+                    .next()?
+                    .split_whitespace()
+                    .nth(1)?
+                    .to_string();
+                std::fs::read(format!("/proc/{ppid}/cmdline")).ok()
+            })
+            .is_some_and(|pc| String::from_utf8_lossy(&pc).contains(marker));
         if cmd.contains(marker)
             && !cmd.contains("mpiexec")
+            && parent_is_supervisor
             && env
                 .split(|&b| b == 0)
                 .any(|kv| kv == format!("PMI_RANK={rank}").as_bytes())
@@ -207,8 +222,8 @@ fn fault_job(c: &mut Command, out: &std::path::Path, spp: u32, protocol: &str) {
 
 /// Property (issue #10, MPI faults): a worker SIGKILLed mid-job ends the whole job within
 /// 10 s with a non-zero exit and no output image; the output names the killed rank (the
-/// start-up table's `rank N = pid P`, and the watcher's `rank N (pid P on HOST) stopped
-/// responding` whenever it gets out before Hydra kills the master); the
+/// start-up table's `rank N = pid P`, and `rank N (pid P on HOST)` from the rank's
+/// supervisor and/or rank 0's watcher); the
 /// periodic checkpoint is valid and holds some but not all jobs; `--resume` (with another
 /// rank count and protocol, the master rendering too) completes bit-identically to an uninterrupted single-process render; and
 /// the checkpoint is refused, naming the field, by a command for another spp.
@@ -257,20 +272,17 @@ fn killed_worker_leaves_a_resumable_checkpoint() {
     let text = String::from_utf8_lossy(&o.stderr).to_string() + &String::from_utf8_lossy(&o.stdout);
     assert!(!status.success());
     assert!(!out.exists(), "a killed job left an output image");
-    // The start-up table maps the victim's pid to its rank. The watcher's own message
-    // races Hydra's SIGKILL of the master (it won 20 of 31 runs here with
-    // `-disable-auto-cleanup`, 3 of 7 without), so it is checked
-    // for being right whenever it is there; liveness's unit tests hold that it is sent.
+    // The start-up table maps the victim's pid to its rank, and the death is named: by the
+    // rank's supervisor (which holds Hydra's pipes and PMI socket until it has printed),
+    // and usually also by rank 0's watcher.
     assert!(
         text.contains(&format!("rank 1 = pid {victim} on ")),
         "no start-up table naming pid {victim}:\n{text}"
     );
-    if text.contains("stopped responding") {
-        assert!(
-            text.contains(&format!("rank 1 (pid {victim} on ")),
-            "the wrong rank is named:\n{text}"
-        );
-    }
+    assert!(
+        text.contains(&format!("rank 1 (pid {victim} on ")),
+        "the dead rank is not named:\n{text}"
+    );
 
     let ck = JobsCheckpoint::read(&ckpt).unwrap();
     assert_eq!(ck.jobs, 32);

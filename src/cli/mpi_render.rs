@@ -12,6 +12,20 @@ use std::time::Instant;
 /// writes the outputs. Any failure ends every rank with a message naming the rank.
 pub fn mpi_render(args: RenderArgs) -> Result<()> {
     use ptlab::sched::mpi::{self as pmpi, Mpi, master_worker, static_rows};
+    let hint = if args.sched.scheduler == "mpi-master-worker" && args.checkpoint_every.is_some() {
+        let ckpt = args
+            .checkpoint
+            .clone()
+            .unwrap_or_else(|| default_checkpoint(&args.output));
+        format!(
+            "Rank 0's last periodic checkpoint is {0}; continue with the same command plus \
+             `--resume {0}`",
+            ckpt.display()
+        )
+    } else {
+        "No periodic checkpoint was kept (`--checkpoint-every SECONDS` keeps one).".into()
+    };
+    pmpi::supervisor::supervise(&hint);
     let mpi = Mpi::init()?;
     let defines = parse_defines(&args.define)?;
     let (desc, bcast) = pmpi::broadcast::scene(&mpi, || {

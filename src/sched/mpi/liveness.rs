@@ -233,14 +233,14 @@ fn watch(
                 continue;
             }
             let p = &fds[i].1;
-            eprintln!(
+            super::print_line(&format!(
                 "error: rank {} (pid {} on {}) stopped responding: its process exited \
                  mid-job; {}",
                 p.rank,
                 p.pid,
                 p.host,
                 ck.describe()
-            );
+            ));
             dead.store(p.rank, Ordering::SeqCst);
             return;
         }

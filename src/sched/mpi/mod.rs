@@ -18,6 +18,7 @@ pub mod jobs;
 pub mod liveness;
 pub mod master_worker;
 pub mod static_rows;
+pub mod supervisor;
 pub mod wire;
 
 use mpi::topology::SimpleCommunicator;
@@ -79,9 +80,29 @@ impl Mpi {
 
     /// Ends the whole job from any rank with a message naming it (MPI_Abort).
     pub fn fail(&self, msg: &str) -> ! {
-        eprintln!("error: rank {} of {}: {msg}", self.rank, self.size);
+        print_line(&format!(
+            "error: rank {} of {}: {msg}",
+            self.rank, self.size
+        ));
+        // MPI_Abort makes Hydra kill every rank at once, dropping output its proxies have not
+        // forwarded yet (this message, or a supervisor's naming a dead rank): give them time.
+        std::thread::sleep(OUTPUT_DRAIN);
         self.world.abort(1)
     }
+}
+
+/// How long a rank that ends the job waits after its last message before it exits or
+/// aborts, so that Hydra forwards the message before tearing the job down.
+pub const OUTPUT_DRAIN: std::time::Duration = std::time::Duration::from_millis(300);
+
+/// Writes `line` and a newline to stderr in one `write(2)`: ranks share Hydra's output
+/// stream, and a message written in pieces interleaves with another rank's (seen when the
+/// supervisor and rank 0's watcher report the same death at once).
+pub fn print_line(line: &str) {
+    let mut b = String::with_capacity(line.len() + 1);
+    b.push_str(line);
+    b.push('\n');
+    let _ = std::io::Write::write_all(&mut std::io::stderr().lock(), b.as_bytes());
 }
 
 /// Per-rank communication counters.
