@@ -44,23 +44,37 @@ pub fn supervise(hint: &str) {
         }
         return;
     }
-    // SIGINT/SIGTERM from the launcher go to the rank; the supervisor outlives it to report.
-    for sig in [libc::SIGINT, libc::SIGTERM] {
-        // SAFETY: installing SIG_IGN is async-signal-safe and process-wide; the child was
-        // forked before, so it keeps the default dispositions.
-        unsafe {
-            libc::signal(sig, libc::SIG_IGN);
-        }
-    }
+    // SIGINT/SIGTERM from the launcher (Hydra forwards Ctrl-C to the processes it
+    // started) are passed on to the rank; the supervisor stays to report. They are blocked
+    // here and taken synchronously, so no handler and no shared state are needed; SIGCHLD
+    // too, so that the wait wakes when the rank ends.
     let mut status: libc::c_int = 0;
-    loop {
-        // SAFETY: waiting for our own child.
-        let r = unsafe { libc::waitpid(pid, &mut status, 0) };
-        if r == pid {
-            break;
+    // SAFETY: plain signal-mask and wait syscalls on this process and its own child; the
+    // mask is this (single-threaded) parent's, the child keeps its default dispositions.
+    unsafe {
+        let mut set: libc::sigset_t = std::mem::zeroed();
+        libc::sigemptyset(&mut set);
+        for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGCHLD] {
+            libc::sigaddset(&mut set, sig);
         }
-        if r < 0 && std::io::Error::last_os_error().kind() != std::io::ErrorKind::Interrupted {
-            std::process::exit(1);
+        libc::pthread_sigmask(libc::SIG_BLOCK, &set, std::ptr::null_mut());
+        loop {
+            let r = libc::waitpid(pid, &mut status, libc::WNOHANG);
+            if r == pid {
+                break;
+            }
+            if r < 0 && std::io::Error::last_os_error().kind() != std::io::ErrorKind::Interrupted {
+                std::process::exit(1);
+            }
+            let mut info: libc::siginfo_t = std::mem::zeroed();
+            let wait = libc::timespec {
+                tv_sec: 0,
+                tv_nsec: 100_000_000,
+            };
+            let sig = libc::sigtimedwait(&set, &mut info, &wait);
+            if sig == libc::SIGINT || sig == libc::SIGTERM {
+                libc::kill(pid, sig);
+            }
         }
     }
     if libc::WIFEXITED(status) {
