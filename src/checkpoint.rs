@@ -131,26 +131,16 @@ impl Checkpoint {
             spp_completed,
             film,
         };
-        let bytes = postcard::to_stdvec(&parts).map_err(|e| crate::Error::Format {
-            path: path.into(),
-            what: format!("cannot encode checkpoint: {e}"),
-        })?;
-        crate::film::write_atomic(path, |tmp| {
-            std::fs::write(tmp, &bytes).map_err(|e| crate::Error::io(path, e))
-        })
+        write_encoded(path, &parts)
     }
 
     /// Reads a checkpoint, checking its format tag and that its film is consistent.
     pub fn read(path: &Path) -> crate::Result<Checkpoint> {
-        let bytes = std::fs::read(path).map_err(|e| crate::Error::io(path, e))?;
+        let (bytes, format) = read_tagged(path)?;
         let bad = |what: String| crate::Error::Format {
             path: path.into(),
             what,
         };
-        // The format tag is the first field, so it decodes even when the rest has another
-        // layout.
-        let (format, _): (String, _) = postcard::take_from_bytes(&bytes)
-            .map_err(|e| bad(format!("not a ptlab checkpoint ({e})")))?;
         if format != FORMAT {
             return Err(bad(format!(
                 "checkpoint format `{format}`, this build reads `{FORMAT}`"
@@ -317,4 +307,30 @@ fn merge_stats(acc: &mut Option<RunStats>, mut pass: RunStats, offset_ns: u64) {
     acc.units.append(&mut pass.units);
     acc.kernel.add(&pass.kernel);
     acc.wall_ns = acc.wall_ns.max(offset_ns + pass.wall_ns);
+}
+
+/// Encodes `parts` (postcard) and writes them through a temporary file and a rename, so a
+/// crash mid-write leaves the previous checkpoint intact. Shared by this checkpoint and
+/// the MPI jobs checkpoint (`sched::mpi::job_checkpoint`).
+pub fn write_encoded<T: Serialize>(path: &Path, parts: &T) -> crate::Result<()> {
+    let bytes = postcard::to_stdvec(parts).map_err(|e| crate::Error::Format {
+        path: path.into(),
+        what: format!("cannot encode checkpoint: {e}"),
+    })?;
+    crate::film::write_atomic(path, |tmp| {
+        std::fs::write(tmp, &bytes).map_err(|e| crate::Error::io(path, e))
+    })
+}
+
+/// A checkpoint file's bytes and its format tag. The tag is the first field of every ptlab
+/// checkpoint, so it decodes whatever the rest's layout, and a reader can name the kind
+/// of checkpoint it was given before decoding the rest.
+pub fn read_tagged(path: &Path) -> crate::Result<(Vec<u8>, String)> {
+    let bytes = std::fs::read(path).map_err(|e| crate::Error::io(path, e))?;
+    let (format, _): (String, _) =
+        postcard::take_from_bytes(&bytes).map_err(|e| crate::Error::Format {
+            path: path.into(),
+            what: format!("not a ptlab checkpoint ({e})"),
+        })?;
+    Ok((bytes, format))
 }

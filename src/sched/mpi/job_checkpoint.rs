@@ -65,25 +65,17 @@ impl JobsCheckpoint {
                 .collect(),
             film,
         };
-        let bytes = postcard::to_stdvec(&parts).map_err(|e| crate::Error::Format {
-            path: path.into(),
-            what: format!("cannot encode checkpoint: {e}"),
-        })?;
-        crate::film::write_atomic(path, |tmp| {
-            std::fs::write(tmp, &bytes).map_err(|e| crate::Error::io(path, e))
-        })
+        crate::checkpoint::write_encoded(path, &parts)
     }
 
     /// Reads a checkpoint, checking its format tag and that its jobs and film agree with
     /// its identity.
     pub fn read(path: &Path) -> crate::Result<JobsCheckpoint> {
-        let bytes = std::fs::read(path).map_err(|e| crate::Error::io(path, e))?;
+        let (bytes, format) = crate::checkpoint::read_tagged(path)?;
         let bad = |what: String| crate::Error::Format {
             path: path.into(),
             what,
         };
-        let (format, _): (String, _) = postcard::take_from_bytes(&bytes)
-            .map_err(|e| bad(format!("not a ptlab checkpoint ({e})")))?;
         if format == crate::checkpoint::FORMAT {
             return Err(bad(format!(
                 "this is a single-process checkpoint (`{format}`); an MPI master–worker \
