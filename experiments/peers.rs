@@ -46,7 +46,7 @@ mod report_peers;
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
-use common::{ExperimentArgs, ResumableCsv, fmt, repo_root, write_csv, write_json};
+use common::{ExperimentArgs, ResumableCsv, fmt, min_med_max, repo_root, write_csv, write_json};
 use ptlab::metrics::{Inputs, compare};
 use ptlab::plot::{Chart, Series};
 use ptlab::provenance::{CRATE_VERSION, GIT_COMMIT, Machine};
@@ -627,22 +627,6 @@ fn row(
 
 fn num(r: &BTreeMap<String, String>, k: &str) -> f64 {
     r.get(k).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN)
-}
-
-/// Min, median and max of finite values (NaN for none).
-fn min_med_max(mut v: Vec<f64>) -> (f64, f64, f64) {
-    v.retain(|x| x.is_finite());
-    if v.is_empty() {
-        return (f64::NAN, f64::NAN, f64::NAN);
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    let med = if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    };
-    (v[0], med, v[n - 1])
 }
 
 /// Per scene × peer and metric: ptlab's rate over the peer's within each run (the pair

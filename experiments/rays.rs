@@ -33,7 +33,7 @@
 mod common;
 
 use anyhow::{Context, Result, bail};
-use common::{ExperimentArgs, fmt, repo_root, write_csv, write_json};
+use common::{ExperimentArgs, fmt, min_med_max, repo_root, write_csv, write_json};
 use ptlab::film::{PixelAccum, Rect};
 use ptlab::kernel::capture::{CapturedRay, RayCapture, render_rect_captured};
 use ptlab::kernel::{self, KernelStats};
@@ -366,20 +366,4 @@ fn measure_scene(name: &str, file: &Path, p: &Profile) -> Result<Vec<Measured>> 
         });
     }
     Ok(out)
-}
-
-/// Min, median and max of finite values (NaN for none).
-fn min_med_max(mut v: Vec<f64>) -> (f64, f64, f64) {
-    v.retain(|x| x.is_finite());
-    if v.is_empty() {
-        return (f64::NAN, f64::NAN, f64::NAN);
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    let med = if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    };
-    (v[0], med, v[n - 1])
 }

@@ -511,6 +511,23 @@ pub fn repo_root() -> Result<PathBuf> {
     }
 }
 
+/// Min, median and max of finite values (NaN for none): how the peers and rays
+/// experiments summarise their alternating runs.
+pub fn min_med_max(mut v: Vec<f64>) -> (f64, f64, f64) {
+    v.retain(|x| x.is_finite());
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    let med = if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    };
+    (v[0], med, v[n - 1])
+}
+
 /// The command line every experiment binary takes: which config, which of its profiles,
 /// and where results and figures go. One definition so the binaries cannot drift apart
 /// (`scripts/experiments` drives them all with the same three flags).
