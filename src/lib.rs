@@ -17,6 +17,8 @@ pub mod math;
 pub mod metrics;
 pub mod plot;
 pub mod provenance;
+#[cfg(feature = "python")]
+mod python;
 pub mod resources;
 pub mod sampler;
 pub mod scene;

@@ -123,15 +123,7 @@ pub struct MpiArgs {
 impl RenderArgs {
     /// Applies `--res` and `--max-depth` to a loaded scene.
     pub fn apply_overrides(&self, desc: &mut SceneDesc) {
-        if let Some((w, h)) = self.res {
-            desc.film.width = w;
-            desc.film.height = h;
-            desc.camera.width = w;
-            desc.camera.height = h;
-        }
-        if let Some(d) = self.max_depth {
-            desc.integrator.max_depth = d;
-        }
+        desc.apply_render_overrides(self.res, self.max_depth);
     }
 
     pub fn threads(&self) -> usize {
@@ -144,23 +136,21 @@ impl RenderArgs {
 
     /// Builds the sampler the arguments name.
     pub fn build_sampler(&self, spp: u32, width: u32, height: u32) -> Result<AnySampler> {
-        let cfg = SamplerConfig {
-            name: self.sampler.clone(),
-            randomize: self.randomize.clone(),
-            decorrelation: self.decorrelation.clone(),
-            dim_map: self
-                .dim_map
-                .as_deref()
-                .map(str::parse)
-                .transpose()
-                .map_err(|e| anyhow::anyhow!("--dim-map: {e}"))?,
-            seed: self.seed,
-            spp: spp as u64,
-            // Only ZSobol's global index depends on the film size.
-            resolution: (self.decorrelation.as_deref() == Some("zsobol"))
-                .then_some([width, height]),
-            ..SamplerConfig::default()
-        };
+        let dim_map = self
+            .dim_map
+            .as_deref()
+            .map(str::parse)
+            .transpose()
+            .map_err(|e| anyhow::anyhow!("--dim-map: {e}"))?;
+        let cfg = SamplerConfig::for_render(
+            &self.sampler,
+            self.randomize.as_deref(),
+            self.decorrelation.as_deref(),
+            dim_map,
+            self.seed,
+            spp,
+            [width, height],
+        );
         Ok(registry::build(&cfg)?)
     }
 

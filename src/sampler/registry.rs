@@ -56,6 +56,31 @@ impl SamplerConfig {
             ..Default::default()
         }
     }
+
+    /// The sampler of a render of `spp` samples per pixel on a `width`×`height` film, as
+    /// `ptlab render --sampler --randomize --decorrelation --dim-map --seed` describes it
+    /// (the Python module's `Scene.render` builds the same). Only ZSobol's global index
+    /// depends on the film size, so only it is given the resolution.
+    pub fn for_render(
+        name: &str,
+        randomize: Option<&str>,
+        decorrelation: Option<&str>,
+        dim_map: Option<DimensionMap>,
+        seed: u64,
+        spp: u32,
+        [width, height]: [u32; 2],
+    ) -> Self {
+        SamplerConfig {
+            name: name.into(),
+            randomize: randomize.map(str::to_string),
+            decorrelation: decorrelation.map(str::to_string),
+            dim_map,
+            seed,
+            spp: spp as u64,
+            resolution: (decorrelation == Some("zsobol")).then_some([width, height]),
+            ..SamplerConfig::default()
+        }
+    }
 }
 
 /// One of the samplers; implements [`Sampler`] by enum dispatch.

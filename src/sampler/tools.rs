@@ -200,7 +200,9 @@ pub enum SamplerCommand {
     },
 }
 
-fn tool_config(
+/// The sampler configuration of `ptlab sampler points` / `discrepancy` for `n` points: sobol
+/// defaults to no per-pixel decorrelation here (the plain sequence), `spp` is `n`.
+pub fn tool_config(
     sampler: &str,
     randomize: &Option<String>,
     decorrelation: &Option<String>,

@@ -121,6 +121,21 @@ impl SceneDesc {
     pub fn triangle_count(&self) -> usize {
         self.meshes.iter().map(|m| m.indices.len()).sum()
     }
+
+    /// The overrides `ptlab render --res WxH --max-depth D` applies after loading (film and
+    /// camera resolution; the integrator's `max_depth`, −1 = unbounded). One definition for
+    /// the CLI and the Python module, so the same arguments describe the same job.
+    pub fn apply_render_overrides(&mut self, res: Option<(u32, u32)>, max_depth: Option<i32>) {
+        if let Some((w, h)) = res {
+            self.film.width = w;
+            self.film.height = h;
+            self.camera.width = w;
+            self.camera.height = h;
+        }
+        if let Some(d) = max_depth {
+            self.integrator.max_depth = d;
+        }
+    }
 }
 
 /// 64-bit FNV-1a, used for content hashes (stable across platforms and versions).

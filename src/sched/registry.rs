@@ -97,6 +97,27 @@ impl SchedulerArgs {
             ..Default::default()
         }
     }
+
+    /// The arguments a `ptlab render` command line spells after `--scheduler`, as one
+    /// string (`"tile-stack --tile 16 --order spiral"`), parsed by these same clap
+    /// definitions (the Python module's `scheduler=` argument).
+    pub fn from_spec(spec: &str) -> crate::Result<Self> {
+        use clap::Parser;
+        #[derive(Parser)]
+        #[command(name = "scheduler", no_binary_name = true)]
+        struct P {
+            #[command(flatten)]
+            s: SchedulerArgs,
+        }
+        let mut words = spec.split_whitespace();
+        let name = words
+            .next()
+            .ok_or_else(|| crate::Error::Invalid("empty scheduler".into()))?;
+        let argv = ["--scheduler", name].into_iter().chain(words);
+        P::try_parse_from(argv)
+            .map(|p| p.s)
+            .map_err(|e| crate::Error::Invalid(format!("scheduler `{spec}`: {}", e.render())))
+    }
 }
 
 /// Every scheduler, by name, with a one-line description.
