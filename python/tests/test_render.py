@@ -54,7 +54,11 @@ def test_render_equals_cli_bit_for_bit(cli, cornell, tmp_path, flags, kwargs, de
     for k in ("scene_hash", "sampler", "spp", "seed", "width", "height", "max_depth", "nonfinite"):
         assert stats["provenance"][k] == cli_stats["provenance"][k], k
     assert stats["format"] == cli_stats["format"]
-    assert stats["summary"]["threads"] == cli_stats["summary"]["threads"]
+    # The same --stats document: same keys (pass sizes are timed, so unit counts may differ).
+    assert set(stats) == set(cli_stats) - {"resources"}
+    assert set(stats["summary"]) == set(cli_stats["summary"])
+    assert set(stats["run"]) == set(cli_stats["run"])
+    assert stats["summary"]["total_samples"] == cli_stats["summary"]["total_samples"]
 
 
 def test_image_independent_of_scheduler_and_threads(cornell):

@@ -66,7 +66,9 @@ def test_plain_sobol_is_joe_kuo():
         (dict(name="stratified"), dict(n=10, dims=2)),  # not a square
         (dict(name="sobol"), dict(n=0, dims=2)),
         (dict(name="sobol"), dict(n=4, dims=[-1])),
-        (dict(name="sobol"), dict(n=4, dims=[30000])),  # beyond the Joe-Kuo table
+        (dict(name="sobol", dim_map="list:0,1"), None),  # dimension maps are 1-based
+        (dict(name="burley", randomize="xor"), None),
+        (dict(name="sobol"), dict(n=2**32 + 5, dims=1)),
     ],
 )
 def test_bad_sampler_arguments(ctor, call):

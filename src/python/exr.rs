@@ -2,7 +2,7 @@
 //! atomic write) — the files `ptlab render` writes and `ptlab compare` reads.
 
 use super::convert::{rgb_from_bytes, rgb_to_bytes};
-use super::image_err;
+use super::{ImageError, image_err};
 use crate::film::exr_io;
 use crate::provenance::{CRATE_VERSION, GIT_COMMIT};
 use pyo3::prelude::*;
@@ -16,9 +16,7 @@ pub fn read_exr<'py>(
     py: Python<'py>,
     path: PathBuf,
 ) -> PyResult<(u32, u32, Bound<'py, PyBytes>, Vec<(String, String)>)> {
-    let img = py
-        .detach(|| exr_io::read_rgb(&path))
-        .map_err(image_err)?;
+    let img = py.detach(|| exr_io::read_rgb(&path)).map_err(image_err)?;
     Ok((
         img.width,
         img.height,
@@ -48,8 +46,8 @@ pub fn write_exr(
         }
     }
     py.detach(|| {
-        crate::film::check_writable(&path)?;
-        exr_io::write_rgb(&path, width, height, &px, &attributes)
+        // An output that cannot be written is a file problem, whatever the variant.
+        crate::film::check_writable(&path).map_err(|e| ImageError::new_err(e.to_string()))?;
+        exr_io::write_rgb(&path, width, height, &px, &attributes).map_err(image_err)
     })
-    .map_err(image_err)
 }

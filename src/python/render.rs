@@ -100,9 +100,13 @@ impl PyFilm {
 
     /// `(width, height, rgb bytes)` of the mean, or None when empty.
     fn image_raw<'py>(&self, py: Python<'py>) -> Option<(u32, u32, Bound<'py, PyBytes>)> {
-        self.lock()
-            .as_ref()
-            .map(|a| (a.film.width, a.film.height, rgb_to_bytes(py, &a.film.to_rgb())))
+        self.lock().as_ref().map(|a| {
+            (
+                a.film.width,
+                a.film.height,
+                rgb_to_bytes(py, &a.film.to_rgb()),
+            )
+        })
     }
 
     /// `(width, height, stderr bytes)`, or None when empty.
