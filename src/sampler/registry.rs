@@ -277,6 +277,26 @@ pub fn list() -> Vec<(&'static str, &'static str)> {
 mod tests {
     use super::*;
 
+    /// `for_render` is the configuration `ptlab render` always built: the film size only
+    /// for ZSobol (the one sampler whose index depends on it).
+    #[test]
+    fn render_config() {
+        let c = SamplerConfig::for_render("sobol", Some("xor"), None, None, 3, 16, [8, 4]);
+        assert_eq!(
+            c,
+            SamplerConfig {
+                name: "sobol".into(),
+                randomize: Some("xor".into()),
+                seed: 3,
+                spp: 16,
+                ..SamplerConfig::default()
+            }
+        );
+        let z = SamplerConfig::for_render("sobol", None, Some("zsobol"), None, 0, 4, [8, 4]);
+        assert_eq!(z.resolution, Some([8, 4]));
+        assert_eq!(z.decorrelation.as_deref(), Some("zsobol"));
+    }
+
     /// Every listed sampler builds with its defaults (stratified with a square spp) and
     /// accepts an unbounded-depth job under the default padding.
     #[test]

@@ -311,6 +311,42 @@ mod tests {
             .sched
     }
 
+    /// A one-string spec (the Python module's `scheduler=`) means what the same words mean
+    /// on the `ptlab render` command line; bad specs are `Invalid` naming the spec.
+    #[test]
+    fn spec_strings_parse_as_the_command_line() {
+        let words = ["tile-stack", "--tile", "16", "--order", "spiral"];
+        let from_cli = parse(&[
+            "--scheduler",
+            words[0],
+            words[1],
+            words[2],
+            words[3],
+            words[4],
+        ]);
+        let from_spec = SchedulerArgs::from_spec(&words.join(" ")).unwrap();
+        assert_eq!(
+            serde_json::to_value(&from_spec).unwrap(),
+            serde_json::to_value(&from_cli).unwrap()
+        );
+        assert_eq!(
+            SchedulerArgs::from_spec("  dynamic-rows ")
+                .unwrap()
+                .scheduler,
+            "dynamic-rows"
+        );
+        for bad in [
+            "",
+            "dynamic-rows --tiles 4",
+            "static-tiles --assign sideways",
+        ] {
+            match SchedulerArgs::from_spec(bad) {
+                Err(crate::Error::Invalid(m)) => assert!(m.contains("scheduler"), "{m}"),
+                other => panic!("{bad:?}: {other:?}"),
+            }
+        }
+    }
+
     #[test]
     fn every_listed_scheduler_builds_and_is_in_the_help() {
         for (name, _) in list() {
