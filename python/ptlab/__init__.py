@@ -70,12 +70,13 @@ def _define_value(v: Any) -> str:
     return str(v)
 
 
-def load(path: PathLike, **defines: Any) -> "Scene":
+def load(path: PathLike, /, **defines: Any) -> "Scene":
     """Load a Mitsuba 3 XML scene.
 
     Keyword arguments are ``-D name=value`` overrides of the scene's ``$name`` parameters,
     exactly as ``ptlab render -D`` / ``mitsuba -D`` (``res=128`` is ``-D res=128``;
-    booleans become ``true``/``false``). The overrides are part of the job's identity.
+    booleans become ``true``/``false``; ``path`` is positional, so any name is free). The
+    overrides are part of the job's identity.
 
     Raises ``ptlab.SceneError`` with the CLI's message (``file:line: what was expected``)
     when the scene cannot be loaded — a missing file, malformed XML, an unknown plugin or

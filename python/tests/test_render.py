@@ -200,6 +200,12 @@ def test_scene_errors_carry_the_cli_message(cli, tmp_path, name):
     assert isinstance(e.value, ptlab.PtlabError)
 
 
+def test_any_define_name_is_free(cornell):
+    """`path` is positional-only, so even a scene parameter called `path` can be overridden."""
+    s = ptlab.load(cornell, path="x", res=8)
+    assert s.info()["defines"] == ["path=x", "res=8"]
+
+
 def test_missing_scene_is_a_scene_error(tmp_path):
     with pytest.raises(ptlab.SceneError, match="missing.xml"):
         ptlab.load(tmp_path / "missing.xml")
