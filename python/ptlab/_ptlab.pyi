@@ -2,6 +2,7 @@
 little-endian bytes plus a shape and dicts as JSON text; the package ``ptlab`` wraps them
 into numpy arrays and dicts — use that."""
 
+from pathlib import Path
 from typing import Callable, List, Optional, Sequence, Tuple
 
 __version__: str
@@ -13,7 +14,7 @@ class ImageError(PtlabError): ...
 
 class Scene:
     @property
-    def path(self) -> str: ...
+    def path(self) -> Path: ...
     @property
     def resolution(self) -> Tuple[int, int]: ...
     @property
