@@ -128,27 +128,31 @@ def test_gil_released_while_rendering(cornell):
 CHILD = r"""
 import sys, ptlab
 scene = ptlab.load(sys.argv[1], res=128)
+film = ptlab.Film()
+scene.render(spp=2, sampler="sobol", accumulate=film)
+before = film.film_hash
 def progress(done, total):
     if not progress.said:
         print("rendering", flush=True); progress.said = True
 progress.said = False
 try:
-    scene.render(spp=1_000_000, threads=1, progress=progress)
+    scene.render(spp=1_000_000, sampler="sobol", threads=1, progress=progress, accumulate=film)
     print("finished")
 except KeyboardInterrupt:
-    print("KeyboardInterrupt", flush=True)
+    print("KeyboardInterrupt", film.spp, film.film_hash == before, flush=True)
 """
 
 
 def test_ctrl_c_raises_keyboard_interrupt_within_a_pass(cornell):
-    """SIGINT during a render that would take hours raises KeyboardInterrupt promptly."""
+    """SIGINT during a render that would take hours raises KeyboardInterrupt promptly, and
+    the film it was accumulating into keeps exactly what it held before the call."""
     p = subprocess.Popen([sys.executable, "-c", CHILD, str(cornell)], stdout=subprocess.PIPE, text=True)
     assert p.stdout.readline().strip() == "rendering"
     time.sleep(0.3)
     t0 = time.monotonic()
     p.send_signal(signal.SIGINT)
     out, _ = p.communicate(timeout=60)
-    assert out.strip() == "KeyboardInterrupt"
+    assert out.strip() == "KeyboardInterrupt 2 True"
     assert p.returncode == 0
     assert time.monotonic() - t0 < 10  # one work unit (a row), not the million-spp job
 
