@@ -136,21 +136,23 @@ impl RenderArgs {
 
     /// Builds the sampler the arguments name.
     pub fn build_sampler(&self, spp: u32, width: u32, height: u32) -> Result<AnySampler> {
-        let dim_map = self
-            .dim_map
-            .as_deref()
-            .map(str::parse)
-            .transpose()
-            .map_err(|e| anyhow::anyhow!("--dim-map: {e}"))?;
-        let cfg = SamplerConfig::for_render(
-            &self.sampler,
-            self.randomize.as_deref(),
-            self.decorrelation.as_deref(),
-            dim_map,
-            self.seed,
-            spp,
-            [width, height],
-        );
+        let cfg = SamplerConfig {
+            name: self.sampler.clone(),
+            randomize: self.randomize.clone(),
+            decorrelation: self.decorrelation.clone(),
+            dim_map: self
+                .dim_map
+                .as_deref()
+                .map(str::parse)
+                .transpose()
+                .map_err(|e| anyhow::anyhow!("--dim-map: {e}"))?,
+            seed: self.seed,
+            spp: spp as u64,
+            // Only ZSobol's global index depends on the film size.
+            resolution: (self.decorrelation.as_deref() == Some("zsobol"))
+                .then_some([width, height]),
+            ..SamplerConfig::default()
+        };
         Ok(registry::build(&cfg)?)
     }
 

@@ -59,8 +59,9 @@ impl SamplerConfig {
 
     /// The sampler of a render of `spp` samples per pixel on a `width`×`height` film, as
     /// `ptlab render --sampler --randomize --decorrelation --dim-map --seed` describes it
-    /// (the Python module's `Scene.render` builds the same). Only ZSobol's global index
-    /// depends on the film size, so only it is given the resolution.
+    /// (the Python module's `Scene.render`; the CLI's `RenderArgs::build_sampler` builds
+    /// the same configuration inline, and `python/tests` hold the two renders equal). Only
+    /// ZSobol's global index depends on the film size, so only it is given the resolution.
     pub fn for_render(
         name: &str,
         randomize: Option<&str>,
