@@ -123,15 +123,7 @@ pub struct MpiArgs {
 impl RenderArgs {
     /// Applies `--res` and `--max-depth` to a loaded scene.
     pub fn apply_overrides(&self, desc: &mut SceneDesc) {
-        if let Some((w, h)) = self.res {
-            desc.film.width = w;
-            desc.film.height = h;
-            desc.camera.width = w;
-            desc.camera.height = h;
-        }
-        if let Some(d) = self.max_depth {
-            desc.integrator.max_depth = d;
-        }
+        desc.apply_render_overrides(self.res, self.max_depth);
     }
 
     pub fn threads(&self) -> usize {

@@ -56,6 +56,32 @@ impl SamplerConfig {
             ..Default::default()
         }
     }
+
+    /// The sampler of a render of `spp` samples per pixel on a `width`×`height` film, as
+    /// `ptlab render --sampler --randomize --decorrelation --dim-map --seed` describes it
+    /// (the Python module's `Scene.render`; the CLI's `RenderArgs::build_sampler` builds
+    /// the same configuration inline, and `python/tests` hold the two renders equal). Only
+    /// ZSobol's global index depends on the film size, so only it is given the resolution.
+    pub fn for_render(
+        name: &str,
+        randomize: Option<&str>,
+        decorrelation: Option<&str>,
+        dim_map: Option<DimensionMap>,
+        seed: u64,
+        spp: u32,
+        [width, height]: [u32; 2],
+    ) -> Self {
+        SamplerConfig {
+            name: name.into(),
+            randomize: randomize.map(str::to_string),
+            decorrelation: decorrelation.map(str::to_string),
+            dim_map,
+            seed,
+            spp: spp as u64,
+            resolution: (decorrelation == Some("zsobol")).then_some([width, height]),
+            ..SamplerConfig::default()
+        }
+    }
 }
 
 /// One of the samplers; implements [`Sampler`] by enum dispatch.
@@ -251,6 +277,26 @@ pub fn list() -> Vec<(&'static str, &'static str)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `for_render` is the configuration `ptlab render` always built: the film size only
+    /// for ZSobol (the one sampler whose index depends on it).
+    #[test]
+    fn render_config() {
+        let c = SamplerConfig::for_render("sobol", Some("xor"), None, None, 3, 16, [8, 4]);
+        assert_eq!(
+            c,
+            SamplerConfig {
+                name: "sobol".into(),
+                randomize: Some("xor".into()),
+                seed: 3,
+                spp: 16,
+                ..SamplerConfig::default()
+            }
+        );
+        let z = SamplerConfig::for_render("sobol", None, Some("zsobol"), None, 0, 4, [8, 4]);
+        assert_eq!(z.resolution, Some([8, 4]));
+        assert_eq!(z.decorrelation.as_deref(), Some("zsobol"));
+    }
 
     /// Every listed sampler builds with its defaults (stratified with a square spp) and
     /// accepts an unbounded-depth job under the default padding.

@@ -97,6 +97,27 @@ impl SchedulerArgs {
             ..Default::default()
         }
     }
+
+    /// The arguments a `ptlab render` command line spells after `--scheduler`, as one
+    /// string (`"tile-stack --tile 16 --order spiral"`), parsed by these same clap
+    /// definitions (the Python module's `scheduler=` argument).
+    pub fn from_spec(spec: &str) -> crate::Result<Self> {
+        use clap::Parser;
+        #[derive(Parser)]
+        #[command(name = "scheduler", no_binary_name = true)]
+        struct P {
+            #[command(flatten)]
+            s: SchedulerArgs,
+        }
+        let mut words = spec.split_whitespace();
+        let name = words
+            .next()
+            .ok_or_else(|| crate::Error::Invalid("empty scheduler".into()))?;
+        let argv = ["--scheduler", name].into_iter().chain(words);
+        P::try_parse_from(argv)
+            .map(|p| p.s)
+            .map_err(|e| crate::Error::Invalid(format!("scheduler `{spec}`: {}", e.render())))
+    }
 }
 
 /// Every scheduler, by name, with a one-line description.
@@ -288,6 +309,42 @@ mod tests {
         Cli::try_parse_from(std::iter::once("ptlab").chain(args.iter().copied()))
             .unwrap()
             .sched
+    }
+
+    /// A one-string spec (the Python module's `scheduler=`) means what the same words mean
+    /// on the `ptlab render` command line; bad specs are `Invalid` naming the spec.
+    #[test]
+    fn spec_strings_parse_as_the_command_line() {
+        let words = ["tile-stack", "--tile", "16", "--order", "spiral"];
+        let from_cli = parse(&[
+            "--scheduler",
+            words[0],
+            words[1],
+            words[2],
+            words[3],
+            words[4],
+        ]);
+        let from_spec = SchedulerArgs::from_spec(&words.join(" ")).unwrap();
+        assert_eq!(
+            serde_json::to_value(&from_spec).unwrap(),
+            serde_json::to_value(&from_cli).unwrap()
+        );
+        assert_eq!(
+            SchedulerArgs::from_spec("  dynamic-rows ")
+                .unwrap()
+                .scheduler,
+            "dynamic-rows"
+        );
+        for bad in [
+            "",
+            "dynamic-rows --tiles 4",
+            "static-tiles --assign sideways",
+        ] {
+            match SchedulerArgs::from_spec(bad) {
+                Err(crate::Error::Invalid(m)) => assert!(m.contains("scheduler"), "{m}"),
+                other => panic!("{bad:?}: {other:?}"),
+            }
+        }
     }
 
     #[test]
