@@ -67,17 +67,24 @@ fn reference_hash(d: &std::path::Path) -> String {
     film_hash(&single)
 }
 
-/// Property: for 1–4 ranks, both protocols, with and without prefetch / master rendering,
-/// and several job shapes, the gathered image hashes equal the single-process render's.
+/// Property: for 1–4 ranks, every protocol (`cyclesphi` at its default one-row jobs and
+/// others, `blocking-rounds`, `async`), with and without prefetch / master rendering, and
+/// several job shapes, the gathered image hashes equal the single-process render's.
 #[test]
 fn master_worker_is_bit_identical_to_single_process() {
     let d = dir();
     let want = reference_hash(&d);
     let cases: &[(u32, &str, &str, &[&str])] = &[
-        (1, "rounds", "rows:4", &[]),
-        (2, "rounds", "rows:1", &[]),
-        (3, "rounds", "tile:7x5", &["--master-renders"]),
-        (4, "rounds", "rows:3", &[]),
+        (1, "cyclesphi", "", &[]),
+        (2, "cyclesphi", "", &[]),
+        (3, "cyclesphi", "", &[]),
+        (4, "cyclesphi", "", &[]),
+        (3, "cyclesphi", "tile:7x5", &["--master-renders"]),
+        (4, "cyclesphi", "rows:3", &["--master-renders"]),
+        (1, "blocking-rounds", "rows:4", &[]),
+        (2, "blocking-rounds", "rows:1", &[]),
+        (3, "blocking-rounds", "tile:7x5", &["--master-renders"]),
+        (4, "blocking-rounds", "rows:3", &[]),
         (2, "async", "rows:2", &[]),
         (3, "async", "tile:8x8", &["--prefetch"]),
         (4, "async", "rows:1", &["--prefetch", "--master-renders"]),
@@ -87,16 +94,28 @@ fn master_worker_is_bit_identical_to_single_process() {
         let mut c = Command::new(mpiexec());
         c.args(["-n", &n.to_string(), env!("CARGO_BIN_EXE_ptlab")]);
         common(&mut c, &out);
-        c.args([
-            "--scheduler",
-            "mpi-master-worker",
-            "--protocol",
-            proto,
-            "--job",
-            job,
-        ])
-        .args(*extra);
+        c.args(["--scheduler", "mpi-master-worker", "--protocol", proto]);
+        if !job.is_empty() {
+            c.args(["--job", job]);
+        }
+        let stats = d.join(format!("mw{i}.json"));
+        c.args(*extra).arg("--stats").arg(&stats);
         run(&mut c);
+        let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
+        if job.is_empty() {
+            // CyclesPhi's default job: one image row for all samples.
+            assert_eq!(s["run"]["units"].as_array().unwrap().len(), 14, "{s}");
+            assert!(
+                s["run"]["scheduler"]
+                    .as_str()
+                    .unwrap()
+                    .contains("job=rows:1, protocol=cyclesphi"),
+                "{s}"
+            );
+        }
+        if *proto != "async" {
+            assert!(s["run"]["rounds"].as_u64().unwrap() >= 1, "{s}");
+        }
         assert_eq!(
             film_hash(&out),
             want,
@@ -106,14 +125,22 @@ fn master_worker_is_bit_identical_to_single_process() {
 }
 
 /// Property: N interactive frames of 1 spp over statically split rows equal an N-spp
-/// offline render, for every frame format (the format only changes what is displayed).
+/// offline render, for every frame format (the format only changes what is displayed)
+/// and both row layouts (interleaved: row y on rank y mod n; contiguous bands).
 #[test]
 fn interactive_static_rows_equal_offline() {
     let d = dir();
     let want = reference_hash(&d);
-    for (n, fmt) in [(2, "f32"), (3, "u8"), (4, "f16")] {
-        let out = d.join(format!("ia{n}.exr"));
-        let stats = d.join(format!("ia{n}.json"));
+    for (n, fmt, rows) in [
+        (1, "half4", "interleaved"),
+        (2, "f32", "interleaved"),
+        (3, "u8", "contiguous"),
+        (3, "half4", "interleaved"),
+        (4, "f16", "contiguous"),
+        (4, "f32", "interleaved"),
+    ] {
+        let out = d.join(format!("ia{n}-{fmt}-{rows}.exr"));
+        let stats = d.join(format!("ia{n}-{fmt}-{rows}.json"));
         let mut c = Command::new(mpiexec());
         c.args(["-n", &n.to_string(), env!("CARGO_BIN_EXE_ptlab")]);
         common(&mut c, &out);
@@ -124,11 +151,13 @@ fn interactive_static_rows_equal_offline() {
             "3",
             "--frame-format",
             fmt,
+            "--rows",
+            rows,
             "--stats",
         ])
         .arg(&stats);
         run(&mut c);
-        assert_eq!(film_hash(&out), want, "{n} ranks, {fmt}");
+        assert_eq!(film_hash(&out), want, "{n} ranks, {fmt}, {rows}");
         let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
         assert_eq!(
             s["interactive"]["frame_seconds"].as_array().unwrap().len(),
@@ -136,9 +165,18 @@ fn interactive_static_rows_equal_offline() {
         );
         let bpp = match fmt {
             "f32" => 12,
+            "half4" => 8,
             "f16" => 6,
             _ => 3,
         };
+        assert_eq!(
+            s["interactive"]["rows"],
+            if rows == "interleaved" {
+                "Interleaved"
+            } else {
+                "Contiguous"
+            }
+        );
         assert_eq!(s["interactive"]["bytes_per_frame"], 20 * 14 * bpp);
     }
 }
@@ -228,16 +266,27 @@ fn fault_job(c: &mut Command, out: &std::path::Path, spp: u32, protocol: &str) {
 /// rank count and protocol, the master rendering too) completes bit-identically to an uninterrupted single-process render; and
 /// the checkpoint is refused, naming the field, by a command for another spp.
 #[test]
-fn killed_worker_leaves_a_resumable_checkpoint() {
+fn killed_async_worker_leaves_a_resumable_checkpoint() {
+    killed_worker_case("async", "cyclesphi");
+}
+
+/// As above with the worker killed under CyclesPhi's protocol (its render thread mid-job,
+/// its communication thread in the collective loop), resumed under `blocking-rounds`.
+#[test]
+fn killed_cyclesphi_worker_leaves_a_resumable_checkpoint() {
+    killed_worker_case("cyclesphi", "blocking-rounds");
+}
+
+fn killed_worker_case(kill_protocol: &str, resume_protocol: &str) {
     use ptlab::sched::mpi::job_checkpoint::JobsCheckpoint;
-    let d = dir().join("fault");
+    let d = dir().join(format!("fault-{kill_protocol}"));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     let out = d.join("killed.exr");
     let ckpt = d.join("killed.exr.ckpt");
     let mut c = Command::new(mpiexec());
     c.args(["-n", "3"]);
-    fault_job(&mut c, &out, 2048, "async");
+    fault_job(&mut c, &out, 2048, kill_protocol);
     let child = c
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
@@ -295,7 +344,7 @@ fn killed_worker_leaves_a_resumable_checkpoint() {
     // Another job's command is refused before it renders anything.
     let mut c = Command::new(mpiexec());
     c.args(["-n", "2"]);
-    fault_job(&mut c, &d.join("other.exr"), 1024, "async");
+    fault_job(&mut c, &d.join("other.exr"), 1024, kill_protocol);
     let o = c.arg("--resume").arg(&ckpt).output().unwrap();
     let msg = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
@@ -306,7 +355,7 @@ fn killed_worker_leaves_a_resumable_checkpoint() {
 
     let mut c = Command::new(mpiexec());
     c.args(["-n", "2"]);
-    fault_job(&mut c, &out, 2048, "rounds");
+    fault_job(&mut c, &out, 2048, resume_protocol);
     run(c.arg("--resume").arg(&ckpt).arg("--master-renders"));
     assert!(!ckpt.exists(), "the completed job's checkpoint is removed");
 

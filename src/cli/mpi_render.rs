@@ -79,19 +79,10 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
     };
     match args.sched.scheduler.as_str() {
         "mpi-master-worker" => {
+            let (protocol, shape) = protocol_and_shape(&args).unwrap_or_else(|e| fail(e));
             let opts = master_worker::Options {
-                shape: args
-                    .mpi
-                    .job
-                    .parse()
-                    .map_err(anyhow::Error::msg)
-                    .unwrap_or_else(|e| fail(e)),
-                protocol: args
-                    .mpi
-                    .protocol
-                    .parse()
-                    .map_err(anyhow::Error::msg)
-                    .unwrap_or_else(|e| fail(e)),
+                shape,
+                protocol,
                 master_renders: args.mpi.master_renders,
                 prefetch: args.mpi.prefetch,
                 threads,
@@ -110,15 +101,19 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
                     );
                 }
                 prov.scheduler = format!(
-                    "mpi-master-worker(job={}, protocol={:?}, prefetch={}, master_renders={})",
-                    opts.shape, opts.protocol, opts.prefetch, opts.master_renders
+                    "mpi-master-worker(job={}, protocol={}, prefetch={}, master_renders={})",
+                    opts.shape,
+                    opts.protocol.name(),
+                    opts.prefetch,
+                    opts.master_renders
                 );
                 finish(&mut prov, &out.film, out.kernel.nonfinite);
                 if let Some(p) = &args.stats {
                     let v = serde_json::json!({
                         "broadcast": bcast,
                         "run": {"scheduler": prov.scheduler, "ranks": mpi.size, "threads": threads,
-                                "wall_ns": out.wall_ns, "kernel": out.kernel, "units": out.units},
+                                "wall_ns": out.wall_ns, "kernel": out.kernel, "units": out.units,
+                                "rounds": out.rounds},
                         "ranks": out.comm,
                     });
                     write_stats(p, &v, &prov).unwrap_or_else(|e| fail(e));
@@ -161,10 +156,19 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
                 .unwrap_or_else(|e| fail(e));
             ptlab::kernel::validate_job(&scene, &sampler, frames)
                 .unwrap_or_else(|e| fail(e.into()));
-            let out = static_rows::render(&mpi, &scene, &sampler, frames, format, threads)
+            let layout: static_rows::RowLayout = args
+                .mpi
+                .rows
+                .parse()
+                .map_err(anyhow::Error::msg)
+                .unwrap_or_else(|e| fail(e));
+            let out = static_rows::render(&mpi, &scene, &sampler, frames, format, layout, threads)
                 .unwrap_or_else(|e| fail(e.into()));
             if let Some(out) = out {
-                prov.scheduler = format!("mpi-static-rows(frames={frames}, format={format:?})");
+                prov.scheduler = format!(
+                    "mpi-static-rows(frames={frames}, format={format:?}, rows={})",
+                    layout.name()
+                );
                 prov.spp = frames;
                 prov.spp_completed = frames;
                 finish(&mut prov, &out.film, out.kernel.nonfinite);
@@ -220,7 +224,7 @@ fn master_worker_checkpointing(
         (|| -> Result<_> {
             // `render` checked --checkpoint-every before MPI started.
             let every = args.checkpoint_every;
-            let shape = args.mpi.job.parse().map_err(anyhow::Error::msg)?;
+            let (_, shape) = protocol_and_shape(args)?;
             let identity = JobIdentity {
                 scene_hash: prov.scene_hash.clone(),
                 defines: args.define.clone(),
@@ -261,4 +265,21 @@ fn master_worker_checkpointing(
         Ok(_) if ok == 0 => Err("rank 0 refused the checkpoint".into()),
         Ok(c) => Ok(c),
     }
+}
+
+/// `--protocol` and `--job` of `mpi-master-worker`; the job shape defaults to the
+/// protocol's (one row for `cyclesphi`).
+fn protocol_and_shape(
+    args: &RenderArgs,
+) -> Result<(
+    ptlab::sched::mpi::master_worker::Protocol,
+    ptlab::sched::mpi::JobShape,
+)> {
+    let protocol: ptlab::sched::mpi::master_worker::Protocol =
+        args.mpi.protocol.parse().map_err(anyhow::Error::msg)?;
+    let shape = match &args.mpi.job {
+        Some(j) => j.parse().map_err(anyhow::Error::msg)?,
+        None => protocol.default_shape(),
+    };
+    Ok((protocol, shape))
 }

@@ -103,11 +103,14 @@ pub struct RenderArgs {
 /// with `--features mpi`).
 #[derive(clap::Args, Clone, Debug)]
 pub struct MpiArgs {
-    /// MPI job shape: `rows:N` or `tile:WxH`.
-    #[arg(long, default_value = "rows:4")]
-    pub job: String,
-    /// Master–worker protocol: `rounds` (CyclesPhi: Gatherv/Scatterv rounds) or `async`.
-    #[arg(long, default_value = "rounds")]
+    /// MPI job shape: `rows:N` or `tile:WxH` (default: `rows:1` for `cyclesphi`, CyclesPhi's
+    /// one-row jobs; `rows:4` for the other protocols).
+    #[arg(long)]
+    pub job: Option<String>,
+    /// Master–worker protocol: `cyclesphi` (CyclesPhi's continuous Gatherv/Scatterv loop on
+    /// a communication thread beside the renderer), `blocking-rounds` (rounds that wait for
+    /// every job; formerly `rounds`) or `async` (request/reply).
+    #[arg(long, default_value = "cyclesphi")]
     pub protocol: String,
     /// async: every worker holds one job in reserve.
     #[arg(long)]
@@ -118,6 +121,10 @@ pub struct MpiArgs {
     /// Interactive MPI frames are gathered as f32, f16 or u8 (8-bit sRGB display pixels).
     #[arg(long, default_value = "f32")]
     pub frame_format: String,
+    /// mpi-static-rows: which rows each rank renders — `interleaved` (row y on rank
+    /// y mod ranks, CyclesPhi's "one row to one node") or `contiguous` (one band per rank).
+    #[arg(long, default_value = "interleaved")]
+    pub rows: String,
 }
 
 impl RenderArgs {

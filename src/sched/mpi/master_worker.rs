@@ -1,21 +1,35 @@
 //! Offline master–worker rendering over MPI.
 //!
-//! * `rounds` — CyclesPhi's protocol: in every round each renderer renders its current job;
-//!   the master gathers every rank's finished job (Gatherv, after a Gather of the sizes),
-//!   hands every idle renderer its next job (Scatter) and broadcasts the finish flag. Simple
-//!   and collective-friendly, but a round lasts as long as its slowest job.
+//! * `cyclesphi` — CyclesPhi's protocol, as the slides give it ("Offline rendering using
+//!   OpenMP and MPI"). On every rank the main thread is the communication loop and the
+//!   only thread that calls MPI (MPI is initialised `Funneled`); a render thread polls a
+//!   job flag every 100 µs (the slides' `usleep(100)`) and renders the job with the
+//!   rank's pool over its pixels one at a time (`omp parallel for schedule(dynamic, 1)`).
+//!   The communication loop runs without pause: Gatherv of each rank's samples finished,
+//!   Gatherv of the job each rank holds, Gatherv of the results of finished jobs,
+//!   Scatterv of the next job (`tile_y_node++`) to every client whose job reached
+//!   `end_sample` and −1 to the others, then the finish check. No round waits for a job:
+//!   a client that is still rendering reports its progress and keeps rendering. A job is
+//!   one image row for all samples by default (`--job rows:1`).
+//! * `blocking-rounds` — ptlab's simpler collective variant (named `rounds` before #14,
+//!   and wrongly called CyclesPhi's): in every round each renderer renders its current
+//!   job on the main thread; the master gathers every rank's finished job (Gatherv, after
+//!   a Gather of the sizes), hands every renderer its next job (Scatter) and broadcasts
+//!   the finish flag. A round lasts as long as its slowest job.
 //! * `async` — point-to-point request/reply: a worker sends its result and immediately gets
 //!   its next job; with `prefetch` every worker holds one job in reserve, hiding the
 //!   round-trip latency behind rendering.
 //!
 //! Rank 0 keeps the image. With `master_renders` it renders jobs too (in `async` between
-//! serving requests), which matters at small rank counts.
+//! serving requests; in `cyclesphi` on its own render thread), which matters at small
+//! rank counts. CyclesPhi's master (Blender on node 0) does not render.
 //!
 //! **Faults.** Rank 0 saves the completed jobs ([`JobsCheckpoint`]) every
 //! [`Checkpointing::every`] seconds, between messages, and skips the completed jobs of a
 //! checkpoint it resumes. A worker on rank 0's host that dies is named by
 //! [`liveness::Watcher`]; the master's waits poll (instead of blocking in MPI) so that it
-//! can then write a last checkpoint and end the job with MPI_Abort.
+//! can then write a last checkpoint and end the job with MPI_Abort. All three protocols
+//! do this (in `cyclesphi` the first Gatherv of every round is the polled wait).
 
 use super::job_checkpoint::JobsCheckpoint;
 use super::jobs::{self, JobShape};
@@ -34,23 +48,55 @@ use rayon::prelude::*;
 use std::collections::VecDeque;
 use std::ops::Range;
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Protocol {
-    Rounds,
+    /// CyclesPhi's continuous Gatherv/Scatterv loop beside a render thread.
+    CyclesPhi,
+    /// Rounds that wait for every renderer's job (ptlab's variant).
+    BlockingRounds,
+    /// Point-to-point request/reply.
     Async,
+}
+
+impl Protocol {
+    /// The job shape a protocol uses when `--job` is not given: one row for CyclesPhi
+    /// (the slides' job is one image row for all samples), four rows otherwise.
+    pub fn default_shape(self) -> JobShape {
+        match self {
+            Protocol::CyclesPhi => JobShape::Rows(1),
+            _ => JobShape::Rows(4),
+        }
+    }
+
+    /// The name `--protocol` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            Protocol::CyclesPhi => "cyclesphi",
+            Protocol::BlockingRounds => "blocking-rounds",
+            Protocol::Async => "async",
+        }
+    }
 }
 
 impl std::str::FromStr for Protocol {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
         match s {
-            "rounds" => Ok(Protocol::Rounds),
+            "cyclesphi" => Ok(Protocol::CyclesPhi),
+            "blocking-rounds" => Ok(Protocol::BlockingRounds),
             "async" => Ok(Protocol::Async),
-            _ => Err(format!("protocol must be `rounds` or `async`, not `{s}`")),
+            "rounds" => Err(
+                "protocol `rounds` is now `blocking-rounds` (rounds that wait for every job; \
+                 it is not CyclesPhi's protocol, which is `cyclesphi`)"
+                    .into(),
+            ),
+            _ => Err(format!(
+                "protocol must be `cyclesphi`, `blocking-rounds` or `async`, not `{s}`"
+            )),
         }
     }
 }
@@ -94,6 +140,8 @@ pub struct Outcome {
     pub resumed_jobs: usize,
     /// This run wrote the checkpoint file at least once.
     pub wrote_checkpoint: bool,
+    /// Collective rounds of `cyclesphi` / `blocking-rounds` (0 for `async`).
+    pub rounds: u64,
 }
 
 /// The master's poll interval while it waits for results. Sleeping (rather than spinning
@@ -105,25 +153,30 @@ const TAG_RESULT: i32 = 12;
 /// Result header words: job, start ns, end ns, samples, rays, shadow rays, non-finite.
 const HEADER: usize = 7;
 
-/// Renders one job with all of this rank's threads, in 16-pixel chunks.
+/// Pixels per rayon task of `blocking-rounds` and `async` jobs.
+const CHUNK_PX: usize = 16;
+
+/// Renders one job with all of this rank's threads, in `chunk`-pixel tasks (1 for
+/// `cyclesphi`: the slides' `schedule(dynamic, 1)` over the job's pixels).
 fn render_job<S: Sampler + ?Sized>(
     pool: &rayon::ThreadPool,
     scene: &Scene,
     sampler: &S,
     rect: Rect,
     samples: &Range<u32>,
+    chunk: usize,
     buf: &mut Vec<PixelAccum>,
 ) -> KernelStats {
     buf.clear();
     buf.resize(rect.area() as usize, PixelAccum::default());
     let w = rect.width() as usize;
     let stats: Vec<KernelStats> = pool.install(|| {
-        buf.par_chunks_mut(16)
+        buf.par_chunks_mut(chunk)
             .enumerate()
-            .map(|(ci, chunk)| {
+            .map(|(ci, chunk_px)| {
                 let mut ks = KernelStats::default();
-                for (k, acc) in chunk.iter_mut().enumerate() {
-                    let i = ci * 16 + k;
+                for (k, acc) in chunk_px.iter_mut().enumerate() {
+                    let i = ci * chunk + k;
                     let (x, y) = (rect.x0 + (i % w) as u32, rect.y0 + (i / w) as u32);
                     render_pixel(scene, sampler, [x, y], samples.clone(), acc, &mut ks);
                 }
@@ -159,18 +212,41 @@ impl<S: Sampler + ?Sized> Ctx<'_, S> {
         scratch: &mut Vec<PixelAccum>,
         comm: &mut CommStats,
     ) -> Vec<f64> {
-        let start = self.t0.elapsed().as_nanos() as f64;
-        let ks = render_job(
+        let (packed, busy) = render_packed(
             &self.pool,
             self.scene,
             self.sampler,
-            self.jobs[job],
+            &self.jobs,
             &self.samples,
+            self.t0,
+            job,
+            CHUNK_PX,
             scratch,
         );
-        let end = self.t0.elapsed().as_nanos() as f64;
-        comm.busy_seconds += (end - start) * 1e-9;
+        comm.busy_seconds += busy;
         comm.jobs += 1;
+        packed
+    }
+}
+
+/// Renders job `job` of `jobs` in `chunk`-pixel tasks and packs header + pixels; returns
+/// the message and the seconds spent rendering.
+#[allow(clippy::too_many_arguments)]
+fn render_packed<S: Sampler + ?Sized>(
+    pool: &rayon::ThreadPool,
+    scene: &Scene,
+    sampler: &S,
+    jobs: &[Rect],
+    samples: &Range<u32>,
+    t0: Instant,
+    job: usize,
+    chunk: usize,
+    scratch: &mut Vec<PixelAccum>,
+) -> (Vec<f64>, f64) {
+    {
+        let start = t0.elapsed().as_nanos() as f64;
+        let ks = render_job(pool, scene, sampler, jobs[job], samples, chunk, scratch);
+        let end = t0.elapsed().as_nanos() as f64;
         let mut out = Vec::with_capacity(HEADER + scratch.len() * WORDS_PER_PIXEL);
         out.extend_from_slice(&[
             job as f64,
@@ -182,7 +258,7 @@ impl<S: Sampler + ?Sized> Ctx<'_, S> {
             ks.nonfinite as f64,
         ]);
         encode_pixels(scratch, &mut out);
-        out
+        (out, (end - start) * 1e-9)
     }
 }
 
@@ -408,8 +484,14 @@ pub fn render<S: Sampler + ?Sized>(
     };
     let mut scratch = Vec::new();
     let watch = watcher.as_ref();
+    let mut n_rounds = 0u64;
     match opts.protocol {
-        Protocol::Rounds => rounds(&ctx, &mut collector, watch, &mut scratch, &mut comm)?,
+        Protocol::CyclesPhi => {
+            n_rounds = cyclesphi(&ctx, &mut collector, watch, opts.announce, &mut comm)?
+        }
+        Protocol::BlockingRounds => {
+            n_rounds = rounds(&ctx, &mut collector, watch, &mut scratch, &mut comm)?
+        }
         Protocol::Async if mpi.rank == 0 => async_master(
             &ctx,
             collector.as_mut().expect("rank 0 collects"),
@@ -434,17 +516,21 @@ pub fn render<S: Sampler + ?Sized>(
             wall_ns,
             resumed_jobs,
             wrote_checkpoint: c.saver.is_some_and(|s| s.wrote),
+            rounds: n_rounds,
         }
     }))
 }
 
+/// `blocking-rounds`: every round renders every renderer's job, then gathers them all.
+/// Returns the number of rounds.
 fn rounds<S: Sampler + ?Sized>(
     ctx: &Ctx<'_, S>,
     collector: &mut Option<Collector>,
     watcher: Option<&Watcher>,
     scratch: &mut Vec<PixelAccum>,
     comm: &mut CommStats,
-) -> crate::Result<()> {
+) -> crate::Result<u64> {
+    let mut n_rounds = 0u64;
     let (mpi, master_renders) = (ctx.mpi, ctx.master_renders);
     let root = mpi.world.process_at_rank(0);
     let size = mpi.size as usize;
@@ -465,6 +551,7 @@ fn rounds<S: Sampler + ?Sized>(
         (1..mpi.size).for_each(|r| w.assigned(r));
     }
     loop {
+        n_rounds += 1;
         let mut my_job = -1i64;
         comm.timed(|| {
             if mpi.rank == 0 {
@@ -557,7 +644,302 @@ fn rounds<S: Sampler + ?Sized>(
             comm.sent(packed.len() * 8 + 4);
         }
     }
-    Ok(())
+    Ok(n_rounds)
+}
+
+/// The Scatterv word that tells every rank all jobs are in (the slides' `reqFinished`,
+/// carried in the job message so that no extra collective is needed).
+const FINISHED: i64 = -2;
+/// The Scatterv word for "no new job" (the slides' −1): keep rendering, or stay idle.
+const NO_JOB: i64 = -1;
+/// The render task's poll of its job flag (the slides' `usleep(100)`).
+const RENDER_POLL: std::time::Duration = std::time::Duration::from_micros(100);
+
+/// What a rank's communication loop and its render thread share: the job to start (the
+/// slides' `omp_path_trace_req` with `reqJob`), the finished job's packed result, and
+/// the quit flag (`reqFinished`).
+struct Handoff {
+    req: AtomicI64,
+    result: Mutex<Option<Vec<f64>>>,
+    quit: AtomicBool,
+}
+
+/// The render task of a `cyclesphi` rank: polls for a job every 100 µs and renders it
+/// over its pixels one at a time on the rank's pool. Never calls MPI. Returns the
+/// seconds spent rendering and the jobs rendered.
+#[allow(clippy::too_many_arguments)]
+fn render_task<S: Sampler + ?Sized>(
+    pool: &rayon::ThreadPool,
+    scene: &Scene,
+    sampler: &S,
+    jobs: &[Rect],
+    samples: &Range<u32>,
+    t0: Instant,
+    hand: &Handoff,
+) -> (f64, u64) {
+    let mut scratch = Vec::new();
+    let (mut busy, mut n) = (0.0, 0u64);
+    while !hand.quit.load(Ordering::Acquire) {
+        let j = hand.req.swap(NO_JOB, Ordering::AcqRel);
+        if j >= 0 {
+            let (packed, b) = render_packed(
+                pool,
+                scene,
+                sampler,
+                jobs,
+                samples,
+                t0,
+                j as usize,
+                1,
+                &mut scratch,
+            );
+            busy += b;
+            n += 1;
+            *hand.result.lock().expect("render hand-off") = Some(packed);
+        } else {
+            std::thread::sleep(RENDER_POLL);
+        }
+    }
+    (busy, n)
+}
+
+/// `cyclesphi`: the render thread beside the communication loop of the slides, run on
+/// this (the main, MPI-calling) thread. Returns the number of rounds.
+fn cyclesphi<S: Sampler + ?Sized>(
+    ctx: &Ctx<'_, S>,
+    collector: &mut Option<Collector>,
+    watcher: Option<&Watcher>,
+    announce: bool,
+    comm: &mut CommStats,
+) -> crate::Result<u64> {
+    let renders_here = ctx.mpi.rank != 0 || ctx.master_renders;
+    let hand = Handoff {
+        req: AtomicI64::new(NO_JOB),
+        result: Mutex::new(None),
+        quit: AtomicBool::new(false),
+    };
+    // Every worker takes part in every round until the finish word: its exit before then
+    // is a failure, whether or not it holds a job.
+    if let Some(w) = watcher {
+        (1..ctx.mpi.size).for_each(|r| w.assigned(r));
+    }
+    let (pool, scene, sampler, jobs, samples, t0) = (
+        &ctx.pool,
+        ctx.scene,
+        ctx.sampler,
+        &ctx.jobs[..],
+        &ctx.samples,
+        ctx.t0,
+    );
+    std::thread::scope(|s| {
+        let hand = &hand;
+        let render = renders_here.then(|| {
+            std::thread::Builder::new()
+                .name("ptlab-mpi-render".into())
+                .spawn_scoped(s, move || {
+                    render_task(pool, scene, sampler, jobs, samples, t0, hand)
+                })
+        });
+        let render = match render.transpose() {
+            Ok(r) => r,
+            Err(e) => {
+                return Err(crate::Error::Invalid(format!(
+                    "cannot start the render thread: {e}"
+                )));
+            }
+        };
+        let result = communication_loop(ctx, collector, watcher, announce, hand, comm);
+        hand.quit.store(true, Ordering::Release);
+        if let Some(h) = render {
+            let (busy, n) = h.join().expect("the render thread panicked");
+            comm.busy_seconds += busy;
+            comm.jobs += n;
+        }
+        result
+    })
+}
+
+/// The slides' client/master communication loop, one iteration per round:
+/// Gatherv(samples finished) → Gatherv(job held) → Gatherv(finished rows) →
+/// Scatterv(next job | −1 | finished) → finish check. Collective on every rank.
+fn communication_loop<S: Sampler + ?Sized>(
+    ctx: &Ctx<'_, S>,
+    collector: &mut Option<Collector>,
+    watcher: Option<&Watcher>,
+    announce: bool,
+    hand: &Handoff,
+    comm: &mut CommStats,
+) -> crate::Result<u64> {
+    let mpi = ctx.mpi;
+    let root = mpi.world.process_at_rank(0);
+    let size = mpi.size as usize;
+    let is_root = mpi.rank == 0;
+    let master_renders = ctx.master_renders;
+    let renders = |r: usize| r != 0 || master_renders;
+    let end_sample = ctx.samples.end as i64;
+    let start_sample = ctx.samples.start as i64;
+    let total = ctx.jobs.len();
+    // This rank's client state: the job it holds and, once rendered, its packed result.
+    let mut my_job = NO_JOB;
+    let mut result: Option<Vec<f64>> = None;
+    // The master's buffers (empty on clients).
+    let n = if is_root { size } else { 0 };
+    let (mut finished, mut held) = (vec![0i64; n], vec![0i64; n]);
+    let (mut counts, mut displs) = (vec![0i32; n], vec![0i32; n]);
+    let mut assign = vec![NO_JOB; n];
+    let mut rows = Vec::new();
+    let mut next = 0usize;
+    let mut n_rounds = 0u64;
+    let mut shown = Instant::now();
+    let empty: [f64; 0] = [];
+    loop {
+        n_rounds += 1;
+        if my_job >= 0 && result.is_none() {
+            result = hand.result.lock().expect("render hand-off").take();
+        }
+        // The slides' `sample_finished`: a job is rendered pixel by pixel over all its
+        // samples, so it is at its start sample until it is complete; an idle rank is
+        // at `end_sample` (ready for a job).
+        let sample_finished = if my_job < 0 || result.is_some() {
+            end_sample
+        } else {
+            start_sample
+        };
+        // 1. Gatherv: samples finished. Non-blocking on every rank (blocking and
+        // non-blocking collectives never match), polled on the master so that a dead
+        // worker is noticed.
+        if is_root {
+            let col = collector.as_mut().expect("rank 0 collects");
+            let watcher = watcher.expect("rank 0 watches");
+            comm.timed(|| {
+                mpi::request::scope(|scope| {
+                    let mut req =
+                        root.immediate_gather_into_root(scope, &sample_finished, &mut finished[..]);
+                    loop {
+                        match req.test() {
+                            Ok(_) => break,
+                            Err(r) => req = r,
+                        }
+                        if let Some(dead) = watcher.dead_rank() {
+                            col.give_up(mpi, dead);
+                        }
+                        std::thread::yield_now();
+                    }
+                })
+            });
+            comm.received(8 * (size - 1));
+        } else {
+            comm.timed(|| {
+                mpi::request::scope(|scope| {
+                    root.immediate_gather_into(scope, &sample_finished).wait();
+                })
+            });
+            comm.sent(8);
+        }
+        // 2. Gatherv: the job (row) each rank holds.
+        comm.timed(|| {
+            if is_root {
+                root.gather_into_root(&my_job, &mut held[..]);
+            } else {
+                root.gather_into(&my_job);
+            }
+        });
+        if is_root {
+            comm.received(8 * (size - 1));
+        } else {
+            comm.sent(8);
+        }
+        // 3. Gatherv: the rendered rows of the finished jobs.
+        let send: &[f64] = result.as_deref().unwrap_or(&empty);
+        if is_root {
+            for r in 0..size {
+                counts[r] = if finished[r] == end_sample && held[r] >= 0 {
+                    let job = held[r] as usize;
+                    let rect = ctx.jobs.get(job).ok_or_else(|| {
+                        crate::Error::Invalid(format!("rank {r} holds unknown job {job}"))
+                    })?;
+                    (HEADER + rect.area() as usize * WORDS_PER_PIXEL) as i32
+                } else {
+                    0
+                };
+            }
+            let mut acc = 0i32;
+            for r in 0..size {
+                displs[r] = acc;
+                acc += counts[r];
+            }
+            rows.clear();
+            rows.resize(acc as usize, 0f64);
+            comm.timed(|| {
+                let mut part = PartitionMut::new(&mut rows[..], &counts[..], &displs[..]);
+                root.gather_varcount_into_root(send, &mut part);
+            });
+            let col = collector.as_mut().expect("rank 0 collects");
+            for r in 0..size {
+                if counts[r] > 0 {
+                    if r != 0 {
+                        comm.received(counts[r] as usize * 8);
+                    }
+                    let s = displs[r] as usize;
+                    col.accept(r as i32, &rows[s..s + counts[r] as usize])?;
+                }
+            }
+            // The slides' job generation: a new row for every client whose job reached
+            // `end_sample`, −1 for the others; the finish word once every job is in.
+            if col.received == total {
+                assign.iter_mut().for_each(|a| *a = FINISHED);
+                if let Some(w) = watcher {
+                    w.finish();
+                }
+            } else {
+                for r in 0..size {
+                    assign[r] = if renders(r) && finished[r] == end_sample {
+                        col.take(&mut next)
+                    } else {
+                        NO_JOB
+                    };
+                }
+            }
+            col.maybe_save()?;
+            // The slides' `task.update_progress`.
+            if announce && shown.elapsed().as_secs_f64() >= 1.0 {
+                shown = Instant::now();
+                eprintln!(
+                    "mpi-master-worker(cyclesphi): {}/{total} jobs, {n_rounds} rounds",
+                    col.received
+                );
+            }
+        } else {
+            comm.timed(|| root.gather_varcount_into(send));
+            comm.sent(send.len() * 8);
+        }
+        if !send.is_empty() {
+            // Sent: this rank is idle until the Scatterv gives it a job.
+            result = None;
+            my_job = NO_JOB;
+        }
+        // 4. Scatterv: the next job of every rank.
+        let mut job = NO_JOB;
+        comm.timed(|| {
+            if is_root {
+                root.scatter_into_root(&assign[..], &mut job);
+            } else {
+                root.scatter_into(&mut job);
+            }
+        });
+        if !is_root {
+            comm.received(8);
+        }
+        // 5. The finish check.
+        if job == FINISHED {
+            break;
+        }
+        if job >= 0 {
+            my_job = job;
+            hand.req.store(job, Ordering::Release);
+        }
+    }
+    Ok(n_rounds)
 }
 
 fn async_master<S: Sampler + ?Sized>(

@@ -1,8 +1,17 @@
-//! Interactive frames over MPI: every frame is one sample per pixel; the image rows are
-//! split statically into one contiguous band per rank, and each frame's display pixels are
-//! gathered to rank 0 with Gatherv — CyclesPhi's interactive mode. Frame `k` uses sample
-//! index `k`, and each rank keeps its band's accumulators, so after N frames the image
-//! (gathered once more in full at the end) equals an N-spp offline render bit for bit.
+//! Interactive frames over MPI — CyclesPhi's interactive mode ("Interactive rendering using
+//! OpenMP and MPI"): every frame is one sample per pixel; every rank renders its fixed rows
+//! over their pixels one at a time (`omp parallel for schedule(dynamic, 1)`), converts them
+//! to display pixels and Gatherv's them to rank 0.
+//!
+//! Which rows a rank renders ([`RowLayout`]): `interleaved` — row `y` on rank `y mod n`,
+//! the reading of the slides' "one row to one node" that spreads expensive image regions
+//! over every rank (the default: the simulator's reproduction of the slides' interactive
+//! table needs it, `experiments/simulate.rs`, profile `cyclesphi`); `contiguous` — one band
+//! of rows per rank.
+//!
+//! Frame `k` uses sample index `k`, and each rank keeps its rows' accumulators, so after N
+//! frames the image (gathered once more in full at the end) equals an N-spp offline render
+//! bit for bit.
 
 use super::jobs::static_bands;
 use super::wire::{FrameFormat, WORDS_PER_PIXEL, decode_pixels, encode_pixels};
@@ -16,12 +25,55 @@ use mpi::traits::*;
 use rayon::prelude::*;
 use std::time::Instant;
 
+/// Which image rows each rank renders.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum RowLayout {
+    /// Row `y` on rank `y mod ranks`.
+    Interleaved,
+    /// One contiguous band per rank (`jobs::static_bands`).
+    Contiguous,
+}
+
+impl std::str::FromStr for RowLayout {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "interleaved" => Ok(RowLayout::Interleaved),
+            "contiguous" => Ok(RowLayout::Contiguous),
+            _ => Err(format!(
+                "--rows must be `interleaved` or `contiguous`, not `{s}`"
+            )),
+        }
+    }
+}
+
+impl RowLayout {
+    pub fn name(self) -> &'static str {
+        match self {
+            RowLayout::Interleaved => "interleaved",
+            RowLayout::Contiguous => "contiguous",
+        }
+    }
+
+    /// The image rows of `rank` of `ranks`, in order.
+    pub fn rows(self, height: u32, rank: u32, ranks: u32) -> Vec<u32> {
+        match self {
+            RowLayout::Interleaved => (rank..height).step_by(ranks as usize).collect(),
+            RowLayout::Contiguous => {
+                let b = static_bands(1, height, ranks)[rank as usize];
+                (b.y0..b.y1).collect()
+            }
+        }
+    }
+}
+
 /// Rank 0's view of an interactive run.
 #[derive(Debug, serde::Serialize)]
 pub struct InteractiveOutcome {
     #[serde(skip)]
     pub film: Film,
     pub format: FrameFormat,
+    pub rows: RowLayout,
     /// Seconds per frame, as seen by rank 0 (from the frame's start broadcast to the end of
     /// its gather).
     pub frame_seconds: Vec<f64>,
@@ -68,14 +120,17 @@ pub fn render<S: Sampler + ?Sized>(
     sampler: &S,
     frames: u32,
     format: FrameFormat,
+    layout: RowLayout,
     threads: usize,
 ) -> crate::Result<Option<InteractiveOutcome>> {
     let cam = scene.camera();
     let (w, h) = (cam.width, cam.height);
-    let bands = static_bands(w, h, mpi.size as u32);
-    let band = bands[mpi.rank as usize];
+    let ranks = mpi.size as u32;
+    let all_rows: Vec<Vec<u32>> = (0..ranks).map(|r| layout.rows(h, r, ranks)).collect();
+    let my_rows = &all_rows[mpi.rank as usize];
     let pool = crate::sched::thread_pool(threads)?;
-    let mut acc = vec![PixelAccum::default(); band.area() as usize];
+    let wpx = w as usize;
+    let mut acc = vec![PixelAccum::default(); my_rows.len() * wpx];
     let mut comm = CommStats {
         rank: mpi.rank,
         ..Default::default()
@@ -83,9 +138,9 @@ pub fn render<S: Sampler + ?Sized>(
     let mut kernel = KernelStats::default();
     let root = mpi.world.process_at_rank(0);
     let bpp = format.bytes_per_pixel();
-    let counts: Vec<i32> = bands
+    let counts: Vec<i32> = all_rows
         .iter()
-        .map(|b| (b.area() as usize * bpp) as i32)
+        .map(|r| (r.len() * wpx * bpp) as i32)
         .collect();
     let mut frame_seconds = Vec::with_capacity(frames as usize);
     let mut display = Vec::new();
@@ -95,22 +150,15 @@ pub fn render<S: Sampler + ?Sized>(
         let t = Instant::now();
         comm.timed(|| root.broadcast_into(&mut go));
         let t_render = Instant::now();
-        let wpx = band.width() as usize;
+        // Pixels one at a time across the pool (`schedule(dynamic, 1)`).
         let ks: KernelStats = pool.install(|| {
-            acc.par_chunks_mut(wpx.max(1))
+            acc.par_iter_mut()
                 .enumerate()
-                .map(|(row, px)| {
+                .with_max_len(1)
+                .map(|(i, a)| {
                     let mut ks = KernelStats::default();
-                    for (x, a) in px.iter_mut().enumerate() {
-                        render_pixel(
-                            scene,
-                            sampler,
-                            [x as u32, band.y0 + row as u32],
-                            k..k + 1,
-                            a,
-                            &mut ks,
-                        );
-                    }
+                    let (x, y) = ((i % wpx) as u32, my_rows[i / wpx]);
+                    render_pixel(scene, sampler, [x, y], k..k + 1, a, &mut ks);
                     ks
                 })
                 .reduce(KernelStats::default, |mut a, b| {
@@ -130,9 +178,9 @@ pub fn render<S: Sampler + ?Sized>(
     // The final accumulators, in full precision, so the result is exact.
     let mut words = Vec::with_capacity(acc.len() * WORDS_PER_PIXEL);
     encode_pixels(&acc, &mut words);
-    let wcounts: Vec<i32> = bands
+    let wcounts: Vec<i32> = all_rows
         .iter()
-        .map(|b| (b.area() as usize * WORDS_PER_PIXEL) as i32)
+        .map(|r| (r.len() * wpx * WORDS_PER_PIXEL) as i32)
         .collect();
     let full = gatherv(mpi, &words[..], &wcounts, &mut comm);
     let mut kernel_all = [
@@ -159,10 +207,17 @@ pub fn render<S: Sampler + ?Sized>(
         let mut film = Film::new(w, h);
         let mut px = Vec::new();
         decode_pixels(&words, &mut px);
-        film.pixels = px;
+        // The gathered pixels are rank by rank, each rank's rows in order.
+        let mut rows = px.chunks_exact(wpx);
+        for y in all_rows.iter().flatten() {
+            let row = rows.next().expect("every gathered row");
+            let s = *y as usize * wpx;
+            film.pixels[s..s + wpx].copy_from_slice(row);
+        }
         InteractiveOutcome {
             film,
             format,
+            rows: layout,
             frame_seconds,
             bytes_per_frame: w as u64 * h as u64 * bpp as u64,
             comm: all.unwrap_or_default(),

@@ -34,6 +34,10 @@ pub enum FrameFormat {
     F32,
     /// IEEE half floats (6 bytes/pixel).
     F16,
+    /// RGBA IEEE half floats (8 bytes/pixel, alpha 1): Cycles' `DisplayBuffer::rgba_half`
+    /// (`device_vector<half4>`, used when the display is linear, `half_float = linear`),
+    /// which CyclesPhi's interactive kernel fills (`omp_convert_to_half_float`) and gathers.
+    Half4,
     /// 8-bit sRGB display pixels, like the slides' `film_convert_byte` (3 bytes/pixel).
     U8,
 }
@@ -45,7 +49,10 @@ impl std::str::FromStr for FrameFormat {
             "f32" => Ok(FrameFormat::F32),
             "f16" => Ok(FrameFormat::F16),
             "u8" => Ok(FrameFormat::U8),
-            _ => Err(format!("frame format must be f32, f16 or u8, not `{s}`")),
+            "half4" => Ok(FrameFormat::Half4),
+            _ => Err(format!(
+                "frame format must be f32, f16, half4 or u8, not `{s}`"
+            )),
         }
     }
 }
@@ -55,6 +62,7 @@ impl FrameFormat {
         match self {
             FrameFormat::F32 => 12,
             FrameFormat::F16 => 6,
+            FrameFormat::Half4 => 8,
             FrameFormat::U8 => 3,
         }
     }
@@ -68,12 +76,17 @@ impl FrameFormat {
                 let v = v as f32;
                 match self {
                     FrameFormat::F32 => out.extend_from_slice(&v.to_le_bytes()),
-                    FrameFormat::F16 => out.extend_from_slice(&f32_to_f16(v).to_le_bytes()),
+                    FrameFormat::F16 | FrameFormat::Half4 => {
+                        out.extend_from_slice(&f32_to_f16(v).to_le_bytes())
+                    }
                     FrameFormat::U8 => out.push(
                         (crate::film::png_io::linear_to_srgb(v.clamp(0.0, 1.0)) * 255.0 + 0.5)
                             as u8,
                     ),
                 }
+            }
+            if self == FrameFormat::Half4 {
+                out.extend_from_slice(&f32_to_f16(1.0).to_le_bytes());
             }
         }
     }
