@@ -207,7 +207,7 @@ fn rounds_wait_for_the_slowest_job() {
     let costs = Costs::new(CostMap::from_pixels(w, h, 1, &cost).unwrap(), w, h, 1.0).unwrap();
     let p = Policy::MasterWorker {
         shape: JobShape::Rows(1),
-        protocol: Protocol::Rounds,
+        protocol: Protocol::BlockingRounds,
         prefetch: false,
         master_renders: false,
     };
@@ -341,11 +341,51 @@ fn report_section_renders_committed_results() {
         md.contains(&format!("](figures/simulate_{profile}_offline.svg)")),
         "{md}"
     );
-    assert!(md.contains("| mpi-mw-rounds |"), "{md}");
+    assert!(md.contains("| mpi-mw-blocking-rounds |"), "{md}");
     assert!(md.contains("first < 90 %"), "{md}");
     assert!(md.contains("Validation on this machine"), "{md}");
     let empty = std::env::temp_dir().join(format!("ptlab-sim-report-{}", std::process::id()));
     std::fs::create_dir_all(&empty).unwrap();
     assert!(report_simulate::section(&empty).unwrap().is_none());
     std::fs::remove_dir_all(&empty).unwrap();
+}
+
+/// The committed large-mesh cost map (a 1-thread `dynamic-pixels --chunk 16` trace at
+/// 192×108) that every Salomon prediction is built on.
+fn large_mesh_map() -> CostMap {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("reports/results/simulate/large-mesh-192x108.json");
+    let m = ptlab::sim::measured::Measured::load(&path).unwrap();
+    CostMap::from_units(m.width, m.height, m.spp, &m.units).unwrap()
+}
+
+/// Property (issue #14): the simulator's CyclesPhi, with one calibrated per-node speed per
+/// mode and nothing else fitted, reproduces the slides' strong-scaling tables — simulated
+/// time within ±12 % of the slides' at every node count 1–64, offline (1024 spp) and
+/// interactive (1 spp, half4 frames, interleaved rows) — and the 64-node interactive
+/// efficiency T(1)/(64·T(64)) within ±5 points of the slides' 83.7 %. The contiguous
+/// reading of "one row to one node" cannot: its 64-node interactive time is off by more.
+#[test]
+fn cyclesphi_reproduces_the_slides_tables() {
+    use ptlab::sim::slides;
+    let map = large_mesh_map();
+    let interleaved = Policy::by_label("cyclesphi").unwrap();
+    for interactive in [false, true] {
+        let fit = slides::fit(&interleaved, &map, interactive).unwrap();
+        for (i, e) in fit.errors().iter().enumerate() {
+            assert!(
+                e.abs() <= 0.12,
+                "interactive={interactive}: {} nodes off by {:.1} %: {fit:?}",
+                slides::NODES[i],
+                100.0 * e
+            );
+        }
+        if interactive {
+            let eff = fit.simulated_efficiency()[6];
+            assert!((eff - 0.837).abs() <= 0.05, "64-node efficiency {eff}");
+        }
+    }
+    let contiguous = Policy::by_label("cyclesphi-contiguous").unwrap();
+    let fit = slides::fit(&contiguous, &map, true).unwrap();
+    assert!(fit.max_abs_error() > 0.12, "{fit:?}");
 }

@@ -25,21 +25,26 @@
 //!   steals between random victims (a remote steal is a round trip).
 //! * `mpi-master-worker` and `mpi-static-rows` follow `sched::mpi` message for message:
 //!   result messages carry a 7-word header and 8 f64 words per pixel (`wire.rs`), jobs are
-//!   one i64, rounds are Scatter + Bcast + render + Gather + Gatherv, async is
+//!   one i64, blocking rounds are Scatter + Bcast + render + Gather + Gatherv, async is
 //!   request/reply with an optional prefetched job; interactive frames are Bcast + render +
 //!   Gatherv of the display pixels.
+//! * `cyclesphi` follows CyclesPhi's protocols as `sched::mpi` builds them, on `nodes`
+//!   clients plus a master node: the offline collective loop running concurrently with
+//!   rendering, and interactive frames over interleaved (or contiguous) rows
+//!   ([`policies::cyclesphi`]).
 
 pub mod cost_map;
 pub mod event;
 pub mod measured;
 pub mod network;
 pub mod policies;
+pub mod slides;
 pub mod trace;
 pub mod validation;
 
 pub use cost_map::{CostMap, Costs};
 pub use network::Network;
-pub use policies::{JobShape, Policy, Protocol};
+pub use policies::{JobShape, Policy, Protocol, RowLayout};
 
 use crate::sched::UnitRecord;
 use serde::{Deserialize, Serialize};
@@ -145,6 +150,10 @@ pub struct Job {
     pub result_bytes_per_px: u64,
     /// Interactive frames (`mpi-static-rows` only): frames rendered at 1 spp each.
     pub frames: u32,
+    /// An interactive frame (display pixels gathered), not an offline render: selects
+    /// the mode of policies that have both (`cyclesphi`).
+    #[serde(default)]
+    pub interactive: bool,
 }
 
 impl Job {
@@ -154,6 +163,7 @@ impl Job {
             passes: vec![spp],
             result_bytes_per_px: 64,
             frames: 1,
+            interactive: false,
         }
     }
 
@@ -163,6 +173,7 @@ impl Job {
             passes: vec![1],
             result_bytes_per_px: bytes_per_px,
             frames: 1,
+            interactive: true,
         }
     }
 

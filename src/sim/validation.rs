@@ -1,5 +1,5 @@
 //! Simulated against measured: the runs of `scripts/sim-validate` (every shared-memory
-//! scheduler at 1–2 threads, MPI master–worker `rounds`/`async` and `mpi-static-rows` at
+//! scheduler at 1–2 threads, MPI master–worker `blocking-rounds` (measured as `rounds`)/`async` and `mpi-static-rows` at
 //! 1–4 ranks on this machine) predicted from one reference trace.
 //!
 //! * **Cost map**: the reference run's units (`dynamic-pixels --chunk 16` at 1 thread:
@@ -95,7 +95,8 @@ pub fn policy_of(name: &str) -> crate::Result<(Policy, usize, usize)> {
             seed: 1,
         },
         "balanced-rows" => Policy::BalancedRows { pilot_spp: 1 },
-        "mpi-rounds" => mw(Protocol::Rounds),
+        // Measured as `--protocol rounds`, the name of `blocking-rounds` before issue #14.
+        "mpi-rounds" => mw(Protocol::BlockingRounds),
         "mpi-async" => mw(Protocol::Async),
         "mpi-static-rows" => Policy::StaticRowsGather { bytes_per_px: 12 },
         _ => return Err(bad()),
@@ -172,6 +173,7 @@ pub fn validate(dir: &Path) -> crate::Result<(Calibration, Vec<Row>)> {
             },
             result_bytes_per_px: 64,
             frames: 1,
+            interactive: false,
         };
         let blind_cluster = Cluster {
             nodes: ranks,

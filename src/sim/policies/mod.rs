@@ -2,6 +2,7 @@
 //! (`sched/*.rs`, `sched/mpi/*.rs`): [`shared`] for the shared-memory policies (and their
 //! distributed analogues), [`mpi`] for the MPI protocols.
 
+pub mod cyclesphi;
 pub mod mpi;
 pub mod shared;
 
@@ -48,11 +49,37 @@ impl std::fmt::Display for JobShape {
     }
 }
 
-/// The master–worker protocols of `sched::mpi::master_worker`.
+/// The master–worker protocols of `sched::mpi::master_worker` that [`mpi`] models
+/// (CyclesPhi's is [`Policy::CyclesPhi`], [`cyclesphi`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Protocol {
-    Rounds,
+    /// `blocking-rounds` (named `rounds` before issue #14).
+    BlockingRounds,
     Async,
+}
+
+/// `mpi-static-rows --rows`: which image rows each client renders (as
+/// `sched::mpi::static_rows::RowLayout`, which is only built with the `mpi` feature).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum RowLayout {
+    /// Row `y` on client `y mod n`.
+    Interleaved,
+    /// One contiguous band per client (`sched::mpi::jobs::static_bands`).
+    Contiguous,
+}
+
+impl RowLayout {
+    /// The image rows of `client` of `clients`, in order.
+    pub fn rows(self, height: u32, client: u32, clients: u32) -> Vec<u32> {
+        match self {
+            RowLayout::Interleaved => (client..height).step_by(clients.max(1) as usize).collect(),
+            RowLayout::Contiguous => {
+                let y0 = (height as u64 * client as u64 / clients as u64) as u32;
+                let y1 = (height as u64 * (client as u64 + 1) / clients as u64) as u32;
+                (y0..y1).collect()
+            }
+        }
+    }
 }
 
 /// A modelled scheduler.
@@ -90,6 +117,11 @@ pub enum Policy {
     StaticRowsGather {
         bytes_per_px: u64,
     },
+    /// CyclesPhi on `nodes` clients plus a master node: offline jobs
+    /// (`mpi-master-worker --protocol cyclesphi --job SHAPE`) and interactive frames
+    /// (`mpi-static-rows --rows ROWS`, display pixels of the job's
+    /// `result_bytes_per_px`), [`cyclesphi`].
+    CyclesPhi { shape: JobShape, rows: RowLayout },
 }
 
 impl Policy {
@@ -114,7 +146,7 @@ impl Policy {
             Policy::BalancedRows { pilot_spp: 1 },
             Policy::MasterWorker {
                 shape: JobShape::Rows(4),
-                protocol: Protocol::Rounds,
+                protocol: Protocol::BlockingRounds,
                 prefetch: false,
                 master_renders: false,
             },
@@ -125,6 +157,10 @@ impl Policy {
                 master_renders: false,
             },
             Policy::StaticRowsGather { bytes_per_px: 12 },
+            Policy::CyclesPhi {
+                shape: JobShape::Rows(1),
+                rows: RowLayout::Interleaved,
+            },
         ]
     }
 
@@ -150,7 +186,7 @@ impl Policy {
             } => format!(
                 "mpi-master-worker({},job={shape}{}{})",
                 match protocol {
-                    Protocol::Rounds => "rounds",
+                    Protocol::BlockingRounds => "blocking-rounds",
                     Protocol::Async => "async",
                 },
                 if prefetch { ",prefetch" } else { "" },
@@ -163,6 +199,13 @@ impl Policy {
             Policy::StaticRowsGather { bytes_per_px } => {
                 format!("mpi-static-rows(frame={bytes_per_px}B/px)")
             }
+            Policy::CyclesPhi { shape, rows } => format!(
+                "cyclesphi(job={shape},rows={})",
+                match rows {
+                    RowLayout::Interleaved => "interleaved",
+                    RowLayout::Contiguous => "contiguous",
+                }
+            ),
         }
     }
 
@@ -170,10 +213,15 @@ impl Policy {
     pub fn label(&self) -> String {
         match *self {
             Policy::MasterWorker { protocol, .. } => match protocol {
-                Protocol::Rounds => "mpi-mw-rounds".into(),
+                Protocol::BlockingRounds => "mpi-mw-blocking-rounds".into(),
                 Protocol::Async => "mpi-mw-async".into(),
             },
             Policy::StaticRowsGather { .. } => "mpi-static-rows".into(),
+            Policy::CyclesPhi {
+                rows: RowLayout::Contiguous,
+                ..
+            } => "cyclesphi-contiguous".into(),
+            Policy::CyclesPhi { .. } => "cyclesphi".into(),
             _ => self.name().split('(').next().unwrap_or("").to_string(),
         }
     }
@@ -182,13 +230,20 @@ impl Policy {
     pub fn is_mpi(&self) -> bool {
         matches!(
             self,
-            Policy::MasterWorker { .. } | Policy::StaticRowsGather { .. }
+            Policy::MasterWorker { .. }
+                | Policy::StaticRowsGather { .. }
+                | Policy::CyclesPhi { .. }
         )
     }
 
-    /// Parses a label (`static-tiles`, `mpi-mw-rounds`, …) into the policy at its defaults.
+    /// Parses a label (`static-tiles`, `mpi-mw-async`, `cyclesphi`, …) into the policy at
+    /// its defaults.
     pub fn by_label(label: &str) -> crate::Result<Policy> {
-        let all = Policy::defaults();
+        let mut all = Policy::defaults();
+        all.push(Policy::CyclesPhi {
+            shape: JobShape::Rows(1),
+            rows: RowLayout::Contiguous,
+        });
         all.iter()
             .find(|p| p.label() == label)
             .copied()
@@ -229,6 +284,10 @@ pub(crate) fn run(
         Policy::StaticRowsGather { bytes_per_px } => {
             mpi::static_rows_frames(costs, job, cluster, bytes_per_px, record)
         }
+        Policy::CyclesPhi { rows, .. } if job.interactive => {
+            cyclesphi::interactive(costs, job, cluster, rows, record)
+        }
+        Policy::CyclesPhi { shape, .. } => cyclesphi::offline(costs, job, cluster, shape, record),
         _ => shared::run(policy, costs, job, cluster, record),
     })
 }

@@ -5,7 +5,7 @@
 //! threads, plus `job_ns` and the packing of the result. Result messages are
 //! `(7 + 8·pixels)` f64 words (`wire.rs`); a job message is one i64.
 //!
-//! * `rounds` (CyclesPhi): per round, Scatter of the job indices, Bcast of the finish flag,
+//! * `blocking-rounds` (ptlab's variant; not CyclesPhi's, which is [`super::cyclesphi`]): per round, Scatter of the job indices, Bcast of the finish flag,
 //!   every renderer renders its job, Gather of the sizes, Gatherv of the results, and the
 //!   master unpacks them — so a round lasts as long as its slowest job.
 //! * `async`: the master hands out one job (two with `prefetch`) per worker, then serves
@@ -139,7 +139,7 @@ pub(super) fn master_worker(
     let net = c.network;
     let decode = |r: Rect| r.area() as f64 * c.local.decode_ns_per_px;
     let (wall, master_busy, messages, bytes) = match opts.protocol {
-        Protocol::Rounds => {
+        Protocol::BlockingRounds => {
             let renderers: Vec<usize> = (0..p).filter(|&r| r != 0 || master_renders).collect();
             let (mut t, mut next, mut master_busy) = (0.0f64, 0usize, 0.0f64);
             let (mut messages, mut bytes) = (0u64, 0u64);
