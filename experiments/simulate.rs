@@ -17,8 +17,15 @@
 //!   `--stats` format (`traces/`).
 //! * `--profile validate`: simulated vs measured for the runs of `scripts/sim-validate` →
 //!   `validate.csv` (`ptlab::sim::validation`).
+//! * `--profile cyclesphi` (`fit_to_slides`): CyclesPhi as built (`cyclesphi`: interleaved
+//!   rows; `cyclesphi-contiguous`: the other reading of "one row to one node") with one
+//!   per-node speed per mode and scheduler fitted to the slides' table
+//!   (`ptlab::sim::slides`), then simulated at every profile node count →
+//!   `cyclesphi_scaling.csv` (today's columns) and `cyclesphi_slides.csv` (slides beside
+//!   simulated, with the errors); both tables are printed.
 //!
 //! ```text
+//! cargo run --release --bin simulate -- --profile cyclesphi
 //! cargo run --release --bin simulate -- --profile quick
 //! scripts/sim-validate && cargo run --release --bin simulate -- --profile validate
 //! ```
@@ -30,7 +37,7 @@ use common::*;
 use ptlab::plot::{Chart, LegendPosition, Series};
 use ptlab::provenance::{CRATE_VERSION, GIT_COMMIT, Machine};
 use ptlab::sim::measured::Measured;
-use ptlab::sim::{Cluster, CostMap, Costs, Job, Outcome, Policy, validation};
+use ptlab::sim::{Cluster, CostMap, Costs, Job, Outcome, Policy, slides, validation};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -49,13 +56,17 @@ struct Profile {
     frame_bytes_per_px: u64,
     trace_nodes: usize,
     validation_dir: PathBuf,
+    /// Fit each mode's per-node speed to the slides' table (`ptlab::sim::slides`)
+    /// instead of using `speed` (CyclesPhi policies only).
+    #[serde(default)]
+    fit_to_slides: bool,
 }
 
 /// The slides' CyclesPhi strong scaling on Salomon (Tatra T87, 1920×1080) at 1…64 nodes:
 /// 1024 spp offline (s) and 1 spp interactive (ms).
 const SLIDES_NODES: [f64; 7] = [1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0];
-const SLIDES_OFFLINE_S: [f64; 7] = [494.0, 250.0, 126.0, 59.0, 30.0, 15.0, 8.0];
-const SLIDES_INTERACTIVE_MS: [f64; 7] = [750.0, 370.0, 180.0, 89.0, 43.0, 22.0, 14.0];
+const SLIDES_OFFLINE_S: [f64; 7] = slides::OFFLINE_S;
+const SLIDES_INTERACTIVE_MS: [f64; 7] = slides::INTERACTIVE_MS;
 
 const HEADER: [&str; 16] = [
     "mode",
@@ -113,6 +124,9 @@ fn main() -> Result<()> {
     let m = Measured::load(&trace_path)?;
     let map = CostMap::from_units(m.width, m.height, m.spp, &m.units)
         .with_context(|| format!("cost map from {}", trace_path.display()))?;
+    if p.fit_to_slides {
+        return run_fit_to_slides(&p, &args.profile, &policies, &map, &m, &results, &figures);
+    }
     let costs = Costs::new(map, p.width, p.height, p.speed)?;
     let csv_path = results.join(format!("{}_scaling.csv", args.profile));
     let mut csv = ResumableCsv::open(&csv_path, &HEADER, 2, p.nodes.len())?;
@@ -414,4 +428,182 @@ fn run_validate(dir: &Path, results: &Path, profile: &str, p: &Profile) -> Resul
         }),
     )?;
     Ok(())
+}
+
+const SLIDES_HEADER: [&str; 10] = [
+    "mode",
+    "scheduler",
+    "nodes",
+    "slides_s",
+    "simulated_s",
+    "error",
+    "slides_efficiency",
+    "simulated_efficiency",
+    "speed",
+    "git_commit",
+];
+
+/// `fit_to_slides` profiles: per mode and scheduler, the one calibrated per-node speed
+/// (`slides::fit`), then every profile node count at that speed.
+fn run_fit_to_slides(
+    p: &Profile,
+    profile: &str,
+    policies: &[Policy],
+    map: &CostMap,
+    m: &Measured,
+    results: &Path,
+    figures: &Path,
+) -> Result<()> {
+    if (p.width, p.height, p.spp, p.frame_bytes_per_px)
+        != (1920, 1080, slides::OFFLINE_SPP, slides::FRAME_BYTES_PER_PX)
+    {
+        bail!(
+            "simulate: a fit_to_slides profile is the slides' benchmark: width 1920, height \
+             1080, spp {}, frame_bytes_per_px {} (Cycles' half4 display buffer)",
+            slides::OFFLINE_SPP,
+            slides::FRAME_BYTES_PER_PX
+        );
+    }
+    let mut table = Vec::new();
+    let mut side = Vec::new();
+    let mut speeds = BTreeMap::new();
+    for mode in MODES {
+        let interactive = mode == "interactive";
+        for policy in policies {
+            if !matches!(policy, Policy::CyclesPhi { .. }) {
+                bail!(
+                    "simulate: fit_to_slides reproduces CyclesPhi; `{}` is not a CyclesPhi policy",
+                    policy.label()
+                );
+            }
+            let fit = slides::fit(policy, map, interactive)?;
+            speeds.insert(format!("{mode}/{}", policy.label()), fit.speed);
+            let costs = Costs::new(map.clone(), p.width, p.height, fit.speed)?;
+            let job = slides::job(interactive);
+            let traces = results.join(format!("{profile}_traces"));
+            std::fs::create_dir_all(&traces)?;
+            let mut t1 = None;
+            for &n in &p.nodes {
+                let cluster = Cluster::salomon(n);
+                let record = n == p.trace_nodes;
+                let o = ptlab::sim::simulate(policy, &costs, &job, &cluster, record)?;
+                let t = time_of(&o);
+                let t1 = *t1.get_or_insert(t);
+                if record && o.units.len() <= MAX_TRACE_UNITS {
+                    ptlab::sim::trace::write(
+                        &o,
+                        &traces.join(format!("{mode}_{}_n{n}.json", policy.label())),
+                    )?;
+                }
+                table.push(vec![
+                    mode.into(),
+                    policy.label(),
+                    n.to_string(),
+                    o.policy.clone(),
+                    cluster.threads.to_string(),
+                    fmt(t),
+                    fmt(t1 / t),
+                    fmt(t1 / t / n as f64),
+                    fmt(o.imbalance()),
+                    fmt(o.mean_node_idle()),
+                    fmt(o.master_utilisation()),
+                    o.work_units.to_string(),
+                    o.messages.to_string(),
+                    o.bytes.to_string(),
+                    job.spp().to_string(),
+                    GIT_COMMIT.into(),
+                ]);
+            }
+            let unit = if interactive { 1e3 } else { 1.0 };
+            let (es, em, err) = (
+                fit.slides_efficiency(),
+                fit.simulated_efficiency(),
+                fit.errors(),
+            );
+            println!(
+                "\n{mode}, {} (per-node speed {:.4} × the cost map's core; max |error| {:.1} %)",
+                policy.label(),
+                fit.speed,
+                100.0 * fit.max_abs_error()
+            );
+            println!(
+                "| nodes | slides {u} | simulated {u} | error | slides eff. | simulated eff. |",
+                u = if interactive { "ms" } else { "s" }
+            );
+            println!("|---|---|---|---|---|---|");
+            for (i, &n) in slides::NODES.iter().enumerate() {
+                println!(
+                    "| {n} | {:.0} | {:.1} | {:+.1} % | {:.3} | {:.3} |",
+                    fit.slides_s[i] * unit,
+                    fit.simulated_s[i] * unit,
+                    100.0 * err[i],
+                    es[i],
+                    em[i]
+                );
+                side.push(vec![
+                    mode.into(),
+                    policy.label(),
+                    n.to_string(),
+                    fmt(fit.slides_s[i]),
+                    fmt(fit.simulated_s[i]),
+                    fmt(err[i]),
+                    fmt(es[i]),
+                    fmt(em[i]),
+                    fmt(fit.speed),
+                    GIT_COMMIT.into(),
+                ]);
+            }
+        }
+    }
+    let csv_path = results.join(format!("{profile}_scaling.csv"));
+    write_csv(&csv_path, &HEADER, &table)?;
+    write_csv(
+        &results.join(format!("{profile}_slides.csv")),
+        &SLIDES_HEADER,
+        &side,
+    )?;
+    let rows = read_rows(&csv_path)?;
+    for mode in MODES {
+        plot(figures, profile, mode, &rows)?;
+    }
+    write_json(
+        &results.join(format!("{profile}.json")),
+        &serde_json::json!({
+            "experiment": "simulate",
+            "profile": profile,
+            "config": p,
+            "calibration": "one per-node speed per mode and scheduler, fitted to the whole \
+                            slides table (minimax relative time error over 1–64 nodes)",
+            "fitted_speed": speeds,
+            "frame_bytes_per_px": slides::FRAME_BYTES_PER_PX,
+            "cost_trace": {
+                "path": p.trace,
+                "width": m.width, "height": m.height, "spp": m.spp,
+                "scheduler": m.scheduler,
+            },
+            "cluster": Cluster::salomon(1),
+            "git_commit": GIT_COMMIT,
+            "crate_version": CRATE_VERSION,
+            "machine": Machine::detect(),
+        }),
+    )?;
+    eprintln!("wrote {} and {}", csv_path.display(), figures.display());
+    Ok(())
+}
+
+/// Reads a CSV written by `write_csv` into rows keyed by the header.
+fn read_rows(path: &Path) -> Result<Vec<BTreeMap<String, String>>> {
+    let mut rdr = csv::Reader::from_path(path)?;
+    let h: Vec<String> = rdr.headers()?.iter().map(str::to_string).collect();
+    let mut out = Vec::new();
+    for r in rdr.records() {
+        let r = r?;
+        out.push(
+            h.iter()
+                .cloned()
+                .zip(r.iter().map(str::to_string))
+                .collect(),
+        );
+    }
+    Ok(out)
 }

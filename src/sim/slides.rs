@@ -109,7 +109,15 @@ pub fn simulate_at(
     let costs = Costs::new(map.clone(), 1920, 1080, speed)?;
     nodes
         .iter()
-        .map(|&n| Ok(seconds(&super::simulate(policy, &costs, job, &Cluster::salomon(n), false)?)))
+        .map(|&n| {
+            Ok(seconds(&super::simulate(
+                policy,
+                &costs,
+                job,
+                &Cluster::salomon(n),
+                false,
+            )?))
+        })
         .collect()
 }
 
@@ -146,8 +154,20 @@ pub fn fit(policy: &Policy, map: &CostMap, interactive: bool) -> crate::Result<F
                 let c = Cluster::salomon(n);
                 let (w, h) = (pc.width, pc.height);
                 let o = if interactive {
-                    let k = NODES.iter().position(|&m| m == n).expect("a slides node count");
-                    cyclesphi::interactive_with(&clients[k], 1.0 / speed, &job, &c, rows, w, h, false)
+                    let k = NODES
+                        .iter()
+                        .position(|&m| m == n)
+                        .expect("a slides node count");
+                    cyclesphi::interactive_with(
+                        &clients[k],
+                        1.0 / speed,
+                        &job,
+                        &c,
+                        rows,
+                        w,
+                        h,
+                        false,
+                    )
                 } else {
                     cyclesphi::offline_with(&jobs, 1.0 / speed, &job, &c, shape, w, h, false)
                 };
@@ -164,7 +184,10 @@ pub fn fit(policy: &Policy, map: &CostMap, interactive: bool) -> crate::Result<F
     // Start from the speed that matches one node, then search a factor 2 either side.
     let t1 = times(1.0, &[1])[0];
     let centre = (t1 / slides[0]).ln();
-    let (mut a, mut b) = (centre - std::f64::consts::LN_2, centre + std::f64::consts::LN_2);
+    let (mut a, mut b) = (
+        centre - std::f64::consts::LN_2,
+        centre + std::f64::consts::LN_2,
+    );
     let g = (5f64.sqrt() - 1.0) / 2.0;
     let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
     let (mut fc, mut fd) = (worst(c)?, worst(d)?);

@@ -161,7 +161,8 @@ pub fn offline_with(
     let net = c.network;
     let small = (p as u64 - 1) * WORD;
     // The three one-word collectives of every round, and the rows' Gatherv latency.
-    let fixed_ns = (2.0 * net.gather_s(small, p) + net.gather_s(0, p) + net.scatter_s(WORD, p)) * 1e9;
+    let fixed_ns =
+        (2.0 * net.gather_s(small, p) + net.gather_s(0, p) + net.scatter_s(WORD, p)) * 1e9;
     let round_ns = |bytes: u64, pixels: u64| {
         fixed_ns + bytes as f64 / net.root_bw * 1e9 + pixels as f64 * c.local.decode_ns_per_px
     };
@@ -275,7 +276,10 @@ pub fn client_makespans(
             for y in rows.rows(pc.height, i as u32, clients as u32) {
                 px.extend_from_slice(pc.row(y));
             }
-            (makespan(px.iter().copied(), threads, &mut free), px.len() as u64)
+            (
+                makespan(px.iter().copied(), threads, &mut free),
+                px.len() as u64,
+            )
         })
         .collect()
 }
@@ -305,8 +309,7 @@ pub fn interactive_with(
     for (i, &(m, pixels)) in rendered.iter().enumerate().take(n) {
         // The pixels' conversion to the display format runs inside the parallel pixel
         // loop (the slides' kernel): spread over the threads.
-        let d = m * factor / share
-            + pixels as f64 * c.local.encode_ns_per_px / c.threads as f64;
+        let d = m * factor / share + pixels as f64 * c.local.encode_ns_per_px / c.threads as f64;
         busy[i] = d;
         done.push((bcast + d, pixels * bytes_per_px, i));
         if record {
@@ -330,9 +333,9 @@ pub fn interactive_with(
         t = t.max(ready) + b as f64 / net.root_bw * 1e9;
         remote += b;
     }
-    let gather_fixed =
-        (super::super::Network::tree_depth(p) * net.latency_s + (p as f64 - 1.0) * net.overhead_s)
-            * 1e9;
+    let gather_fixed = (super::super::Network::tree_depth(p) * net.latency_s
+        + (p as f64 - 1.0) * net.overhead_s)
+        * 1e9;
     let frame_ns = t + gather_fixed;
     let frames = job.frames.max(1) as f64;
     for b in &mut busy {

@@ -121,7 +121,10 @@ pub enum Policy {
     /// (`mpi-master-worker --protocol cyclesphi --job SHAPE`) and interactive frames
     /// (`mpi-static-rows --rows ROWS`, display pixels of the job's
     /// `result_bytes_per_px`), [`cyclesphi`].
-    CyclesPhi { shape: JobShape, rows: RowLayout },
+    CyclesPhi {
+        shape: JobShape,
+        rows: RowLayout,
+    },
 }
 
 impl Policy {

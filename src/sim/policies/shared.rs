@@ -426,7 +426,9 @@ pub(super) fn run(
             )
         }
         Policy::BalancedRows { .. } => (Vec::new(), row_units(costs, 1)),
-        Policy::MasterWorker { .. } | Policy::StaticRowsGather { .. } | Policy::CyclesPhi { .. } => {
+        Policy::MasterWorker { .. }
+        | Policy::StaticRowsGather { .. }
+        | Policy::CyclesPhi { .. } => {
             unreachable!("MPI policies are simulated by sim::policies::mpi")
         }
     };
