@@ -77,7 +77,7 @@ pub struct MpiProfile {
     pub ranks: Vec<u32>,
     /// Threads per rank.
     pub threads: Vec<usize>,
-    /// Master–worker protocols (`rounds`, `async`) for the offline mode; the interactive
+    /// Master–worker protocols (`cyclesphi`, `blocking-rounds`, `async`) for the offline mode; the interactive
     /// mode runs `mpi-static-rows`.
     pub protocols: Vec<String>,
     /// Master–worker job shape (`rows:N`, `tile:WxH`).

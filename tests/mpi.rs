@@ -3,7 +3,7 @@
 //! 2-core machine, which changes timing, never the image.
 #![cfg(feature = "mpi")]
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 const SCENE: &str = concat!(
@@ -267,24 +267,32 @@ fn fault_job(c: &mut Command, out: &std::path::Path, spp: u32, protocol: &str) {
 /// the checkpoint is refused, naming the field, by a command for another spp.
 #[test]
 fn killed_async_worker_leaves_a_resumable_checkpoint() {
-    killed_worker_case("async", "cyclesphi");
+    killed_worker_case("async", "cyclesphi", "local", &|| Command::new(mpiexec()));
 }
 
 /// As above with the worker killed under CyclesPhi's protocol (its render thread mid-job,
 /// its communication thread in the collective loop), resumed under `blocking-rounds`.
 #[test]
 fn killed_cyclesphi_worker_leaves_a_resumable_checkpoint() {
-    killed_worker_case("cyclesphi", "blocking-rounds");
+    killed_worker_case("cyclesphi", "blocking-rounds", "local", &|| {
+        Command::new(mpiexec())
+    });
 }
 
-fn killed_worker_case(kill_protocol: &str, resume_protocol: &str) {
+/// `launcher()` is the command that takes mpiexec's arguments (`-n N PROGRAM…`).
+fn killed_worker_case(
+    kill_protocol: &str,
+    resume_protocol: &str,
+    tag: &str,
+    launcher: &dyn Fn() -> Command,
+) -> String {
     use ptlab::sched::mpi::job_checkpoint::JobsCheckpoint;
-    let d = dir().join(format!("fault-{kill_protocol}"));
+    let d = dir().join(format!("fault-{kill_protocol}-{tag}"));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     let out = d.join("killed.exr");
     let ckpt = d.join("killed.exr.ckpt");
-    let mut c = Command::new(mpiexec());
+    let mut c = launcher();
     c.args(["-n", "3"]);
     fault_job(&mut c, &out, 2048, kill_protocol);
     let child = c
@@ -342,7 +350,7 @@ fn killed_worker_case(kill_protocol: &str, resume_protocol: &str) {
     );
 
     // Another job's command is refused before it renders anything.
-    let mut c = Command::new(mpiexec());
+    let mut c = launcher();
     c.args(["-n", "2"]);
     fault_job(&mut c, &d.join("other.exr"), 1024, kill_protocol);
     let o = c.arg("--resume").arg(&ckpt).output().unwrap();
@@ -353,7 +361,7 @@ fn killed_worker_case(kill_protocol: &str, resume_protocol: &str) {
         "{msg}"
     );
 
-    let mut c = Command::new(mpiexec());
+    let mut c = launcher();
     c.args(["-n", "2"]);
     fault_job(&mut c, &out, 2048, resume_protocol);
     run(c.arg("--resume").arg(&ckpt).arg("--master-renders"));
@@ -367,4 +375,168 @@ fn killed_worker_case(kill_protocol: &str, resume_protocol: &str) {
     .arg(&single);
     run(&mut c);
     assert_eq!(film_hash(&out), film_hash(&single));
+    text
+}
+
+/// Emulated hosts (`scripts/netns-cluster`): network namespaces on a bridge, one rank per
+/// namespace, talking TCP across the veths. Taken down when dropped.
+struct EmulatedHosts {
+    prefix: String,
+}
+
+impl EmulatedHosts {
+    fn script() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/netns-cluster")
+    }
+
+    /// `n` hosts whose links are shaped to 10 Gbit/s, or `None` (with the reason printed)
+    /// where emulated hosts cannot be made: not root, or no `ip`.
+    fn up(n: usize, tag: &str) -> Option<EmulatedHosts> {
+        // SAFETY: geteuid has no preconditions.
+        if unsafe { libc::geteuid() } != 0 {
+            eprintln!("skipped: emulated hosts need root (scripts/netns-cluster)");
+            return None;
+        }
+        if Command::new("ip").arg("-V").output().is_err() {
+            eprintln!("skipped: emulated hosts need `ip` (iproute2)");
+            return None;
+        }
+        let prefix = format!("pt{}{tag}", std::process::id());
+        let h = EmulatedHosts { prefix };
+        let mut c = Command::new(Self::script());
+        c.env("PTLAB_NETNS_PREFIX", &h.prefix).args([
+            "up",
+            &n.to_string(),
+            "--link",
+            "rate 10gbit",
+        ]);
+        run(&mut c);
+        Some(h)
+    }
+
+    /// The command that takes mpiexec's arguments and runs them across the hosts.
+    fn launcher(&self) -> Command {
+        let mut c = Command::new(Self::script());
+        c.env("PTLAB_NETNS_PREFIX", &self.prefix)
+            .args(["run", "--"]);
+        c
+    }
+
+    /// Bytes each host sent over its veth, from `run`'s report.
+    fn sent(&self, stderr: &str) -> Vec<u64> {
+        stderr
+            .lines()
+            .filter(|l| l.starts_with("netns-cluster: ") && l.contains(" sent "))
+            .filter_map(|l| l.split(" sent ").nth(1)?.split(' ').next()?.parse().ok())
+            .collect()
+    }
+}
+
+impl Drop for EmulatedHosts {
+    fn drop(&mut self) {
+        let _ = Command::new(Self::script())
+            .env("PTLAB_NETNS_PREFIX", &self.prefix)
+            .arg("down")
+            .status();
+        let left = Command::new("ip").args(["netns", "list"]).output();
+        if let Ok(o) = left {
+            let left = String::from_utf8_lossy(&o.stdout);
+            assert!(
+                !left.contains(&format!("{}-", self.prefix)),
+                "netns-cluster down left namespaces behind: {left}"
+            );
+        }
+    }
+}
+
+/// Property (issue #14): across 3 emulated hosts (one rank per network namespace, TCP over
+/// shaped veths, distinct host names), every protocol's image and the interactive frames'
+/// equal the single-process render bit for bit, and the results really crossed the links:
+/// every worker host sent at least its share of the pixels (64 bytes each) over its veth.
+#[test]
+#[ignore = "MPICH 4.0.2 ch4:ucx hangs in MPI_Finalize in most runs across network namespaces (the image is already written); run with --ignored as root"]
+fn bit_identical_across_emulated_hosts() {
+    let Some(hosts) = EmulatedHosts::up(3, "b") else {
+        return;
+    };
+    let d = dir().join("netns");
+    std::fs::create_dir_all(&d).unwrap();
+    let want = reference_hash(&d);
+    let cases: &[(&str, &[&str])] = &[
+        (
+            "cyclesphi",
+            &[
+                "--scheduler",
+                "mpi-master-worker",
+                "--protocol",
+                "cyclesphi",
+            ],
+        ),
+        (
+            "blocking-rounds",
+            &[
+                "--scheduler",
+                "mpi-master-worker",
+                "--protocol",
+                "blocking-rounds",
+                "--job",
+                "rows:2",
+            ],
+        ),
+        (
+            "async",
+            &[
+                "--scheduler",
+                "mpi-master-worker",
+                "--protocol",
+                "async",
+                "--prefetch",
+            ],
+        ),
+        (
+            "interactive",
+            &[
+                "--scheduler",
+                "mpi-static-rows",
+                "--frames",
+                "3",
+                "--frame-format",
+                "half4",
+            ],
+        ),
+    ];
+    for (name, extra) in cases {
+        let out = d.join(format!("{name}.exr"));
+        let mut c = hosts.launcher();
+        c.args(["-n", "3", env!("CARGO_BIN_EXE_ptlab")]);
+        common(&mut c, &out);
+        c.args(*extra);
+        let o = run(&mut c);
+        assert_eq!(film_hash(&out), want, "{name} across 3 emulated hosts");
+        let text = String::from_utf8_lossy(&o.stderr);
+        let sent = hosts.sent(&text);
+        assert_eq!(sent.len(), 3, "{text}");
+        // A worker renders at least one job; offline results are 64 bytes per pixel.
+        // Offline: a worker returns at least one 20-pixel row of 64-byte accumulators;
+        // interactive: its rows' final accumulators, after three half4 frames.
+        let min = 20 * 64;
+        assert!(sent[1] >= min && sent[2] >= min, "{name}: {sent:?}\n{text}");
+    }
+}
+
+/// Property (issue #14, faults across hosts): a worker killed on its emulated host mid-job
+/// under `cyclesphi` ends the job within 10 s naming the rank, its pid and its host (the
+/// namespace's host name); the checkpoint is kept and `--resume` on two of the hosts is
+/// bit-identical (the assertions of `killed_worker_case`).
+#[test]
+#[ignore = "MPICH 4.0.2 ch4:ucx hangs in MPI_Finalize in most runs across network namespaces (the image is already written); run with --ignored as root"]
+fn killed_worker_across_emulated_hosts() {
+    let Some(hosts) = EmulatedHosts::up(3, "f") else {
+        return;
+    };
+    let text = killed_worker_case("cyclesphi", "async", "netns", &|| hosts.launcher());
+    assert!(
+        text.contains(&format!("on {}-h1", hosts.prefix)),
+        "the dead rank's host is not named:\n{text}"
+    );
 }

@@ -162,7 +162,9 @@ pub fn section(results: &Path) -> Result<Option<String>> {
             "### MPI (ranks × threads per rank)\n\nWorkers = ranks × threads; speedup against \
              the same scheduler at 1 rank × 1 thread. Master–worker without `--master-renders` \
              keeps rank 0 for coordination when ranks > 1 (CyclesPhi's layout), and ranks \
-             beyond {machine_cores} are oversubscribed, so E falls by construction here.\n"
+             beyond {machine_cores} are oversubscribed, so E falls by construction here. \
+             `rounds` in results measured before issue #14 is today's `blocking-rounds` \
+             (rounds that wait for every job), not CyclesPhi's protocol (`cyclesphi`).\n"
         );
         let body: Vec<Vec<String>> = mpi
             .iter()

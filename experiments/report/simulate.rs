@@ -116,9 +116,14 @@ pub fn section(results: &Path) -> anyhow::Result<Option<String>> {
             750.0 / (14.0 * 64.0)
         };
         md.push_str(&format!(
-            "\nCyclesPhi on Salomon (slides), 64 nodes: {}.\n\n",
+            "\nCyclesPhi on Salomon (slides), 64 nodes: {}. `mpi-mw-blocking-rounds` is \
+             ptlab's rounds that wait for every job (called `rounds`, and wrongly \
+             CyclesPhi's, before issue #14); CyclesPhi's own protocol is reproduced below.\n\n",
             pct(slides)
         ));
+    }
+    if let Some(fit) = read(&dir.join("cyclesphi_slides.csv"))? {
+        md.push_str(&cyclesphi_section(&fit));
     }
     if !below.is_empty() {
         md.push_str(
@@ -169,4 +174,74 @@ pub fn section(results: &Path) -> anyhow::Result<Option<String>> {
         md.push_str("\nPer run: `results/simulate/validate.csv`.\n\n");
     }
     Ok(Some(md))
+}
+
+/// The slides' tables beside the simulated CyclesPhi (`cyclesphi_slides.csv` of
+/// `simulate --profile cyclesphi`), with where each residual comes from.
+fn cyclesphi_section(rows: &[Row]) -> String {
+    let mut md = String::from(
+        "### CyclesPhi reproduced: the slides' Salomon tables\n\n\
+         `simulate --profile cyclesphi` models CyclesPhi as `sched::mpi` builds it \
+         (`src/sim/policies/cyclesphi.rs`): n rendering clients plus the master on a node of \
+         its own (the slides' node count is the clients: 2 nodes are 1.98× one); offline, \
+         one-row jobs rendered pixel by pixel (`dynamic, 1`) while the communication thread \
+         loops through Gatherv (samples) → Gatherv (row) → Gatherv (rendered rows) → \
+         Scatterv (next row) without waiting for any job, each round's time from its \
+         message sizes in the α–β FDR model, new rows picked up at the render task's 100 µs \
+         poll; interactive, per frame Bcast → every client's fixed rows at 1 spp → Gatherv \
+         of half4 display pixels (8 B/px: Cycles' `DisplayBuffer::rgba_half`, which the \
+         slides' kernel fills with `omp_convert_to_half_float`) through the root's adapter. \
+         **One number is calibrated per mode**: the per-node compute speed over today's \
+         large-mesh cost map, fitted to the whole table (the speed minimising the largest \
+         relative time error over 1–64 nodes); nothing else is fitted.\n\n",
+    );
+    let mut groups: BTreeMap<(String, String), Vec<&Row>> = BTreeMap::new();
+    for r in rows {
+        groups
+            .entry((r["mode"].clone(), r["scheduler"].clone()))
+            .or_default()
+            .push(r);
+    }
+    for ((mode, sched), g) in groups.iter().rev() {
+        let interactive = mode == "interactive";
+        let (unit, scale) = if interactive { ("ms", 1e3) } else { ("s", 1.0) };
+        let worst = g.iter().fold(0.0f64, |a, r| a.max(num(r, "error").abs()));
+        md.push_str(&format!(
+            "**{mode}, `{sched}`** (per-node speed {:.3} × the cost map's core; largest time \
+             error {:.1} %)\n\n| nodes | slides ({unit}) | simulated ({unit}) | error | slides \
+             efficiency | simulated efficiency |\n|---|---|---|---|---|---|\n",
+            num(g[0], "speed"),
+            100.0 * worst
+        ));
+        for r in g {
+            md.push_str(&format!(
+                "| {} | {:.0} | {:.1} | {:+.1} % | {:.3} | {:.3} |\n",
+                r["nodes"],
+                num(r, "slides_s") * scale,
+                num(r, "simulated_s") * scale,
+                100.0 * num(r, "error"),
+                num(r, "slides_efficiency"),
+                num(r, "simulated_efficiency")
+            ));
+        }
+        md.push('\n');
+    }
+    md.push_str(
+        "Where the residuals come from. *Offline*: the slides' times are rounded to whole \
+         seconds (8 s at 64 nodes is 7.5–8.5 s, ±6 %), and their 8–32-node efficiencies \
+         above 1 (up to 1.05) are superlinear effects no protocol model has (caches); the \
+         model's own loss at 64 nodes (97 %) is the tail of 16–17 rows per client, the \
+         collective loop costing microseconds per round. *Interactive*: the frame is \
+         compute / n plus a gather of the whole half4 frame (16.6 MB, ≈ 2.8 ms through one \
+         6 GB/s FDR adapter) that does not shrink with n — that constant is what takes the \
+         64-node efficiency to 83 %, as on the slides — while the slides' 16–32-node \
+         superlinearity (up to 1.09) is again outside any protocol model, so the fit \
+         balances +7 % there against −7 % at one node. *Interleaved vs contiguous*: with \
+         contiguous bands the clients holding the expensive terrain rows do more work than \
+         those holding the cheap sky (simulated efficiency 66 % already at 4 nodes, 58 % at \
+         64), and no single speed brings that table within 28 %; interleaved rows reproduce it, so interleaving is the reading the numbers \
+         support and `mpi-static-rows --rows interleaved` is the default. 128–1024 nodes \
+         (`results/simulate/cyclesphi_scaling.csv`) extrapolate the same model.\n\n",
+    );
+    md
 }

@@ -60,7 +60,8 @@ pub fn split(width: u32, height: u32, shape: JobShape) -> Vec<Rect> {
     out
 }
 
-/// Contiguous row bands, one per rank, as equal as possible (CyclesPhi's static split).
+/// Contiguous row bands, one per rank, as equal as possible (`mpi-static-rows --rows
+/// contiguous`).
 pub fn static_bands(width: u32, height: u32, ranks: u32) -> Vec<Rect> {
     (0..ranks)
         .map(|r| {

@@ -2,13 +2,16 @@
 //!
 //! * rank 0 loads the scene and broadcasts it ([`broadcast`]; the slides' Bcast of
 //!   KernelData/KernelTextures) so other ranks need no file system;
-//! * offline frames: master–worker ([`master_worker`]), with CyclesPhi's round-based
-//!   Gatherv/Scatterv protocol or point-to-point request/reply with optional prefetch;
-//! * interactive frames: rows split statically across ranks, each 1-spp frame gathered to
-//!   rank 0 with Gatherv ([`static_rows`]), in full or compact pixel formats.
+//! * offline frames: master–worker ([`master_worker`]): CyclesPhi's continuous
+//!   Gatherv/Scatterv loop on a communication thread beside the renderer (`cyclesphi`),
+//!   ptlab's rounds that wait for every job (`blocking-rounds`), or point-to-point
+//!   request/reply with optional prefetch (`async`);
+//! * interactive frames: fixed rows per rank (interleaved or contiguous), each 1-spp frame
+//!   gathered to rank 0 with Gatherv ([`static_rows`]), in full or compact pixel formats.
 //!
 //! Every rank renders with all its threads (rayon inside the rank; MPI is initialised with
-//! `Threading::Funneled`, so only the main thread calls MPI). Jobs carry whole pixels'
+//! `Threading::Funneled`, so only the main thread calls MPI — in `cyclesphi` the main thread
+//! is the communication loop and a spawned thread drives the rayon pool). Jobs carry whole pixels'
 //! accumulators for a sample range that starts from an empty film, so the gathered image is
 //! bit-identical to a single-process render.
 
