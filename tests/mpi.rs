@@ -3,7 +3,7 @@
 //! 2-core machine, which changes timing, never the image.
 #![cfg(feature = "mpi")]
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 const SCENE: &str = concat!(
@@ -67,17 +67,24 @@ fn reference_hash(d: &std::path::Path) -> String {
     film_hash(&single)
 }
 
-/// Property: for 1–4 ranks, both protocols, with and without prefetch / master rendering,
-/// and several job shapes, the gathered image hashes equal the single-process render's.
+/// Property: for 1–4 ranks, every protocol (`cyclesphi` at its default one-row jobs and
+/// others, `blocking-rounds`, `async`), with and without prefetch / master rendering, and
+/// several job shapes, the gathered image hashes equal the single-process render's.
 #[test]
 fn master_worker_is_bit_identical_to_single_process() {
     let d = dir();
     let want = reference_hash(&d);
     let cases: &[(u32, &str, &str, &[&str])] = &[
-        (1, "rounds", "rows:4", &[]),
-        (2, "rounds", "rows:1", &[]),
-        (3, "rounds", "tile:7x5", &["--master-renders"]),
-        (4, "rounds", "rows:3", &[]),
+        (1, "cyclesphi", "", &[]),
+        (2, "cyclesphi", "", &[]),
+        (3, "cyclesphi", "", &[]),
+        (4, "cyclesphi", "", &[]),
+        (3, "cyclesphi", "tile:7x5", &["--master-renders"]),
+        (4, "cyclesphi", "rows:3", &["--master-renders"]),
+        (1, "blocking-rounds", "rows:4", &[]),
+        (2, "blocking-rounds", "rows:1", &[]),
+        (3, "blocking-rounds", "tile:7x5", &["--master-renders"]),
+        (4, "blocking-rounds", "rows:3", &[]),
         (2, "async", "rows:2", &[]),
         (3, "async", "tile:8x8", &["--prefetch"]),
         (4, "async", "rows:1", &["--prefetch", "--master-renders"]),
@@ -87,16 +94,28 @@ fn master_worker_is_bit_identical_to_single_process() {
         let mut c = Command::new(mpiexec());
         c.args(["-n", &n.to_string(), env!("CARGO_BIN_EXE_ptlab")]);
         common(&mut c, &out);
-        c.args([
-            "--scheduler",
-            "mpi-master-worker",
-            "--protocol",
-            proto,
-            "--job",
-            job,
-        ])
-        .args(*extra);
+        c.args(["--scheduler", "mpi-master-worker", "--protocol", proto]);
+        if !job.is_empty() {
+            c.args(["--job", job]);
+        }
+        let stats = d.join(format!("mw{i}.json"));
+        c.args(*extra).arg("--stats").arg(&stats);
         run(&mut c);
+        let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
+        if job.is_empty() {
+            // CyclesPhi's default job: one image row for all samples.
+            assert_eq!(s["run"]["units"].as_array().unwrap().len(), 14, "{s}");
+            assert!(
+                s["run"]["scheduler"]
+                    .as_str()
+                    .unwrap()
+                    .contains("job=rows:1, protocol=cyclesphi"),
+                "{s}"
+            );
+        }
+        if *proto != "async" {
+            assert!(s["run"]["rounds"].as_u64().unwrap() >= 1, "{s}");
+        }
         assert_eq!(
             film_hash(&out),
             want,
@@ -106,14 +125,22 @@ fn master_worker_is_bit_identical_to_single_process() {
 }
 
 /// Property: N interactive frames of 1 spp over statically split rows equal an N-spp
-/// offline render, for every frame format (the format only changes what is displayed).
+/// offline render, for every frame format (the format only changes what is displayed)
+/// and both row layouts (interleaved: row y on rank y mod n; contiguous bands).
 #[test]
 fn interactive_static_rows_equal_offline() {
     let d = dir();
     let want = reference_hash(&d);
-    for (n, fmt) in [(2, "f32"), (3, "u8"), (4, "f16")] {
-        let out = d.join(format!("ia{n}.exr"));
-        let stats = d.join(format!("ia{n}.json"));
+    for (n, fmt, rows) in [
+        (1, "half4", "interleaved"),
+        (2, "f32", "interleaved"),
+        (3, "u8", "contiguous"),
+        (3, "half4", "interleaved"),
+        (4, "f16", "contiguous"),
+        (4, "f32", "interleaved"),
+    ] {
+        let out = d.join(format!("ia{n}-{fmt}-{rows}.exr"));
+        let stats = d.join(format!("ia{n}-{fmt}-{rows}.json"));
         let mut c = Command::new(mpiexec());
         c.args(["-n", &n.to_string(), env!("CARGO_BIN_EXE_ptlab")]);
         common(&mut c, &out);
@@ -124,11 +151,13 @@ fn interactive_static_rows_equal_offline() {
             "3",
             "--frame-format",
             fmt,
+            "--rows",
+            rows,
             "--stats",
         ])
         .arg(&stats);
         run(&mut c);
-        assert_eq!(film_hash(&out), want, "{n} ranks, {fmt}");
+        assert_eq!(film_hash(&out), want, "{n} ranks, {fmt}, {rows}");
         let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
         assert_eq!(
             s["interactive"]["frame_seconds"].as_array().unwrap().len(),
@@ -136,9 +165,18 @@ fn interactive_static_rows_equal_offline() {
         );
         let bpp = match fmt {
             "f32" => 12,
+            "half4" => 8,
             "f16" => 6,
             _ => 3,
         };
+        assert_eq!(
+            s["interactive"]["rows"],
+            if rows == "interleaved" {
+                "Interleaved"
+            } else {
+                "Contiguous"
+            }
+        );
         assert_eq!(s["interactive"]["bytes_per_frame"], 20 * 14 * bpp);
     }
 }
@@ -228,16 +266,35 @@ fn fault_job(c: &mut Command, out: &std::path::Path, spp: u32, protocol: &str) {
 /// rank count and protocol, the master rendering too) completes bit-identically to an uninterrupted single-process render; and
 /// the checkpoint is refused, naming the field, by a command for another spp.
 #[test]
-fn killed_worker_leaves_a_resumable_checkpoint() {
+fn killed_async_worker_leaves_a_resumable_checkpoint() {
+    killed_worker_case("async", "cyclesphi", "local", &|| Command::new(mpiexec()));
+}
+
+/// As above with the worker killed under CyclesPhi's protocol (its render thread mid-job,
+/// its communication thread in the collective loop), resumed under `blocking-rounds`.
+#[test]
+fn killed_cyclesphi_worker_leaves_a_resumable_checkpoint() {
+    killed_worker_case("cyclesphi", "blocking-rounds", "local", &|| {
+        Command::new(mpiexec())
+    });
+}
+
+/// `launcher()` is the command that takes mpiexec's arguments (`-n N PROGRAM…`).
+fn killed_worker_case(
+    kill_protocol: &str,
+    resume_protocol: &str,
+    tag: &str,
+    launcher: &dyn Fn() -> Command,
+) -> String {
     use ptlab::sched::mpi::job_checkpoint::JobsCheckpoint;
-    let d = dir().join("fault");
+    let d = dir().join(format!("fault-{kill_protocol}-{tag}"));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     let out = d.join("killed.exr");
     let ckpt = d.join("killed.exr.ckpt");
-    let mut c = Command::new(mpiexec());
+    let mut c = launcher();
     c.args(["-n", "3"]);
-    fault_job(&mut c, &out, 2048, "async");
+    fault_job(&mut c, &out, 2048, kill_protocol);
     let child = c
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
@@ -293,9 +350,9 @@ fn killed_worker_leaves_a_resumable_checkpoint() {
     );
 
     // Another job's command is refused before it renders anything.
-    let mut c = Command::new(mpiexec());
+    let mut c = launcher();
     c.args(["-n", "2"]);
-    fault_job(&mut c, &d.join("other.exr"), 1024, "async");
+    fault_job(&mut c, &d.join("other.exr"), 1024, kill_protocol);
     let o = c.arg("--resume").arg(&ckpt).output().unwrap();
     let msg = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
@@ -304,9 +361,9 @@ fn killed_worker_leaves_a_resumable_checkpoint() {
         "{msg}"
     );
 
-    let mut c = Command::new(mpiexec());
+    let mut c = launcher();
     c.args(["-n", "2"]);
-    fault_job(&mut c, &out, 2048, "rounds");
+    fault_job(&mut c, &out, 2048, resume_protocol);
     run(c.arg("--resume").arg(&ckpt).arg("--master-renders"));
     assert!(!ckpt.exists(), "the completed job's checkpoint is removed");
 
@@ -318,4 +375,168 @@ fn killed_worker_leaves_a_resumable_checkpoint() {
     .arg(&single);
     run(&mut c);
     assert_eq!(film_hash(&out), film_hash(&single));
+    text
+}
+
+/// Emulated hosts (`scripts/netns-cluster`): network namespaces on a bridge, one rank per
+/// namespace, talking TCP across the veths. Taken down when dropped.
+struct EmulatedHosts {
+    prefix: String,
+}
+
+impl EmulatedHosts {
+    fn script() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/netns-cluster")
+    }
+
+    /// `n` hosts whose links are shaped to 10 Gbit/s, or `None` (with the reason printed)
+    /// where emulated hosts cannot be made: not root, or no `ip`.
+    fn up(n: usize, tag: &str) -> Option<EmulatedHosts> {
+        // SAFETY: geteuid has no preconditions.
+        if unsafe { libc::geteuid() } != 0 {
+            eprintln!("skipped: emulated hosts need root (scripts/netns-cluster)");
+            return None;
+        }
+        if Command::new("ip").arg("-V").output().is_err() {
+            eprintln!("skipped: emulated hosts need `ip` (iproute2)");
+            return None;
+        }
+        let prefix = format!("pt{}{tag}", std::process::id());
+        let h = EmulatedHosts { prefix };
+        let mut c = Command::new(Self::script());
+        c.env("PTLAB_NETNS_PREFIX", &h.prefix).args([
+            "up",
+            &n.to_string(),
+            "--link",
+            "rate 10gbit",
+        ]);
+        run(&mut c);
+        Some(h)
+    }
+
+    /// The command that takes mpiexec's arguments and runs them across the hosts.
+    fn launcher(&self) -> Command {
+        let mut c = Command::new(Self::script());
+        c.env("PTLAB_NETNS_PREFIX", &self.prefix)
+            .args(["run", "--"]);
+        c
+    }
+
+    /// Bytes each host sent over its veth, from `run`'s report.
+    fn sent(&self, stderr: &str) -> Vec<u64> {
+        stderr
+            .lines()
+            .filter(|l| l.starts_with("netns-cluster: ") && l.contains(" sent "))
+            .filter_map(|l| l.split(" sent ").nth(1)?.split(' ').next()?.parse().ok())
+            .collect()
+    }
+}
+
+impl Drop for EmulatedHosts {
+    fn drop(&mut self) {
+        let _ = Command::new(Self::script())
+            .env("PTLAB_NETNS_PREFIX", &self.prefix)
+            .arg("down")
+            .status();
+        let left = Command::new("ip").args(["netns", "list"]).output();
+        if let Ok(o) = left {
+            let left = String::from_utf8_lossy(&o.stdout);
+            assert!(
+                !left.contains(&format!("{}-", self.prefix)),
+                "netns-cluster down left namespaces behind: {left}"
+            );
+        }
+    }
+}
+
+/// Property (issue #14): across 3 emulated hosts (one rank per network namespace, TCP over
+/// shaped veths, distinct host names), every protocol's image and the interactive frames'
+/// equal the single-process render bit for bit, and the results really crossed the links:
+/// every worker host sent at least its share of the pixels (64 bytes each) over its veth.
+#[test]
+#[ignore = "MPICH 4.0.2 ch4:ucx hangs in MPI_Finalize in most runs across network namespaces (the image is already written); run with --ignored as root"]
+fn bit_identical_across_emulated_hosts() {
+    let Some(hosts) = EmulatedHosts::up(3, "b") else {
+        return;
+    };
+    let d = dir().join("netns");
+    std::fs::create_dir_all(&d).unwrap();
+    let want = reference_hash(&d);
+    let cases: &[(&str, &[&str])] = &[
+        (
+            "cyclesphi",
+            &[
+                "--scheduler",
+                "mpi-master-worker",
+                "--protocol",
+                "cyclesphi",
+            ],
+        ),
+        (
+            "blocking-rounds",
+            &[
+                "--scheduler",
+                "mpi-master-worker",
+                "--protocol",
+                "blocking-rounds",
+                "--job",
+                "rows:2",
+            ],
+        ),
+        (
+            "async",
+            &[
+                "--scheduler",
+                "mpi-master-worker",
+                "--protocol",
+                "async",
+                "--prefetch",
+            ],
+        ),
+        (
+            "interactive",
+            &[
+                "--scheduler",
+                "mpi-static-rows",
+                "--frames",
+                "3",
+                "--frame-format",
+                "half4",
+            ],
+        ),
+    ];
+    for (name, extra) in cases {
+        let out = d.join(format!("{name}.exr"));
+        let mut c = hosts.launcher();
+        c.args(["-n", "3", env!("CARGO_BIN_EXE_ptlab")]);
+        common(&mut c, &out);
+        c.args(*extra);
+        let o = run(&mut c);
+        assert_eq!(film_hash(&out), want, "{name} across 3 emulated hosts");
+        let text = String::from_utf8_lossy(&o.stderr);
+        let sent = hosts.sent(&text);
+        assert_eq!(sent.len(), 3, "{text}");
+        // A worker renders at least one job; offline results are 64 bytes per pixel.
+        // Offline: a worker returns at least one 20-pixel row of 64-byte accumulators;
+        // interactive: its rows' final accumulators, after three half4 frames.
+        let min = 20 * 64;
+        assert!(sent[1] >= min && sent[2] >= min, "{name}: {sent:?}\n{text}");
+    }
+}
+
+/// Property (issue #14, faults across hosts): a worker killed on its emulated host mid-job
+/// under `cyclesphi` ends the job within 10 s naming the rank, its pid and its host (the
+/// namespace's host name); the checkpoint is kept and `--resume` on two of the hosts is
+/// bit-identical (the assertions of `killed_worker_case`).
+#[test]
+#[ignore = "MPICH 4.0.2 ch4:ucx hangs in MPI_Finalize in most runs across network namespaces (the image is already written); run with --ignored as root"]
+fn killed_worker_across_emulated_hosts() {
+    let Some(hosts) = EmulatedHosts::up(3, "f") else {
+        return;
+    };
+    let text = killed_worker_case("cyclesphi", "async", "netns", &|| hosts.launcher());
+    assert!(
+        text.contains(&format!("on {}-h1", hosts.prefix)),
+        "the dead rank's host is not named:\n{text}"
+    );
 }
