@@ -2,7 +2,8 @@
     <!-- The Cornell Box, measured geometry (Cornell University Program of Computer
          Graphics, "Cornell Box Data"), diffuse walls and blocks, one area light.
          Meshes are written by `gen-scenes`. RGB reflectances and emission after
-         Bitterli's "Rendering resources" (2016) cornell-box. Loads in ptlab and Mitsuba 3. -->
+         Bitterli's "Rendering resources" (2016) cornell-box. Loads in ptlab and Mitsuba 3. The blocks shade flat
+         (face_normals), as the measured box; the walls are planar quads, flat either way. -->
     <default name="spp" value="64"/>
     <default name="res" value="256"/>
     <default name="max_depth" value="8"/>
@@ -71,10 +72,16 @@
     </shape>
     <shape type="obj">
         <string name="filename" value="meshes/shortblock.obj"/>
+        <!-- The measured blocks are flat-faced boxes: an OBJ without normals
+             would get Mitsuba's smooth vertex normals and look rounded. -->
+        <boolean name="face_normals" value="true"/>
         <ref id="white"/>
     </shape>
     <shape type="obj">
         <string name="filename" value="meshes/tallblock.obj"/>
+        <!-- The measured blocks are flat-faced boxes: an OBJ without normals
+             would get Mitsuba's smooth vertex normals and look rounded. -->
+        <boolean name="face_normals" value="true"/>
         <ref id="white"/>
     </shape>
 </scene>
