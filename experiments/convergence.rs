@@ -5,7 +5,11 @@
 //! are added to the same film and the image is compared with the reference after every
 //! power of two. Because the kernel accumulates each pixel's samples in index order, the
 //! prefix after `n` samples is bit-identical to a fresh `n`-spp render, so one render
-//! gives the whole curve at the cost of its largest point.
+//! gives the whole curve at the cost of its largest point. Mitsuba's fixed-count samplers
+//! (`stratified`, `multijitter`, `orthogonal`, `ldsampler`) build their pattern for one
+//! sample count, so a prefix is not their pattern: each of their valid counts up to
+//! `fixed_max_spp` (squares, any power of two, prime squares, powers of four) is a fresh
+//! render ([`fixed_levels`]).
 //!
 //! ```text
 //! cargo run --release --bin convergence -- --profile quick [--out reports]
@@ -53,6 +57,26 @@ const HEADER: [&str; 12] = [
     "git_commit",
 ];
 
+/// The sample counts a fixed-count sampler is rendered at (each afresh), up to `max`;
+/// `None` for the progressive samplers.
+fn fixed_levels(cfg: &SamplerConfig, max: u32) -> Option<Vec<u32>> {
+    let pow2 = (0..=max.max(1).ilog2()).map(|k| 1u32 << k);
+    let is_prime = |p: u32| p >= 2 && (2..p).take_while(|d| d * d <= p).all(|d| p % d != 0);
+    Some(match cfg.name.as_str() {
+        "multijitter" => pow2.collect(),
+        "stratified" | "ldsampler" => pow2.filter(|n| n.trailing_zeros() % 2 == 0).collect(),
+        "orthogonal" => {
+            let t = cfg.strength.unwrap_or(2);
+            (2u32..)
+                .filter(|&p| is_prime(p))
+                .map(|p| p.saturating_pow(t))
+                .take_while(|&n| n <= max)
+                .collect()
+        }
+        _ => return None,
+    })
+}
+
 fn main() -> Result<()> {
     let args = ExperimentArgs::parse_for(
         "convergence",
@@ -85,38 +109,57 @@ fn main() -> Result<()> {
     });
     write_json(&json_path, &provenance)?;
 
-    let mut csv = ResumableCsv::open(&csv_path, &HEADER, 3, levels.len())?;
+    let fixed_max = profile.fixed_max_spp.unwrap_or(profile.max_spp);
+    let counts: BTreeMap<String, usize> = profile
+        .samplers
+        .iter()
+        .map(|c| {
+            let n = fixed_levels(c, fixed_max).map_or(levels.len(), |l| l.len());
+            (sampler_label(c), n)
+        })
+        .collect();
+    let per_combo = |k: &[String]| counts.get(&k[1]).copied().unwrap_or(levels.len());
+    let mut csv = ResumableCsv::open_with(&csv_path, &HEADER, 3, &per_combo)?;
     for rs in &scenes {
         for cfg in &profile.samplers {
             let label = sampler_label(cfg);
+            let fixed = fixed_levels(cfg, fixed_max);
             for r in 0..profile.replicates {
                 let seed = profile.seed0 + r as u64;
                 let key = vec![rs.name.clone(), label.clone(), seed.to_string()];
                 if csv.is_complete(&key) {
                     continue;
                 }
-                let sampler = registry::build(&SamplerConfig {
-                    seed,
-                    spp: profile.max_spp as u64,
-                    ..cfg.clone()
-                })?;
-                let desc = sampler.describe();
-                progressive(rs, &sampler, &levels, profile.threads, |p| {
-                    csv.append(&[
-                        rs.name.clone(),
-                        label.clone(),
-                        seed.to_string(),
-                        p.spp.to_string(),
-                        fmt(p.mse),
-                        fmt(p.relmse),
-                        fmt(p.mse_corrected),
-                        format!("{:.6}", p.wall_s),
-                        rs.width.to_string(),
-                        rs.height.to_string(),
-                        desc.clone(),
-                        GIT_COMMIT.to_string(),
-                    ])
-                })?;
+                // (sampler, the levels it is evaluated at): one progressive render, or one
+                // fresh render per level for the fixed-count samplers.
+                let runs: Vec<(u32, Vec<u32>)> = match &fixed {
+                    None => vec![(profile.max_spp, levels.clone())],
+                    Some(l) => l.iter().map(|&n| (n, vec![n])).collect(),
+                };
+                for (spp, lv) in runs {
+                    let sampler = registry::build(&SamplerConfig {
+                        seed,
+                        spp: spp as u64,
+                        ..cfg.clone()
+                    })?;
+                    let desc = sampler.describe();
+                    progressive(rs, &sampler, &lv, profile.threads, |p| {
+                        csv.append(&[
+                            rs.name.clone(),
+                            label.clone(),
+                            seed.to_string(),
+                            p.spp.to_string(),
+                            fmt(p.mse),
+                            fmt(p.relmse),
+                            fmt(p.mse_corrected),
+                            format!("{:.6}", p.wall_s),
+                            rs.width.to_string(),
+                            rs.height.to_string(),
+                            desc.clone(),
+                            GIT_COMMIT.to_string(),
+                        ])
+                    })?;
+                }
                 eprintln!(
                     "{} {label} seed {seed}: done ({:.1} s elapsed)",
                     rs.name,

@@ -118,3 +118,83 @@ fn missing_scene_file_is_a_clear_error() {
     let msg = String::from_utf8_lossy(&out.stderr);
     assert!(msg.contains("/nonexistent/scene.xml"), "{msg}");
 }
+
+/// Without `--sampler` the scene's `<sampler>` (here a top-level one used by `<ref>`, with
+/// Mitsuba's `seed` and `jitter`) renders, and the provenance says so; `--sampler` and
+/// `--seed` override it; a scene sample count the sampler cannot take is a clear error.
+/// The scene's sampler renders the same image as naming it on the command line.
+#[test]
+fn scene_sampler_is_the_default() {
+    let d = tmp("scene-sampler");
+    let cbox = concat!(env!("CARGO_MANIFEST_DIR"), "/data/scenes/cornell-box/");
+    let scene = |ty: &str, spp: u32| {
+        let xml = std::fs::read_to_string(format!("{cbox}scene.xml"))
+            .unwrap()
+            .replace("meshes/", &format!("{cbox}meshes/"))
+            .replace(
+                "<sampler type=\"independent\">\n            <integer name=\"sample_count\" value=\"$spp\"/>\n        </sampler>",
+                "<ref id=\"s\"/>",
+            )
+            .replace(
+                "<integrator",
+                &format!(
+                    "<sampler type=\"{ty}\" id=\"s\"><integer name=\"sample_count\" value=\"{spp}\"/>\
+                     <integer name=\"seed\" value=\"5\"/><boolean name=\"jitter\" value=\"false\"/></sampler>\n    <integrator"
+                ),
+            );
+        let p = d.join(format!("{ty}{spp}.xml"));
+        std::fs::write(&p, xml).unwrap();
+        p
+    };
+    let render = |scene: &PathBuf, extra: &[&str], out: &str| {
+        let o = ptlab()
+            .arg("render")
+            .arg(scene)
+            .args(["--res", "16x16", "--threads", "2", "--quiet", "-o"])
+            .arg(d.join(out))
+            .args(extra)
+            .output()
+            .unwrap();
+        (
+            o.status.success(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let attrs = |out: &str| ptlab::film::exr_io::read_rgb(&d.join(out)).unwrap();
+    let s = scene("multijitter", 12);
+    let (ok, err) = render(&s, &[], "a.exr");
+    assert!(ok, "{err}");
+    let a = attrs("a.exr");
+    let attr = |img: &ptlab::film::exr_io::RgbImage, k: &str| {
+        img.attributes
+            .iter()
+            .find(|(n, _)| n == k)
+            .map(|(_, v)| v.clone())
+            .unwrap()
+    };
+    assert_eq!(attr(&a, "ptlab.spp"), "12");
+    let sampler = attr(&a, "ptlab.sampler");
+    assert!(
+        sampler.starts_with("multijitter(spp=12, grid=3x4, jitter=false, seed=5)")
+            && sampler.contains("the scene's <sampler>"),
+        "{sampler}"
+    );
+    assert_eq!(attr(&a, "ptlab.seed"), "5");
+    // The same sampler named on the command line gives the same pixels (jitter is the
+    // scene's only when the scene's sampler is used, so compare against jitter-on renders).
+    let (ok, err) = render(&s, &["--sampler", "multijitter", "--seed", "5"], "b.exr");
+    assert!(ok, "{err}");
+    let b = attrs("b.exr");
+    assert!(
+        attr(&b, "ptlab.sampler").starts_with("multijitter(spp=12, grid=3x4, jitter=true, seed=5)")
+    );
+    assert_ne!(a.pixels, b.pixels, "jitter=false must change the image");
+    let (ok, err) = render(&s, &["--sampler", "independent"], "c.exr");
+    assert!(ok, "{err}");
+    assert!(attr(&attrs("c.exr"), "ptlab.sampler").starts_with("independent(seed=0)"));
+    let (ok, err) = render(&scene("orthogonal", 16), &[], "d.exr");
+    assert!(
+        !ok && err.contains("p^2 for a prime p") && err.contains("9, 25"),
+        "{err}"
+    );
+}

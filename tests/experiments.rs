@@ -125,14 +125,17 @@ name = "independent"
 [[tiny.samplers]]
 name = "sobol"
 randomize = "owen"
+[[tiny.samplers]]
+name = "ldsampler"
 "#;
-    // 1 scene × 2 samplers × 2 seeds × 5 levels; stop inside the second combo.
+    // 1 scene × 2 progressive samplers × 2 seeds × 5 levels, plus ldsampler (a fresh render
+    // at 1, 4 and 16 spp) × 2 seeds; stop inside the second combo.
     check_resume(
         env!("CARGO_BIN_EXE_convergence"),
         "conv",
         toml,
         "results/convergence/tiny.csv",
-        20,
+        26,
         7,
     );
 }

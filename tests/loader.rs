@@ -321,10 +321,17 @@ fn every_plugin_and_attribute() {
         }
         other => panic!("{other:?}"),
     }
-    // rectangle light: constant spectrum radiance.
+    // rectangle light: a uniform spectrum radiance of 5 is, in Mitsuba's RGB variants,
+    // 5 · xyz_to_srgb(1, 1, 1) (an equal-energy emitter is not sRGB white).
     let light = &d.meshes[5];
     match &d.emitters[light.emitter.unwrap() as usize] {
-        Emitter::Area { radiance, .. } => assert_eq!(*radiance, Vec3::splat(5.0)),
+        Emitter::Area { radiance, .. } => assert!(
+            (*radiance - 5.0 * Vec3::new(1.204794, 0.948291, 0.908916))
+                .abs()
+                .max_element()
+                < 1e-5,
+            "{radiance}"
+        ),
         other => panic!("{other:?}"),
     }
     let points: Vec<_> = d
@@ -896,7 +903,7 @@ fn obj_negative_indices_quads_and_flipped_uvs() {
 }
 
 #[test]
-fn spectra_are_constant_or_rejected() {
+fn spectra_are_converted_or_rejected() {
     let dir = tmpdir("spectrum");
     let d = ok(
         &dir,
@@ -905,11 +912,27 @@ fn spectra_are_constant_or_rejected() {
     assert!(
         matches!(&d.bsdfs[0], Bsdf::Diffuse { reflectance: Texture::Constant(c) } if *c == Vec3::splat(0.3))
     );
+    // A wavelength list is integrated like Mitsuba (tests/spectra.rs holds the values).
+    let d = ok(
+        &dir,
+        r#"    <bsdf type="diffuse" id="b"><spectrum name="reflectance" value="400:0.5, 700:0.5"/></bsdf>"#,
+    );
+    assert!(
+        matches!(&d.bsdfs[0], Bsdf::Diffuse { reflectance: Texture::Constant(c) } if (*c - Vec3::new(0.497671, 0.499878, 0.497455)).abs().max_element() < 1e-5),
+        "{:?}",
+        d.bsdfs[0]
+    );
     fails(
         &dir,
-        r#"    <bsdf type="diffuse"><spectrum name="reflectance" value="400:0.1, 700:0.5"/></bsdf>"#,
+        r#"    <bsdf type="diffuse"><spectrum name="reflectance" value="400:0.1, x:0.5"/></bsdf>"#,
         "400:0.1",
-        &["spectral", "RGB renderer"],
+        &["could not parse wavelength:value pair \"x:0.5\""],
+    );
+    fails(
+        &dir,
+        r#"    <bsdf type="diffuse"><spectrum name="reflectance" type="blackbody"/></bsdf>"#,
+        "blackbody",
+        &["not supported"],
     );
 }
 
@@ -1005,6 +1028,36 @@ fn version_one_scenes_are_upgraded() {
     assert!(
         matches!(&d.bsdfs[0], Bsdf::Diffuse { reflectance: Texture::Constant(c) } if *c == Vec3::splat(0.2))
     );
+    // Mitsuba 3's upgrade_from_v1 turns uoffset/voffset/uscale/vscale into to_uv =
+    // scale · translate: uv (0, 0) ↦ (uscale·uoffset, vscale·voffset).
+    let xml = xml.replace(
+        r#"<rgb name="diffuseReflectance" value="0.2"/>"#,
+        r#"<texture type="checkerboard" name="diffuseReflectance">
+            <float name="uoffset" value="0.25"/><float name="uscale" value="4"/>
+            <float name="vscale" value="2"/></texture>"#,
+    );
+    let d = load_in(&dir, &xml, &[]).unwrap_or_else(|e| panic!("{e}"));
+    let Bsdf::Diffuse {
+        reflectance: Texture::Checkerboard { to_uv, .. },
+    } = &d.bsdfs[0]
+    else {
+        panic!("{:?}", d.bsdfs[0]);
+    };
+    let uv = |u: f32, v: f32| *to_uv * Vec3::new(u, v, 1.0);
+    assert!(
+        (uv(0.0, 0.0) - Vec3::new(1.0, 0.0, 1.0))
+            .abs()
+            .max_element()
+            < 1e-6,
+        "{}",
+        uv(0.0, 0.0)
+    );
+    assert!(
+        (uv(0.5, 0.5) - Vec3::new(3.0, 1.0, 1.0))
+            .abs()
+            .max_element()
+            < 1e-6
+    );
     // 2.x documents are read exactly like 3.x ones.
     let v2 = scene_xml("").replace("3.0.0", "2.1.0");
     load_in(&dir, &v2, &[]).unwrap();
@@ -1084,10 +1137,24 @@ fn external_scenes() {
     .unwrap();
     assert_eq!((over.spp, over.film.width), (16, 64));
 
-    // The spectral variants are refused with a clear message.
+    // The spectral variants load with their spectra converted as Mitsuba's RGB variants
+    // convert them (Mitsuba 3.9.1 scalar_rgb, mi.traverse: white box reflectance
+    // [0.735013, 0.735625, 0.736264], light radiance [20.7108, 10.8546, 2.77115]).
     for f in ["cbox/cbox-spectral.xml", "cbox/cbox.xml"] {
-        let e = scene::load(&root.join(f), &[]).unwrap_err().to_string();
-        assert!(e.contains("spectral") && e.contains(".xml:"), "{f}: {e}");
+        let d = scene::load(&root.join(f), &[]).unwrap_or_else(|e| panic!("{f}: {e}"));
+        let light = d.meshes.iter().find(|m| m.emitter.is_some()).unwrap();
+        let Emitter::Area { radiance, .. } = &d.emitters[light.emitter.unwrap() as usize] else {
+            panic!("{f}: area light expected");
+        };
+        assert!(
+            ((*radiance - Vec3::new(20.7108, 10.8546, 2.77115)) / *radiance)
+                .abs()
+                .max_element()
+                < 2e-5,
+            "{f}: {radiance}"
+        );
+        assert!(d.bsdfs.iter().any(|b| matches!(b, Bsdf::Diffuse { reflectance: Texture::Constant(c) }
+            if (*c - Vec3::new(0.735013, 0.735625, 0.736264)).abs().max_element() < 1e-5)));
     }
 
     // Bunny: the whole scene, envmap included.
@@ -1146,6 +1213,160 @@ fn path_and_alias_tags() {
     <bsdf type="diffuse" id="a"/> <!-- second -->"#,
         "second",
         &["duplicate id \"a\""],
+    );
+}
+
+/// `<path>` resolves as Mitsuba 3's parser does (checked against Mitsuba 3.9.1 on this
+/// layout, which is the documentation scenes'): each file has its own resolver — its folder
+/// in front of its includer's resolver — so an included file's relative `<path>` is found
+/// through the including scene's folder, and the included file's `<path>` folders do not
+/// outlive it; shapes are instantiated under the root file's resolver.
+#[test]
+fn path_resolves_per_file_like_mitsuba() {
+    let root = tmpdir("pathmitsuba");
+    write(&root, "common/meshes/m.obj", QUAD_OBJ);
+    write(&root, "common/flat.spd", "400 0.5\n700 0.5\n");
+    write(
+        &root,
+        "docs/scenes/include/only/dim.spd",
+        "400 0.2\n700 0.2\n",
+    );
+    write(
+        &root,
+        "docs/scenes/include/inc.xml",
+        r#"<scene version="3.0.0">
+  <path value="../../common"/>
+  <path value="only"/>
+  <shape type="obj"><string name="filename" value="meshes/m.obj"/>
+    <bsdf type="diffuse"><spectrum name="reflectance" filename="dim.spd"/></bsdf></shape>
+</scene>"#,
+    );
+    let main = |spd: &str| {
+        format!(
+            r#"<scene version="3.0.0">
+  <path value="../../common"/>
+  <sensor type="perspective"/>
+  <include filename="include/inc.xml"/>
+  <shape type="obj"><string name="filename" value="meshes/m.obj"/>
+    <bsdf type="diffuse"><spectrum name="reflectance" filename="{spd}"/></bsdf></shape>
+</scene>"#
+        )
+    };
+    let scene = write(&root, "docs/scenes/main.xml", main("flat.spd"));
+    let d = ptlab::scene::mitsuba::load(&scene, &[]).unwrap();
+    assert_eq!(d.meshes.len(), 2);
+    // Mitsuba 3.9.1: [0.497671, 0.499878, 0.497455] and [0.199068, 0.199951, 0.198982].
+    let want = [
+        Vec3::new(0.199068, 0.199951, 0.198982),
+        Vec3::new(0.497671, 0.499878, 0.497455),
+    ];
+    for (m, w) in d.meshes.iter().zip(want) {
+        let Bsdf::Diffuse {
+            reflectance: Texture::Constant(c),
+        } = &d.bsdfs[m.bsdf as usize]
+        else {
+            panic!("diffuse expected");
+        };
+        assert!((*c - w).abs().max_element() < 1e-5, "{c} vs {w}");
+    }
+    // The include's `<path value="only"/>` is gone once the include ends.
+    let scene = write(&root, "docs/scenes/main2.xml", main("dim.spd"));
+    let e = ptlab::scene::mitsuba::load(&scene, &[])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("main2.xml:6") && e.contains("\"dim.spd\" not found"),
+        "{e}"
+    );
+    // A `<path>` found nowhere names the places tried.
+    let scene = write(
+        &root,
+        "docs/scenes/main3.xml",
+        r#"<scene version="3.0.0"><sensor type="perspective"/><path value="nowhere"/></scene>"#,
+    );
+    let e = ptlab::scene::mitsuba::load(&scene, &[])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("folder \"nowhere\" not found (looked for"),
+        "{e}"
+    );
+}
+
+/// An unsupported plugin inside a top-level object that nothing references (an exporter's
+/// unused material) is a warning naming the object and the plugin with their file:line;
+/// the same object referenced by a shape is still an error; a top-level `<sampler id>`
+/// referenced by the sensor is the scene's sampler with its parameters.
+#[test]
+fn unreferenced_unsupported_objects_warn_and_top_level_samplers_resolve() {
+    let dir = tmpdir("unreferenced");
+    write(&dir, "q.obj", QUAD_OBJ);
+    let unused = r#"    <bsdf type="diffuse" id="unused">
+        <texture type="wood" name="reflectance"/> <!-- wood -->
+    </bsdf>
+    <bsdf type="principled" id="also_unused"/> <!-- principled -->"#;
+    let d = ok(
+        &dir,
+        &format!(
+            "{unused}\n    <shape type=\"obj\"><string name=\"filename\" value=\"q.obj\"/></shape>"
+        ),
+    );
+    assert_eq!(
+        (d.meshes.len(), d.warnings.len()),
+        (1, 2),
+        "{:?}",
+        d.warnings
+    );
+    let xml = scene_xml(unused);
+    let w = &d.warnings[0];
+    assert!(
+        w.contains(&format!("scene.xml:{}:", line_of(&xml, "id=\"unused\"")))
+            && w.contains("bsdf \"diffuse\" (id \"unused\")")
+            && w.contains(&format!(
+                "scene.xml:{}: unsupported texture plugin \"wood\"",
+                line_of(&xml, "wood")
+            )),
+        "{w}"
+    );
+    assert!(
+        d.warnings[1].contains("unsupported bsdf plugin \"principled\""),
+        "{}",
+        d.warnings[1]
+    );
+    // Referenced, the same material is an error.
+    fails(
+        &dir,
+        &format!(
+            "{unused}\n    <shape type=\"obj\"><string name=\"filename\" value=\"q.obj\"/><ref id=\"unused\"/></shape>"
+        ),
+        "wood",
+        &["unsupported texture plugin \"wood\""],
+    );
+    // A bad parameter in an unreferenced object stays an error (only missing plugins warn).
+    fails(
+        &dir,
+        r#"    <bsdf type="diffuse" id="u"><float name="reflectanse" value="0.5"/></bsdf>"#,
+        "reflectanse",
+        &["reflectanse"],
+    );
+    // Top-level sampler through <ref>, Mitsuba's documentation-scene layout.
+    let xml = r#"<scene version="3.0.0">
+    <sampler type="orthogonal" id="s">
+        <integer name="sample_count" value="49"/>
+        <integer name="seed" value="3"/>
+        <boolean name="jitter" value="false"/>
+    </sampler>
+    <sensor type="perspective"><ref id="s"/></sensor>
+</scene>"#;
+    let d = load_in(&dir, xml, &[]).unwrap();
+    assert_eq!((d.sampler.as_str(), d.spp), ("orthogonal", 49));
+    assert_eq!(
+        d.sampler_params,
+        scene::SceneSamplerParams {
+            seed: 3,
+            jitter: Some(false),
+            strength: Some(2)
+        }
     );
 }
 

@@ -305,3 +305,128 @@ fn jpeg_textures_decode_like_mitsuba() {
         );
     }
 }
+
+/// The other formats Mitsuba reads, from small files written here: Radiance RGBE (flat
+/// and run-length encoded, written by the `image` crate's encoder, which uses RLE for
+/// widths 8..32767), PFM (bottom-up rows, little-endian), BMP and TGA (uncompressed and
+/// RLE, hand-written). Float formats keep their values (RGBE to its 8-bit mantissa
+/// precision), 8-bit formats get the same sRGB decoding as PNG; every file reads top row
+/// first; the environment map reads them too; lying headers are refused.
+#[test]
+fn hdr_pfm_bmp_tga_textures() {
+    use ptlab::texture::bitmap::{load, load_linear_rgb};
+    let opts = BitmapOptions::default();
+    // RGBE, 9 × 2 (RLE rows) and 3 × 1 (flat).
+    for w in [9u32, 3] {
+        let h = if w == 9 { 2 } else { 1 };
+        let px: Vec<image::Rgb<f32>> = (0..w * h)
+            .map(|i| image::Rgb([0.5 + i as f32, 2.0f32.powi(i as i32 % 5), 0.125]))
+            .collect();
+        let p = tmp(&format!("t{w}.hdr"));
+        let f = std::io::BufWriter::new(std::fs::File::create(&p).unwrap());
+        image::codecs::hdr::HdrEncoder::new(f)
+            .encode(&px, w as usize, h as usize)
+            .unwrap();
+        let b = load(&p, opts).unwrap();
+        assert_eq!((b.width, b.height), (w, h));
+        for (got, want) in b.pixels.iter().zip(&px) {
+            let want = Vec3::new(want[0], want[1], want[2]);
+            assert!(
+                ((*got - want).abs() / want.max(Vec3::splat(1e-3))).max_element() < 1.0 / 64.0,
+                "{got} {want}"
+            );
+        }
+        let (lw, lh, lin) = load_linear_rgb(&p).unwrap();
+        assert_eq!((lw, lh, &lin), (w, h, &b.pixels));
+    }
+    // PFM: 2 × 2, rows bottom-up on disk.
+    let p = tmp("t.pfm");
+    let mut f = b"PF\n2 2\n-1.0\n".to_vec();
+    for v in [1.0f32, 0., 0., 2., 0., 0., 3., 0., 0., 4., 0., 0.] {
+        f.extend_from_slice(&v.to_le_bytes());
+    }
+    std::fs::write(&p, &f).unwrap();
+    let b = load(&p, opts).unwrap();
+    assert_eq!(
+        b.pixels.iter().map(|c| c.x).collect::<Vec<_>>(),
+        [3.0, 4.0, 1.0, 2.0]
+    );
+    // BMP: 2 × 2, 24-bit, bottom-up rows padded to 4 bytes, pixels stored BGR.
+    let (a, c) = ([200u8, 100, 50], [10u8, 128, 255]); // RGB of the top-left and bottom-right
+    let mut bmp = Vec::new();
+    bmp.extend_from_slice(b"BM");
+    bmp.extend_from_slice(&(54u32 + 16).to_le_bytes());
+    bmp.extend_from_slice(&[0, 0, 0, 0]);
+    bmp.extend_from_slice(&54u32.to_le_bytes());
+    bmp.extend_from_slice(&40u32.to_le_bytes());
+    bmp.extend_from_slice(&2i32.to_le_bytes());
+    bmp.extend_from_slice(&2i32.to_le_bytes());
+    bmp.extend_from_slice(&1u16.to_le_bytes());
+    bmp.extend_from_slice(&24u16.to_le_bytes());
+    bmp.extend_from_slice(&[0u8; 24]);
+    let bgr = |p: [u8; 3]| [p[2], p[1], p[0]];
+    let z = [0u8; 3];
+    for row in [[z, c], [a, z]] {
+        // bottom row first
+        bmp.extend_from_slice(&bgr(row[0]));
+        bmp.extend_from_slice(&bgr(row[1]));
+        bmp.extend_from_slice(&[0, 0]);
+    }
+    let p = tmp("t.bmp");
+    std::fs::write(&p, &bmp).unwrap();
+    let b = load(&p, opts).unwrap();
+    let dec = |p: [u8; 3]| Vec3::new(mitsuba_8bit(p[0]), mitsuba_8bit(p[1]), mitsuba_8bit(p[2]));
+    assert!(
+        (b.pixels[0] - dec(a)).abs().max_element() < 1e-6,
+        "{}",
+        b.pixels[0]
+    );
+    assert!(
+        (b.pixels[3] - dec(c)).abs().max_element() < 1e-6,
+        "{}",
+        b.pixels[3]
+    );
+    let raw = load(&p, BitmapOptions { raw: true, ..opts }).unwrap();
+    assert!(
+        (raw.pixels[0] - Vec3::new(200.0, 100.0, 50.0) / 255.0)
+            .abs()
+            .max_element()
+            < 1e-6
+    );
+    // TGA: 3 × 1 true-colour, top-left origin (descriptor bit 5), uncompressed (type 2) and
+    // run-length encoded (type 10: one run of 2 `a` pixels, one raw packet with `c`).
+    for (ty, body) in [
+        (2u8, [bgr(a), bgr(a), bgr(c)].concat()),
+        (
+            10u8,
+            [vec![0x81], bgr(a).to_vec(), vec![0x00], bgr(c).to_vec()].concat(),
+        ),
+    ] {
+        let mut tga = vec![0u8, 0, ty, 0, 0, 0, 0, 0, 0, 0, 0, 0];
+        tga.extend_from_slice(&3u16.to_le_bytes());
+        tga.extend_from_slice(&1u16.to_le_bytes());
+        tga.extend_from_slice(&[24, 0x20]);
+        tga.extend_from_slice(&body);
+        let p = tmp(&format!("t{ty}.tga"));
+        std::fs::write(&p, &tga).unwrap();
+        let b = load(&p, opts).unwrap_or_else(|e| panic!("type {ty}: {e}"));
+        assert_eq!((b.width, b.height), (3, 1));
+        for (got, want) in b.pixels.iter().zip([a, a, c]) {
+            assert!(
+                (*got - dec(want)).abs().max_element() < 1e-6,
+                "type {ty}: {got}"
+            );
+        }
+    }
+    // A BMP header claiming 60000² pixels in a 70-byte file is refused before decoding.
+    let mut lie = bmp.clone();
+    lie[18..22].copy_from_slice(&60000i32.to_le_bytes());
+    lie[22..26].copy_from_slice(&60000i32.to_le_bytes());
+    let p = tmp("lie.bmp");
+    std::fs::write(&p, &lie).unwrap();
+    let e = load(&p, opts).unwrap_err().to_string();
+    assert!(e.contains("lie.bmp") && e.contains("at most"), "{e}");
+    // Unknown extensions name every format.
+    let e = load(&tmp("t.gif"), opts).unwrap_err().to_string();
+    assert!(e.contains(".hdr/.rgbe, .pfm, .bmp or .tga"), "{e}");
+}

@@ -49,6 +49,11 @@ pub struct ConvergenceProfile {
     /// Slopes are fitted over spp ≥ this (the first samples are pre-asymptotic).
     #[serde(default = "four")]
     pub fit_min_spp: u32,
+    /// Largest spp of the fixed-count samplers (`stratified`, `multijitter`, `orthogonal`,
+    /// `ldsampler`), which are rendered afresh at each of their valid sample counts up to
+    /// it (a prefix of their pattern is not their pattern); default `max_spp`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fixed_max_spp: Option<u32>,
 }
 
 /// One profile of `experiments/configs/property_a.toml`.

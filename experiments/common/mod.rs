@@ -258,6 +258,16 @@ impl ResumableCsv {
     /// appended), so the combo is redone from scratch. A file with another header is an
     /// error rather than silently mixed.
     pub fn open(path: &Path, header: &[&str], key_cols: usize, per_combo: usize) -> Result<Self> {
+        Self::open_with(path, header, key_cols, &|_| per_combo)
+    }
+
+    /// [`ResumableCsv::open`] where a combo's row count depends on its key.
+    pub fn open_with(
+        path: &Path,
+        header: &[&str],
+        key_cols: usize,
+        per_combo: &dyn Fn(&[String]) -> usize,
+    ) -> Result<Self> {
         let header: Vec<String> = header.iter().map(|s| s.to_string()).collect();
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -287,7 +297,7 @@ impl ResumableCsv {
             }
             complete = counts
                 .iter()
-                .filter(|&(_, &n)| n == per_combo)
+                .filter(|&(k, &n)| n == per_combo(k))
                 .map(|(k, _)| k.clone())
                 .collect();
             if counts.len() != complete.len() {

@@ -6,6 +6,9 @@ use std::path::Path;
 pub fn info(scene: &Path, define: &[String]) -> Result<()> {
     let defines = super::parse_defines(define)?;
     let desc = ptlab::scene::load(scene, &defines)?;
+    for w in &desc.warnings {
+        eprintln!("warning: {w}");
+    }
     println!("scene        {}", scene.display());
     println!("content hash {:016x}", desc.content_hash);
     println!(

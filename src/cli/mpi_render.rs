@@ -30,6 +30,9 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
     let defines = parse_defines(&args.define)?;
     let (desc, bcast) = pmpi::broadcast::scene(&mpi, || {
         let mut d = scene::load(&args.scene, &defines)?;
+        for w in &d.warnings {
+            eprintln!("warning: {w}");
+        }
         args.apply_overrides(&mut d);
         ptlab::film::check_memory(d.film.width, d.film.height)?;
         Ok(d)
@@ -45,6 +48,7 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
             .unwrap_or(1)
     });
     let scene_hash = format!("{:016x}", desc.content_hash);
+    let scene_sampler = (desc.sampler.clone(), desc.sampler_params.clone());
     let scene = Scene::build(desc).unwrap_or_else(|e| mpi.fail(&e.to_string()));
     let frames = args.frames.unwrap_or(spp);
     let total_spp = if args.sched.scheduler == "mpi-static-rows" {
@@ -53,10 +57,16 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
         spp
     };
     let sampler = args
-        .build_sampler(total_spp, scene.camera().width, scene.camera().height)
+        .build_sampler(
+            (&scene_sampler.0, &scene_sampler.1),
+            total_spp,
+            scene.camera().width,
+            scene.camera().height,
+        )
         .unwrap_or_else(|e| mpi.fail(&format!("{e:#}")));
     let t = Instant::now();
-    let mut prov = args.provenance(&scene, scene_hash, spp, &sampler);
+    let seed = args.effective_seed(&scene_sampler.1);
+    let mut prov = args.provenance(&scene, scene_hash, spp, &sampler, seed);
     prov.ranks = mpi.size as usize;
     let checkpointing = match master_worker_checkpointing(&mpi, &args, &prov) {
         Ok(c) => c,
@@ -225,7 +235,7 @@ fn master_worker_checkpointing(
                 scene_hash: prov.scene_hash.clone(),
                 defines: args.define.clone(),
                 sampler: prov.sampler.clone(),
-                seed: args.seed,
+                seed: prov.seed,
                 width: prov.width,
                 height: prov.height,
                 max_depth: prov.max_depth,

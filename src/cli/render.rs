@@ -30,9 +30,10 @@ pub struct RenderArgs {
     /// Resolution `WxH` (default: the scene's film).
     #[arg(long, value_parser = parse_res)]
     pub res: Option<(u32, u32)>,
-    /// Sampler seed.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    /// Sampler seed (default: the scene sampler's `seed` when `--sampler` is not given,
+    /// else 0).
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -42,9 +43,11 @@ pub struct RenderArgs {
     /// Mitsuba-style parameter override `name=value` (repeatable), as `mitsuba -D`.
     #[arg(short = 'D', value_name = "NAME=VALUE")]
     pub define: Vec<String>,
-    /// Sampler: independent, sobol, burley, stratified, halton (`ptlab sampler list`).
-    #[arg(long, default_value = "independent")]
-    pub sampler: String,
+    /// Sampler: independent, sobol, burley, stratified, halton, multijitter, orthogonal,
+    /// ldsampler (`ptlab sampler list`). Default: the scene's `<sampler>` with its `seed`,
+    /// `jitter` and `strength`, as Mitsuba renders it (provenance records which was used).
+    #[arg(long)]
+    pub sampler: Option<String>,
     /// Randomisation: sobol none|xor|cp|owen|owen-lk|owen-exact (default owen); halton
     /// none|permute-digits|owen.
     #[arg(long)]
@@ -142,10 +145,22 @@ impl RenderArgs {
         })
     }
 
-    /// Builds the sampler the arguments name.
-    pub fn build_sampler(&self, spp: u32, width: u32, height: u32) -> Result<AnySampler> {
+    /// Builds the sampler the arguments name, or without `--sampler` the scene's own
+    /// (`scene_sampler`: its `<sampler type>` and parameters; `--seed`, when given, still
+    /// replaces the scene's seed).
+    pub fn build_sampler(
+        &self,
+        scene_sampler: (&str, &ptlab::scene::SceneSamplerParams),
+        spp: u32,
+        width: u32,
+        height: u32,
+    ) -> Result<AnySampler> {
+        let (name, params) = scene_sampler;
+        let from_scene = self.sampler.is_none();
         let cfg = SamplerConfig {
-            name: self.sampler.clone(),
+            name: self.sampler.clone().unwrap_or_else(|| name.to_string()),
+            jitter: if from_scene { params.jitter } else { None },
+            strength: if from_scene { params.strength } else { None },
             randomize: self.randomize.clone(),
             decorrelation: self.decorrelation.clone(),
             dim_map: self
@@ -154,7 +169,7 @@ impl RenderArgs {
                 .map(str::parse)
                 .transpose()
                 .map_err(|e| anyhow::anyhow!("--dim-map: {e}"))?,
-            seed: self.seed,
+            seed: self.effective_seed(params),
             spp: spp as u64,
             // Only ZSobol's global index depends on the film size.
             resolution: (self.decorrelation.as_deref() == Some("zsobol"))
@@ -164,6 +179,16 @@ impl RenderArgs {
         Ok(registry::build(&cfg)?)
     }
 
+    /// The sampler seed: `--seed`, else the scene sampler's `seed` when the scene's sampler
+    /// is used, else 0.
+    pub fn effective_seed(&self, scene_params: &ptlab::scene::SceneSamplerParams) -> u64 {
+        match (self.seed, self.sampler.is_none()) {
+            (Some(s), _) => s,
+            (None, true) => scene_params.seed,
+            (None, false) => 0,
+        }
+    }
+
     /// Provenance common to every render path (scheduler, wall time, hashes filled later).
     pub fn provenance(
         &self,
@@ -171,14 +196,19 @@ impl RenderArgs {
         scene_hash: String,
         spp: u32,
         sampler: &AnySampler,
+        seed: u64,
     ) -> RenderProvenance {
         RenderProvenance {
             scene: self.scene.display().to_string(),
             scene_hash,
             spp,
             spp_completed: spp,
-            sampler: sampler.describe(),
-            seed: self.seed,
+            sampler: if self.sampler.is_none() {
+                format!("{} (the scene's <sampler>)", sampler.describe())
+            } else {
+                sampler.describe()
+            },
+            seed,
             threads: self.threads(),
             ranks: 1,
             width: scene.camera().width,
@@ -263,6 +293,9 @@ pub fn render(args: RenderArgs) -> Result<()> {
     let defines = parse_defines(&args.define)?;
     let t_load = Instant::now();
     let mut desc = scene::load(&args.scene, &defines)?;
+    for w in &desc.warnings {
+        eprintln!("warning: {w}");
+    }
     let load_s = t_load.elapsed().as_secs_f64();
     args.apply_overrides(&mut desc);
     ptlab::film::check_memory(desc.film.width, desc.film.height)?;
@@ -281,9 +314,15 @@ pub fn render(args: RenderArgs) -> Result<()> {
     let (width, height) = (desc.film.width, desc.film.height);
     let scene_hash = format!("{:016x}", desc.content_hash);
     let tris = desc.triangle_count();
+    let scene_sampler = (desc.sampler.clone(), desc.sampler_params.clone());
     let scene = Scene::build(desc)?;
     let total_spp = if args.interactive { frames } else { spp };
-    let sampler = args.build_sampler(total_spp, width, height)?;
+    let sampler = args.build_sampler(
+        (&scene_sampler.0, &scene_sampler.1),
+        total_spp,
+        width,
+        height,
+    )?;
     ptlab::kernel::validate_job(&scene, &sampler, total_spp)?;
 
     let bar = Bar::new(
@@ -291,7 +330,8 @@ pub fn render(args: RenderArgs) -> Result<()> {
         width as u64 * height as u64 * total_spp as u64,
     );
     let mut film = Film::new(width, height);
-    let mut prov = args.provenance(&scene, scene_hash, total_spp, &sampler);
+    let seed = args.effective_seed(&scene_sampler.1);
+    let mut prov = args.provenance(&scene, scene_hash, total_spp, &sampler, seed);
     let t = Instant::now();
     let summary;
     if args.interactive {
@@ -434,7 +474,7 @@ fn render_offline(
         scene_hash: prov.scene_hash.clone(),
         defines: args.define.clone(),
         sampler: prov.sampler.clone(),
-        seed: args.seed,
+        seed: prov.seed,
         width,
         height,
         max_depth: prov.max_depth,

@@ -41,7 +41,7 @@ pub struct Tables {
 
 impl Envmap {
     pub(super) fn load_exr(path: &Path, scale: f32, to_world: Mat4) -> Result<Envmap> {
-        let (w, h, pixels) = crate::texture::bitmap::load_exr_rgb(path)?;
+        let (w, h, pixels) = crate::texture::bitmap::load_linear_rgb(path)?;
         if w < 2 || h < 3 {
             return Err(Error::format(
                 path,

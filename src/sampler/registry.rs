@@ -6,7 +6,10 @@
 
 use super::halton::{self, Halton, HaltonRandomize};
 use super::sobol::{Decorrelation, DimensionMap, Randomize, Sobol, SobolOptions};
-use super::{Burley, Independent, Padding, SampleKey, Sampler, Stratified};
+use super::{
+    Burley, Independent, LdSampler, Multijitter, Orthogonal, Padding, SampleKey, Sampler,
+    Stratified,
+};
 
 /// Everything needed to build a sampler. Serialised with serde (TOML in experiment
 /// configs, JSON in provenance); every field but `name` has a default.
@@ -19,7 +22,9 @@ use super::{Burley, Independent, Padding, SampleKey, Sampler, Stratified};
 /// * `dim_map` (sobol only): `identity`, `offset:K`, `list:1,5,9` (1-based Sobol dims);
 /// * `padding`: `independent` (default) or `error`, for dimensions past the structured ones;
 /// * `seed`; `spp` (stratified: must be a perfect square; zsobol: sizes the index);
-/// * `resolution` `[w, h]` (zsobol only).
+/// * `resolution` `[w, h]` (zsobol only);
+/// * `jitter` (stratified, multijitter, orthogonal; default true) and `strength`
+///   (orthogonal; default 2): Mitsuba's parameters of those samplers.
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SamplerConfig {
@@ -31,6 +36,8 @@ pub struct SamplerConfig {
     pub seed: u64,
     pub spp: u64,
     pub resolution: Option<[u32; 2]>,
+    pub jitter: Option<bool>,
+    pub strength: Option<u32>,
 }
 
 impl Default for SamplerConfig {
@@ -44,15 +51,19 @@ impl Default for SamplerConfig {
             seed: 0,
             spp: 16,
             resolution: None,
+            jitter: None,
+            strength: None,
         }
     }
 }
 
 impl SamplerConfig {
-    /// A configuration with the defaults for sampler `name`.
+    /// A configuration with the defaults for sampler `name` (16 spp; 25 for `orthogonal`,
+    /// whose sample count must be a prime power).
     pub fn named(name: &str) -> Self {
         SamplerConfig {
             name: name.into(),
+            spp: if name == "orthogonal" { 25 } else { 16 },
             ..Default::default()
         }
     }
@@ -66,6 +77,9 @@ pub enum AnySampler {
     Burley(Burley),
     Stratified(Stratified),
     Halton(Halton),
+    Multijitter(Multijitter),
+    Orthogonal(Orthogonal),
+    LdSampler(LdSampler),
 }
 
 macro_rules! dispatch {
@@ -76,6 +90,9 @@ macro_rules! dispatch {
             AnySampler::Burley($s) => $e,
             AnySampler::Stratified($s) => $e,
             AnySampler::Halton($s) => $e,
+            AnySampler::Multijitter($s) => $e,
+            AnySampler::Orthogonal($s) => $e,
+            AnySampler::LdSampler($s) => $e,
         }
     };
 }
@@ -89,6 +106,9 @@ impl AnySampler {
             AnySampler::Burley(s) => s.describe(),
             AnySampler::Stratified(s) => s.describe(),
             AnySampler::Halton(s) => s.describe(),
+            AnySampler::Multijitter(s) => s.describe(),
+            AnySampler::Orthogonal(s) => s.describe(),
+            AnySampler::LdSampler(s) => s.describe(),
         }
     }
 }
@@ -146,6 +166,18 @@ fn only(sampler: &str, option: &str, value: &Option<String>, allowed: &str) -> c
 /// saying what is accepted.
 pub fn build(cfg: &SamplerConfig) -> crate::Result<AnySampler> {
     let n = cfg.name.as_str();
+    if !["stratified", "multijitter", "orthogonal"].contains(&n) {
+        no_option(n, "jitter", &cfg.jitter)?;
+    }
+    if n != "orthogonal" {
+        no_option(n, "strength", &cfg.strength)?;
+    }
+    let plain = |n: &str| -> crate::Result<()> {
+        no_option(n, "randomize", &cfg.randomize)?;
+        no_option(n, "decorrelation", &cfg.decorrelation)?;
+        no_option(n, "dim_map", &cfg.dim_map)?;
+        no_option(n, "resolution", &cfg.resolution.map(|r| format!("{r:?}")))
+    };
     Ok(match n {
         "independent" => {
             no_option(n, "randomize", &cfg.randomize)?;
@@ -192,7 +224,30 @@ pub fn build(cfg: &SamplerConfig) -> crate::Result<AnySampler> {
             no_option(n, "decorrelation", &cfg.decorrelation)?;
             no_option(n, "dim_map", &cfg.dim_map)?;
             no_option(n, "resolution", &cfg.resolution.map(|r| format!("{r:?}")))?;
-            AnySampler::Stratified(Stratified::new(cfg.spp, cfg.seed)?)
+            AnySampler::Stratified(
+                Stratified::new(cfg.spp, cfg.seed)?.with_jitter(cfg.jitter.unwrap_or(true)),
+            )
+        }
+        "multijitter" => {
+            plain(n)?;
+            AnySampler::Multijitter(Multijitter::new(
+                cfg.spp,
+                cfg.jitter.unwrap_or(true),
+                cfg.seed,
+            )?)
+        }
+        "orthogonal" => {
+            plain(n)?;
+            AnySampler::Orthogonal(Orthogonal::new(
+                cfg.spp,
+                cfg.strength.unwrap_or(2),
+                cfg.jitter.unwrap_or(true),
+                cfg.seed,
+            )?)
+        }
+        "ldsampler" => {
+            plain(n)?;
+            AnySampler::LdSampler(LdSampler::new(cfg.spp, cfg.seed)?)
         }
         "halton" => {
             let r = match &cfg.randomize {
@@ -244,6 +299,23 @@ pub fn list() -> Vec<(&'static str, &'static str)> {
             "halton",
             "Halton in the first 1000 prime bases, randomize owen|permute-digits|none \
              (default owen), keyed per pixel; 2^32 samples, 1000 dimensions (then padding)",
+        ),
+        (
+            "multijitter",
+            "Mitsuba's correlated multi-jittered (Kensler 2013): 1D strata and an m×n grid \
+             (m·n = spp) with Latin-hypercube coordinates; jitter; at most spp samples, \
+             unlimited dimensions",
+        ),
+        (
+            "orthogonal",
+            "Mitsuba's orthogonal-array sampler (Jarosz et al. 2019; Bose, Bush): spp = p^strength \
+             for a prime p, strength (default 2), jitter; at most spp samples, unlimited dimensions",
+        ),
+        (
+            "ldsampler",
+            "Mitsuba's ldsampler (Kollig–Keller padded (0,2)-sequence: scrambled, per-dimension \
+             shuffled van der Corput × Sobol); spp a power of four; at most spp samples, \
+             unlimited dimensions",
         ),
     ]
 }

@@ -71,6 +71,8 @@ pub struct Stratified {
     res: u32,
     seed: u64,
     key: u64,
+    /// Mitsuba's `jitter` (default true): false puts every value at its stratum's centre.
+    jitter: bool,
 }
 
 const TAG_2D: u64 = 1 << 40;
@@ -94,10 +96,28 @@ impl Stratified {
             res: res as u32,
             seed,
             key: mix64(seed ^ 0x7374_7261_7469_6669),
+            jitter: true,
         })
     }
+    /// Mitsuba's `jitter` parameter.
+    pub fn with_jitter(mut self, jitter: bool) -> Self {
+        self.jitter = jitter;
+        self
+    }
     pub fn describe(&self) -> String {
-        format!("stratified(spp={}, seed={})", self.spp, self.seed)
+        if self.jitter {
+            format!("stratified(spp={}, seed={})", self.spp, self.seed)
+        } else {
+            format!(
+                "stratified(spp={}, jitter=false, seed={})",
+                self.spp, self.seed
+            )
+        }
+    }
+    /// 0.5 in the jitter's 24-bit fixed point when jitter is off.
+    #[inline(always)]
+    fn bits(&self, b: u32) -> u32 {
+        if self.jitter { b } else { 1 << 31 }
     }
 }
 
@@ -118,7 +138,7 @@ impl Sampler for Stratified {
         let s = permute(key.index % self.spp, self.spp, derive32(pk, dim as u64));
         jitter(
             s,
-            independent_bits(pk, key.index, dim ^ TAG_JITTER),
+            self.bits(independent_bits(pk, key.index, dim ^ TAG_JITTER)),
             self.spp,
         )
     }
@@ -132,8 +152,8 @@ impl Sampler for Stratified {
         );
         let j = mix64(pk ^ ((key.index as u64) << 32 | dim as u64) ^ 0x2d2d_2d2d);
         [
-            jitter(s % self.res, j as u32, self.res),
-            jitter(s / self.res, (j >> 32) as u32, self.res),
+            jitter(s % self.res, self.bits(j as u32), self.res),
+            jitter(s / self.res, self.bits((j >> 32) as u32), self.res),
         ]
     }
 }

@@ -602,6 +602,6 @@ mod tests {
         assert_eq!(v["star"]["method"], "exact-critical-grid");
         assert!(v["l2_star"].as_f64().unwrap() < 0.05);
         let s = run_args(&["list"]);
-        assert_eq!(s.lines().count(), 5);
+        assert_eq!(s.lines().count(), list().len());
     }
 }

@@ -47,6 +47,8 @@ pub fn empty_scene(width: u32, height: u32, cam: Mat4, fov_x: f32, max_depth: i3
         },
         spp: 16,
         sampler: "independent".into(),
+        sampler_params: Default::default(),
+        warnings: Vec::new(),
         meshes: Vec::new(),
         spheres: Vec::new(),
         bsdfs: Vec::new(),

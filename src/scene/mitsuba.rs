@@ -6,16 +6,22 @@
 //! [`super::plugins`] instantiates the objects with each plugin's parameters and defaults
 //! (Mitsuba's `instantiate_node`), failing on anything unsupported or left unread.
 //!
+//! `<spectrum>` values become RGB at parse time exactly as Mitsuba's RGB variants convert
+//! them where the plugin reads them (`super::spectrum`). Each file has its own resolver, as
+//! in Mitsuba 3's parser: its folder in front of its includer's resolver; `<path>` prepends
+//! to it (so an included file's `<path>` lasts until the end of that file), and objects are
+//! instantiated under the root file's resolver.
+//!
 //! Differences from Mitsuba, all of them refusals rather than reinterpretations:
-//! spectra other than a single constant, named conductor materials, textured roughness or
-//! emission, and every plugin outside the supported list are errors; files are resolved
-//! against `<path>` folders and the scene file's folder but not the working directory, so a
-//! scene loads the same wherever ptlab runs (`<include>` additionally falls back to the
-//! including file's folder).
+//! `<spectrum type=…>` plugins (`blackbody`, …), textured roughness or emission, and every
+//! plugin outside the supported list are errors; files are never looked up in the working
+//! directory (Mitsuba's resolver ends with it), so a scene loads the same wherever ptlab
+//! runs.
 
 use super::Fnv1a;
 use super::SceneDesc;
 use super::props::{Class, Graph, Loc, Obj, Prop, Value, suggestion};
+use super::spectrum::{Converted, Place, Spectrum};
 use super::transform;
 use crate::error::Error;
 use glam::{DMat4, DVec3};
@@ -71,13 +77,14 @@ fn load_impl(
         graph: Graph::default(),
         params: defines.to_vec(),
         hash,
-        scene_dir: dir,
-        search: Vec::new(),
+        scene_dir: dir.clone(),
+        resolvers: vec![vec![dir]],
         stack: vec![canonical],
     };
     p.graph.root = p.parse_root(text, Rc::new(name))?;
-    let mut search = p.search.clone();
-    search.push(p.scene_dir.clone());
+    // Mitsuba instantiates every object (included files' too) under the root file's
+    // resolver: its `<path>` folders, most recent first, then its own folder.
+    let search = p.resolvers.swap_remove(0);
     super::plugins::build(&p.graph, search, &mut p.hash)
 }
 
@@ -93,8 +100,14 @@ struct Parser {
     params: Vec<(String, String)>,
     hash: Fnv1a,
     scene_dir: PathBuf,
-    /// `<path>` folders, most recent first (Mitsuba prepends them to its file resolver).
-    search: Vec<PathBuf>,
+    /// One file resolver per file being parsed (the innermost last), as Mitsuba 3's parser
+    /// keeps one per `ParserState` (`src/core/parser.cpp`): a file's resolver is its own
+    /// folder prepended to its includer's resolver (as it stood at the `<include>`), and
+    /// its `<path>` folders are prepended to it in turn. `<include>`, `<path>` and
+    /// `<spectrum filename>` resolve through the current file's resolver: the first folder
+    /// in which the name exists wins. A `<path>` in an included file therefore does not
+    /// outlive that file.
+    resolvers: Vec<Vec<PathBuf>>,
     /// Files being parsed (canonical), for cycle detection.
     stack: Vec<PathBuf>,
 }
@@ -215,6 +228,40 @@ const OBJECT_TAGS: [&str; 10] = [
 ];
 /// Mitsuba object tags that ptlab has no use for.
 const UNSUPPORTED_OBJECT_TAGS: [&str; 3] = ["medium", "phase", "volume"];
+
+/// Mitsuba 3's `upgrade_from_v1` (`src/core/parser.cpp`): `uoffset`/`voffset`/`uscale`/
+/// `vscale` become `to_uv = scale(uscale, vscale, 1) · translate(uoffset, voffset, 0)`.
+fn upgrade_uv_offsets(b: &mut Building, loc: &Loc) -> crate::Result<()> {
+    let mut offset = DVec3::ZERO;
+    let mut scale = DVec3::ONE;
+    let mut found = false;
+    for (name, slot) in [
+        ("uoffset", &mut offset.x),
+        ("voffset", &mut offset.y),
+        ("uscale", &mut scale.x),
+        ("vscale", &mut scale.y),
+    ] {
+        if let Some(i) = b.props.iter().position(|p| p.name == name) {
+            let p = b.props.remove(i);
+            *slot = match p.value {
+                Value::Float(v) => v,
+                Value::Int(v) => v as f64,
+                other => {
+                    return Err(p.loc.err(format!(
+                        "version < 2.0 parameter \"{name}\" must be a <float>, got a {}",
+                        other.type_name()
+                    )));
+                }
+            };
+            found = true;
+        }
+    }
+    if found {
+        let m = DMat4::from_scale(scale) * DMat4::from_translation(offset);
+        b.push(Some("to_uv".into()), Value::Transform(m), loc.clone())?;
+    }
+    Ok(())
+}
 
 /// Mitsuba's version < 2 upgrade of parameter names: `camelCase` → `snake_case`
 /// (`maxDepth` → `max_depth`, `sampleCount` → `sample_count`).
@@ -438,6 +485,9 @@ impl Parser {
             for ch in node.children() {
                 self.child(src, ch, &mut b, depth + 1)?;
             }
+            if src.upgrade {
+                upgrade_uv_offsets(&mut b, &loc)?;
+            }
             let idx = self.finish_object(b, id, loc.clone())?;
             let name = self.prop_name(src, &attrs, parent, &loc, true)?;
             return parent.push(name, Value::Object(idx), loc);
@@ -458,7 +508,7 @@ impl Parser {
         }
         let within_emitter = parent.class == Class::Emitter;
         match tag {
-            "include" => self.include(src, &attrs, &loc, parent, depth),
+            "include" => self.include(&attrs, &loc, parent, depth),
             "default" => {
                 attrs.check(&loc, tag, &["name", "value"], &["name", "value"])?;
                 let name = attrs.req("name");
@@ -489,15 +539,16 @@ impl Parser {
                     return Err(loc.err("<path> can only be a child of the root <scene>"));
                 }
                 let v = Path::new(attrs.req("value"));
-                let dir = if v.is_absolute() {
-                    v.to_path_buf()
-                } else {
-                    src.dir.join(v)
-                };
-                if !dir.is_dir() {
-                    return Err(loc.err(format!("<path>: folder \"{}\" not found", dir.display())));
-                }
-                self.search.insert(0, dir);
+                let dir = self.resolve(v, Path::is_dir).map_err(|tried| {
+                    loc.err(format!(
+                        "<path>: folder \"{}\" not found (looked for {tried})",
+                        v.display()
+                    ))
+                })?;
+                self.resolvers
+                    .last_mut()
+                    .expect("a file is being parsed")
+                    .insert(0, dir);
                 Ok(())
             }
             "ref" => {
@@ -551,11 +602,6 @@ impl Parser {
                     {
                         n = "reflectance".into();
                     }
-                    if ["uoffset", "voffset", "uscale", "vscale"].contains(&n.as_str()) {
-                        return Err(loc.err(format!(
-                            "version < 2.0 parameter \"{n}\" is not supported: use a to_uv transform"
-                        )));
-                    }
                 }
                 Ok(Some(n))
             }
@@ -564,7 +610,6 @@ impl Parser {
 
     fn include(
         &mut self,
-        src: &Src,
         attrs: &Attrs,
         loc: &Loc,
         parent: &mut Building,
@@ -572,30 +617,12 @@ impl Parser {
     ) -> crate::Result<()> {
         attrs.check(loc, "include", &["filename"], &["filename"])?;
         let rel = Path::new(attrs.req("filename"));
-        let mut candidates: Vec<PathBuf> = if rel.is_absolute() {
-            vec![rel.to_path_buf()]
-        } else {
-            self.search
-                .iter()
-                .chain(std::iter::once(&self.scene_dir))
-                .chain(std::iter::once(&src.dir))
-                .map(|d| d.join(rel))
-                .collect()
-        };
-        // The scene's folder is often also the including file's: name each place once.
-        let mut seen = std::collections::HashSet::new();
-        candidates.retain(|c| seen.insert(c.clone()));
-        let Some(path) = candidates.iter().find(|p| p.is_file()).cloned() else {
-            return Err(loc.err(format!(
-                "<include>: file \"{}\" not found (looked for {})",
-                rel.display(),
-                candidates
-                    .iter()
-                    .map(|p| format!("\"{}\"", p.display()))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )));
-        };
+        let path = self.resolve(rel, Path::is_file).map_err(|tried| {
+            loc.err(format!(
+                "<include>: file \"{}\" not found (looked for {tried})",
+                rel.display()
+            ))
+        })?;
         let canonical = path.canonicalize().unwrap_or_else(|_| path.clone());
         if self.stack.contains(&canonical) {
             let chain: Vec<String> = self
@@ -643,14 +670,46 @@ impl Parser {
             inner.upgrade = self.check_version(&root_loc, v).map_err(within)?;
         }
         self.stack.push(canonical);
+        let mut resolver = self.resolvers.last().cloned().unwrap_or_default();
+        resolver.insert(0, inner.dir.clone());
+        self.resolvers.push(resolver);
         let result = if root.tag_name().name() == "scene" {
             root.children()
                 .try_for_each(|ch| self.child(&inner, ch, parent, depth))
         } else {
             self.child(&inner, root, parent, depth)
         };
+        self.resolvers.pop();
         self.stack.pop();
         result.map_err(within)
+    }
+
+    /// Mitsuba's `FileResolver::resolve` through the current file's resolver: an absolute
+    /// name as is, a relative one in the first folder where `exists` holds. Unlike Mitsuba,
+    /// never the working directory (a scene loads the same wherever ptlab runs); on failure
+    /// the places tried, for the message.
+    fn resolve(&self, rel: &Path, exists: fn(&Path) -> bool) -> Result<PathBuf, String> {
+        let candidates: Vec<PathBuf> = if rel.is_absolute() {
+            vec![rel.to_path_buf()]
+        } else {
+            let mut seen = std::collections::HashSet::new();
+            self.resolvers
+                .last()
+                .map(|r| r.as_slice())
+                .unwrap_or_default()
+                .iter()
+                .map(|d| d.join(rel))
+                .filter(|c| seen.insert(c.clone()))
+                .collect()
+        };
+        match candidates.iter().find(|c| exists(c)) {
+            Some(c) => Ok(c.clone()),
+            None => Err(candidates
+                .iter()
+                .map(|c| format!("\"{}\"", c.display()))
+                .collect::<Vec<_>>()
+                .join(", ")),
+        }
     }
 
     /// A property tag's value.
@@ -735,21 +794,38 @@ impl Parser {
             }
             "spectrum" => {
                 a.check(loc, tag, &["name", "value", "filename"], &["name"])?;
-                if a.get("filename").is_some() || a.get("value").is_none() {
-                    return Err(loc.err(format!(
-                        "<spectrum name=\"{name}\">: spectral data is not supported by ptlab, an RGB \
-                         renderer (give an <rgb> value, or a <spectrum> with a single constant value)"
-                    )));
-                }
-                let toks = tokenize(a.req("value"));
-                match toks.as_slice() {
-                    [x] if !x.contains(':') => Value::Spectrum(float(x, "constant spectrum")?),
+                let spectrum = match (a.get("value"), a.get("filename")) {
+                    (Some(v), None) => Spectrum::parse(v)
+                        .map_err(|e| loc.err(format!("<spectrum name=\"{name}\">: {e}")))?,
+                    (None, Some(f)) => {
+                        let path = self.resolve(Path::new(f), Path::is_file).map_err(|tried| {
+                            loc.err(format!(
+                                "<spectrum name=\"{name}\">: file \"{f}\" not found (looked for {tried})"
+                            ))
+                        })?;
+                        Spectrum::read_spd(&path).map_err(|e| {
+                            loc.err(format!("<spectrum name=\"{name}\" filename=\"{f}\">: {e}"))
+                        })?
+                    }
                     _ => {
                         return Err(loc.err(format!(
-                            "<spectrum name=\"{name}\">: wavelength:value pairs are spectral data, which \
-                             ptlab (an RGB renderer) does not support; give an <rgb> value instead"
+                            "<spectrum name=\"{name}\"> needs either a \"value\" or a \"filename\" attribute (but not both)"
                         )));
                     }
+                };
+                // Mitsuba converts when the plugin reads the texture; where it is read
+                // decides how (`scene::spectrum`). Emitter parameters are read as emissive
+                // textures, conductors' `eta`/`k` as unbounded ones.
+                let place = if within_emitter {
+                    Place::Emitter
+                } else if ["eta", "k"].contains(&name) {
+                    Place::Unbounded
+                } else {
+                    Place::Reflectance
+                };
+                match spectrum.convert(place).0 {
+                    Converted::Uniform(v) => Value::Spectrum(v),
+                    Converted::Rgb(c) => Value::Rgb(c),
                 }
             }
             _ => unreachable!("not a property tag: {tag}"),

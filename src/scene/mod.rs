@@ -12,6 +12,7 @@ pub mod props;
 pub mod render;
 pub mod serialized;
 pub mod shapes;
+pub mod spectrum;
 pub mod transform;
 
 pub use camera::{Camera, ThinLens};
@@ -96,6 +97,17 @@ pub struct Sphere {
     pub flip_normals: bool,
 }
 
+/// Mitsuba's sampler parameters besides type and `sample_count` (`src/samplers/*.cpp`).
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SceneSamplerParams {
+    /// `seed` (default 0).
+    pub seed: u64,
+    /// `jitter` of `stratified`, `multijitter`, `orthogonal` (default true).
+    pub jitter: Option<bool>,
+    /// `strength` of `orthogonal` (default 2).
+    pub strength: Option<u32>,
+}
+
 /// Everything a scene file says, in world space.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SceneDesc {
@@ -109,12 +121,20 @@ pub struct SceneDesc {
     pub integrator: IntegratorDesc,
     /// `<sampler sample_count>`: the default samples per pixel.
     pub spp: u32,
-    /// `<sampler type>` as written in the file (informational; `--sampler` chooses).
+    /// `<sampler type>` as written in the file: the sampler `ptlab render` uses when
+    /// `--sampler` is not given (Mitsuba's samplers are ptlab samplers of the same name).
     pub sampler: String,
+    /// The `<sampler>`'s other parameters, for that default.
+    pub sampler_params: SceneSamplerParams,
     pub meshes: Vec<Mesh>,
     pub spheres: Vec<Sphere>,
     pub bsdfs: Vec<Bsdf>,
     pub emitters: Vec<Emitter>,
+    /// Things the loader skipped that cannot change the image (an object nothing references
+    /// that uses a plugin ptlab lacks), each naming the object and its `file:line`; `ptlab`
+    /// prints them as warnings.
+    #[serde(default)]
+    pub warnings: Vec<String>,
 }
 
 impl SceneDesc {

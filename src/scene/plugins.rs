@@ -6,8 +6,9 @@
 //! BSDFs `diffuse conductor roughconductor twosided`; textures `bitmap checkerboard`;
 //! emitters `area point spot directional constant envmap`; sensors `perspective thinlens`
 //! with film `hdrfilm`, rfilters `box tent gaussian` and samplers
-//! `independent stratified multijitter orthogonal ldsampler` (recorded, not used: ptlab's
-//! `--sampler` chooses); integrator `path`.
+//! `independent stratified multijitter orthogonal ldsampler` (nested or a top-level
+//! `<sampler id>` used by `<ref>`; the default of `ptlab render` unless `--sampler` is
+//! given); integrator `path`.
 
 use super::camera::{self, Camera, FovAxis, ThinLens};
 use super::mitsuba::hash_chunk;
@@ -32,6 +33,7 @@ struct SensorDesc {
     film: FilmDesc,
     spp: u32,
     sampler: String,
+    sampler_params: super::SceneSamplerParams,
 }
 
 struct Builder<'g> {
@@ -51,6 +53,7 @@ struct Builder<'g> {
     spheres: Vec<Sphere>,
     bsdfs: Vec<Bsdf>,
     emitters: Vec<Emitter>,
+    warnings: Vec<String>,
 }
 
 /// Builds the scene description from the object graph.
@@ -70,6 +73,7 @@ pub(crate) fn build(g: &Graph, search: Vec<PathBuf>, hash: &mut Fnv1a) -> crate:
         spheres: Vec::new(),
         bsdfs: Vec::new(),
         emitters: Vec::new(),
+        warnings: Vec::new(),
     };
     let root = &g.objs[g.root];
     let p = Props::new(root);
@@ -97,13 +101,37 @@ pub(crate) fn build(g: &Graph, search: Vec<PathBuf>, hash: &mut Fnv1a) -> crate:
             Class::Shape if obj.ty == "shapegroup" => b.shapegroup(idx).map(|_| ())?,
             Class::Shape if obj.ty == "instance" => b.instance(idx)?,
             Class::Shape => b.shape(idx)?,
-            Class::Bsdf => {
-                b.bsdf_index(idx)?;
+            Class::Bsdf | Class::Texture => {
+                let built = if obj.class == Class::Bsdf {
+                    b.bsdf_index(idx).map(|_| ())
+                } else {
+                    b.texture(idx).map(|_| ())
+                };
+                match built {
+                    // A top-level material or texture that nothing references cannot
+                    // change the image: a plugin ptlab lacks inside it is a warning (as
+                    // exporters such as Blender's write unused materials), not an error.
+                    Err(crate::Error::Parse { file, line, msg })
+                        if is_unsupported_plugin(&msg) && !referenced(g, idx) =>
+                    {
+                        b.warnings.push(format!(
+                            "{}:{}: {}{} is not referenced by anything and was skipped: {}:{line}: {msg}",
+                            obj.loc.file.display(),
+                            obj.loc.line,
+                            obj.what(),
+                            obj.id.as_ref().map(|i| format!(" (id \"{i}\")")).unwrap_or_default(),
+                            file.display(),
+                        ));
+                    }
+                    r => r?,
+                }
             }
-            Class::Texture => {
-                b.texture(idx)?;
+            // Mitsuba instantiates a top-level `<sampler id=…>` (sensors use it through
+            // `<ref>`) and the scene ignores it; check its parameters all the same.
+            Class::Sampler => {
+                b.sampler(idx)?;
             }
-            Class::Film | Class::Sampler | Class::RFilter => {
+            Class::Film | Class::RFilter => {
                 let inside = if obj.class == Class::RFilter {
                     "<film>"
                 } else {
@@ -131,10 +159,26 @@ pub(crate) fn build(g: &Graph, search: Vec<PathBuf>, hash: &mut Fnv1a) -> crate:
         integrator: b.integrator.unwrap_or_default(),
         spp: sensor.spp,
         sampler: sensor.sampler,
+        sampler_params: sensor.sampler_params,
+        warnings: b.warnings,
         meshes: b.meshes,
         spheres: b.spheres,
         bsdfs: b.bsdfs,
         emitters: b.emitters,
+    })
+}
+
+/// Whether an error message is [`unsupported`]'s.
+fn is_unsupported_plugin(msg: &str) -> bool {
+    msg.starts_with("unsupported ") && msg.contains(" plugin \"")
+}
+
+/// Whether any `<ref>` in the graph names object `idx` (by its id or an alias of it).
+fn referenced(g: &Graph, idx: usize) -> bool {
+    g.objs.iter().any(|o| {
+        o.props
+            .iter()
+            .any(|p| matches!(&p.value, Value::Ref(r) if g.ids.get(r) == Some(&idx)))
     })
 }
 
@@ -1180,9 +1224,9 @@ impl Builder<'_> {
                 filter: Filter::MITSUBA_DEFAULT,
             },
         };
-        let (sampler, spp) = match sampler {
+        let (sampler, spp, sampler_params) = match sampler {
             Some(s) => self.sampler(s)?,
-            None => ("independent".to_string(), 4),
+            None => ("independent".to_string(), 4, Default::default()),
         };
         let to_world = Self::to_world(&p)?;
         if transform::has_scale(&to_world) {
@@ -1270,6 +1314,7 @@ impl Builder<'_> {
             film,
             spp,
             sampler,
+            sampler_params,
         });
         Ok(())
     }
@@ -1421,10 +1466,10 @@ impl Builder<'_> {
         Ok(filter)
     }
 
-    /// Samplers (`src/samplers/*.cpp`): the type and `sample_count` (default 4) are recorded;
-    /// `seed`, `jitter` and `strength` are Mitsuba's own randomisation and have no meaning
-    /// for ptlab's samplers.
-    fn sampler(&mut self, idx: usize) -> crate::Result<(String, u32)> {
+    /// Samplers (`src/samplers/*.cpp`): type, `sample_count` (default 4), `seed` (0),
+    /// `jitter` (true; stratified, multijitter, orthogonal) and `strength` (2; orthogonal),
+    /// the default sampler of `ptlab render` (`sampler::registry`, same names).
+    fn sampler(&mut self, idx: usize) -> crate::Result<(String, u32, super::SceneSamplerParams)> {
         let obj = &self.g.objs[idx];
         let p = Props::new(obj);
         let ty = obj.ty.as_str();
@@ -1450,15 +1495,25 @@ impl Builder<'_> {
                 u32::MAX
             )));
         }
-        p.int("seed")?;
+        let mut params = super::SceneSamplerParams::default();
+        if let Some(seed) = p.int("seed")? {
+            if seed < 0 {
+                return Err(p.err(format!("seed = {seed} must be non-negative")));
+            }
+            params.seed = seed as u64;
+        }
         if ty != "independent" && ty != "ldsampler" {
-            p.bool_or("jitter", true)?;
+            params.jitter = Some(p.bool_or("jitter", true)?);
         }
         if ty == "orthogonal" {
-            p.int("strength")?;
+            let s = p.int_or("strength", 2)?;
+            if !(2..=8).contains(&s) {
+                return Err(p.err(format!("strength = {s} is out of range (expected 2 to 8)")));
+            }
+            params.strength = Some(s as u32);
         }
         p.finish(self.g)?;
-        Ok((ty.to_string(), spp as u32))
+        Ok((ty.to_string(), spp as u32, params))
     }
 
     /// `path` (`src/integrators/path.cpp`): `max_depth` −1 (or ≥ 0), `rr_depth` 5 (> 0),

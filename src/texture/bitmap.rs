@@ -42,28 +42,54 @@ fn to_f16(x: f32) -> f32 {
 /// must be an error before the allocation, not an out-of-memory abort.
 pub const MAX_TEXELS: u64 = 1 << 28;
 
-/// Loads PNG, JPEG or EXR (by extension) into a [`Bitmap`].
-pub fn load(path: &Path, options: BitmapOptions) -> Result<Bitmap> {
+/// The image formats Mitsuba reads, by file extension.
+const FORMATS: &str = ".png, .jpg/.jpeg, .exr, .hdr/.rgbe, .pfm, .bmp or .tga";
+
+/// The lower-case extension of `path`, checked against [`FORMATS`].
+fn format_of(path: &Path) -> Result<String> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase())
         .unwrap_or_default();
     match ext.as_str() {
-        "png" | "exr" | "jpg" | "jpeg" => {}
-        _ => {
-            return Err(Error::format(
-                path,
-                format!("unsupported bitmap format \".{ext}\" (expected .png, .jpg/.jpeg or .exr)"),
-            ));
-        }
+        "png" | "exr" | "jpg" | "jpeg" | "hdr" | "rgbe" | "pfm" | "bmp" | "tga" => Ok(ext),
+        _ => Err(Error::format(
+            path,
+            format!("unsupported bitmap format \".{ext}\" (expected {FORMATS})"),
+        )),
     }
+}
+
+/// Decodes any supported format to RGB: 8-bit formats sRGB-decoded unless `raw`, float
+/// formats (EXR, RGBE, PFM) as stored.
+fn decode_rgb(ext: &str, bytes: &[u8], path: &Path, raw: bool) -> Result<(u32, u32, Vec<Rgb>)> {
+    use super::image_formats::{Ldr, decode_hdr, decode_ldr, decode_pfm};
+    match ext {
+        "png" => load_png(bytes, path, raw),
+        "jpg" | "jpeg" => load_jpeg(bytes, path, raw),
+        "hdr" | "rgbe" => decode_hdr(bytes, path),
+        "pfm" => decode_pfm(bytes, path),
+        "bmp" => decode_ldr(bytes, path, Ldr::Bmp, raw),
+        "tga" => decode_ldr(bytes, path, Ldr::Tga, raw),
+        _ => decode_exr_rgb(bytes, path),
+    }
+}
+
+/// Loads any format Mitsuba reads ([`FORMATS`], by extension) into a [`Bitmap`].
+pub fn load(path: &Path, options: BitmapOptions) -> Result<Bitmap> {
+    let ext = format_of(path)?;
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    match ext.as_str() {
-        "png" => decode_png(&bytes, path, options),
-        "jpg" | "jpeg" => decode_jpeg(&bytes, path, options),
-        _ => decode_exr(&bytes, path, options),
-    }
+    let (width, height, pixels) = decode_rgb(&ext, &bytes, path, options.raw)?;
+    finish(path, width, height, pixels, options)
+}
+
+/// Loads any supported image as linear RGB (8-bit formats sRGB-decoded, as Mitsuba's
+/// `envmap` converts its bitmap), top row first: the environment map's reader.
+pub fn load_linear_rgb(path: &Path) -> Result<(u32, u32, Vec<Rgb>)> {
+    let ext = format_of(path)?;
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    decode_rgb(&ext, &bytes, path, false)
 }
 
 /// A JPEG file's bytes as a [`Bitmap`]; `path` only names the file in messages.

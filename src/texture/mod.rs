@@ -5,6 +5,7 @@
 
 pub mod bitmap;
 pub mod checkerboard;
+pub mod image_formats;
 
 use crate::math::{Mat3, Rgb, Vec2};
 use serde::{Deserialize, Serialize};

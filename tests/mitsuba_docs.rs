@@ -1,0 +1,141 @@
+//! Loading of Mitsuba 3's documentation scene suite (mitsuba-renderer/mitsuba-data,
+//! `docs/scenes/` and `common/`), read in place from `$PTLAB_EXTERNAL_SCENES/mitsuba-data`
+//! when that folder exists (skips otherwise; the project never needs it at run time).
+//!
+//! `MANIFEST.tsv` there lists every scene with what Mitsuba 3.9.1 `scalar_rgb` does and
+//! whether it is in scope for ptlab (polarization, curves, SDF grids and media are not).
+//! Every in-scope scene must either load, or be in [`WAITING`] with the unsupported plugin
+//! it waits for — and then fail with exactly that plugin named. A listed scene that starts
+//! loading fails the test too, so the list stays true as plugins land.
+
+use std::path::PathBuf;
+
+/// In-scope scenes that do not load yet, and the text their error must contain (the
+/// plugin ptlab does not support yet).
+const WAITING: &[(&str, &str)] = &[
+    (
+        "bsdf_blendbsdf.xml",
+        "unsupported bsdf plugin \"blendbsdf\"",
+    ),
+    (
+        "bsdf_bumpmap_with.xml",
+        "unsupported bsdf plugin \"bumpmap\"",
+    ),
+    (
+        "bsdf_normalmap_with.xml",
+        "unsupported bsdf plugin \"normalmap\"",
+    ),
+    ("bsdf_pplastic.xml", "unsupported bsdf plugin \"pplastic\""),
+    (
+        "bsdf_pplastic_diffuse.xml",
+        "unsupported bsdf plugin \"pplastic\"",
+    ),
+    (
+        "bsdf_pplastic_specular.xml",
+        "unsupported bsdf plugin \"pplastic\"",
+    ),
+    (
+        "bsdf_roughconductor_textured_carbon.xml",
+        "parameter \"alpha_u\" must be a <float>",
+    ),
+    (
+        "bsdf_roughdielectric_textured.xml",
+        "parameter \"alpha\" must be a <float>",
+    ),
+    (
+        "emitter_projector_constant.xml",
+        "unsupported emitter plugin \"projector\"",
+    ),
+    (
+        "emitter_projector_textured.xml",
+        "unsupported emitter plugin \"projector\"",
+    ),
+    (
+        "emitter_spot_texture.xml",
+        "the projected \"texture\" is not supported",
+    ),
+    (
+        "integrator_aov.xml",
+        "unsupported integrator plugin \"aov\"",
+    ),
+    (
+        "integrator_direct_both.xml",
+        "unsupported integrator plugin \"direct\"",
+    ),
+    (
+        "integrator_direct_bsdf.xml",
+        "unsupported integrator plugin \"direct\"",
+    ),
+    (
+        "integrator_direct_lum.xml",
+        "unsupported integrator plugin \"direct\"",
+    ),
+    (
+        "shape_cylinder_onesided.xml",
+        "unsupported shape plugin \"cylinder\"",
+    ),
+    (
+        "shape_cylinder_twosided.xml",
+        "unsupported shape plugin \"cylinder\"",
+    ),
+    (
+        "texture_mesh_attribute_face.xml",
+        "unsupported texture plugin \"mesh_attribute\"",
+    ),
+    (
+        "texture_mesh_attribute_vertex.xml",
+        "unsupported texture plugin \"mesh_attribute\"",
+    ),
+];
+
+fn suite() -> Option<PathBuf> {
+    let root = PathBuf::from(std::env::var_os("PTLAB_EXTERNAL_SCENES")?).join("mitsuba-data");
+    root.join("MANIFEST.tsv").is_file().then_some(root)
+}
+
+#[test]
+fn in_scope_documentation_scenes_load_or_wait_for_a_named_plugin() {
+    let Some(root) = suite() else {
+        eprintln!(
+            "PTLAB_EXTERNAL_SCENES/mitsuba-data not present: skipping the documentation suite"
+        );
+        return;
+    };
+    let manifest = std::fs::read_to_string(root.join("MANIFEST.tsv")).unwrap();
+    let mut in_scope = Vec::new();
+    for line in manifest.lines().skip(1) {
+        let cols: Vec<&str> = line.split('\t').collect();
+        assert!(cols.len() >= 3, "MANIFEST.tsv: bad line {line:?}");
+        if cols[2] == "yes" {
+            in_scope.push(cols[0].to_string());
+        }
+    }
+    for (w, _) in WAITING {
+        assert!(
+            in_scope.iter().any(|s| s == w),
+            "{w} is listed but not an in-scope scene"
+        );
+    }
+    let (mut loaded, mut problems) = (0, Vec::new());
+    for scene in &in_scope {
+        let path = root.join("docs/scenes").join(scene);
+        let result = ptlab::scene::mitsuba::load(&path, &[]);
+        let waiting = WAITING.iter().find(|(s, _)| s == scene);
+        match (result, waiting) {
+            (Ok(_), None) => loaded += 1,
+            (Ok(_), Some(_)) => problems.push(format!("{scene} loads now: remove it from WAITING")),
+            (Err(e), Some((_, needle))) if e.to_string().contains(needle) => {}
+            (Err(e), Some((_, needle))) => problems.push(format!(
+                "{scene}: expected an error naming {needle:?}, got: {e}"
+            )),
+            (Err(e), None) => problems.push(format!("{scene} does not load: {e}")),
+        }
+    }
+    eprintln!(
+        "documentation suite: {loaded} of {} in-scope scenes load, {} wait for plugins",
+        in_scope.len(),
+        WAITING.len()
+    );
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+    assert_eq!(loaded + WAITING.len(), in_scope.len());
+}
