@@ -1153,8 +1153,10 @@ fn external_scenes() {
                 < 2e-5,
             "{f}: {radiance}"
         );
-        assert!(d.bsdfs.iter().any(|b| matches!(b, Bsdf::Diffuse { reflectance: Texture::Constant(c) }
-            if (*c - Vec3::new(0.735013, 0.735625, 0.736264)).abs().max_element() < 1e-5)));
+        assert!(d.bsdfs.iter().any(
+            |b| matches!(b, Bsdf::Diffuse { reflectance: Texture::Constant(c) }
+            if (*c - Vec3::new(0.735013, 0.735625, 0.736264)).abs().max_element() < 1e-5)
+        ));
     }
 
     // Bunny: the whole scene, envmap included.

@@ -182,9 +182,8 @@ mod tests {
                 for a in 0..v.len() {
                     for b in a + 1..v.len() {
                         let mut h = vec![0; spp as usize];
-                        for i in 0..spp as usize {
-                            let (x, y) =
-                                ((v[a][i] * p as f32) as usize, (v[b][i] * p as f32) as usize);
+                        for (va, vb) in v[a].iter().zip(&v[b]) {
+                            let (x, y) = ((va * p as f32) as usize, (vb * p as f32) as usize);
                             h[x + p as usize * y] += 1;
                         }
                         assert!(h.iter().all(|&c| c == 1), "p {p} dims {a},{b}: {h:?}");
@@ -210,9 +209,9 @@ mod tests {
             assert!(h.iter().all(|&c| c == 1), "{h:?}");
         }
         let mut h = [0; 27];
-        for i in 0..27 {
-            let c = |d: usize| (v[d][i] * 3.0) as usize;
-            h[c(0) + 3 * c(1) + 9 * c(2)] += 1;
+        for ((x, y), z) in v[0].iter().zip(&v[1]).zip(&v[2]) {
+            let c = |t: f32| (t * 3.0) as usize;
+            h[c(*x) + 3 * c(*y) + 9 * c(*z)] += 1;
         }
         assert!(h.iter().all(|&c| c == 1), "{h:?}");
     }

@@ -595,13 +595,12 @@ impl Parser {
             ))),
             Some(n) => {
                 let mut n = n.to_string();
-                if src.upgrade {
-                    if n == "diffuse_reflectance"
-                        && parent.class == Class::Bsdf
-                        && parent.ty == "diffuse"
-                    {
-                        n = "reflectance".into();
-                    }
+                if src.upgrade
+                    && n == "diffuse_reflectance"
+                    && parent.class == Class::Bsdf
+                    && parent.ty == "diffuse"
+                {
+                    n = "reflectance".into();
                 }
                 Ok(Some(n))
             }

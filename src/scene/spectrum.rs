@@ -31,11 +31,15 @@ use std::sync::OnceLock;
 pub const CIE_MIN: f64 = 360.0;
 pub const CIE_MAX: f64 = 830.0;
 pub const CIE_SAMPLES: usize = 95;
-/// `MI_CIE_Y_NORMALIZATION`: a unit spectrum integrates to luminance 1.
+/// `MI_CIE_Y_NORMALIZATION`: a unit spectrum integrates to luminance 1 (Mitsuba's literals,
+/// kept digit for digit).
+#[allow(clippy::excessive_precision)]
 const CIE_Y_NORMALIZATION: f64 = 1.0 / 106.750_259_399_414_062_5;
 /// `MI_CIE_D65_NORMALIZATION`: D65 integrates to luminance 1.
+#[allow(clippy::excessive_precision)]
 const CIE_D65_NORMALIZATION: f64 = 1.0 / 98.997_417_518_762_55;
-/// Mitsuba's `xyz_to_srgb` matrix (single-precision literals, rows).
+/// Mitsuba's `xyz_to_srgb` matrix (single-precision literals, rows, as written there).
+#[allow(clippy::excessive_precision)]
 const XYZ_TO_SRGB: [[f32; 3]; 3] = [
     [3.240479, -1.537150, -0.498535],
     [-0.969256, 1.875991, 0.041556],
