@@ -129,3 +129,43 @@ fn every_bad_input_is_a_clear_error_without_output() {
     let _ = std::fs::remove_dir_all(&root);
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// `--allow-nonfinite` keeps the old behaviour for the `nonfinite_render` case (exit 0, the
+/// image written), and the summary line's count of dropped samples is the same for every
+/// scheduler and thread count (it comes from the final film), and not zero.
+#[test]
+fn allow_nonfinite_writes_the_image_with_a_deterministic_count() {
+    let dir = std::env::temp_dir().join(format!("ptlab-bad-allow-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = corpus().join("nonfinite_render/scene.xml");
+    let mut counts = Vec::new();
+    for (sched, threads) in [
+        ("dynamic-rows", "1"),
+        ("static-tiles", "2"),
+        ("work-stealing", "2"),
+    ] {
+        let exr = dir.join(format!("{sched}-{threads}.exr"));
+        let out = Command::new(env!("CARGO_BIN_EXE_ptlab"))
+            .arg("render")
+            .arg(&scene)
+            .arg("-o")
+            .arg(&exr)
+            .args(["--allow-nonfinite", "--spp", "8", "--scheduler", sched])
+            .args(["--threads", threads])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{sched}: {stderr}");
+        assert!(exr.is_file(), "{sched}: no image");
+        let n: u64 = stderr
+            .split(", ")
+            .find_map(|p| p.strip_suffix(" non-finite samples dropped\n"))
+            .unwrap_or_else(|| panic!("{sched}: no count in {stderr}"))
+            .parse()
+            .unwrap();
+        counts.push(n);
+    }
+    assert!(counts[0] > 0, "{counts:?}");
+    assert!(counts.iter().all(|&c| c == counts[0]), "{counts:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

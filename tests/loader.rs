@@ -1313,7 +1313,8 @@ fn plastics_mask_and_named_conductors() {
         &dir,
         &sphere(r#"<bsdf type="plastic"><float name="int_ior" value="-1"/></bsdf>"#),
         "plastic",
-        &["indices of refraction must be positive"],
+        // Refused by the domain check where the parameter is read (issue 19).
+        &["parameter int_ior = -1, outside its domain: expected a finite number > 0"],
     );
     fails(
         &dir,
@@ -1725,4 +1726,32 @@ fn thinlens_sensor() {
         "{e}"
     );
     assert!(ok(&dir, "").camera.lens.is_none());
+}
+
+/// Issue 19: loading is linear in the number of elements. For every layout of
+/// `scene::stress` (spheres pretty-printed, on one line, with one `<default>` each), ten
+/// times the elements take well under 40 times as long (linear: 10×; the quadratic loader
+/// this replaced took about 100× per decade). Best of five loads each, so that a busy
+/// machine's noise (and the other tests running beside this one) does not decide.
+#[test]
+fn load_time_is_linear_in_the_element_count() {
+    use ptlab::scene::stress::{Layout, spheres_xml};
+    let best = |xml: &str| {
+        (0..5)
+            .map(|_| {
+                let t = std::time::Instant::now();
+                let d = scene::load_str(xml, Path::new("."), &[]).unwrap();
+                assert!(!d.spheres.is_empty());
+                t.elapsed().as_secs_f64()
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    for layout in Layout::ALL {
+        let small = best(&spheres_xml(2_000, layout));
+        let large = best(&spheres_xml(20_000, layout));
+        assert!(
+            large < 40.0 * small,
+            "{layout:?}: 2 000 spheres {small:.4} s, 20 000 spheres {large:.4} s"
+        );
+    }
 }

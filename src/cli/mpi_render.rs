@@ -68,6 +68,7 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
         prov.wall_s = t.elapsed().as_secs_f64();
         prov.nonfinite = nonfinite;
         prov.film_hash = format!("{:016x}", film.hash());
+        args.check_nonfinite(film).unwrap_or_else(|e| fail(e));
         write_images(
             &args.output,
             args.stderr_out.as_deref(),
@@ -139,7 +140,7 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
                 }
                 if !args.quiet {
                     eprintln!(
-                        "{}: {} ranks x {} threads, {} spp, scene broadcast {} bytes in {:.3} s, render {:.2} s, {:.3} M samples/s",
+                        "{}: {} ranks x {} threads, {} spp, scene broadcast {} bytes in {:.3} s, render {:.2} s, {:.3} M samples/s, {} non-finite samples dropped",
                         args.output.display(),
                         mpi.size,
                         threads,
@@ -147,7 +148,8 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
                         bcast.bytes,
                         bcast.seconds,
                         prov.wall_s,
-                        out.kernel.samples as f64 / prov.wall_s / 1e6
+                        out.kernel.samples as f64 / prov.wall_s / 1e6,
+                        prov.nonfinite
                     );
                 }
             }
@@ -183,7 +185,7 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
                 }
                 if !args.quiet {
                     eprintln!(
-                        "{}: {} ranks x {} threads, {} frames, latency p50 {:.2} ms p95 {:.2} ms max {:.2} ms, {} bytes/frame ({:?})",
+                        "{}: {} ranks x {} threads, {} frames, latency p50 {:.2} ms p95 {:.2} ms max {:.2} ms, {} bytes/frame ({:?}), {} non-finite samples dropped",
                         args.output.display(),
                         mpi.size,
                         threads,
@@ -192,7 +194,8 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
                         pct(95.0) * 1e3,
                         pct(100.0) * 1e3,
                         out.bytes_per_frame,
-                        format
+                        format,
+                        prov.nonfinite
                     );
                 }
             }

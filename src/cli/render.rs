@@ -5,6 +5,7 @@ use super::{parse_defines, parse_res, write_images, write_stats};
 use anyhow::{Result, bail};
 use ptlab::checkpoint::{Checkpoint, JobIdentity, PassPlan, render_passes};
 use ptlab::film::Film;
+use ptlab::film::nonfinite::NonfiniteCheck;
 use ptlab::provenance::{CRATE_VERSION, GIT_COMMIT, RenderProvenance};
 use ptlab::resources::Usage;
 use ptlab::sampler::registry::{self, AnySampler, SamplerConfig};
@@ -68,6 +69,11 @@ pub struct RenderArgs {
     /// No progress bar and no summary line.
     #[arg(long)]
     pub quiet: bool,
+    /// Write the image even when more than 1e-3 of the samples (or any, in an otherwise
+    /// black image) had NaN or infinite radiance; they are dropped either way
+    /// (`ptlab::film::nonfinite`).
+    #[arg(long)]
+    pub allow_nonfinite: bool,
     /// Interactive (progressive) mode: `--frames` frames of 1 spp each.
     #[arg(long)]
     pub interactive: bool,
@@ -121,6 +127,15 @@ pub struct MpiArgs {
 }
 
 impl RenderArgs {
+    /// Refuses a film dominated by non-finite samples unless `--allow-nonfinite`
+    /// ([`NonfiniteCheck`]); called before any output is written.
+    pub fn check_nonfinite(&self, film: &Film) -> Result<()> {
+        if !self.allow_nonfinite {
+            NonfiniteCheck::of(film).check()?;
+        }
+        Ok(())
+    }
+
     /// Applies `--res` and `--max-depth` to a loaded scene.
     pub fn apply_overrides(&self, desc: &mut SceneDesc) {
         if let Some((w, h)) = self.res {
@@ -313,6 +328,7 @@ pub fn render(args: RenderArgs) -> Result<()> {
         prov.spp_completed = stats.final_spp;
         prov.nonfinite = stats.kernel.nonfinite;
         prov.film_hash = format!("{:016x}", film.hash());
+        args.check_nonfinite(&film)?;
         if let Some(p) = &args.stats {
             write_stats(p, &stats, &prov)?;
         }
@@ -343,11 +359,7 @@ pub fn render(args: RenderArgs) -> Result<()> {
             prov.scheduler,
             scene.bvh_build_time().as_secs_f64(),
             prov.wall_s,
-            if prov.nonfinite > 0 {
-                format!(", {} non-finite samples dropped", prov.nonfinite)
-            } else {
-                String::new()
-            }
+            format!(", {} non-finite samples dropped", prov.nonfinite)
         );
     }
     Ok(())
@@ -498,6 +510,7 @@ fn render_offline(
     prov.spp_completed = report.spp_completed;
     prov.nonfinite = film.dropped();
     prov.film_hash = format!("{:016x}", film.hash());
+    args.check_nonfinite(&film)?;
     if let (Some(p), Some(stats)) = (&args.stats, &report.stats) {
         let s = stats.summary();
         write_stats(
@@ -560,11 +573,7 @@ fn render_offline(
                 String::new()
             },
             report.passes,
-            if prov.nonfinite > 0 {
-                format!(", {} non-finite samples dropped", prov.nonfinite)
-            } else {
-                String::new()
-            }
+            format!(", {} non-finite samples dropped", prov.nonfinite)
         );
     }
     Ok(())

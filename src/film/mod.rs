@@ -8,6 +8,7 @@
 
 pub mod exr_io;
 pub mod filter;
+pub mod nonfinite;
 pub mod png_io;
 
 use crate::math::Rgb;

@@ -15,10 +15,12 @@
 
 use super::Fnv1a;
 use super::SceneDesc;
-use super::props::{Class, Graph, Loc, Obj, Prop, Value, suggestion};
+use super::domains::{self, Domain};
+use super::props::{Class, Graph, Loc, MAX_NESTING, Obj, Prop, Value, suggestion};
 use super::transform;
 use crate::error::Error;
 use glam::{DMat4, DVec3};
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
@@ -69,13 +71,14 @@ fn load_impl(
     hash_chunk(&mut hash, text.as_bytes());
     let mut p = Parser {
         graph: Graph::default(),
-        params: defines.to_vec(),
+        params: Params::new(defines),
         hash,
         scene_dir: dir,
         search: Vec::new(),
         stack: vec![canonical],
     };
     p.graph.root = p.parse_root(text, Rc::new(name))?;
+    p.graph.check_nesting()?;
     let mut search = p.search.clone();
     search.push(p.scene_dir.clone());
     super::plugins::build(&p.graph, search, &mut p.hash)
@@ -89,8 +92,7 @@ pub(crate) fn hash_chunk(h: &mut Fnv1a, bytes: &[u8]) {
 
 struct Parser {
     graph: Graph,
-    /// `-D` values first, then `<default>`s in document order; the first of a name wins.
-    params: Vec<(String, String)>,
+    params: Params,
     hash: Fnv1a,
     scene_dir: PathBuf,
     /// `<path>` folders, most recent first (Mitsuba prepends them to its file resolver).
@@ -99,20 +101,45 @@ struct Parser {
     stack: Vec<PathBuf>,
 }
 
+/// The byte offsets of a document's line breaks, built once per document so that a node's
+/// line is a binary search (O(log lines)) rather than roxmltree's `text_pos_at`, which scans
+/// the document from its start on every call and made loading quadratic in the file size.
+struct LineIndex {
+    newlines: Vec<usize>,
+}
+
+impl LineIndex {
+    fn new(text: &str) -> LineIndex {
+        LineIndex {
+            newlines: text
+                .bytes()
+                .enumerate()
+                .filter(|&(_, b)| b == b'\n')
+                .map(|(i, _)| i)
+                .collect(),
+        }
+    }
+    /// The 1-based line of byte offset `pos`, counted as roxmltree counts rows (one plus
+    /// the number of `\n` before `pos`).
+    fn line(&self, pos: usize) -> usize {
+        1 + self.newlines.partition_point(|&n| n < pos)
+    }
+}
+
 /// One XML document being parsed.
-struct Src<'a, 'i> {
-    doc: &'a roxmltree::Document<'i>,
+struct Src<'a> {
+    lines: &'a LineIndex,
     file: Rc<PathBuf>,
     dir: PathBuf,
     /// The document declares a version < 2.0.0: apply Mitsuba's `upgrade_tree`.
     upgrade: bool,
 }
 
-impl Src<'_, '_> {
+impl Src<'_> {
     fn loc(&self, node: roxmltree::Node) -> Loc {
         Loc {
             file: self.file.clone(),
-            line: self.doc.text_pos_at(node.range().start).row as usize,
+            line: self.lines.line(node.range().start),
         }
     }
 }
@@ -122,10 +149,24 @@ struct Building {
     class: Class,
     ty: String,
     props: Vec<Prop>,
+    /// Property name → index into `props`, so that the duplicate check of [`Building::push`]
+    /// is O(1): a `<scene>` with 100 000 unnamed shapes would otherwise compare every new
+    /// `_arg_N` against all earlier ones.
+    index: HashMap<String, usize>,
     args: usize,
 }
 
 impl Building {
+    fn new(class: Class, ty: String) -> Building {
+        Building {
+            class,
+            ty,
+            props: Vec::new(),
+            index: HashMap::new(),
+            args: 0,
+        }
+    }
+
     fn push(&mut self, name: Option<String>, value: Value, loc: Loc) -> crate::Result<()> {
         let name = match name {
             Some(n) => n,
@@ -134,16 +175,123 @@ impl Building {
                 format!("_arg_{}", self.args - 1)
             }
         };
-        if let Some(prev) = self.props.iter().find(|p| p.name == name) {
+        self.check_domain(&name, &value, &loc)?;
+        if let Some(&prev) = self.index.get(&name) {
             return Err(loc.err(format!(
                 "{} \"{}\": parameter \"{name}\" is specified twice (first at line {})",
                 self.class.tag(),
                 self.ty,
-                prev.loc.line
+                self.props[prev].loc.line
             )));
         }
+        self.index.insert(name.clone(), self.props.len());
         self.props.push(Prop { name, value, loc });
         Ok(())
+    }
+}
+
+impl Building {
+    /// Every number of a property against its domain ([`domains`]): named parameters
+    /// against their physical range, points, vectors and transforms against finiteness in
+    /// single precision.
+    fn check_domain(&self, name: &str, value: &Value, loc: &Loc) -> crate::Result<()> {
+        let (domain, values): (Domain, Vec<f64>) = match value {
+            Value::Float(v) | Value::Spectrum(v) => {
+                (domains::domain(self.class, &self.ty, name), vec![*v])
+            }
+            Value::Int(v) => (domains::domain(self.class, &self.ty, name), vec![*v as f64]),
+            Value::Rgb(c) => (
+                domains::domain(self.class, &self.ty, name),
+                c.to_array().to_vec(),
+            ),
+            Value::Point(v) | Value::Vector(v) => (Domain::Finite, v.to_array().to_vec()),
+            Value::Transform(m) => (Domain::Finite, m.to_cols_array().to_vec()),
+            _ => return Ok(()),
+        };
+        let Some(&bad) = values.iter().find(|&&v| !domain.contains(v)) else {
+            return Ok(());
+        };
+        let overflow = if bad.is_finite() && !(bad as f32).is_finite() {
+            " (it overflows single precision, which ptlab renders in)"
+        } else {
+            ""
+        };
+        // Plain decimals where they are short (`-1`, `0.5`), exponents where not (`1e39`).
+        let num = if bad != 0.0 && !(1e-5..1e16).contains(&bad.abs()) {
+            format!("{bad:e}")
+        } else {
+            format!("{bad}")
+        };
+        let which = if values.len() > 1 {
+            format!("has a component {num}")
+        } else {
+            format!("= {num}")
+        };
+        Err(loc.err(format!(
+            "{} \"{}\": parameter {name} {which}{overflow}, outside its domain: expected {domain}",
+            self.class.tag(),
+            self.ty
+        )))
+    }
+}
+
+/// The `$name` parameters: `-D` values first, then `<default>`s in document order; the first
+/// of a name wins (Mitsuba's `ParameterList`). Kept as a map plus the set of distinct name
+/// lengths so that substitution costs O(attribute length × distinct lengths), independent of
+/// how many parameters the document declares.
+#[derive(Default)]
+struct Params {
+    /// In declaration order (for "did you mean" hints).
+    list: Vec<(String, String)>,
+    map: HashMap<String, usize>,
+    /// Distinct name lengths in bytes, longest first.
+    lengths: Vec<usize>,
+}
+
+impl Params {
+    fn new(defines: &[(String, String)]) -> Params {
+        let mut p = Params::default();
+        for (k, v) in defines {
+            p.declare(k, v);
+        }
+        p
+    }
+
+    /// Adds a parameter unless one of that name exists already (the first wins).
+    fn declare(&mut self, name: &str, value: &str) {
+        if self.map.contains_key(name) {
+            return;
+        }
+        self.map.insert(name.to_string(), self.list.len());
+        self.list.push((name.to_string(), value.to_string()));
+        if let Err(at) = self.lengths.binary_search_by(|l| name.len().cmp(l)) {
+            self.lengths.insert(at, name.len());
+        }
+    }
+
+    /// Replaces every `$name` in `value`, the longest declared name matching at each `$`
+    /// (Mitsuba replaces longer names first, which picks the same name). `Err` carries the
+    /// offset of a `$` that no parameter matches. Substituted text is not scanned again.
+    fn substitute(&self, value: &str) -> Result<String, usize> {
+        let mut out = String::with_capacity(value.len());
+        let mut rest = value;
+        let mut offset = 0;
+        while let Some(pos) = rest.find('$') {
+            out.push_str(&rest[..pos]);
+            let after = &rest[pos + 1..];
+            let hit = self.lengths.iter().find_map(|&l| {
+                let key = after.get(..l)?;
+                self.map.get(key).map(|&i| (l, &self.list[i].1))
+            });
+            let Some((len, v)) = hit else {
+                return Err(offset + pos);
+            };
+            out.push_str(v);
+            rest = &after[len..];
+            offset += pos + 1 + len;
+        }
+        out.push_str(rest);
+        Ok(out)
     }
 }
 
@@ -275,9 +423,10 @@ impl Parser {
 
     fn parse_root(&mut self, text: &str, file: Rc<PathBuf>) -> crate::Result<usize> {
         let doc = Self::parse_doc(text, &file)?;
+        let lines = LineIndex::new(text);
         let root = doc.root_element();
         let mut src = Src {
-            doc: &doc,
+            lines: &lines,
             file: file.clone(),
             dir: self.scene_dir.clone(),
             upgrade: false,
@@ -295,12 +444,7 @@ impl Parser {
         src.upgrade = self.check_version(&loc, version)?;
         let attrs = self.attrs(&src, root, &loc)?;
         attrs.check(&loc, "scene", &[], &[])?;
-        let mut b = Building {
-            class: Class::Scene,
-            ty: "scene".into(),
-            props: Vec::new(),
-            args: 0,
-        };
+        let mut b = Building::new(Class::Scene, "scene".into());
         for ch in root.children() {
             self.child(&src, ch, &mut b, 1)?;
         }
@@ -325,25 +469,20 @@ impl Parser {
         for a in node.attributes() {
             let mut value = a.value().to_string();
             if value.contains('$') {
-                let mut params: Vec<&(String, String)> = self.params.iter().collect();
-                params.sort_by_key(|p| std::cmp::Reverse(p.0.len()));
-                for (k, v) in params {
-                    value = value.replace(&format!("${k}"), v);
-                }
-                if let Some(pos) = value.find('$') {
+                value = self.params.substitute(&value).map_err(|pos| {
                     let var: String = value[pos + 1..]
                         .chars()
                         .take_while(|c| c.is_alphanumeric() || *c == '_')
                         .collect();
-                    let known: Vec<&str> = self.params.iter().map(|p| p.0.as_str()).collect();
-                    return Err(loc.err(format!(
+                    let known = self.params.list.iter().map(|p| p.0.as_str());
+                    loc.err(format!(
                         "undefined parameter \"${var}\" in attribute {}=\"{}\"{} \
                          (declare it with <default name=\"{var}\" value=\"…\"/> or pass -D {var}=…)",
                         a.name(),
                         a.value(),
                         suggestion(&var, known)
-                    )));
-                }
+                    ))
+                })?;
             }
             let mut name = a.name().to_string();
             if src.upgrade && name == "name" && tag != "default" {
@@ -409,6 +548,13 @@ impl Parser {
             return Ok(());
         }
         let loc = src.loc(node);
+        if depth > MAX_NESTING {
+            // Checked before descending, so the parser's own recursion is bounded too.
+            return Err(loc.err(format!(
+                "<{}> is nested {depth} elements deep, more than ptlab's limit of {MAX_NESTING}",
+                node.tag_name().name()
+            )));
+        }
         let mut tag = node.tag_name().name().to_string();
         if src.upgrade && tag == "lookAt" {
             tag = "lookat".into();
@@ -429,12 +575,7 @@ impl Parser {
                     )));
                 }
             }
-            let mut b = Building {
-                class,
-                ty: attrs.req("type").to_string(),
-                props: Vec::new(),
-                args: 0,
-            };
+            let mut b = Building::new(class, attrs.req("type").to_string());
             for ch in node.children() {
                 self.child(src, ch, &mut b, depth + 1)?;
             }
@@ -465,10 +606,7 @@ impl Parser {
                 if name.is_empty() {
                     return Err(loc.err("<default>: the name must not be empty"));
                 }
-                if !self.params.iter().any(|(k, _)| k == name) {
-                    self.params
-                        .push((name.to_string(), attrs.req("value").to_string()));
-                }
+                self.params.declare(name, attrs.req("value"));
                 Ok(())
             }
             "alias" => {
@@ -631,8 +769,9 @@ impl Parser {
         let within =
             |e: Error| loc.err(format!("in <include filename=\"{}\">: {e}", rel.display()));
         let doc = Self::parse_doc(&text, &path).map_err(within)?;
+        let lines = LineIndex::new(&text);
         let mut inner = Src {
-            doc: &doc,
+            lines: &lines,
             file: Rc::new(path.clone()),
             dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
             upgrade: false,
@@ -906,5 +1045,101 @@ mod tests {
         assert_eq!(tokenize("1, 2,3  4"), vec!["1", "2", "3", "4"]);
         assert_eq!(parse_version("3.0.0"), Some((3, 0, 0)));
         assert_eq!(parse_version("2.1"), None);
+    }
+
+    /// The line index gives roxmltree's row for every node start (its `text_pos_at` is the
+    /// independent reference), CRLF and blank lines included.
+    #[test]
+    fn line_index_matches_roxmltree_rows() {
+        let text = "<scene version=\"3.0.0\">\r\n\n  <a/><b/>\n<!-- c -->\n\n\n<c>\n</c></scene>";
+        let doc = roxmltree::Document::parse(text).unwrap();
+        let lines = LineIndex::new(text);
+        for node in doc.descendants() {
+            let pos = node.range().start;
+            assert_eq!(
+                lines.line(pos),
+                doc.text_pos_at(pos).row as usize,
+                "{node:?}"
+            );
+        }
+        assert_eq!(lines.line(text.len()), 1 + text.matches('\n').count());
+    }
+
+    /// `$name` takes the longest declared name, the first declaration of a name wins, and a
+    /// `$` that no name matches is reported at its offset.
+    #[test]
+    fn substitution_takes_longest_name_and_first_declaration() {
+        let mut p = Params::new(&[("a".into(), "1".into())]);
+        p.declare("ab", "2");
+        p.declare("a", "ignored");
+        p.declare("abc_d", "3");
+        assert_eq!(p.substitute("$a").unwrap(), "1");
+        assert_eq!(p.substitute("$ab").unwrap(), "2");
+        assert_eq!(p.substitute("$abx, $abc_d$a").unwrap(), "2x, 31");
+        assert_eq!(p.substitute("x$").unwrap_err(), 1);
+        assert_eq!(p.substitute("$a $zz").unwrap_err(), 3);
+        assert_eq!(p.substitute("é$ab").unwrap(), "é2");
+    }
+
+    fn nested_masks(depth: usize) -> String {
+        format!(
+            "<scene version=\"3.0.0\"><shape type=\"sphere\">{}<bsdf type=\"diffuse\"/>{}</shape></scene>",
+            "<bsdf type=\"mask\">".repeat(depth),
+            "</bsdf>".repeat(depth)
+        )
+    }
+
+    fn load_err(xml: &str) -> String {
+        load_str(xml, Path::new("."), &[]).unwrap_err().to_string()
+    }
+
+    /// Element nesting is refused past the limit with the element's line and the limit named
+    /// (not a stack overflow, however deep), and accepted up to it.
+    #[test]
+    fn element_nesting_is_bounded() {
+        // 63 masks + diffuse = 64 levels below <shape> (depth 1): the diffuse is at 65.
+        let e = load_err(&nested_masks(63));
+        assert!(
+            e.contains("nested 65 elements deep, more than ptlab's limit of 64"),
+            "{e}"
+        );
+        assert!(e.starts_with("<string>:1:"), "{e}");
+        let e = load_err(&nested_masks(100_000));
+        assert!(e.contains("limit of 64"), "{e}");
+        // 62 masks: deepest element at 64, accepted by the nesting check (the scene then
+        // fails only for want of a sensor).
+        let e = load_err(&nested_masks(62));
+        assert!(e.contains("has no <sensor>"), "{e}");
+    }
+
+    /// `<ref>` chains count towards the limit, and circular references are an error naming
+    /// the cycle, as in Mitsuba.
+    #[test]
+    fn ref_chains_and_cycles_are_bounded() {
+        let chain = |n: usize| {
+            let mut x =
+                String::from("<scene version=\"3.0.0\">\n<bsdf type=\"diffuse\" id=\"m0\"/>\n");
+            for i in 1..n {
+                x += &format!(
+                    "<bsdf type=\"mask\" id=\"m{i}\"><ref id=\"m{}\"/></bsdf>\n",
+                    i - 1
+                );
+            }
+            x + "</scene>"
+        };
+        let e = load_err(&chain(65));
+        assert!(
+            e.starts_with("<string>:66: bsdf \"mask\" (id \"m64\")"),
+            "{e}"
+        );
+        assert!(e.contains("65 levels deep"), "{e}");
+        assert!(load_err(&chain(64)).contains("has no <sensor>"));
+        let e = load_err(
+            "<scene version=\"3.0.0\">\n<bsdf type=\"mask\" id=\"a\">\n<ref id=\"a\"/></bsdf></scene>",
+        );
+        assert!(
+            e.starts_with("<string>:3: circular reference detected: a -> a"),
+            "{e}"
+        );
     }
 }

@@ -4,6 +4,7 @@
 
 pub mod builder;
 pub mod camera;
+pub mod domains;
 pub mod mitsuba;
 pub mod obj;
 mod plugins;
@@ -12,6 +13,7 @@ pub mod props;
 pub mod render;
 pub mod serialized;
 pub mod shapes;
+pub mod stress;
 pub mod transform;
 
 pub use camera::{Camera, ThinLens};

@@ -11,6 +11,7 @@
 use crate::error::Error;
 use glam::{DMat4, DVec3};
 use std::cell::RefCell;
+use std::collections::HashMap;
 use std::path::PathBuf;
 use std::rc::Rc;
 
@@ -138,6 +139,13 @@ impl Obj {
     }
 }
 
+/// How deeply a scene may nest: XML elements inside each other, and objects inside objects
+/// through nested tags and `<ref>` chains. Mitsuba's scenes nest a handful of levels (a
+/// shape holding a `twosided` holding a `roughplastic` holding a `bitmap` is four); the
+/// limit is generous for real scenes and bounds every recursion of the loader, the plugin
+/// builders and BSDF evaluation, so that no input can overflow the stack.
+pub const MAX_NESTING: usize = 64;
+
 /// Every object of a scene (includes expanded, `$variables` substituted).
 #[derive(Clone, Debug, Default)]
 pub struct Graph {
@@ -168,19 +176,118 @@ impl Graph {
     }
 }
 
+/// Objects with more properties than this get a name → index map in [`Props`]; below it a
+/// scan is cheaper than building the map.
+const INDEX_FROM: usize = 16;
+
+impl Graph {
+    /// Checks that no chain of nested objects and `<ref>`s is circular (Mitsuba: "circular
+    /// reference detected") or deeper than [`MAX_NESTING`] objects below the root, so that
+    /// instantiating the graph recursively is bounded. Iterative (an explicit stack), so a
+    /// hostile graph cannot overflow the stack here either; linear in objects + properties.
+    /// References to unknown ids are left for the builder to report.
+    pub fn check_nesting(&self) -> crate::Result<()> {
+        const UNSEEN: usize = 0;
+        const ON_PATH: usize = usize::MAX;
+        // 0: not visited; ON_PATH: on the current path; otherwise the object's height (1 for
+        // an object without nested objects).
+        let mut height = vec![UNSEEN; self.objs.len()];
+        let child_of = |p: &Prop| match &p.value {
+            Value::Object(i) => Some(*i),
+            Value::Ref(id) => self.ids.get(id).copied(),
+            _ => None,
+        };
+        for start in 0..self.objs.len() {
+            if start == self.root || height[start] != UNSEEN {
+                continue;
+            }
+            // (object, index of the next property to look at, tallest child so far)
+            let mut stack: Vec<(usize, usize, usize)> = vec![(start, 0, 0)];
+            height[start] = ON_PATH;
+            while let Some(top) = stack.last_mut() {
+                let (o, next, tallest) = *top;
+                let Some(prop) = self.objs[o].props.get(next) else {
+                    let h = tallest + 1;
+                    if h > MAX_NESTING {
+                        let obj = &self.objs[o];
+                        return Err(obj.loc.err(format!(
+                            "{}{} contains objects nested {h} levels deep (through nested tags or <ref>s), more than ptlab's limit of {MAX_NESTING}",
+                            obj.what(),
+                            obj.id.as_deref().map(|i| format!(" (id \"{i}\")")).unwrap_or_default()
+                        )));
+                    }
+                    height[o] = h;
+                    stack.pop();
+                    if let Some(parent) = stack.last_mut() {
+                        parent.2 = parent.2.max(h);
+                    }
+                    continue;
+                };
+                top.1 += 1;
+                let Some(c) = child_of(prop) else { continue };
+                match height[c] {
+                    UNSEEN => {
+                        height[c] = ON_PATH;
+                        stack.push((c, 0, 0));
+                    }
+                    ON_PATH => {
+                        let from = stack.iter().position(|&(s, _, _)| s == c).unwrap_or(0);
+                        let name = |i: usize| {
+                            self.objs[i]
+                                .id
+                                .clone()
+                                .unwrap_or_else(|| self.objs[i].what())
+                        };
+                        let chain: Vec<String> = stack[from..]
+                            .iter()
+                            .map(|&(s, _, _)| name(s))
+                            .chain(std::iter::once(name(c)))
+                            .collect();
+                        return Err(prop.loc.err(format!(
+                            "circular reference detected: {}",
+                            chain.join(" -> ")
+                        )));
+                    }
+                    h => top.2 = top.2.max(h),
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Typed access to one object's properties with consumption tracking.
 pub struct Props<'a> {
     pub obj: &'a Obj,
     used: RefCell<Vec<bool>>,
     asked: RefCell<Vec<&'static str>>,
+    /// Name → index, for objects with many properties (a `<scene>` with one `_arg_N` per
+    /// shape), so that every lookup stays O(1) and loading stays linear in the file size.
+    index: Option<HashMap<&'a str, usize>>,
 }
 
 impl<'a> Props<'a> {
     pub fn new(obj: &'a Obj) -> Self {
+        let index = (obj.props.len() > INDEX_FROM).then(|| {
+            obj.props
+                .iter()
+                .enumerate()
+                .map(|(i, p)| (p.name.as_str(), i))
+                .collect()
+        });
         Props {
             obj,
             used: RefCell::new(vec![false; obj.props.len()]),
             asked: RefCell::new(Vec::new()),
+            index,
+        }
+    }
+
+    /// The index of the property called `name`.
+    fn position(&self, name: &str) -> Option<usize> {
+        match &self.index {
+            Some(m) => m.get(name).copied(),
+            None => self.obj.props.iter().position(|p| p.name == name),
         }
     }
 
@@ -209,13 +316,13 @@ impl<'a> Props<'a> {
     /// `has_property`).
     pub fn has(&self, name: &'static str) -> bool {
         self.note_asked(name);
-        self.obj.props.iter().any(|p| p.name == name)
+        self.position(name).is_some()
     }
 
     /// The property, consumed.
     pub fn get(&self, name: &'static str) -> Option<&'a Prop> {
         self.note_asked(name);
-        let i = self.obj.props.iter().position(|p| p.name == name)?;
+        let i = self.position(name)?;
         self.used.borrow_mut()[i] = true;
         Some(&self.obj.props[i])
     }
@@ -312,7 +419,7 @@ impl<'a> Props<'a> {
 
     /// Marks a property returned by [`Props::objects`] as used.
     pub fn consume(&self, prop: &Prop) {
-        if let Some(i) = self.obj.props.iter().position(|p| p.name == prop.name) {
+        if let Some(i) = self.position(&prop.name) {
             self.used.borrow_mut()[i] = true;
         }
     }

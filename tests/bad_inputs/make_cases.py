@@ -144,6 +144,63 @@ case('missing_include', {'scene.xml': xi}, ['scene.xml:%d:' % line(xi, 'missing.
 xx = scene('    <shape type="sphere"><bsdf type="diffuse">\n')
 case('malformed_xml', {'scene.xml': xx}, ['scene.xml:%d:' % (line(xx, '</scene>')), 'malformed XML', "expected 'bsdf' tag"])
 
+# Issue 19: nesting limits. 5000 BSDFs nested in each other (formerly a stack overflow):
+# refused at the 65th level, the element's own line.
+N = 5000
+xd = scene('    <shape type="sphere">\n' + '<bsdf type="mask">' * N + '<bsdf type="diffuse"/>' + '</bsdf>' * N
+           + '\n    </shape>\n')
+case('deep_nesting', {'scene.xml': xd},
+     ['scene.xml:%d:' % line(xd, 'type="mask"'), 'nested 65 elements deep', "more than ptlab's limit of 64"])
+# A chain of 100 <ref>s, each mask referencing the previous one: flat XML, deep objects.
+chain = '    <bsdf type="diffuse" id="m0"/>\n' + ''.join(
+    '    <bsdf type="mask" id="m%d"><ref id="m%d"/></bsdf>\n' % (i, i - 1) for i in range(1, 100))
+xch = scene(chain + '    <shape type="sphere"><ref id="m99"/></shape>\n')
+case('ref_chain_too_deep', {'scene.xml': xch},
+     ['scene.xml:%d:' % line(xch, 'id="m64"'), 'bsdf "mask" (id "m64")', "65 levels deep", "limit of 64"])
+# A <ref> cycle (Mitsuba: "circular reference detected").
+xcy = scene('    <bsdf type="mask" id="a"><ref id="b"/></bsdf>\n    <bsdf type="mask" id="b"><ref id="a"/></bsdf>\n'
+            '    <shape type="sphere"><ref id="a"/></shape>\n')
+case('ref_cycle', {'scene.xml': xcy},
+     ['scene.xml:%d:' % line(xcy, 'id="b"><ref'), 'circular reference detected: a -> b -> a'])
+
+
+# Issue 19: parameters outside their domain, each reported at the parameter's line.
+def domain_case(name, body, needle, expected, light=True):
+    xs_ = scene(body, light=light)
+    case(name, {'scene.xml': xs_}, ['scene.xml:%d:' % line(xs_, needle)] + expected)
+
+
+domain_case('negative_roughness',
+            '    <shape type="sphere"><bsdf type="roughconductor"><float name="alpha" value="-0.1"/></bsdf></shape>\n',
+            'value="-0.1"', ['parameter alpha = -0.1, outside its domain: expected a finite number ≥ 0'])
+domain_case('ior_zero',
+            '    <shape type="sphere"><bsdf type="dielectric"><float name="int_ior" value="0"/></bsdf></shape>\n',
+            'int_ior', ['parameter int_ior = 0, outside its domain: expected a finite number > 0'])
+domain_case('radiance_overflow',
+            '    <shape type="sphere"><emitter type="area"><rgb name="radiance" value="1e39"/></emitter></shape>\n',
+            '1e39', ['parameter radiance has a component 1e39 (it overflows single precision',
+                     'expected a finite number ≥ 0'], light=False)
+domain_case('negative_radiance',
+            '    <shape type="sphere"><emitter type="area"><rgb name="radiance" value="1, -2, 1"/></emitter></shape>\n',
+            '-2', ['parameter radiance has a component -2, outside its domain'], light=False)
+domain_case('negative_radius', '    <shape type="sphere"><float name="radius" value="-1"/></shape>\n',
+            'value="-1"', ['shape "sphere": parameter radius = -1, outside its domain: expected a finite number > 0'])
+xfov = scene('', head=HEAD.replace('name="fov" value="40"', 'name="fov" value="180"'))
+case('fov_180', {'scene.xml': xfov}, ['scene.xml:%d:' % line(xfov, 'fov'),
+     'parameter fov = 180, outside its domain: expected a number in (0, 180)'])
+domain_case('nan_center', '    <shape type="sphere"><point name="center" x="nan" y="0" z="0"/></shape>\n',
+            'nan', ['parameter center has a component NaN, outside its domain: expected a finite number'])
+# Issue 19: a render dominated by non-finite samples. Every value is inside its domain,
+# but a point light of intensity 3e38 at 0.1 from a plane gives I/d² = 3e40, beyond f32:
+# every lit sample is infinite; refused (nothing written) unless --allow-nonfinite
+# (tests/bad_inputs.rs renders it so).
+xnf = scene('    <emitter type="point"><point name="position" x="0" y="0" z="0.1"/>\n'
+            '        <rgb name="intensity" value="3e38"/></emitter>\n'
+            '    <shape type="rectangle"><transform name="to_world"><scale value="3"/></transform></shape>\n',
+            light=False)
+case('nonfinite_render', {'scene.xml': xnf},
+     ['non-finite (NaN or infinite) radiance and were dropped', 'pass --allow-nonfinite'])
+
 mi.set_variant('scalar_rgb')
 os.makedirs('texture_nan', exist_ok=True)
 a = np.full((4, 4, 3), 0.5, np.float32)

@@ -1,0 +1,112 @@
+<scene version="3.0.0">
+    <integrator type="path"><integer name="max_depth" value="3"/></integrator>
+    <sensor type="perspective">
+        <float name="fov" value="40"/>
+        <transform name="to_world"><lookat origin="0, 0, 4" target="0, 0, 0" up="0, 1, 0"/></transform>
+        <sampler type="independent"><integer name="sample_count" value="2"/></sampler>
+        <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/><rfilter type="box"/></film>
+    </sensor>
+    <shape type="sphere"><point name="center" x="0" y="3" z="2"/><float name="radius" value="0.5"/>
+        <emitter type="area"><rgb name="radiance" value="10"/></emitter></shape>
+    <bsdf type="diffuse" id="m0"/>
+    <bsdf type="mask" id="m1"><ref id="m0"/></bsdf>
+    <bsdf type="mask" id="m2"><ref id="m1"/></bsdf>
+    <bsdf type="mask" id="m3"><ref id="m2"/></bsdf>
+    <bsdf type="mask" id="m4"><ref id="m3"/></bsdf>
+    <bsdf type="mask" id="m5"><ref id="m4"/></bsdf>
+    <bsdf type="mask" id="m6"><ref id="m5"/></bsdf>
+    <bsdf type="mask" id="m7"><ref id="m6"/></bsdf>
+    <bsdf type="mask" id="m8"><ref id="m7"/></bsdf>
+    <bsdf type="mask" id="m9"><ref id="m8"/></bsdf>
+    <bsdf type="mask" id="m10"><ref id="m9"/></bsdf>
+    <bsdf type="mask" id="m11"><ref id="m10"/></bsdf>
+    <bsdf type="mask" id="m12"><ref id="m11"/></bsdf>
+    <bsdf type="mask" id="m13"><ref id="m12"/></bsdf>
+    <bsdf type="mask" id="m14"><ref id="m13"/></bsdf>
+    <bsdf type="mask" id="m15"><ref id="m14"/></bsdf>
+    <bsdf type="mask" id="m16"><ref id="m15"/></bsdf>
+    <bsdf type="mask" id="m17"><ref id="m16"/></bsdf>
+    <bsdf type="mask" id="m18"><ref id="m17"/></bsdf>
+    <bsdf type="mask" id="m19"><ref id="m18"/></bsdf>
+    <bsdf type="mask" id="m20"><ref id="m19"/></bsdf>
+    <bsdf type="mask" id="m21"><ref id="m20"/></bsdf>
+    <bsdf type="mask" id="m22"><ref id="m21"/></bsdf>
+    <bsdf type="mask" id="m23"><ref id="m22"/></bsdf>
+    <bsdf type="mask" id="m24"><ref id="m23"/></bsdf>
+    <bsdf type="mask" id="m25"><ref id="m24"/></bsdf>
+    <bsdf type="mask" id="m26"><ref id="m25"/></bsdf>
+    <bsdf type="mask" id="m27"><ref id="m26"/></bsdf>
+    <bsdf type="mask" id="m28"><ref id="m27"/></bsdf>
+    <bsdf type="mask" id="m29"><ref id="m28"/></bsdf>
+    <bsdf type="mask" id="m30"><ref id="m29"/></bsdf>
+    <bsdf type="mask" id="m31"><ref id="m30"/></bsdf>
+    <bsdf type="mask" id="m32"><ref id="m31"/></bsdf>
+    <bsdf type="mask" id="m33"><ref id="m32"/></bsdf>
+    <bsdf type="mask" id="m34"><ref id="m33"/></bsdf>
+    <bsdf type="mask" id="m35"><ref id="m34"/></bsdf>
+    <bsdf type="mask" id="m36"><ref id="m35"/></bsdf>
+    <bsdf type="mask" id="m37"><ref id="m36"/></bsdf>
+    <bsdf type="mask" id="m38"><ref id="m37"/></bsdf>
+    <bsdf type="mask" id="m39"><ref id="m38"/></bsdf>
+    <bsdf type="mask" id="m40"><ref id="m39"/></bsdf>
+    <bsdf type="mask" id="m41"><ref id="m40"/></bsdf>
+    <bsdf type="mask" id="m42"><ref id="m41"/></bsdf>
+    <bsdf type="mask" id="m43"><ref id="m42"/></bsdf>
+    <bsdf type="mask" id="m44"><ref id="m43"/></bsdf>
+    <bsdf type="mask" id="m45"><ref id="m44"/></bsdf>
+    <bsdf type="mask" id="m46"><ref id="m45"/></bsdf>
+    <bsdf type="mask" id="m47"><ref id="m46"/></bsdf>
+    <bsdf type="mask" id="m48"><ref id="m47"/></bsdf>
+    <bsdf type="mask" id="m49"><ref id="m48"/></bsdf>
+    <bsdf type="mask" id="m50"><ref id="m49"/></bsdf>
+    <bsdf type="mask" id="m51"><ref id="m50"/></bsdf>
+    <bsdf type="mask" id="m52"><ref id="m51"/></bsdf>
+    <bsdf type="mask" id="m53"><ref id="m52"/></bsdf>
+    <bsdf type="mask" id="m54"><ref id="m53"/></bsdf>
+    <bsdf type="mask" id="m55"><ref id="m54"/></bsdf>
+    <bsdf type="mask" id="m56"><ref id="m55"/></bsdf>
+    <bsdf type="mask" id="m57"><ref id="m56"/></bsdf>
+    <bsdf type="mask" id="m58"><ref id="m57"/></bsdf>
+    <bsdf type="mask" id="m59"><ref id="m58"/></bsdf>
+    <bsdf type="mask" id="m60"><ref id="m59"/></bsdf>
+    <bsdf type="mask" id="m61"><ref id="m60"/></bsdf>
+    <bsdf type="mask" id="m62"><ref id="m61"/></bsdf>
+    <bsdf type="mask" id="m63"><ref id="m62"/></bsdf>
+    <bsdf type="mask" id="m64"><ref id="m63"/></bsdf>
+    <bsdf type="mask" id="m65"><ref id="m64"/></bsdf>
+    <bsdf type="mask" id="m66"><ref id="m65"/></bsdf>
+    <bsdf type="mask" id="m67"><ref id="m66"/></bsdf>
+    <bsdf type="mask" id="m68"><ref id="m67"/></bsdf>
+    <bsdf type="mask" id="m69"><ref id="m68"/></bsdf>
+    <bsdf type="mask" id="m70"><ref id="m69"/></bsdf>
+    <bsdf type="mask" id="m71"><ref id="m70"/></bsdf>
+    <bsdf type="mask" id="m72"><ref id="m71"/></bsdf>
+    <bsdf type="mask" id="m73"><ref id="m72"/></bsdf>
+    <bsdf type="mask" id="m74"><ref id="m73"/></bsdf>
+    <bsdf type="mask" id="m75"><ref id="m74"/></bsdf>
+    <bsdf type="mask" id="m76"><ref id="m75"/></bsdf>
+    <bsdf type="mask" id="m77"><ref id="m76"/></bsdf>
+    <bsdf type="mask" id="m78"><ref id="m77"/></bsdf>
+    <bsdf type="mask" id="m79"><ref id="m78"/></bsdf>
+    <bsdf type="mask" id="m80"><ref id="m79"/></bsdf>
+    <bsdf type="mask" id="m81"><ref id="m80"/></bsdf>
+    <bsdf type="mask" id="m82"><ref id="m81"/></bsdf>
+    <bsdf type="mask" id="m83"><ref id="m82"/></bsdf>
+    <bsdf type="mask" id="m84"><ref id="m83"/></bsdf>
+    <bsdf type="mask" id="m85"><ref id="m84"/></bsdf>
+    <bsdf type="mask" id="m86"><ref id="m85"/></bsdf>
+    <bsdf type="mask" id="m87"><ref id="m86"/></bsdf>
+    <bsdf type="mask" id="m88"><ref id="m87"/></bsdf>
+    <bsdf type="mask" id="m89"><ref id="m88"/></bsdf>
+    <bsdf type="mask" id="m90"><ref id="m89"/></bsdf>
+    <bsdf type="mask" id="m91"><ref id="m90"/></bsdf>
+    <bsdf type="mask" id="m92"><ref id="m91"/></bsdf>
+    <bsdf type="mask" id="m93"><ref id="m92"/></bsdf>
+    <bsdf type="mask" id="m94"><ref id="m93"/></bsdf>
+    <bsdf type="mask" id="m95"><ref id="m94"/></bsdf>
+    <bsdf type="mask" id="m96"><ref id="m95"/></bsdf>
+    <bsdf type="mask" id="m97"><ref id="m96"/></bsdf>
+    <bsdf type="mask" id="m98"><ref id="m97"/></bsdf>
+    <bsdf type="mask" id="m99"><ref id="m98"/></bsdf>
+    <shape type="sphere"><ref id="m99"/></shape>
+</scene>
