@@ -328,8 +328,7 @@ mod tests {
     fn sphere_bvh_agrees_with_linear_test() {
         for size in [1.0f32, 1e-5] {
             let mut rng = SmallRng::seed_from_u64(19);
-            let mut v =
-                |rng: &mut SmallRng| Vec3::new(rng.random(), rng.random(), rng.random()) * size;
+            let v = |rng: &mut SmallRng| Vec3::new(rng.random(), rng.random(), rng.random()) * size;
             let spheres: Vec<sphere::SphereGeom> = (0..500)
                 .map(|_| sphere::SphereGeom {
                     center: v(&mut rng),

@@ -353,13 +353,13 @@ pub fn render(args: RenderArgs) -> Result<()> {
     )?;
     if !args.quiet {
         eprintln!(
-            "{}: {width}x{height}, {tris} triangles, {} threads, {}, load {load_s:.2} s, BVH {:.2} s, render {:.2} s, {summary}{}",
+            "{}: {width}x{height}, {tris} triangles, {} threads, {}, load {load_s:.2} s, BVH {:.2} s, render {:.2} s, {summary}, {} non-finite samples dropped",
             args.output.display(),
             threads,
             prov.scheduler,
             scene.bvh_build_time().as_secs_f64(),
             prov.wall_s,
-            format!(", {} non-finite samples dropped", prov.nonfinite)
+            prov.nonfinite
         );
     }
     Ok(())
@@ -561,7 +561,7 @@ fn render_offline(
             )
         });
         eprintln!(
-            "{}: {width}x{height}, {tris} triangles, {threads} threads, {}, {}, render {:.2} s (CPU {:.2} s), {spp} spp{} in {} passes, {rate:.3} M samples/s, {rays:.2} M rays/s, imbalance {imb:.3}{}",
+            "{}: {width}x{height}, {tris} triangles, {threads} threads, {}, {}, render {:.2} s (CPU {:.2} s), {spp} spp{} in {} passes, {rate:.3} M samples/s, {rays:.2} M rays/s, imbalance {imb:.3}, {} non-finite samples dropped",
             args.output.display(),
             prov.scheduler,
             res.scale_summary(),
@@ -573,7 +573,7 @@ fn render_offline(
                 String::new()
             },
             report.passes,
-            format!(", {} non-finite samples dropped", prov.nonfinite)
+            prov.nonfinite
         );
     }
     Ok(())
