@@ -1733,7 +1733,11 @@ fn thinlens_sensor() {
 /// times the elements take well under 40 times as long (linear: 10×; the quadratic loader
 /// this replaced took about 100× per decade). Best of five loads each, so that a busy
 /// machine's noise (and the other tests running beside this one) does not decide.
+/// Ignored by default, as every timing in this project (README, Benchmarks): run it with
+/// `cargo test --release --test loader -- --ignored load_time` on a quiet machine;
+/// `benches/loader.rs` and the `loader-scale` experiment measure the same sweep.
 #[test]
+#[ignore = "a timing ratio: run with --ignored on a quiet machine"]
 fn load_time_is_linear_in_the_element_count() {
     use ptlab::scene::stress::{Layout, spheres_xml};
     let best = |xml: &str| {
