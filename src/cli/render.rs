@@ -5,6 +5,7 @@ use super::{parse_defines, parse_res, write_images, write_stats};
 use anyhow::{Result, bail};
 use ptlab::checkpoint::{Checkpoint, JobIdentity, PassPlan, render_passes};
 use ptlab::film::Film;
+use ptlab::film::nonfinite::NonfiniteCheck;
 use ptlab::provenance::{CRATE_VERSION, GIT_COMMIT, RenderProvenance};
 use ptlab::resources::Usage;
 use ptlab::sampler::registry::{self, AnySampler, SamplerConfig};
@@ -71,6 +72,11 @@ pub struct RenderArgs {
     /// No progress bar and no summary line.
     #[arg(long)]
     pub quiet: bool,
+    /// Write the image even when more than 1e-3 of the samples (or any, in an otherwise
+    /// black image) had NaN or infinite radiance; they are dropped either way
+    /// (`ptlab::film::nonfinite`).
+    #[arg(long)]
+    pub allow_nonfinite: bool,
     /// Interactive (progressive) mode: `--frames` frames of 1 spp each.
     #[arg(long)]
     pub interactive: bool,
@@ -131,6 +137,15 @@ pub struct MpiArgs {
 }
 
 impl RenderArgs {
+    /// Refuses a film dominated by non-finite samples unless `--allow-nonfinite`
+    /// ([`NonfiniteCheck`]); called before any output is written.
+    pub fn check_nonfinite(&self, film: &Film) -> Result<()> {
+        if !self.allow_nonfinite {
+            NonfiniteCheck::of(film).check()?;
+        }
+        Ok(())
+    }
+
     /// Applies `--res` and `--max-depth` to a loaded scene.
     pub fn apply_overrides(&self, desc: &mut SceneDesc) {
         desc.apply_render_overrides(self.res, self.max_depth);
@@ -352,6 +367,7 @@ pub fn render(args: RenderArgs) -> Result<()> {
         prov.spp_completed = stats.final_spp;
         prov.nonfinite = stats.kernel.nonfinite;
         prov.film_hash = format!("{:016x}", film.hash());
+        args.check_nonfinite(&film)?;
         if let Some(p) = &args.stats {
             write_stats(p, &stats, &prov)?;
         }
@@ -376,17 +392,13 @@ pub fn render(args: RenderArgs) -> Result<()> {
     )?;
     if !args.quiet {
         eprintln!(
-            "{}: {width}x{height}, {tris} triangles, {} threads, {}, load {load_s:.2} s, BVH {:.2} s, render {:.2} s, {summary}{}",
+            "{}: {width}x{height}, {tris} triangles, {} threads, {}, load {load_s:.2} s, BVH {:.2} s, render {:.2} s, {summary}, {} non-finite samples dropped",
             args.output.display(),
             threads,
             prov.scheduler,
             scene.bvh_build_time().as_secs_f64(),
             prov.wall_s,
-            if prov.nonfinite > 0 {
-                format!(", {} non-finite samples dropped", prov.nonfinite)
-            } else {
-                String::new()
-            }
+            prov.nonfinite
         );
     }
     Ok(())
@@ -537,6 +549,7 @@ fn render_offline(
     prov.spp_completed = report.spp_completed;
     prov.nonfinite = film.dropped();
     prov.film_hash = format!("{:016x}", film.hash());
+    args.check_nonfinite(&film)?;
     if let (Some(p), Some(stats)) = (&args.stats, &report.stats) {
         let s = stats.summary();
         write_stats(
@@ -587,7 +600,7 @@ fn render_offline(
             )
         });
         eprintln!(
-            "{}: {width}x{height}, {tris} triangles, {threads} threads, {}, {}, render {:.2} s (CPU {:.2} s), {spp} spp{} in {} passes, {rate:.3} M samples/s, {rays:.2} M rays/s, imbalance {imb:.3}{}",
+            "{}: {width}x{height}, {tris} triangles, {threads} threads, {}, {}, render {:.2} s (CPU {:.2} s), {spp} spp{} in {} passes, {rate:.3} M samples/s, {rays:.2} M rays/s, imbalance {imb:.3}, {} non-finite samples dropped",
             args.output.display(),
             prov.scheduler,
             res.scale_summary(),
@@ -599,11 +612,7 @@ fn render_offline(
                 String::new()
             },
             report.passes,
-            if prov.nonfinite > 0 {
-                format!(", {} non-finite samples dropped", prov.nonfinite)
-            } else {
-                String::new()
-            }
+            prov.nonfinite
         );
     }
     Ok(())
