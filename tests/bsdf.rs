@@ -10,9 +10,7 @@ use ptlab::math::{Mat3, Rgb, Vec2, Vec3};
 use ptlab::texture::Texture;
 use rand::RngExt;
 
-const SP: ShadingPoint = ShadingPoint {
-    uv: Vec2::new(0.3, 0.7),
-};
+const SP: ShadingPoint = ShadingPoint::at_uv(Vec2::new(0.3, 0.7));
 
 /// χ² tests in this binary (for Šidák's correction): 2 diffuse + 24 rough + 4 twosided.
 const N_CHI2: usize = 30;
@@ -33,8 +31,8 @@ fn diffuse(r: f32) -> Bsdf {
 fn rough(kind: MicrofacetKind, au: f32, av: f32, visible: bool) -> Bsdf {
     Bsdf::RoughConductor {
         distribution: kind,
-        alpha_u: au,
-        alpha_v: av,
+        alpha_u: Texture::Constant(Rgb::splat(au)),
+        alpha_v: Texture::Constant(Rgb::splat(av)),
         eta: Rgb::new(0.143, 0.374, 1.442),
         k: Rgb::new(3.983, 2.385, 1.603),
         specular_reflectance: Texture::Constant(Rgb::ONE),
@@ -45,8 +43,8 @@ fn rough(kind: MicrofacetKind, au: f32, av: f32, visible: bool) -> Bsdf {
 fn mirror_rough(kind: MicrofacetKind, alpha: f32) -> Bsdf {
     Bsdf::RoughConductor {
         distribution: kind,
-        alpha_u: alpha,
-        alpha_v: alpha,
+        alpha_u: Texture::Constant(Rgb::splat(alpha)),
+        alpha_v: Texture::Constant(Rgb::splat(alpha)),
         eta: Rgb::ZERO,
         k: Rgb::ONE,
         specular_reflectance: Texture::Constant(Rgb::ONE),

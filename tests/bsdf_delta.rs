@@ -28,9 +28,7 @@ use ptlab::math::{Rgb, Vec2, Vec3};
 use ptlab::texture::Texture;
 use rand::RngExt;
 
-const SP: ShadingPoint = ShadingPoint {
-    uv: Vec2::new(0.3, 0.7),
-};
+const SP: ShadingPoint = ShadingPoint::at_uv(Vec2::new(0.3, 0.7));
 
 /// Discrete χ² tests in this binary (Šidák's correction): 7 dielectric + 5 thin + 6
 /// plastic + 3 mask.

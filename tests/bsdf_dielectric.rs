@@ -16,9 +16,7 @@ use ptlab::scene::{self, Scene};
 use ptlab::texture::Texture;
 use rand::RngExt;
 
-const SP: ShadingPoint = ShadingPoint {
-    uv: Vec2::new(0.3, 0.7),
-};
+const SP: ShadingPoint = ShadingPoint::at_uv(Vec2::new(0.3, 0.7));
 
 fn dir(cos_theta: f32, phi: f32) -> Vec3 {
     let s = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
@@ -432,8 +430,8 @@ fn xml_scene_with_dielectric_renders() {
 fn rough_glass(kind: MicrofacetKind, au: f32, av: f32, visible: bool) -> Bsdf {
     Bsdf::RoughDielectric {
         distribution: kind,
-        alpha_u: au,
-        alpha_v: av,
+        alpha_u: Texture::Constant(Rgb::splat(au)),
+        alpha_v: Texture::Constant(Rgb::splat(av)),
         eta: 1.5,
         specular_reflectance: Texture::Constant(Rgb::ONE),
         specular_transmittance: Texture::Constant(Rgb::ONE),
@@ -617,7 +615,14 @@ fn loader_roughdielectric() {
         panic!("{b:?}")
     };
     assert_eq!(distribution, MicrofacetKind::Beckmann);
-    assert_eq!((alpha_u, alpha_v, sample_visible), (0.1, 0.1, true));
+    assert_eq!(
+        (
+            alpha_u.eval_1(Vec2::ZERO),
+            alpha_v.eval_1(Vec2::ZERO),
+            sample_visible
+        ),
+        (0.1, 0.1, true)
+    );
     assert_eq!(eta, 1.5046f32 / 1.000_277f32);
     let b = only_bsdf(
         r#"<bsdf type="roughdielectric"><string name="distribution" value="GGX"/>
@@ -629,12 +634,14 @@ fn loader_roughdielectric() {
         b,
         Bsdf::RoughDielectric {
             distribution: MicrofacetKind::Ggx,
-            alpha_u: 0.2,
-            alpha_v: 0.4,
+            ref alpha_u,
+            ref alpha_v,
             sample_visible: false,
             eta,
             ..
         } if eta == 1.7f32 / 1.333f32
+            && alpha_u.eval_1(Vec2::ZERO) == 0.2
+            && alpha_v.eval_1(Vec2::ZERO) == 0.4
     ));
     let e = load(
         r#"<shape type="sphere"><bsdf type="roughdielectric"><float name="int_ior" value="1.2"/><float name="ext_ior" value="1.2"/></bsdf></shape>"#,

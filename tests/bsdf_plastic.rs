@@ -25,9 +25,7 @@ use ptlab::math::{Rgb, Vec2, Vec3};
 use ptlab::texture::Texture;
 use rand::RngExt;
 
-const SP: ShadingPoint = ShadingPoint {
-    uv: Vec2::new(0.5, 0.5),
-};
+const SP: ShadingPoint = ShadingPoint::at_uv(Vec2::new(0.5, 0.5));
 
 /// χ² tests in this binary (Šidák's correction): 2 plastics × 3 + 3 rough × 3 + 3 masks.
 const N_CHI2: usize = 18;

@@ -295,7 +295,10 @@ fn every_plugin_and_attribute() {
             ..
         } => {
             assert_eq!(*distribution, MicrofacetKind::Ggx);
-            assert_eq!((*alpha_u, *alpha_v), (0.05, 0.3));
+            assert_eq!(
+                (alpha_u.eval_1(Vec2::ZERO), alpha_v.eval_1(Vec2::ZERO)),
+                (0.05, 0.3)
+            );
             assert!(!sample_visible);
             assert_eq!((*eta, *k), (Vec3::ZERO, Vec3::ONE));
         }
@@ -1110,7 +1113,7 @@ fn external_scenes() {
     assert_eq!((d.film.width, d.spp, d.integrator.max_depth), (256, 256, 8));
     assert!((d.camera.fov_x_deg - 30.0).abs() < 1e-4);
     assert!(
-        matches!(&d.bsdfs[d.meshes[0].bsdf as usize], Bsdf::RoughConductor { distribution: MicrofacetKind::Ggx, alpha_u, .. } if *alpha_u == 0.2)
+        matches!(&d.bsdfs[d.meshes[0].bsdf as usize], Bsdf::RoughConductor { distribution: MicrofacetKind::Ggx, alpha_u, .. } if alpha_u.eval_1(Vec2::ZERO) == 0.2)
     );
     // The floor: 4× scaled rectangle rotated to face +Y.
     let floor = &d.meshes[1];
@@ -1300,7 +1303,10 @@ fn plastics_mask_and_named_conductors() {
         } => {
             assert_eq!(*eta, Vec3::new(0.201_005_47, 0.923_749_5, 1.102_215_4));
             assert_eq!(*k, Vec3::new(3.913_262_1, 2.453_045_1, 2.142_089_8));
-            assert_eq!((*distribution, *alpha_u), (MicrofacetKind::Beckmann, 0.1));
+            assert_eq!(
+                (*distribution, alpha_u.eval_1(Vec2::ZERO)),
+                (MicrofacetKind::Beckmann, 0.1)
+            );
         }
         other => panic!("{other:?}"),
     }

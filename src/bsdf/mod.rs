@@ -7,11 +7,12 @@
 //!
 //! Each BSDF lives in its own module (`diffuse`, `conductor`, `roughconductor`,
 //! `dielectric`, `thindielectric`, `roughdielectric`, `plastic`, `roughplastic`, `twosided`,
-//! `mask`, with the shared `microfacet`, `fresnel`, `ior` and `named_conductors`
+//! `mask`, `bumpmap`, `normalmap`, with the shared `microfacet`, `fresnel`, `ior` and `named_conductors`
 //! definitions); this module keeps
 //! the enum and dispatches with `match` — no trait objects and no allocation, because these
 //! calls are the kernel's hot loop.
 
+pub mod bumpmap;
 pub mod conductor;
 pub mod dielectric;
 pub mod diffuse;
@@ -20,6 +21,8 @@ pub mod ior;
 pub mod mask;
 pub mod microfacet;
 pub mod named_conductors;
+pub mod normalmap;
+pub mod perturbed;
 pub mod plastic;
 pub mod roughconductor;
 pub mod roughdielectric;
@@ -27,7 +30,7 @@ pub mod roughplastic;
 pub mod thindielectric;
 pub mod twosided;
 
-use crate::math::{Rgb, Vec2, Vec3};
+use crate::math::{Frame, Rgb, Vec2, Vec3};
 use crate::texture::Texture;
 use microfacet::MicrofacetDistribution;
 use plastic::Plastic;
@@ -36,10 +39,39 @@ use roughdielectric::RoughDielectric;
 use roughplastic::RoughPlastic;
 use serde::{Deserialize, Serialize};
 
-/// What a BSDF needs of the surface besides directions.
+/// What a BSDF needs of the surface besides directions (the parts of Mitsuba's
+/// `SurfaceInteraction3f` that BSDFs read).
 #[derive(Clone, Copy, Debug)]
 pub struct ShadingPoint {
     pub uv: Vec2,
+    /// The world-space frame of the local coordinates the BSDF is called in (the hit's
+    /// shading frame; a perturbed one inside `bumpmap`/`normalmap`).
+    pub frame: Frame,
+    /// Geometric normal (world space, after `flip_normals`): `bumpmap` orients its normal
+    /// by it.
+    pub ng: Vec3,
+    /// Position derivatives along uv (world space): `bumpmap` and `normalmap` build their
+    /// tangents from `dp_du` as Mitsuba does.
+    pub dp_du: Vec3,
+    pub dp_dv: Vec3,
+}
+
+impl ShadingPoint {
+    /// A flat point at `uv` whose shading frame is the world frame (z up, `dp_du` = x,
+    /// `dp_dv` = y): what BSDF tests use.
+    pub const fn at_uv(uv: Vec2) -> ShadingPoint {
+        ShadingPoint {
+            uv,
+            frame: Frame {
+                s: Vec3::X,
+                t: Vec3::Y,
+                n: Vec3::Z,
+            },
+            ng: Vec3::Z,
+            dp_du: Vec3::X,
+            dp_dv: Vec3::Y,
+        }
+    }
 }
 
 /// Result of importance-sampling a BSDF.
@@ -80,8 +112,10 @@ pub enum Bsdf {
     /// sampling when `sample_visible`).
     RoughConductor {
         distribution: MicrofacetKind,
-        alpha_u: f32,
-        alpha_v: f32,
+        /// Roughness along the shading frame's `s` and `t` (a scalar texture, evaluated
+        /// with Mitsuba's `eval_1` at the hit's uv; `alpha` sets both).
+        alpha_u: Texture,
+        alpha_v: Texture,
         eta: Rgb,
         k: Rgb,
         specular_reflectance: Texture,
@@ -105,8 +139,9 @@ pub enum Bsdf {
     /// Scatters on both sides.
     RoughDielectric {
         distribution: MicrofacetKind,
-        alpha_u: f32,
-        alpha_v: f32,
+        /// As `RoughConductor`'s: scalar textures.
+        alpha_u: Texture,
+        alpha_v: Texture,
         /// `int_ior / ext_ior`.
         eta: f32,
         specular_reflectance: Texture,
@@ -123,6 +158,16 @@ pub enum Bsdf {
     /// `mask`: `nested` where `opacity` says the surface is there, a null pass-through lobe
     /// elsewhere. Scatters on both sides (the null lobe).
     Mask { opacity: Texture, nested: Box<Bsdf> },
+    /// `bumpmap`: `nested` evaluated in the shading frame perturbed by the gradient of a
+    /// height-field texture times `scale`.
+    BumpMap {
+        height: Texture,
+        scale: f32,
+        nested: Box<Bsdf>,
+    },
+    /// `normalmap`: `nested` evaluated in the shading frame whose normal is read from a
+    /// tangent-space normal map (`2 · rgb − 1`).
+    NormalMap { normals: Texture, nested: Box<Bsdf> },
 }
 
 impl Bsdf {
@@ -143,9 +188,9 @@ impl Bsdf {
                 k,
                 specular_reflectance,
             } => conductor::sample(*eta, *k, specular_reflectance, sp, wi),
-            Bsdf::RoughConductor { .. } => self.rough().and_then(|r| r.sample(sp, wi, u)),
+            Bsdf::RoughConductor { .. } => self.rough(sp).and_then(|r| r.sample(sp, wi, u)),
             Bsdf::RoughDielectric { .. } => self
-                .rough_dielectric()
+                .rough_dielectric(sp)
                 .and_then(|r| r.sample(sp, wi, u_lobe, u)),
             Bsdf::Dielectric {
                 eta,
@@ -175,6 +220,14 @@ impl Bsdf {
             Bsdf::Plastic(p) => p.sample(sp, wi, u_lobe, u),
             Bsdf::RoughPlastic(p) => p.sample(sp, wi, u_lobe, u),
             Bsdf::Mask { opacity, nested } => mask::sample(opacity, nested, sp, wi, u_lobe, u),
+            Bsdf::BumpMap {
+                height,
+                scale,
+                nested,
+            } => bumpmap::frame(height, *scale, sp).sample(nested, sp, wi, u_lobe, u),
+            Bsdf::NormalMap { normals, nested } => {
+                normalmap::frame(normals, sp).sample(nested, sp, wi, u_lobe, u)
+            }
         }
     }
     /// `f(wi, wo) · |cos θo|`.
@@ -184,14 +237,26 @@ impl Bsdf {
             Bsdf::Conductor { .. } | Bsdf::Dielectric { .. } | Bsdf::ThinDielectric { .. } => {
                 Rgb::ZERO
             }
-            Bsdf::RoughConductor { .. } => self.rough().map_or(Rgb::ZERO, |r| r.eval(sp, wi, wo)),
+            Bsdf::RoughConductor { .. } => self.rough(sp).map_or(Rgb::ZERO, |r| r.eval(sp, wi, wo)),
             Bsdf::RoughDielectric { .. } => self
-                .rough_dielectric()
+                .rough_dielectric(sp)
                 .map_or(Rgb::ZERO, |r| r.eval(sp, wi, wo)),
             Bsdf::TwoSided { front, back } => twosided::eval(front, back, sp, wi, wo),
             Bsdf::Plastic(p) => p.eval(sp, wi, wo),
             Bsdf::RoughPlastic(p) => p.eval(sp, wi, wo),
             Bsdf::Mask { opacity, nested } => mask::eval(opacity, nested, sp, wi, wo),
+            Bsdf::BumpMap {
+                height,
+                scale,
+                nested,
+            } => {
+                bumpmap::frame(height, *scale, sp)
+                    .eval_pdf(nested, sp, wi, wo)
+                    .0
+            }
+            Bsdf::NormalMap { normals, nested } => {
+                normalmap::frame(normals, sp).eval_pdf(nested, sp, wi, wo).0
+            }
         }
     }
     /// Solid-angle pdf with which `sample` produces `wo`.
@@ -199,12 +264,26 @@ impl Bsdf {
         match self {
             Bsdf::Diffuse { .. } => diffuse::pdf(wi, wo),
             Bsdf::Conductor { .. } | Bsdf::Dielectric { .. } | Bsdf::ThinDielectric { .. } => 0.0,
-            Bsdf::RoughConductor { .. } => self.rough().map_or(0.0, |r| r.pdf(wi, wo)),
-            Bsdf::RoughDielectric { .. } => self.rough_dielectric().map_or(0.0, |r| r.pdf(wi, wo)),
+            Bsdf::RoughConductor { .. } => self.rough(sp).map_or(0.0, |r| r.pdf(wi, wo)),
+            Bsdf::RoughDielectric { .. } => {
+                self.rough_dielectric(sp).map_or(0.0, |r| r.pdf(wi, wo))
+            }
             Bsdf::TwoSided { front, back } => twosided::pdf(front, back, sp, wi, wo),
             Bsdf::Plastic(p) => p.pdf(wi, wo),
             Bsdf::RoughPlastic(p) => p.pdf(sp, wi, wo),
             Bsdf::Mask { opacity, nested } => mask::pdf(opacity, nested, sp, wi, wo),
+            Bsdf::BumpMap {
+                height,
+                scale,
+                nested,
+            } => {
+                bumpmap::frame(height, *scale, sp)
+                    .eval_pdf(nested, sp, wi, wo)
+                    .1
+            }
+            Bsdf::NormalMap { normals, nested } => {
+                normalmap::frame(normals, sp).eval_pdf(nested, sp, wi, wo).1
+            }
         }
     }
     /// `eval` and `pdf` together (cheaper for most BSDFs).
@@ -217,17 +296,25 @@ impl Bsdf {
                 (Rgb::ZERO, 0.0)
             }
             Bsdf::RoughConductor { .. } => self
-                .rough()
+                .rough(sp)
                 .map_or((Rgb::ZERO, 0.0), |r| r.eval_pdf(sp, wi, wo, true)),
             // Mitsuba's `eval_pdf` adds the side filter of `pdf` to `eval`, where Smith's G
             // already vanishes, so it equals the pair.
             Bsdf::RoughDielectric { .. } => self
-                .rough_dielectric()
+                .rough_dielectric(sp)
                 .map_or((Rgb::ZERO, 0.0), |r| (r.eval(sp, wi, wo), r.pdf(wi, wo))),
             Bsdf::TwoSided { front, back } => twosided::eval_pdf(front, back, sp, wi, wo),
             Bsdf::Plastic(p) => p.eval_pdf(sp, wi, wo),
             Bsdf::RoughPlastic(p) => p.eval_pdf(sp, wi, wo),
             Bsdf::Mask { opacity, nested } => mask::eval_pdf(opacity, nested, sp, wi, wo),
+            Bsdf::BumpMap {
+                height,
+                scale,
+                nested,
+            } => bumpmap::frame(height, *scale, sp).eval_pdf(nested, sp, wi, wo),
+            Bsdf::NormalMap { normals, nested } => {
+                normalmap::frame(normals, sp).eval_pdf(nested, sp, wi, wo)
+            }
         }
     }
     /// Has a non-delta lobe, so emitter sampling applies (Mitsuba's `BSDFFlags::Smooth`).
@@ -240,7 +327,9 @@ impl Bsdf {
             | Bsdf::RoughPlastic(_) => true,
             Bsdf::Conductor { .. } | Bsdf::Dielectric { .. } | Bsdf::ThinDielectric { .. } => false,
             Bsdf::TwoSided { front, back } => front.has_smooth() || back.has_smooth(),
-            Bsdf::Mask { nested, .. } => nested.has_smooth(),
+            Bsdf::Mask { nested, .. }
+            | Bsdf::BumpMap { nested, .. }
+            | Bsdf::NormalMap { nested, .. } => nested.has_smooth(),
         }
     }
 
@@ -258,12 +347,15 @@ impl Bsdf {
             | Bsdf::Plastic(_)
             | Bsdf::RoughPlastic(_) => false,
             Bsdf::TwoSided { front, back } => front.has_transmission() || back.has_transmission(),
+            Bsdf::BumpMap { nested, .. } | Bsdf::NormalMap { nested, .. } => {
+                nested.has_transmission()
+            }
         }
     }
 
     /// The microfacet view of a `RoughDielectric` variant.
     #[inline]
-    fn rough_dielectric(&self) -> Option<RoughDielectric<'_>> {
+    fn rough_dielectric(&self, sp: &ShadingPoint) -> Option<RoughDielectric<'_>> {
         match self {
             Bsdf::RoughDielectric {
                 distribution,
@@ -276,8 +368,8 @@ impl Bsdf {
             } => Some(RoughDielectric {
                 distr: MicrofacetDistribution::new(
                     *distribution,
-                    *alpha_u,
-                    *alpha_v,
+                    alpha_u.eval_1(sp.uv),
+                    alpha_v.eval_1(sp.uv),
                     *sample_visible,
                 ),
                 eta: *eta,
@@ -288,10 +380,11 @@ impl Bsdf {
         }
     }
 
-    /// The microfacet view of a `RoughConductor` variant (a copy of four floats and a
-    /// reference: free to build per call, as Mitsuba builds its distribution per call).
+    /// The microfacet view of a `RoughConductor` variant at `sp` (the roughness textures
+    /// evaluated there, four floats and a reference: cheap to build per call, as Mitsuba
+    /// builds its distribution per call).
     #[inline]
-    fn rough(&self) -> Option<RoughConductor<'_>> {
+    fn rough(&self, sp: &ShadingPoint) -> Option<RoughConductor<'_>> {
         match self {
             Bsdf::RoughConductor {
                 distribution,
@@ -304,8 +397,8 @@ impl Bsdf {
             } => Some(RoughConductor {
                 distr: MicrofacetDistribution::new(
                     *distribution,
-                    *alpha_u,
-                    *alpha_v,
+                    alpha_u.eval_1(sp.uv),
+                    alpha_v.eval_1(sp.uv),
                     *sample_visible,
                 ),
                 eta: *eta,

@@ -14,7 +14,6 @@
 use super::KernelStats;
 use super::capture::RayLog;
 use super::dims;
-use crate::bsdf::ShadingPoint;
 use crate::math::{Ray, Rgb, Vec3, mis_power};
 use crate::sampler::{SampleKey, Sampler};
 use crate::scene::Scene;
@@ -105,7 +104,7 @@ fn trace<S: Sampler + ?Sized, L: RayLog, const MIS: bool>(
         }
 
         let bsdf = scene.bsdf(si.bsdf);
-        let sp = ShadingPoint { uv: si.uv };
+        let sp = si.shading_point();
         let wi = si.frame.to_local(-ray.d);
         let base = dims::bounce_base(depth);
 

@@ -27,6 +27,8 @@ use glam::DMat4;
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
+mod adapters;
+
 struct SensorDesc {
     camera: Camera,
     film: FilmDesc,
@@ -786,19 +788,7 @@ impl Builder<'_> {
     /// `alpha_u` and `alpha_v`, as Mitsuba's `roughconductor.cpp`/`roughdielectric.cpp`
     /// constructors read them.
     fn microfacet_params(p: &Props) -> crate::Result<(MicrofacetKind, f64, f64)> {
-        let distribution = match p.string("distribution")? {
-            None => MicrofacetKind::Beckmann,
-            Some((d, prop)) => match d.to_ascii_lowercase().as_str() {
-                "beckmann" => MicrofacetKind::Beckmann,
-                "ggx" => MicrofacetKind::Ggx,
-                _ => {
-                    return Err(p.err_at(
-                        prop,
-                        format!("invalid distribution \"{d}\", must be \"beckmann\" or \"ggx\""),
-                    ));
-                }
-            },
-        };
+        let distribution = Self::microfacet_kind(p)?;
         let (alpha_u, alpha_v) = if p.has("alpha_u") || p.has("alpha_v") {
             if !(p.has("alpha_u") && p.has("alpha_v")) {
                 return Err(p.err("both 'alpha_u' and 'alpha_v' must be specified"));
@@ -812,6 +802,23 @@ impl Builder<'_> {
             (a, a)
         };
         Ok((distribution, alpha_u, alpha_v))
+    }
+
+    /// `distribution`: beckmann|ggx, default beckmann.
+    fn microfacet_kind(p: &Props) -> crate::Result<MicrofacetKind> {
+        Ok(match p.string("distribution")? {
+            None => MicrofacetKind::Beckmann,
+            Some((d, prop)) => match d.to_ascii_lowercase().as_str() {
+                "beckmann" => MicrofacetKind::Beckmann,
+                "ggx" => MicrofacetKind::Ggx,
+                _ => {
+                    return Err(p.err_at(
+                        prop,
+                        format!("invalid distribution \"{d}\", must be \"beckmann\" or \"ggx\""),
+                    ));
+                }
+            },
+        })
     }
 
     /// An index of refraction as Mitsuba's `lookup_ior(props, name, default)`
@@ -881,11 +888,11 @@ impl Builder<'_> {
             }
             "roughconductor" => {
                 let (eta, k) = self.conductor_ior(&p)?;
-                let (distribution, alpha_u, alpha_v) = Self::microfacet_params(&p)?;
+                let (distribution, alpha_u, alpha_v) = self.microfacet_textures(&p)?;
                 Bsdf::RoughConductor {
                     distribution,
-                    alpha_u: f32_of(alpha_u),
-                    alpha_v: f32_of(alpha_v),
+                    alpha_u,
+                    alpha_v,
                     eta,
                     k,
                     specular_reflectance: self.texture_param(&p, "specular_reflectance", 1.0)?,
@@ -917,11 +924,11 @@ impl Builder<'_> {
                         "the interior and exterior indices of refraction must be positive and differ",
                     ));
                 }
-                let (distribution, alpha_u, alpha_v) = Self::microfacet_params(&p)?;
+                let (distribution, alpha_u, alpha_v) = self.microfacet_textures(&p)?;
                 Bsdf::RoughDielectric {
                     distribution,
-                    alpha_u: f32_of(alpha_u),
-                    alpha_v: f32_of(alpha_v),
+                    alpha_u,
+                    alpha_v,
                     eta: int_ior / ext_ior,
                     specular_reflectance: self.texture_param(&p, "specular_reflectance", 1.0)?,
                     specular_transmittance: self.texture_param(
@@ -976,11 +983,13 @@ impl Builder<'_> {
                 }
             }
             "plastic" | "roughplastic" | "mask" => self.coated_or_mask_bsdf(&p)?,
+            "bumpmap" => self.bumpmap_bsdf(&p)?,
+            "normalmap" => self.normalmap_bsdf(&p)?,
             _ => {
                 return Err(unsupported(
                     &p,
                     "bsdf",
-                    "diffuse, conductor, roughconductor, dielectric, thindielectric, roughdielectric, twosided, plastic, roughplastic, mask",
+                    "diffuse, conductor, roughconductor, dielectric, thindielectric, roughdielectric, twosided, plastic, roughplastic, mask, bumpmap, normalmap",
                 ));
             }
         };

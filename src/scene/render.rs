@@ -16,9 +16,17 @@ pub struct SurfaceHit {
     pub p: Vec3,
     /// Geometric normal (flipped with `flip_normals`), used to offset spawned rays.
     pub ng: Vec3,
-    /// Shading frame (interpolated vertex normal, or `ng`).
+    /// Shading frame as Mitsuba's `SurfaceInteraction::initialize_sh_frame`: `n` the
+    /// interpolated vertex normal (or `ng`), `s` the tangent `dp_du` made orthogonal to `n`
+    /// (Gram–Schmidt), `t = n × s`. Anisotropic BSDFs are oriented by it.
     pub frame: Frame,
     pub uv: Vec2,
+    /// Position derivatives with respect to uv (world space, not normalised), as Mitsuba's
+    /// `si.dp_du`/`si.dp_dv`: from the triangle's uvs, or when it has none (or they are
+    /// degenerate) Mitsuba's `coordinate_system` of the unflipped face normal; analytic
+    /// for spheres. `bumpmap` perturbs them.
+    pub dp_du: Vec3,
+    pub dp_dv: Vec3,
     pub bsdf: u32,
     pub emitter: Option<u32>,
     /// Distance spawned rays start off the surface ([`ray_offset_scale`] at `p`).
@@ -26,6 +34,18 @@ pub struct SurfaceHit {
 }
 
 impl SurfaceHit {
+    /// What the BSDF sees of this hit.
+    #[inline]
+    pub fn shading_point(&self) -> crate::bsdf::ShadingPoint {
+        crate::bsdf::ShadingPoint {
+            uv: self.uv,
+            frame: self.frame,
+            ng: self.ng,
+            dp_du: self.dp_du,
+            dp_dv: self.dp_dv,
+        }
+    }
+
     /// A ray leaving the surface along unit `d`, offset off the surface on `d`'s side of
     /// the geometric normal (Mitsuba's `spawn_ray`).
     #[inline]
@@ -55,6 +75,21 @@ impl SurfaceHit {
             return Ray::new(o, d, 0.0);
         }
         Ray::new(o, to / len, len * (1.0 - crate::math::SHADOW_EPSILON))
+    }
+}
+
+/// Mitsuba's `SurfaceInteraction::initialize_sh_frame`: `s` is `dp_du` made orthogonal to
+/// the shading normal, `t = n × s`; where `dp_du` is zero (or parallel to `n`) the frame
+/// falls back to `coordinate_system(n)`, as Mitsuba does for a zero `dp_du`.
+#[inline]
+pub fn shading_frame(n: Vec3, dp_du: Vec3) -> Frame {
+    match (dp_du - n * n.dot(dp_du)).try_normalize() {
+        Some(s) => Frame {
+            s,
+            t: n.cross(s),
+            n,
+        },
+        None => Frame::from_normal(n),
     }
 }
 
@@ -267,6 +302,10 @@ impl Scene {
                 let b0 = 1.0 - b1 - b2;
                 let p = p0 * b0 + p1 * b1 + p2 * b2;
                 let mut ng = e1.cross(e2).normalize();
+                // Mitsuba's default tangents, replaced by the uv derivatives when the
+                // triangle has a non-degenerate uv parameterisation (`mesh.cpp`).
+                let cs = Frame::from_normal(ng);
+                let (mut dp_du, mut dp_dv) = (cs.s, cs.t);
                 let mut ns = if m.normals.is_empty() {
                     ng
                 } else {
@@ -280,7 +319,15 @@ impl Scene {
                 let uv = if m.uvs.is_empty() {
                     Vec2::new(b1, b2)
                 } else {
-                    m.uvs[i0] * b0 + m.uvs[i1] * b1 + m.uvs[i2] * b2
+                    let (uv0, uv1, uv2) = (m.uvs[i0], m.uvs[i1], m.uvs[i2]);
+                    let (duv0, duv1) = (uv1 - uv0, uv2 - uv0);
+                    let det = duv0.x * duv1.y - duv0.y * duv1.x;
+                    if det != 0.0 {
+                        let inv_det = 1.0 / det;
+                        dp_du = (e1 * duv1.y - e2 * duv0.y) * inv_det;
+                        dp_dv = (e2 * duv0.x - e1 * duv1.x) * inv_det;
+                    }
+                    uv0 * b0 + uv1 * b1 + uv2 * b2
                 };
                 let p = if p.is_finite() { p } else { p_ray };
                 SurfaceHit {
@@ -288,8 +335,10 @@ impl Scene {
                     p,
                     offset: ray_offset_scale(p, self.offset_floor),
                     ng,
-                    frame: Frame::from_normal(ns),
+                    frame: shading_frame(ns, dp_du),
                     uv,
+                    dp_du,
+                    dp_dv,
                     bsdf: m.bsdf,
                     emitter: m.emitter,
                 }
@@ -308,13 +357,26 @@ impl Scene {
                     u += 1.0;
                 }
                 let v = local.z.clamp(-1.0, 1.0).acos() * INV_PI;
+                // `sphere.cpp`: dp/du = 2π r (−y, x, 0), dp/dv = π r (z cos φ, z sin φ, −ρ)
+                // in the sphere's frame (ρ the distance to the axis; (1, 0, 0) at a pole).
+                let l = local.normalize();
+                let rho = (l.x * l.x + l.y * l.y).sqrt();
+                let dp_du = Vec3::new(-l.y, l.x, 0.0) * (s.radius * 2.0 * std::f32::consts::PI);
+                let dp_dv = if rho == 0.0 {
+                    Vec3::X * s.radius * std::f32::consts::PI
+                } else {
+                    Vec3::new(l.z * l.x / rho, l.z * l.y / rho, -rho)
+                        * (s.radius * std::f32::consts::PI)
+                };
                 SurfaceHit {
                     t: hit.t,
                     p,
                     offset: ray_offset_scale(p, self.offset_floor),
                     ng: n,
-                    frame: Frame::from_normal(n),
+                    frame: shading_frame(n, dp_du),
                     uv: Vec2::new(u, v),
+                    dp_du,
+                    dp_dv,
                     bsdf: s.bsdf,
                     emitter: s.emitter,
                 }

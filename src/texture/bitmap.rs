@@ -386,6 +386,35 @@ pub fn eval(b: &Bitmap, uv: Vec2) -> Rgb {
     }
 }
 
+/// Mitsuba's `BitmapTexture::eval_1_grad` (`bitmap.cpp`): the derivative of the bilinear
+/// interpolation of texel luminances with respect to the pixel coordinates, taken to uv
+/// through the transpose of `to_uv`'s linear part and scaled by the resolution per axis —
+/// in that order, as Mitsuba writes it (the exact chain rule would scale before the
+/// transpose; the two differ only for a `to_uv` that mixes u and v on a non-square
+/// image). Nearest-neighbour lookups are piecewise constant: zero.
+#[inline]
+pub fn eval_1_grad(b: &Bitmap, uv: Vec2) -> Vec2 {
+    if b.options.filter == TexFilter::Nearest {
+        return Vec2::ZERO;
+    }
+    let m = &b.options.to_uv;
+    let uv = m.transform_point2(uv);
+    let res = Vec2::new(b.width as f32, b.height as f32);
+    let p = uv * res - Vec2::splat(0.5);
+    let f = p.floor();
+    let (x, y) = (f.x as i32, f.y as i32);
+    let w1 = p - f;
+    let w0 = Vec2::ONE - w1;
+    let lum = |dx, dy| crate::math::luminance(texel(b, x + dx, y + dy));
+    let (f00, f10, f01, f11) = (lum(0, 0), lum(1, 0), lum(0, 1), lum(1, 1));
+    let dfx = w0.y * (f10 - f00) + w1.y * (f11 - f01);
+    let dfy = w0.x * (f01 - f00) + w1.x * (f11 - f10);
+    // glam is column-major: entry (row r, column c) is `col(c)[r]`.
+    let dfu = m.x_axis.x * dfx + m.x_axis.y * dfy;
+    let dfv = m.y_axis.x * dfx + m.y_axis.y * dfy;
+    res * Vec2::new(dfu, dfv)
+}
+
 /// Largest channel over all texels.
 pub fn max_value(b: &Bitmap) -> f32 {
     b.pixels.iter().fold(0.0f32, |m, p| m.max(p.max_element()))

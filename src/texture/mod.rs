@@ -97,9 +97,14 @@ impl Texture {
     /// luminance of its filtered RGB (`bitmap.cpp`), a checkerboard its colours' `eval_1`
     /// with the two colours swapped (see [`checkerboard::eval_1_colors`]). (Checked against
     /// Mitsuba 3.9.1: `rgb` (0.7, 0.12, 0.08) → 0.3, a red texel → 0.212671.)
+    ///
+    /// A constant with three equal channels returns that value exactly, as Mitsuba's
+    /// `uniform` texture (what a `<float>` parameter becomes) does: `alpha` = 0.1 must be
+    /// 0.1, not the rounded mean of three copies.
     #[inline]
     pub fn eval_1(&self, uv: Vec2) -> f32 {
         match self {
+            Texture::Constant(c) if c.x == c.y && c.y == c.z => c.x,
             Texture::Constant(c) => channel_mean(*c),
             Texture::Bitmap(b) => crate::math::luminance(bitmap::eval(b, uv)),
             Texture::Checkerboard {
@@ -107,6 +112,17 @@ impl Texture {
                 color1,
                 to_uv,
             } => channel_mean(checkerboard::eval_1_colors(*color0, *color1, to_uv, uv)),
+        }
+    }
+    /// Mitsuba's `Texture::eval_1_grad`: the uv gradient of [`Texture::eval_1`], which
+    /// `bumpmap` perturbs normals with. A bilinear bitmap differentiates its bilinear
+    /// interpolation of texel luminances (`bitmap.cpp`); constants, nearest-neighbour
+    /// bitmaps and checkerboards are piecewise constant, so their gradient is zero.
+    #[inline]
+    pub fn eval_1_grad(&self, uv: Vec2) -> Vec2 {
+        match self {
+            Texture::Bitmap(b) => bitmap::eval_1_grad(b, uv),
+            Texture::Constant(_) | Texture::Checkerboard { .. } => Vec2::ZERO,
         }
     }
     /// Mitsuba's `Texture::mean()` in RGB variants (what `plastic`/`roughplastic` weigh their
