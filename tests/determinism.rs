@@ -26,7 +26,8 @@ const THREADS: [usize; 4] = [1, 2, 3, 8];
 
 /// Two programmatic scenes and the project's `cornell-box` and `features` (gaussian filter
 /// importance sampling, thin lens, spot/directional lights, instances) through the XML
-/// loader.
+/// loader; `features` once more under Mitsuba's `direct` integrator (2 emitter and 3 BSDF
+/// samples per camera ray), so every integrator is held to the contract.
 fn scenes() -> Vec<(&'static str, Scene)> {
     let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenes");
     let defines = [("res".to_string(), "24".to_string())];
@@ -40,6 +41,15 @@ fn scenes() -> Vec<(&'static str, Scene)> {
         ("spheres", Scene::build(spheres_scene(37, 29)).unwrap()),
         ("cornell-box", load("cornell-box")),
         ("features", load("features")),
+        ("features-direct", {
+            let xml = data.join("features").join("scene.xml");
+            let mut d = ptlab::scene::load(&xml, &defines).unwrap();
+            d.integrator.kind = ptlab::scene::IntegratorKind::Direct {
+                emitter_samples: 2,
+                bsdf_samples: 3,
+            };
+            Scene::build(d).unwrap()
+        }),
     ]
 }
 

@@ -14,6 +14,12 @@
 //! Every bounce consumes its 7 dimensions at fixed offsets whether or not it uses them, so
 //! a dimension always means the same thing — which is what property-A experiments need.
 
+//!
+//! The `direct` integrator ([`super::direct`]) has no bounces; after film and lens it
+//! draws its E emitter samples (3 dimensions each: selection, light 2D) and then its B BSDF
+//! samples (3 each: lobe, direction 2D), see [`direct_emitter_base`] and
+//! [`direct_bsdf_base`].
+
 pub const FILM: u32 = 0;
 pub const LENS: u32 = 2;
 pub const FIRST_BOUNCE: u32 = 4;
@@ -28,6 +34,37 @@ pub const ROULETTE: u32 = 6;
 #[inline]
 pub fn bounce_base(depth: u32) -> u32 {
     FIRST_BOUNCE + PER_BOUNCE * depth
+}
+
+/// Offsets within one `direct` emitter sample.
+pub const DIRECT_SELECT: u32 = 0;
+pub const DIRECT_LIGHT_2D: u32 = 1;
+/// Offsets within one `direct` BSDF sample.
+pub const DIRECT_LOBE: u32 = 0;
+pub const DIRECT_BSDF_2D: u32 = 1;
+
+/// First dimension of the `direct` integrator's emitter sample `i`.
+#[inline]
+pub fn direct_emitter_base(i: u32) -> u32 {
+    FIRST_BOUNCE + 3 * i
+}
+
+/// First dimension of the `direct` integrator's BSDF sample `j` (after all
+/// `emitter_samples` emitter samples).
+#[inline]
+pub fn direct_bsdf_base(emitter_samples: u32, j: u32) -> u32 {
+    FIRST_BOUNCE + 3 * (emitter_samples + j)
+}
+
+/// Dimensions one camera sample of `integrator` can consume.
+pub fn dimensions_for(integrator: &crate::scene::IntegratorDesc) -> u32 {
+    match integrator.kind {
+        crate::scene::IntegratorKind::Path => dimensions_needed(integrator.max_depth),
+        crate::scene::IntegratorKind::Direct {
+            emitter_samples,
+            bsdf_samples,
+        } => direct_bsdf_base(emitter_samples, bsdf_samples),
+    }
 }
 
 /// Dimensions a path of Mitsuba `max_depth` can consume (`u32::MAX` when unbounded: the

@@ -7,11 +7,12 @@
 
 pub mod capture;
 pub mod dims;
+pub mod direct;
 pub mod path;
 
 use crate::film::{PixelAccum, Rect};
 use crate::sampler::{SampleKey, Sampler};
-use crate::scene::{Camera, Scene};
+use crate::scene::{Camera, IntegratorKind, Scene};
 use std::ops::Range;
 
 /// Counters a kernel call adds to; schedulers sum them per work unit.
@@ -45,10 +46,7 @@ pub fn validate_job<S: Sampler + ?Sized>(
     sampler: &S,
     spp_end: u32,
 ) -> crate::Result<()> {
-    sampler.validate(
-        spp_end as u64,
-        dims::dimensions_needed(scene.integrator().max_depth),
-    )
+    sampler.validate(spp_end as u64, dims::dimensions_for(scene.integrator()))
 }
 
 /// Renders samples `samples` of pixel `pixel`, adding them in order into `acc`.
@@ -128,12 +126,41 @@ pub(crate) fn render_pixel_logged<S: Sampler + ?Sized, L: capture::RayLog>(
             [0.5; 2]
         };
         let ray = camera.generate_ray(film, lens);
-        let l = path::radiance(scene, sampler, key, ray, stats, log);
+        let l = radiance(scene, sampler, key, ray, stats, log);
         stats.samples += 1;
         if !l.is_finite() {
             stats.nonfinite += 1;
         }
         acc.add(l);
+    }
+}
+
+/// The scene's integrator for one camera ray (the seam between the pixel loop and the
+/// estimators: `path` and `direct` share the scene, sampler and dimension contract).
+#[inline]
+fn radiance<S: Sampler + ?Sized, L: capture::RayLog>(
+    scene: &Scene,
+    sampler: &S,
+    key: SampleKey,
+    ray: crate::math::Ray,
+    stats: &mut KernelStats,
+    log: &mut L,
+) -> crate::math::Rgb {
+    match scene.integrator().kind {
+        IntegratorKind::Path => path::radiance(scene, sampler, key, ray, stats, log),
+        IntegratorKind::Direct {
+            emitter_samples,
+            bsdf_samples,
+        } => direct::radiance(
+            scene,
+            sampler,
+            key,
+            ray,
+            emitter_samples,
+            bsdf_samples,
+            stats,
+            log,
+        ),
     }
 }
 

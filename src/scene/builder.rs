@@ -40,6 +40,7 @@ pub fn empty_scene(width: u32, height: u32, cam: Mat4, fov_x: f32, max_depth: i3
             filter: Filter::Box,
         },
         integrator: IntegratorDesc {
+            kind: Default::default(),
             max_depth,
             rr_depth: 5,
             hide_emitters: false,

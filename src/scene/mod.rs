@@ -24,9 +24,29 @@ use crate::math::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
-/// Mitsuba's `path` integrator parameters (`src/integrators/path.cpp`).
+/// Which light-transport estimator the kernel runs per camera ray (Mitsuba's integrator
+/// plugin); the path loop's parameters stay in [`IntegratorDesc`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum IntegratorKind {
+    /// Mitsuba's `path` (`kernel/path.rs`).
+    #[default]
+    Path,
+    /// Mitsuba's `direct` (`kernel/direct.rs`): direct illumination only, with
+    /// `emitter_samples` emitter-sampled and `bsdf_samples` BSDF-sampled directions per
+    /// camera ray, combined by the power heuristic over the sample counts (Veach's
+    /// multi-sample MIS).
+    Direct {
+        emitter_samples: u32,
+        bsdf_samples: u32,
+    },
+}
+
+/// Mitsuba's integrator parameters (`src/integrators/path.cpp`, `direct.cpp`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct IntegratorDesc {
+    /// The estimator (`path` unless the scene says otherwise).
+    #[serde(default)]
+    pub kind: IntegratorKind,
     /// Longest path depth; −1 = unbounded, 1 = emitters seen directly, 2 = direct lighting.
     pub max_depth: i32,
     /// Depth from which Russian roulette starts (Mitsuba default 5).
@@ -44,6 +64,7 @@ pub struct IntegratorDesc {
 impl Default for IntegratorDesc {
     fn default() -> Self {
         IntegratorDesc {
+            kind: IntegratorKind::Path,
             max_depth: -1,
             rr_depth: 5,
             hide_emitters: false,

@@ -28,6 +28,7 @@ use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
 mod adapters;
+mod integrators;
 
 struct SensorDesc {
     camera: Camera,
@@ -1475,8 +1476,13 @@ impl Builder<'_> {
     fn integrator(&mut self, idx: usize) -> crate::Result<IntegratorDesc> {
         let obj = &self.g.objs[idx];
         let p = Props::new(obj);
+        if obj.ty == "direct" {
+            let d = self.direct_integrator(&p)?;
+            p.finish(self.g)?;
+            return Ok(d);
+        }
         if obj.ty != "path" {
-            return Err(unsupported(&p, "integrator", "path"));
+            return Err(unsupported(&p, "integrator", "path, direct"));
         }
         let d = IntegratorDesc::default();
         let max_depth = p.int_or("max_depth", d.max_depth as i64)?;
@@ -1490,6 +1496,7 @@ impl Builder<'_> {
         }
         p.finish(self.g)?;
         Ok(IntegratorDesc {
+            kind: Default::default(),
             max_depth: max_depth as i32,
             rr_depth: rr_depth as i32,
             hide_emitters,
