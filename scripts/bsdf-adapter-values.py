@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Writes data/bsdf-values/mitsuba-adapters.json: Mitsuba 3.9.1 (`scalar_rgb`) `eval` and `pdf`
-of `bumpmap`, `normalmap` and textured microfacet roughness (`roughconductor`/`roughdielectric`
+of `bumpmap`, `normalmap`, `blendbsdf`, `pplastic` and textured microfacet roughness (`roughconductor`/`roughdielectric`
 with `alpha`, `alpha_u`, `alpha_v` as textures) at fixed surfaces (uv, shading frame, geometric
 normal, dp/du, dp/dv) and direction pairs, for tests/bsdf_adapters.rs to compare ptlab against
 point by point. The nested BSDFs include an anisotropic roughconductor, so the orientation of
@@ -61,6 +61,16 @@ BSDFS = {
         "k": {"type": "rgb", "value": [3.9, 2.4, 1.6]}},
     "rd-textured-alpha": lambda: {"type": "roughdielectric", "distribution": "ggx",
                                   "alpha": bitmap(HEIGHTS), "int_ior": 1.5},
+    "pplastic-default": lambda: {"type": "pplastic"},
+    "pplastic-ggx-specular": lambda: {
+        "type": "pplastic", "distribution": "ggx", "alpha": 0.25, "int_ior": 1.6,
+        "diffuse_reflectance": {"type": "rgb", "value": [0.3, 0.6, 0.2]},
+        "specular_reflectance": {"type": "rgb", "value": [0.9, 0.8, 0.7]}},
+    "pplastic-textured-alpha": lambda: {"type": "pplastic", "alpha": bitmap(HEIGHTS),
+                                        "sample_visible": False},
+    "blend-textured": lambda: {"type": "blendbsdf", "weight": bitmap(HEIGHTS),
+                               "a": DIFFUSE, "b": RC_ANISO},
+    "blend-0.3": lambda: {"type": "blendbsdf", "weight": 0.3, "a": ROUGHPLASTIC, "b": DIFFUSE},
 }
 
 

@@ -1,4 +1,4 @@
-//! `bumpmap`, `normalmap` and textured microfacet roughness:
+//! `bumpmap`, `normalmap`, `blendbsdf`, `pplastic` and textured microfacet roughness:
 //!
 //! * point values of `eval` and `pdf` against Mitsuba 3.9.1 (`scalar_rgb`,
 //!   `data/bsdf-values/mitsuba-adapters.json` by `scripts/bsdf-adapter-values.py`) on tilted
@@ -20,7 +20,7 @@ use ptlab::texture::{Bitmap, BitmapOptions, Texture};
 use rand::RngExt;
 
 /// χ² tests in this binary (Šidák's correction).
-const N_CHI2: usize = 8;
+const N_CHI2: usize = 13;
 
 fn v3(v: &serde_json::Value) -> Vec3 {
     let a: Vec<f32> = v
@@ -82,6 +82,25 @@ fn diffuse() -> Bsdf {
     Bsdf::Diffuse {
         reflectance: Texture::Constant(Rgb::new(0.7, 0.5, 0.3)),
     }
+}
+
+fn pplastic(
+    kind: MicrofacetKind,
+    alpha: Texture,
+    visible: bool,
+    eta: f32,
+    kd: Texture,
+    ks: Option<Texture>,
+) -> Bsdf {
+    Bsdf::PPlastic(Box::new(ptlab::bsdf::pplastic::PPlastic::new(
+        kind,
+        alpha.clone(),
+        alpha,
+        visible,
+        eta,
+        kd,
+        ks,
+    )))
 }
 
 struct Fixture {
@@ -167,6 +186,38 @@ fn named(fx: &Fixture, name: &str) -> Bsdf {
             specular_transmittance: c(1.0),
             sample_visible: true,
         },
+        "pplastic-default" => pplastic(
+            MicrofacetKind::Beckmann,
+            c(0.1),
+            true,
+            1.49 / 1.000277,
+            c(0.5),
+            None,
+        ),
+        "pplastic-ggx-specular" => pplastic(
+            MicrofacetKind::Ggx,
+            c(0.25),
+            true,
+            1.6 / 1.000277,
+            Texture::Constant(Rgb::new(0.3, 0.6, 0.2)),
+            Some(Texture::Constant(Rgb::new(0.9, 0.8, 0.7))),
+        ),
+        "pplastic-textured-alpha" => pplastic(
+            MicrofacetKind::Beckmann,
+            fx.heights.clone(),
+            false,
+            1.49 / 1.000277,
+            c(0.5),
+            None,
+        ),
+        "blend-textured" => Bsdf::Blend {
+            weight: fx.heights.clone(),
+            bsdfs: Box::new([diffuse(), rc_aniso()]),
+        },
+        "blend-0.3" => Bsdf::Blend {
+            weight: c(0.3),
+            bsdfs: Box::new([roughplastic(), diffuse()]),
+        },
         other => panic!("unknown fixture BSDF {other}"),
     }
 }
@@ -207,7 +258,7 @@ fn eval_and_pdf_match_mitsuba_point_values() {
     eprintln!(
         "{n} Mitsuba point values ({nonzero} non-zero), worst relative difference {worst:.2e}"
     );
-    assert_eq!(n, 270);
+    assert_eq!(n, 495);
     assert!(nonzero > 150, "the fixture must exercise non-zero values");
 }
 
@@ -333,6 +384,10 @@ fn chi2_adapters_and_textured_roughness() {
         ("rc-textured-alpha", 2, 6),
         ("rd-textured-alpha", 1, 7),
         ("rd-textured-alpha", 0, 8),
+        ("pplastic-ggx-specular", 1, 9),
+        ("pplastic-textured-alpha", 2, 10),
+        ("blend-textured", 0, 11),
+        ("blend-0.3", 2, 12),
     ];
     for (name, s, seed) in cases {
         let b = named(&fx, name);
@@ -347,6 +402,8 @@ fn chi2_adapters_and_textured_roughness() {
 }
 
 /// `sample`'s weight is `eval / pdf` at the sampled direction, and its pdf is `pdf`'s.
+/// (Not for `blendbsdf`, which returns the chosen child's sample as Mitsuba does: see
+/// [`blend_sample_is_the_chosen_childs`].)
 #[test]
 fn sample_weight_is_eval_over_pdf() {
     let fx = fixture();
@@ -357,6 +414,8 @@ fn sample_weight_is_eval_over_pdf() {
         "normalmap-rc-aniso",
         "normalmap-diffuse",
         "rc-textured-alpha",
+        "pplastic-default",
+        "pplastic-textured-alpha",
     ] {
         let b = named(&fx, name);
         let mut checked = 0;
@@ -386,4 +445,31 @@ fn sample_weight_is_eval_over_pdf() {
         }
         assert!(checked > 1000, "{name}: only {checked} samples checked");
     }
+}
+
+/// `blendbsdf` samples child 1 when the lobe variate is `≤ weight` (rescaled by `1/w`) and
+/// child 0 otherwise, returning that child's own sample unchanged (Mitsuba's
+/// `blendbsdf.cpp`); averaged over lobe variates the weights give the blend's albedo.
+#[test]
+fn blend_sample_is_the_chosen_childs() {
+    let fx = fixture();
+    let b = named(&fx, "blend-0.3");
+    let Bsdf::Blend { bsdfs, .. } = &b else {
+        unreachable!()
+    };
+    let sp = fx.surfaces[1];
+    let wi = Vec3::new(0.3, 0.2, 0.9).normalize();
+    let u = [0.37, 0.81];
+    let s1 = b.sample(&sp, wi, 0.15, u).unwrap();
+    let want1 = bsdfs[1].sample(&sp, wi, 0.15 / 0.3, u).unwrap();
+    assert_eq!(
+        (s1.wo, s1.pdf, s1.weight),
+        (want1.wo, want1.pdf, want1.weight)
+    );
+    let s0 = b.sample(&sp, wi, 0.65, u).unwrap();
+    let want0 = bsdfs[0].sample(&sp, wi, (0.65 - 0.3) / 0.7, u).unwrap();
+    assert_eq!(
+        (s0.wo, s0.pdf, s0.weight),
+        (want0.wo, want0.pdf, want0.weight)
+    );
 }

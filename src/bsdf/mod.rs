@@ -7,11 +7,12 @@
 //!
 //! Each BSDF lives in its own module (`diffuse`, `conductor`, `roughconductor`,
 //! `dielectric`, `thindielectric`, `roughdielectric`, `plastic`, `roughplastic`, `twosided`,
-//! `mask`, `bumpmap`, `normalmap`, with the shared `microfacet`, `fresnel`, `ior` and `named_conductors`
+//! `mask`, `bumpmap`, `normalmap`, `blendbsdf`, `pplastic`, with the shared `microfacet`, `fresnel`, `ior` and `named_conductors`
 //! definitions); this module keeps
 //! the enum and dispatches with `match` — no trait objects and no allocation, because these
 //! calls are the kernel's hot loop.
 
+pub mod blendbsdf;
 pub mod bumpmap;
 pub mod conductor;
 pub mod dielectric;
@@ -24,6 +25,7 @@ pub mod named_conductors;
 pub mod normalmap;
 pub mod perturbed;
 pub mod plastic;
+pub mod pplastic;
 pub mod roughconductor;
 pub mod roughdielectric;
 pub mod roughplastic;
@@ -168,6 +170,13 @@ pub enum Bsdf {
     /// `normalmap`: `nested` evaluated in the shading frame whose normal is read from a
     /// tangent-space normal map (`2 · rgb − 1`).
     NormalMap { normals: Texture, nested: Box<Bsdf> },
+    /// `blendbsdf`: `(1 − weight) · bsdfs[0] + weight · bsdfs[1]`.
+    Blend {
+        weight: Texture,
+        bsdfs: Box<[Bsdf; 2]>,
+    },
+    /// `pplastic` (unpolarized): rough dielectric specular plus an attenuated diffuse base.
+    PPlastic(Box<pplastic::PPlastic>),
 }
 
 impl Bsdf {
@@ -228,6 +237,8 @@ impl Bsdf {
             Bsdf::NormalMap { normals, nested } => {
                 normalmap::frame(normals, sp).sample(nested, sp, wi, u_lobe, u)
             }
+            Bsdf::Blend { weight, bsdfs } => blendbsdf::sample(weight, bsdfs, sp, wi, u_lobe, u),
+            Bsdf::PPlastic(p) => p.sample(sp, wi, u_lobe, u),
         }
     }
     /// `f(wi, wo) · |cos θo|`.
@@ -257,6 +268,8 @@ impl Bsdf {
             Bsdf::NormalMap { normals, nested } => {
                 normalmap::frame(normals, sp).eval_pdf(nested, sp, wi, wo).0
             }
+            Bsdf::Blend { weight, bsdfs } => blendbsdf::eval_pdf(weight, bsdfs, sp, wi, wo).0,
+            Bsdf::PPlastic(p) => p.eval_pdf(sp, wi, wo).0,
         }
     }
     /// Solid-angle pdf with which `sample` produces `wo`.
@@ -284,6 +297,8 @@ impl Bsdf {
             Bsdf::NormalMap { normals, nested } => {
                 normalmap::frame(normals, sp).eval_pdf(nested, sp, wi, wo).1
             }
+            Bsdf::Blend { weight, bsdfs } => blendbsdf::eval_pdf(weight, bsdfs, sp, wi, wo).1,
+            Bsdf::PPlastic(p) => p.eval_pdf(sp, wi, wo).1,
         }
     }
     /// `eval` and `pdf` together (cheaper for most BSDFs).
@@ -315,6 +330,8 @@ impl Bsdf {
             Bsdf::NormalMap { normals, nested } => {
                 normalmap::frame(normals, sp).eval_pdf(nested, sp, wi, wo)
             }
+            Bsdf::Blend { weight, bsdfs } => blendbsdf::eval_pdf(weight, bsdfs, sp, wi, wo),
+            Bsdf::PPlastic(p) => p.eval_pdf(sp, wi, wo),
         }
     }
     /// Has a non-delta lobe, so emitter sampling applies (Mitsuba's `BSDFFlags::Smooth`).
@@ -324,8 +341,10 @@ impl Bsdf {
             | Bsdf::RoughConductor { .. }
             | Bsdf::RoughDielectric { .. }
             | Bsdf::Plastic(_)
-            | Bsdf::RoughPlastic(_) => true,
+            | Bsdf::RoughPlastic(_)
+            | Bsdf::PPlastic(_) => true,
             Bsdf::Conductor { .. } | Bsdf::Dielectric { .. } | Bsdf::ThinDielectric { .. } => false,
+            Bsdf::Blend { bsdfs, .. } => bsdfs[0].has_smooth() || bsdfs[1].has_smooth(),
             Bsdf::TwoSided { front, back } => front.has_smooth() || back.has_smooth(),
             Bsdf::Mask { nested, .. }
             | Bsdf::BumpMap { nested, .. }
@@ -345,8 +364,10 @@ impl Bsdf {
             | Bsdf::Conductor { .. }
             | Bsdf::RoughConductor { .. }
             | Bsdf::Plastic(_)
-            | Bsdf::RoughPlastic(_) => false,
+            | Bsdf::RoughPlastic(_)
+            | Bsdf::PPlastic(_) => false,
             Bsdf::TwoSided { front, back } => front.has_transmission() || back.has_transmission(),
+            Bsdf::Blend { bsdfs, .. } => bsdfs[0].has_transmission() || bsdfs[1].has_transmission(),
             Bsdf::BumpMap { nested, .. } | Bsdf::NormalMap { nested, .. } => {
                 nested.has_transmission()
             }

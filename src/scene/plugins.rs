@@ -27,7 +27,7 @@ use glam::DMat4;
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
-mod adapters;
+mod bsdfs;
 mod integrators;
 
 struct SensorDesc {
@@ -986,11 +986,13 @@ impl Builder<'_> {
             "plastic" | "roughplastic" | "mask" => self.coated_or_mask_bsdf(&p)?,
             "bumpmap" => self.bumpmap_bsdf(&p)?,
             "normalmap" => self.normalmap_bsdf(&p)?,
+            "blendbsdf" => self.blend_bsdf(&p)?,
+            "pplastic" => self.pplastic_bsdf(&p)?,
             _ => {
                 return Err(unsupported(
                     &p,
                     "bsdf",
-                    "diffuse, conductor, roughconductor, dielectric, thindielectric, roughdielectric, twosided, plastic, roughplastic, mask, bumpmap, normalmap",
+                    "diffuse, conductor, roughconductor, dielectric, thindielectric, roughdielectric, twosided, plastic, roughplastic, mask, bumpmap, normalmap, blendbsdf, pplastic",
                 ));
             }
         };

@@ -1,10 +1,12 @@
-//! Parameters of the BSDF adapters and textured microfacet roughness (issue 16), kept
-//! beside `plugins.rs` so that each plugin reads its own parameters: `bumpmap`
-//! (`bumpmap.cpp`), `normalmap` (`normalmap.cpp`), and `alpha`/`alpha_u`/`alpha_v` as
-//! textures for `roughconductor` and `roughdielectric` (their constructors read them with
+//! Parameters of the BSDF plugins added for Mitsuba conformance (issue 16), kept beside
+//! `plugins.rs` so that each plugin reads its own parameters: the adapters `bumpmap`
+//! (`bumpmap.cpp`), `normalmap` (`normalmap.cpp`) and `blendbsdf` (`blendbsdf.cpp`),
+//! `pplastic` (`pplastic.cpp`), and `alpha`/`alpha_u`/`alpha_v` as textures for
+//! `roughconductor`, `roughdielectric` and `pplastic` (Mitsuba 3.9.1 reads them with
 //! `props.texture<Texture>`; `roughplastic` reads a plain float, so it stays a float).
 
 use super::Builder;
+use crate::bsdf::pplastic::PPlastic;
 use crate::bsdf::{Bsdf, MicrofacetKind};
 use crate::scene::props::{Class, Props};
 use crate::texture::Texture;
@@ -93,5 +95,67 @@ impl Builder<'_> {
             normals,
             nested: Box::new(nested),
         })
+    }
+
+    /// `blendbsdf`: `weight` (float or texture, required — Mitsuba 3.9.1 has no default)
+    /// and exactly two nested BSDFs, in document order.
+    pub(super) fn blend_bsdf(&mut self, p: &Props) -> crate::Result<Bsdf> {
+        let g = self.g;
+        if !p.has("weight") {
+            return Err(
+                p.err("the parameter \"weight\" (a float or texture in [0, 1]) is required")
+            );
+        }
+        let weight = self.texture_param(p, "weight", 0.5)?;
+        let mut nested = Vec::new();
+        for prop in p.objects() {
+            let c = g.resolve(prop)?.expect("object property");
+            if g.objs[c].class != Class::Bsdf {
+                continue;
+            }
+            p.consume(prop);
+            if nested.len() == 2 {
+                return Err(p.err_at(prop, "a blendbsdf takes exactly two child BSDFs"));
+            }
+            nested.push(self.bsdf(c)?);
+        }
+        let Ok(bsdfs) = <[Bsdf; 2]>::try_from(nested) else {
+            return Err(p.err("two child BSDFs must be specified"));
+        };
+        Ok(Bsdf::Blend {
+            weight,
+            bsdfs: Box::new(bsdfs),
+        })
+    }
+
+    /// `pplastic`: `diffuse_reflectance` 0.5, `specular_reflectance` unset (= 1),
+    /// `int_ior` "polypropylene", `ext_ior` "air" (positive and different), the microfacet
+    /// parameters of `roughconductor` (beckmann, `alpha` 0.1, textures allowed,
+    /// `sample_visible` true).
+    pub(super) fn pplastic_bsdf(&mut self, p: &Props) -> crate::Result<Bsdf> {
+        let int_ior = Self::ior_param(p, "int_ior", "polypropylene")?;
+        let ext_ior = Self::ior_param(p, "ext_ior", "air")?;
+        if int_ior < 0.0 || ext_ior < 0.0 || int_ior == ext_ior {
+            return Err(p.err(
+                "the interior and exterior indices of refraction must be positive and differ",
+            ));
+        }
+        let diffuse = self.texture_param(p, "diffuse_reflectance", 0.5)?;
+        let specular = if p.has("specular_reflectance") {
+            Some(self.texture_param(p, "specular_reflectance", 1.0)?)
+        } else {
+            None
+        };
+        let (distribution, alpha_u, alpha_v) = self.microfacet_textures(p)?;
+        let sample_visible = p.bool_or("sample_visible", true)?;
+        Ok(Bsdf::PPlastic(Box::new(PPlastic::new(
+            distribution,
+            alpha_u,
+            alpha_v,
+            sample_visible,
+            int_ior / ext_ior,
+            diffuse,
+            specular,
+        ))))
     }
 }
