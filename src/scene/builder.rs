@@ -33,6 +33,7 @@ pub fn empty_scene(width: u32, height: u32, cam: Mat4, fov_x: f32, max_depth: i3
             width,
             height,
             lens: None,
+            orthographic: false,
         },
         film: FilmDesc {
             width,

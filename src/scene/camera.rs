@@ -19,6 +19,12 @@ pub struct Camera {
     /// `thinlens`: a circular aperture focused on a plane; `None` is the pinhole
     /// `perspective` camera.
     pub lens: Option<ThinLens>,
+    /// Mitsuba's `orthographic` (`src/sensors/orthographic.cpp`): parallel rays along the
+    /// camera's +z, from the camera-space rectangle `x ∈ [−1, 1]`, `y ∈ [−1/a, 1/a]`
+    /// (a = width / height) on the near plane, which `to_world` (scale allowed) places and
+    /// sizes; `fov_x_deg` is unused.
+    #[serde(default)]
+    pub orthographic: bool,
 }
 
 /// Mitsuba's `thinlens` aperture and focus.
@@ -101,6 +107,9 @@ impl Camera {
     /// Like Mitsuba, the ray starts on the near plane and ends on the far plane.
     #[inline]
     pub fn generate_ray(&self, film: Vec2, lens: [f32; 2]) -> Ray {
+        if self.orthographic {
+            return self.orthographic_ray(film);
+        }
         match self.lens {
             None => self.pinhole_ray(film),
             Some(l) => self.thin_lens_ray(film, lens, l),
@@ -137,6 +146,19 @@ impl Camera {
         let t_near = self.near_clip * inv_z;
         let t_far = self.far_clip * inv_z;
         Ray::new(o + d * t_near, d, t_far - t_near)
+    }
+
+    /// Mitsuba's `OrthographicCamera::sample_ray`: origin `to_world(x, y, near_clip)`,
+    /// direction `normalize(to_world · (0, 0, 1))`, length `far_clip − near_clip`.
+    #[inline]
+    fn orthographic_ray(&self, film: Vec2) -> Ray {
+        let aspect = self.width as f32 / self.height as f32;
+        let sx = film.x / self.width as f32;
+        let sy = film.y / self.height as f32;
+        let local = Vec3::new(1.0 - 2.0 * sx, (1.0 - 2.0 * sy) / aspect, self.near_clip);
+        let o = self.to_world.transform_point3(local);
+        let d = self.to_world.transform_vector3(Vec3::Z).normalize();
+        Ray::new(o, d, self.far_clip - self.near_clip)
     }
 
     #[inline]

@@ -29,6 +29,7 @@ use std::path::{Path, PathBuf};
 
 mod bsdfs;
 mod integrators;
+mod sensors;
 
 struct SensorDesc {
     camera: Camera,
@@ -1159,9 +1160,14 @@ impl Builder<'_> {
                 .err("more than one <sensor>: ptlab renders a single camera"));
         }
         let p = Props::new(obj);
-        if obj.ty != "perspective" && obj.ty != "thinlens" {
-            return Err(unsupported(&p, "sensor", "perspective, thinlens"));
+        if !matches!(obj.ty.as_str(), "perspective" | "thinlens" | "orthographic") {
+            return Err(unsupported(
+                &p,
+                "sensor",
+                "perspective, thinlens, orthographic",
+            ));
         }
+        let orthographic = obj.ty == "orthographic";
         let mut film = None;
         let mut sampler = None;
         for prop in p.objects() {
@@ -1197,12 +1203,15 @@ impl Builder<'_> {
             None => ("independent".to_string(), 4),
         };
         let to_world = Self::to_world(&p)?;
-        if transform::has_scale(&to_world) {
+        if !orthographic && transform::has_scale(&to_world) {
             return Err(
                 p.err("scale factors in the camera-to-world transformation are not allowed")
             );
         }
         let aspect = film.width as f64 / film.height as f64;
+        if orthographic {
+            return self.orthographic_sensor(&p, to_world, film, spp, sampler);
+        }
         if p.has("fov") && p.has("focal_length") {
             return Err(
                 p.err("specify either a focal length ('focal_length') or a field of view ('fov')")
@@ -1278,6 +1287,7 @@ impl Builder<'_> {
                 width: film.width,
                 height: film.height,
                 lens,
+                orthographic: false,
             },
             film,
             spp,

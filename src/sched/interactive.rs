@@ -283,6 +283,7 @@ mod tests {
             width: 8,
             height: 8,
             lens: None,
+            orthographic: false,
         };
         let o = Orbit::per_frame(90.0);
         let c = o.camera_at(&base, Vec3::ZERO, Vec3::Y, 1);
