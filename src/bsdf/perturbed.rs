@@ -84,7 +84,8 @@ impl Perturbed {
         }
         let mut bs = nested.sample(&self.nested_sp, self.local.to_local(wi), u_lobe, u)?;
         let wo = self.local.to_world(bs.wo);
-        if !(bs.wo.z * wo.z > 0.0) || bs.weight == Rgb::ZERO {
+        let same_side = bs.wo.z * wo.z > 0.0;
+        if !same_side || bs.weight == Rgb::ZERO {
             return None;
         }
         bs.wo = wo;
@@ -97,7 +98,8 @@ impl Perturbed {
             return (Rgb::ZERO, 0.0);
         }
         let pwo = self.local.to_local(wo);
-        if !(wo.z * pwo.z > 0.0) {
+        let same_side = wo.z * pwo.z > 0.0;
+        if !same_side {
             return (Rgb::ZERO, 0.0);
         }
         let (f, pdf) = nested.eval_pdf(&self.nested_sp, self.local.to_local(wi), pwo);

@@ -78,7 +78,8 @@ impl PPlastic {
         u_lobe: f32,
         u: [f32; 2],
     ) -> Option<BsdfSample> {
-        if !(wi.z > 0.0) {
+        let front = wi.z > 0.0;
+        if !front {
             return None;
         }
         let wo = if u_lobe < self.specular_sampling_weight {
@@ -87,7 +88,8 @@ impl PPlastic {
             square_to_cosine_hemisphere(u)
         };
         let (f, pdf) = self.eval_pdf(sp, wi, wo);
-        if !(pdf > 0.0) {
+        let positive = pdf > 0.0;
+        if !positive {
             return None;
         }
         let weight = f / pdf;

@@ -85,7 +85,8 @@ pub fn radiance<S: Sampler + ?Sized, L: RayLog>(
             let Some(es) = emitters[li as usize].sample_direction(si.p, u_light) else {
                 continue;
             };
-            if !(es.pdf > 0.0) || es.weight == Rgb::ZERO {
+            let positive = es.pdf > 0.0;
+            if !positive || es.weight == Rgb::ZERO {
                 continue;
             }
             let wo = si.frame.to_local(es.d);

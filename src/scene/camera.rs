@@ -205,6 +205,7 @@ mod tests {
             width: 64,
             height: 64,
             lens: None,
+            orthographic: false,
         };
         let r = cam.generate_ray(Vec2::new(32.0, 32.0), [0.5; 2]);
         assert!((r.d - Vec3::Z).length() < 1e-6);
@@ -232,6 +233,7 @@ mod tests {
             width: 40,
             height: 30,
             lens: None,
+            orthographic: false,
         };
         let lens = ThinLens {
             aperture_radius: 0.2,

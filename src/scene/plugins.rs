@@ -3,11 +3,14 @@
 //! error naming the plugin or parameter and its file and line.
 //!
 //! Supported: shapes `obj ply serialized rectangle cube disk sphere shapegroup instance`;
-//! BSDFs `diffuse conductor roughconductor twosided`; textures `bitmap checkerboard`;
-//! emitters `area point spot directional constant envmap`; sensors `perspective thinlens`
-//! with film `hdrfilm`, rfilters `box tent gaussian` and samplers
-//! `independent stratified multijitter orthogonal ldsampler` (recorded, not used: ptlab's
-//! `--sampler` chooses); integrator `path`.
+//! BSDFs `diffuse conductor roughconductor dielectric thindielectric roughdielectric
+//! twosided plastic roughplastic mask` and (in `plugins/bsdfs.rs`) `bumpmap normalmap
+//! blendbsdf pplastic`; textures `bitmap checkerboard`; emitters `area point spot
+//! directional constant envmap`; sensors `perspective thinlens` and (in
+//! `plugins/sensors.rs`) `orthographic`, with film `hdrfilm`, rfilters `box tent gaussian`
+//! and samplers `independent stratified multijitter orthogonal ldsampler` (recorded, not
+//! used: ptlab's `--sampler` chooses); integrators `path` and (in `plugins/integrators.rs`)
+//! `direct`.
 
 use super::camera::{self, Camera, FovAxis, ThinLens};
 use super::mitsuba::hash_chunk;
