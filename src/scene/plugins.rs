@@ -3,12 +3,14 @@
 //! error naming the plugin or parameter and its file and line.
 //!
 //! Supported: shapes `obj ply serialized rectangle cube disk sphere shapegroup instance`;
-//! BSDFs `diffuse conductor roughconductor twosided`; textures `bitmap checkerboard`;
-//! emitters `area point spot directional constant envmap`; sensors `perspective thinlens`
-//! with film `hdrfilm`, rfilters `box tent gaussian` and samplers
-//! `independent stratified multijitter orthogonal ldsampler` (nested or a top-level
-//! `<sampler id>` used by `<ref>`; the default of `ptlab render` unless `--sampler` is
-//! given); integrator `path`.
+//! BSDFs `diffuse conductor roughconductor dielectric thindielectric roughdielectric
+//! twosided plastic roughplastic mask` and (in `plugins/bsdfs.rs`) `bumpmap normalmap
+//! blendbsdf pplastic`; textures `bitmap checkerboard`; emitters `area point spot
+//! directional constant envmap`; sensors `perspective thinlens` and (in
+//! `plugins/sensors.rs`) `orthographic`, with film `hdrfilm`, rfilters `box tent gaussian`
+//! and samplers `independent stratified multijitter orthogonal ldsampler` (nested or a
+//! top-level `<sampler id>` used by `<ref>`; the default of `ptlab render` unless
+//! `--sampler` is given); integrators `path` and (in `plugins/integrators.rs`) `direct`.
 
 use super::camera::{self, Camera, FovAxis, ThinLens};
 use super::mitsuba::hash_chunk;
@@ -27,6 +29,10 @@ use crate::texture::{BitmapOptions, TexFilter, Texture, WrapMode};
 use glam::DMat4;
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
+
+mod bsdfs;
+mod integrators;
+mod sensors;
 
 struct SensorDesc {
     camera: Camera,
@@ -830,19 +836,7 @@ impl Builder<'_> {
     /// `alpha_u` and `alpha_v`, as Mitsuba's `roughconductor.cpp`/`roughdielectric.cpp`
     /// constructors read them.
     fn microfacet_params(p: &Props) -> crate::Result<(MicrofacetKind, f64, f64)> {
-        let distribution = match p.string("distribution")? {
-            None => MicrofacetKind::Beckmann,
-            Some((d, prop)) => match d.to_ascii_lowercase().as_str() {
-                "beckmann" => MicrofacetKind::Beckmann,
-                "ggx" => MicrofacetKind::Ggx,
-                _ => {
-                    return Err(p.err_at(
-                        prop,
-                        format!("invalid distribution \"{d}\", must be \"beckmann\" or \"ggx\""),
-                    ));
-                }
-            },
-        };
+        let distribution = Self::microfacet_kind(p)?;
         let (alpha_u, alpha_v) = if p.has("alpha_u") || p.has("alpha_v") {
             if !(p.has("alpha_u") && p.has("alpha_v")) {
                 return Err(p.err("both 'alpha_u' and 'alpha_v' must be specified"));
@@ -856,6 +850,23 @@ impl Builder<'_> {
             (a, a)
         };
         Ok((distribution, alpha_u, alpha_v))
+    }
+
+    /// `distribution`: beckmann|ggx, default beckmann.
+    fn microfacet_kind(p: &Props) -> crate::Result<MicrofacetKind> {
+        Ok(match p.string("distribution")? {
+            None => MicrofacetKind::Beckmann,
+            Some((d, prop)) => match d.to_ascii_lowercase().as_str() {
+                "beckmann" => MicrofacetKind::Beckmann,
+                "ggx" => MicrofacetKind::Ggx,
+                _ => {
+                    return Err(p.err_at(
+                        prop,
+                        format!("invalid distribution \"{d}\", must be \"beckmann\" or \"ggx\""),
+                    ));
+                }
+            },
+        })
     }
 
     /// An index of refraction as Mitsuba's `lookup_ior(props, name, default)`
@@ -925,11 +936,11 @@ impl Builder<'_> {
             }
             "roughconductor" => {
                 let (eta, k) = self.conductor_ior(&p)?;
-                let (distribution, alpha_u, alpha_v) = Self::microfacet_params(&p)?;
+                let (distribution, alpha_u, alpha_v) = self.microfacet_textures(&p)?;
                 Bsdf::RoughConductor {
                     distribution,
-                    alpha_u: f32_of(alpha_u),
-                    alpha_v: f32_of(alpha_v),
+                    alpha_u,
+                    alpha_v,
                     eta,
                     k,
                     specular_reflectance: self.texture_param(&p, "specular_reflectance", 1.0)?,
@@ -961,11 +972,11 @@ impl Builder<'_> {
                         "the interior and exterior indices of refraction must be positive and differ",
                     ));
                 }
-                let (distribution, alpha_u, alpha_v) = Self::microfacet_params(&p)?;
+                let (distribution, alpha_u, alpha_v) = self.microfacet_textures(&p)?;
                 Bsdf::RoughDielectric {
                     distribution,
-                    alpha_u: f32_of(alpha_u),
-                    alpha_v: f32_of(alpha_v),
+                    alpha_u,
+                    alpha_v,
                     eta: int_ior / ext_ior,
                     specular_reflectance: self.texture_param(&p, "specular_reflectance", 1.0)?,
                     specular_transmittance: self.texture_param(
@@ -1020,11 +1031,15 @@ impl Builder<'_> {
                 }
             }
             "plastic" | "roughplastic" | "mask" => self.coated_or_mask_bsdf(&p)?,
+            "bumpmap" => self.bumpmap_bsdf(&p)?,
+            "normalmap" => self.normalmap_bsdf(&p)?,
+            "blendbsdf" => self.blend_bsdf(&p)?,
+            "pplastic" => self.pplastic_bsdf(&p)?,
             _ => {
                 return Err(unsupported(
                     &p,
                     "bsdf",
-                    "diffuse, conductor, roughconductor, dielectric, thindielectric, roughdielectric, twosided, plastic, roughplastic, mask",
+                    "diffuse, conductor, roughconductor, dielectric, thindielectric, roughdielectric, twosided, plastic, roughplastic, mask, bumpmap, normalmap, blendbsdf, pplastic",
                 ));
             }
         };
@@ -1191,9 +1206,14 @@ impl Builder<'_> {
                 .err("more than one <sensor>: ptlab renders a single camera"));
         }
         let p = Props::new(obj);
-        if obj.ty != "perspective" && obj.ty != "thinlens" {
-            return Err(unsupported(&p, "sensor", "perspective, thinlens"));
+        if !matches!(obj.ty.as_str(), "perspective" | "thinlens" | "orthographic") {
+            return Err(unsupported(
+                &p,
+                "sensor",
+                "perspective, thinlens, orthographic",
+            ));
         }
+        let orthographic = obj.ty == "orthographic";
         let mut film = None;
         let mut sampler = None;
         for prop in p.objects() {
@@ -1229,12 +1249,15 @@ impl Builder<'_> {
             None => ("independent".to_string(), 4, Default::default()),
         };
         let to_world = Self::to_world(&p)?;
-        if transform::has_scale(&to_world) {
+        if !orthographic && transform::has_scale(&to_world) {
             return Err(
                 p.err("scale factors in the camera-to-world transformation are not allowed")
             );
         }
         let aspect = film.width as f64 / film.height as f64;
+        if orthographic {
+            return self.orthographic_sensor(&p, to_world, film, spp, sampler, sampler_params);
+        }
         if p.has("fov") && p.has("focal_length") {
             return Err(
                 p.err("specify either a focal length ('focal_length') or a field of view ('fov')")
@@ -1310,6 +1333,7 @@ impl Builder<'_> {
                 width: film.width,
                 height: film.height,
                 lens,
+                orthographic: false,
             },
             film,
             spp,
@@ -1521,8 +1545,13 @@ impl Builder<'_> {
     fn integrator(&mut self, idx: usize) -> crate::Result<IntegratorDesc> {
         let obj = &self.g.objs[idx];
         let p = Props::new(obj);
+        if obj.ty == "direct" {
+            let d = self.direct_integrator(&p)?;
+            p.finish(self.g)?;
+            return Ok(d);
+        }
         if obj.ty != "path" {
-            return Err(unsupported(&p, "integrator", "path"));
+            return Err(unsupported(&p, "integrator", "path, direct"));
         }
         let d = IntegratorDesc::default();
         let max_depth = p.int_or("max_depth", d.max_depth as i64)?;
@@ -1536,6 +1565,7 @@ impl Builder<'_> {
         }
         p.finish(self.g)?;
         Ok(IntegratorDesc {
+            kind: Default::default(),
             max_depth: max_depth as i32,
             rr_depth: rr_depth as i32,
             hide_emitters,
