@@ -1,7 +1,8 @@
 //! The acceleration structure's two costs.
 //!
-//! * `bvh_build/large-mesh`: building the CWBVH (obvhs, `medium_build`, rayon) over the
-//!   `large-mesh` terrain's 1 005 362 triangles, as [`Scene::build`] does.
+//! * `bvh_build/large-mesh/{cwbvh,wide}`: building each backend's BVH (obvhs PLOC,
+//!   `medium_build`, rayon; `wide` then collapses to 8-wide nodes) over the `large-mesh`
+//!   terrain's 1 005 362 triangles, as [`Scene::build_with`] does.
 //! * `render_vs_triangles/N`: rendering one fixed view of one smooth height field tessellated
 //!   into N = 10 k … 4 M triangles (same camera, pixel count, lighting, sample count). With a
 //!   BVH a ray visits O(log N) nodes, so the time per sample should grow about linearly in
@@ -15,7 +16,7 @@
 use criterion::{
     BenchmarkId, Criterion, SamplingMode, Throughput, criterion_group, criterion_main,
 };
-use ptlab::accel::Accel;
+use ptlab::accel::{Accel, Backend};
 use ptlab::emitter::Emitter;
 use ptlab::film::{PixelAccum, Rect};
 use ptlab::kernel::{self, KernelStats};
@@ -52,9 +53,11 @@ fn bvh_build(c: &mut Criterion) {
     let mut g = c.benchmark_group("bvh_build");
     g.sampling_mode(SamplingMode::Flat);
     g.throughput(Throughput::Elements(tris.len() as u64));
-    g.bench_function("large-mesh", |b| {
-        b.iter(|| black_box(Accel::build(black_box(&tris), Vec::new())))
-    });
+    for backend in Backend::ALL {
+        g.bench_function(BenchmarkId::new("large-mesh", backend.name()), |b| {
+            b.iter(|| black_box(Accel::build(black_box(&tris), Vec::new(), backend).unwrap()))
+        });
+    }
     g.finish();
 }
 

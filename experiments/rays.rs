@@ -1,39 +1,46 @@
-//! `rays`: in-render ray throughput against obvhs' raw traversal rate on the same rays
-//! (issue #9: "in-render ray throughput ≥ 70 % of obvhs' raw traversal rate on the same
-//! scene's rays").
+//! `rays`: traversal rates of every acceleration backend on the same captured rays, and
+//! in-render ray throughput against each backend's raw rate (issue #9: "in-render ray
+//! throughput ≥ 70 % of the raw traversal rate on the same scene's rays"; issue #15:
+//! `wide` raw traversal ≥ 2.5× obvhs' CWBVH on the same rays).
 //!
 //! Per scene, single thread, the independent sampler:
-//! 1. a capture render (`kernel::capture`) records every ray the kernel traces (up to
-//!    `max_rays`) in the BVH's own form, with its kind and outcome;
-//! 2. then, alternating `runs` times so that drift of the machine's load hits both alike:
-//!    * the normal kernel renders the same job (`kernel::render_rect`; its image and ray
-//!      counts must be bit-identical to the capture render's, else the run fails): the
-//!      in-render rate is its closest-hit + shadow rays over its CPU seconds;
-//!    * the captured rays are traced again by obvhs alone, in the recorded order
-//!      (`Accel::closest_raw` / `occluded_raw`: `ray_traverse` / `ray_traverse_miss` with
-//!      the triangle callback the scene uses); each outcome must equal the render's; then
-//!      closest-hit and shadow rays separately for the breakdown. The raw rate is rays over
-//!      CPU seconds.
+//! 1. the scene is built once per backend (`accel::Backend`, profile key `backends`);
+//! 2. a capture render (`kernel::capture`) with the first backend records every ray the
+//!    kernel traces (up to `max_rays`) in the BVH's own form, with its kind and outcome —
+//!    the one ray set every backend retraces;
+//! 3. then, `runs` times, for each backend in turn:
+//!    * the normal kernel renders the job with that backend's scene (its image and ray
+//!      counts must be bit-identical to that backend's first render — and, for the
+//!      capturing backend, to the capture render — else the run fails): the in-render
+//!      rate is its closest-hit + shadow rays over its CPU seconds;
+//!    * the captured rays are traced again by the backend alone, in the recorded order
+//!      (`Accel::closest_raw` / `occluded_raw`); each outcome must equal the capture's
+//!      (exactly for the capturing backend; another backend may differ on rays through
+//!      shared edges, counted as `raw_mismatches` and bounded by 10⁻⁴ of the rays); then
+//!      closest-hit and shadow rays separately for the breakdown. The raw rate is rays
+//!      over CPU seconds.
 //!
-//! The ratio in-render ÷ raw is formed within each run, then min/median/max over runs; it
-//! is the share of the render that would remain if everything but traversal were free,
-//! i.e. roughly the fraction of render time spent in the BVH. CPU seconds come from
-//! `getrusage` (the process is single-threaded here), so load from other processes does
-//! not shorten a rate as wall time would; wall-clock rates are in the CSV too.
+//! Ratios are formed within each run (in-render ÷ raw of one backend; raw ÷ cwbvh's raw),
+//! then min/median/max over runs; in-render ÷ raw is the share of the render that would
+//! remain if everything but traversal were free. CPU seconds come from `getrusage` (the
+//! process is single-threaded here), so load from other processes does not shorten a rate
+//! as wall time would; wall-clock rates are in the CSV too. The `simd` column names the
+//! node-test path `wide` ran (`avx2`, `sse2`, `scalar`); the JSON names the CPU.
 //!
 //! ```text
 //! cargo run --release --bin rays -- --profile quick [--out reports]
 //! ```
 //!
 //! Outputs under `--out` (default `reports/`): `results/rays/<profile>.csv` (one row per
-//! scene × run), `<profile>_summary.csv` (per scene: medians, ratio min/median/max,
-//! target, met), `<profile>.json` (provenance).
+//! scene × run × backend), `<profile>_summary.csv` (per scene and backend: medians, ratio
+//! and speedup min/median/max, targets, met), `<profile>.json` (provenance).
 
 #[path = "common/mod.rs"]
 mod common;
 
 use anyhow::{Context, Result, bail};
 use common::{ExperimentArgs, fmt, min_med_max, repo_root, write_csv, write_json};
+use ptlab::accel::Backend;
 use ptlab::film::{PixelAccum, Rect};
 use ptlab::kernel::capture::{CapturedRay, RayCapture, render_rect_captured};
 use ptlab::kernel::{self, KernelStats};
@@ -54,6 +61,10 @@ struct SceneSpec {
     files: Vec<String>,
 }
 
+fn all_backends() -> Vec<Backend> {
+    Backend::ALL.to_vec()
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Profile {
@@ -61,17 +72,25 @@ struct Profile {
     res: u32,
     spp: u32,
     max_depth: i32,
-    /// Alternating (render, raw) rounds per scene.
+    /// Rounds per scene (each renders and retraces with every backend).
     runs: u32,
     /// Rays captured at most (32 bytes each); later rays are counted, not retraced.
     max_rays: usize,
     /// Target of in-render ÷ raw rays per CPU-second.
     target: f64,
+    /// Backends measured; the first one captures the rays (default: all, cwbvh first).
+    #[serde(default = "all_backends")]
+    backends: Vec<Backend>,
+    /// Target of a backend's raw rate ÷ cwbvh's raw rate (issue #15: 2.5 for `wide`).
+    #[serde(default)]
+    speedup_target: Option<f64>,
 }
 
-pub const HEADER: [&str; 20] = [
+pub const HEADER: [&str; 24] = [
     "scene",
     "run",
+    "backend",
+    "simd",
     "status",
     "reason",
     "scene_file",
@@ -89,30 +108,44 @@ pub const HEADER: [&str; 20] = [
     "raw_rays_per_wall_s",
     "raw_closest_per_cpu_s",
     "raw_shadow_per_cpu_s",
+    "raw_mismatches",
     "ratio_cpu",
+    "raw_speedup_vs_cwbvh",
 ];
 
-pub const SUMMARY_HEADER: [&str; 10] = [
+pub const SUMMARY_HEADER: [&str; 19] = [
     "scene",
+    "backend",
+    "simd",
     "runs",
     "triangles",
     "in_render_rays_per_cpu_s",
     "raw_rays_per_cpu_s",
+    "raw_closest_per_cpu_s",
+    "raw_shadow_per_cpu_s",
     "ratio_min",
     "ratio_median",
     "ratio_max",
     "target",
     "meets_target",
+    "raw_speedup_min",
+    "raw_speedup_median",
+    "raw_speedup_max",
+    "speedup_target",
+    "meets_speedup_target",
 ];
 
 fn main() -> Result<()> {
     let args = ExperimentArgs::parse_for(
         "rays",
         "rays",
-        "In-render ray throughput vs obvhs' raw traversal of the same rays",
+        "Raw traversal of every acceleration backend and in-render ray throughput on the same rays",
     );
     let root = repo_root()?;
     let p: Profile = args.load_profile(&root)?;
+    if p.backends.is_empty() {
+        bail!("profile `{}`: `backends` is empty", args.profile);
+    }
     let results = args.results_dir();
     std::fs::create_dir_all(&results)?;
     let t0 = Instant::now();
@@ -129,6 +162,8 @@ fn main() -> Result<()> {
             let mut r = vec![
                 s.name.clone(),
                 String::new(),
+                String::new(),
+                String::new(),
                 "skipped".into(),
                 format!("no scene file exists of {:?}", s.files),
             ];
@@ -137,28 +172,44 @@ fn main() -> Result<()> {
             continue;
         };
         let scene_rows = measure_scene(&s.name, &file, &p)?;
-        let ratios: Vec<f64> = scene_rows.iter().map(|m| m.ratio()).collect();
-        let (lo, med, hi) = min_med_max(ratios);
-        let first = &scene_rows[0];
-        summary.push(vec![
-            s.name.clone(),
-            scene_rows.len().to_string(),
-            first.triangles.to_string(),
-            fmt(min_med_max(scene_rows.iter().map(|m| m.in_render_cpu_rate()).collect()).1),
-            fmt(min_med_max(scene_rows.iter().map(|m| m.raw_cpu_rate()).collect()).1),
-            fmt(lo),
-            fmt(med),
-            fmt(hi),
-            fmt(p.target),
-            (med >= p.target).to_string(),
-        ]);
-        eprintln!(
-            "{}: in-render ÷ raw rays per CPU-s = {med:.3} (min {lo:.3}, max {hi:.3}), {:.1} s elapsed",
-            s.name,
-            t0.elapsed().as_secs_f64()
-        );
-        for (run, m) in scene_rows.iter().enumerate() {
-            rows.push(m.row(&s.name, run, &file));
+        for &b in &p.backends {
+            let of: Vec<&Measured> = scene_rows.iter().filter(|m| m.backend == b).collect();
+            let med = |f: &dyn Fn(&Measured) -> f64| min_med_max(of.iter().map(|m| f(m)).collect());
+            let (lo, mid, hi) = med(&|m| m.ratio());
+            let (slo, smid, shi) = med(&|m| m.speedup.unwrap_or(f64::NAN));
+            summary.push(vec![
+                s.name.clone(),
+                b.name().into(),
+                of[0].simd.clone(),
+                of.len().to_string(),
+                of[0].triangles.to_string(),
+                fmt(med(&|m| m.in_render_cpu_rate()).1),
+                fmt(med(&|m| m.raw_cpu_rate()).1),
+                fmt(med(&|m| m.closest as f64 / m.closest_cpu_s).1),
+                fmt(med(&|m| m.shadow as f64 / m.shadow_cpu_s).1),
+                fmt(lo),
+                fmt(mid),
+                fmt(hi),
+                fmt(p.target),
+                (mid >= p.target).to_string(),
+                fmt(slo),
+                fmt(smid),
+                fmt(shi),
+                p.speedup_target.map_or(String::new(), fmt),
+                match (p.speedup_target, b) {
+                    (Some(t), Backend::Wide) => (smid >= t).to_string(),
+                    _ => String::new(),
+                },
+            ]);
+            eprintln!(
+                "{} {:>5}: in-render ÷ raw = {mid:.3} (min {lo:.3}, max {hi:.3}), raw ÷ cwbvh = {smid:.3} (min {slo:.3}, max {shi:.3}), {:.1} s elapsed",
+                s.name,
+                b.name(),
+                t0.elapsed().as_secs_f64()
+            );
+        }
+        for m in &scene_rows {
+            rows.push(m.row(&s.name, &file));
         }
     }
     write_csv(
@@ -180,11 +231,13 @@ fn main() -> Result<()> {
             "git_commit": GIT_COMMIT,
             "crate_version": CRATE_VERSION,
             "machine": Machine::detect(),
+            "wide_simd_path": ptlab::accel::wide::SimdPath::detect().name(),
             "threads": 1,
             "sampler": "independent",
             "measurement": "one thread; CPU seconds from getrusage(RUSAGE_SELF) across the \
-                normal kernel's render of the whole job (in-render) and across obvhs' \
-                traversal of the captured rays in recorded order (raw); ratio within each run",
+                normal kernel's render of the whole job with each backend (in-render) and \
+                across each backend's traversal of the rays captured with the first backend, \
+                in recorded order (raw); ratios within each run",
             "loadavg_end": common::loadavg(),
             "elapsed_s": t0.elapsed().as_secs_f64(),
         }),
@@ -207,8 +260,11 @@ fn expand(root: &Path, s: &str) -> PathBuf {
     }
 }
 
-/// One run of one scene.
+/// One run of one scene with one backend.
 struct Measured {
+    run: u32,
+    backend: Backend,
+    simd: String,
     triangles: usize,
     stats: KernelStats,
     captured: usize,
@@ -220,6 +276,9 @@ struct Measured {
     closest_cpu_s: f64,
     shadow: usize,
     shadow_cpu_s: f64,
+    mismatches: usize,
+    /// Raw rate ÷ cwbvh's raw rate in the same run (when cwbvh is measured).
+    speedup: Option<f64>,
 }
 
 impl Measured {
@@ -232,10 +291,12 @@ impl Measured {
     fn ratio(&self) -> f64 {
         self.in_render_cpu_rate() / self.raw_cpu_rate()
     }
-    fn row(&self, scene: &str, run: usize, file: &Path) -> Vec<String> {
+    fn row(&self, scene: &str, file: &Path) -> Vec<String> {
         vec![
             scene.to_string(),
-            run.to_string(),
+            self.run.to_string(),
+            self.backend.name().into(),
+            self.simd.clone(),
             "ok".into(),
             String::new(),
             file.display().to_string(),
@@ -253,7 +314,9 @@ impl Measured {
             fmt(self.captured as f64 / self.raw_wall_s),
             fmt(self.closest as f64 / self.closest_cpu_s),
             fmt(self.shadow as f64 / self.shadow_cpu_s),
+            self.mismatches.to_string(),
             fmt(self.ratio()),
+            self.speedup.map_or(String::new(), fmt),
         ]
     }
 }
@@ -266,23 +329,35 @@ fn timed<T>(f: impl FnOnce() -> T) -> (T, f64, f64) {
     (out, Usage::now().cpu_s - u0.cpu_s, wall)
 }
 
+/// The SIMD path of a scene's backend (`accel.describe()` is `wide (avx2)` or `cwbvh`).
+fn simd_of(scene: &Scene) -> String {
+    let d = scene.accel().describe();
+    d.split_once('(')
+        .map_or("-".into(), |(_, r)| r.trim_end_matches(')').to_string())
+}
+
 fn measure_scene(name: &str, file: &Path, p: &Profile) -> Result<Vec<Measured>> {
     let defines = [
         ("res".to_string(), p.res.to_string()),
         ("max_depth".to_string(), p.max_depth.to_string()),
     ];
     let desc = load(file, &defines).with_context(|| format!("loading {}", file.display()))?;
-    let scene = Scene::build(desc)?;
+    let scenes: Vec<(Backend, Scene)> = p
+        .backends
+        .iter()
+        .map(|&b| Ok((b, Scene::build_with(desc.clone(), b)?)))
+        .collect::<Result<_>>()?;
     let sampler = build(&SamplerConfig::named("independent"))?;
-    kernel::validate_job(&scene, &sampler, p.spp)?;
-    let cam = scene.camera();
+    let first = &scenes[0].1;
+    kernel::validate_job(first, &sampler, p.spp)?;
+    let cam = first.camera();
     let rect = Rect::new(0, 0, cam.width, cam.height);
     let mut film = vec![PixelAccum::default(); rect.area() as usize];
 
     let mut capture = RayCapture::new(p.max_rays);
     let mut cap_stats = KernelStats::default();
     render_rect_captured(
-        &scene,
+        first,
         &sampler,
         rect,
         0..p.spp,
@@ -290,80 +365,107 @@ fn measure_scene(name: &str, file: &Path, p: &Profile) -> Result<Vec<Measured>> 
         &mut cap_stats,
         &mut capture,
     );
-    let cap_film = film.clone();
     let rays = capture.rays;
     let (closest, shadow): (Vec<&CapturedRay>, Vec<&CapturedRay>) =
         rays.iter().partition(|r| !r.shadow);
-    let accel = scene.accel();
-    if accel.triangle_count() == 0 {
+    let tris = first.accel().triangle_count();
+    if tris == 0 {
         bail!("{name}: no triangles, nothing for the BVH to trace");
     }
     eprintln!(
-        "{name}: {} triangles, {} closest-hit + {} shadow rays, {} captured",
-        accel.triangle_count(),
+        "{name}: {tris} triangles, {} closest-hit + {} shadow rays, {} captured with {}",
         cap_stats.rays,
         cap_stats.shadow_rays,
-        rays.len()
+        rays.len(),
+        first.accel().describe()
     );
+    // Each backend's own image and counts: the capture's for the capturing backend.
+    let mut expected: Vec<Option<(KernelStats, Vec<PixelAccum>)>> = vec![None; scenes.len()];
+    expected[0] = Some((cap_stats, film.clone()));
 
     let mut out = Vec::new();
     for run in 0..p.runs {
-        film.fill(PixelAccum::default());
-        let mut stats = KernelStats::default();
-        let ((), render_cpu_s, render_wall_s) =
-            timed(|| kernel::render_rect(&scene, &sampler, rect, 0..p.spp, &mut film, &mut stats));
-        if stats != cap_stats || film != cap_film {
-            bail!("{name} run {run}: the capture render differs from the normal render");
-        }
-        let (mismatches, raw_cpu_s, raw_wall_s) = timed(|| {
-            rays.iter()
-                .filter(|r| {
-                    let hit = if r.shadow {
-                        accel.occluded_raw(&r.ray)
-                    } else {
-                        accel.closest_raw(&r.ray).is_some()
-                    };
-                    hit != r.hit
-                })
-                .count()
-        });
-        if mismatches > 0 {
-            bail!(
-                "{name} run {run}: {mismatches} of {} retraced rays disagree with the render",
-                rays.len()
-            );
-        }
-        let (h, closest_cpu_s, _) = timed(|| {
-            closest
+        let mut cwbvh_rate = None;
+        let mut this_run = Vec::new();
+        for (k, (backend, scene)) in scenes.iter().enumerate() {
+            let accel = scene.accel();
+            film.fill(PixelAccum::default());
+            let mut stats = KernelStats::default();
+            let ((), render_cpu_s, render_wall_s) = timed(|| {
+                kernel::render_rect(scene, &sampler, rect, 0..p.spp, &mut film, &mut stats)
+            });
+            match &expected[k] {
+                Some((s, f)) if *s != stats || *f != film => bail!(
+                    "{name} run {run} {backend}: the render differs from this backend's first render"
+                ),
+                Some(_) => {}
+                None => expected[k] = Some((stats, film.clone())),
+            }
+            let (mismatches, raw_cpu_s, raw_wall_s) = timed(|| {
+                rays.iter()
+                    .filter(|r| {
+                        let hit = if r.shadow {
+                            accel.occluded_raw(&r.ray)
+                        } else {
+                            accel.closest_raw(&r.ray).is_some()
+                        };
+                        hit != r.hit
+                    })
+                    .count()
+            });
+            let allowed = if k == 0 { 0 } else { rays.len() / 10_000 };
+            if mismatches > allowed {
+                bail!(
+                    "{name} run {run} {backend}: {mismatches} of {} retraced rays disagree with \
+                     the capture render (at most {allowed} allowed)",
+                    rays.len()
+                );
+            }
+            let (h, closest_cpu_s, _) = timed(|| {
+                closest
+                    .iter()
+                    .filter(|r| accel.closest_raw(&r.ray).is_some())
+                    .count()
+            });
+            let (o, shadow_cpu_s, _) =
+                timed(|| shadow.iter().filter(|r| accel.occluded_raw(&r.ray)).count());
+            black_box((h, o));
+            if [render_cpu_s, raw_cpu_s, closest_cpu_s, shadow_cpu_s]
                 .iter()
-                .filter(|r| accel.closest_raw(&r.ray).is_some())
-                .count()
-        });
-        let (o, shadow_cpu_s, _) =
-            timed(|| shadow.iter().filter(|r| accel.occluded_raw(&r.ray)).count());
-        black_box((h, o));
-        if [render_cpu_s, raw_cpu_s, closest_cpu_s, shadow_cpu_s]
-            .iter()
-            .any(|t| *t <= 0.0)
-        {
-            bail!(
-                "{name} run {run}: a timed pass took no measurable CPU time; raise the \
-                 profile's res or spp"
-            );
+                .any(|t| *t <= 0.0)
+            {
+                bail!(
+                    "{name} run {run}: a timed pass took no measurable CPU time; raise the \
+                     profile's res or spp"
+                );
+            }
+            let m = Measured {
+                run,
+                backend: *backend,
+                simd: simd_of(scene),
+                triangles: tris,
+                stats,
+                captured: rays.len(),
+                render_cpu_s,
+                render_wall_s,
+                raw_cpu_s,
+                raw_wall_s,
+                closest: closest.len(),
+                closest_cpu_s,
+                shadow: shadow.len(),
+                shadow_cpu_s,
+                mismatches,
+                speedup: None,
+            };
+            if *backend == Backend::Cwbvh {
+                cwbvh_rate = Some(m.raw_cpu_rate());
+            }
+            this_run.push(m);
         }
-        out.push(Measured {
-            triangles: accel.triangle_count(),
-            stats,
-            captured: rays.len(),
-            render_cpu_s,
-            render_wall_s,
-            raw_cpu_s,
-            raw_wall_s,
-            closest: closest.len(),
-            closest_cpu_s,
-            shadow: shadow.len(),
-            shadow_cpu_s,
-        });
+        for m in &mut this_run {
+            m.speedup = cwbvh_rate.map(|c| m.raw_cpu_rate() / c);
+        }
+        out.extend(this_run);
     }
     Ok(out)
 }

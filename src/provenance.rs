@@ -33,6 +33,9 @@ pub struct RenderProvenance {
     pub nonfinite: u64,
     /// `Film::hash()` of the accumulators, as 16 hex digits: equal ⇔ bit-identical render.
     pub film_hash: String,
+    /// Acceleration backend and SIMD path (`Accel::describe`, e.g. `wide (avx2)`).
+    #[serde(default)]
+    pub accel: String,
 }
 
 impl RenderProvenance {

@@ -32,12 +32,17 @@ fn scenes() -> Vec<(&'static str, Scene)> {
     let defines = [("res".to_string(), "24".to_string())];
     let load = |name: &str| {
         let xml = data.join(name).join("scene.xml");
-        Scene::build(ptlab::scene::load(&xml, &defines).unwrap_or_else(|e| panic!("{name}: {e}")))
-            .unwrap()
+        common::build_scene(
+            ptlab::scene::load(&xml, &defines).unwrap_or_else(|e| panic!("{name}: {e}")),
+        )
+        .unwrap()
     };
     vec![
-        ("box", Scene::build(box_scene(40, 30)).unwrap()),
-        ("spheres", Scene::build(spheres_scene(37, 29)).unwrap()),
+        ("box", common::build_scene(box_scene(40, 30)).unwrap()),
+        (
+            "spheres",
+            common::build_scene(spheres_scene(37, 29)).unwrap(),
+        ),
         ("cornell-box", load("cornell-box")),
         ("features", load("features")),
     ]
@@ -258,7 +263,7 @@ fn interactive_frames_equal_offline_render() {
 /// override), which differs from the unrotated one.
 #[test]
 fn orbit_restarts_accumulation_at_each_move() {
-    let scene = Scene::build(box_scene(32, 24)).unwrap();
+    let scene = common::build_scene(box_scene(32, 24)).unwrap();
     let sampler = Independent::new(4);
     let orbit = Orbit {
         degrees_per_step: 10.0,
@@ -296,7 +301,7 @@ fn orbit_restarts_accumulation_at_each_move() {
 /// reach the film, and its cuts cover the image.
 #[test]
 fn balanced_rows_pilot_is_reported_and_discarded() {
-    let scene = Scene::build(spheres_scene(37, 29)).unwrap();
+    let scene = common::build_scene(spheres_scene(37, 29)).unwrap();
     let sampler = Independent::new(3);
     let sched = build(&SchedulerArgs {
         pilot_spp: Some(2),
@@ -320,7 +325,7 @@ fn balanced_rows_pilot_is_reported_and_discarded() {
 /// Bad jobs are errors, never panics inside workers.
 #[test]
 fn bad_jobs_are_errors() {
-    let scene = Scene::build(box_scene(16, 12)).unwrap();
+    let scene = common::build_scene(box_scene(16, 12)).unwrap();
     let sampler = Independent::new(1);
     let sched = build(&SchedulerArgs::named("tile-stack")).unwrap();
     let mut wrong = Film::new(8, 8);

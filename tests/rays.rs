@@ -1,6 +1,7 @@
-//! The `rays` experiment on its tiny profile: it writes one row per run with positive
-//! in-render and raw rates whose ratio is their quotient, a summary with the target, and a
-//! report section; an unknown profile is refused with the profiles the config has.
+//! The `rays` experiment on its tiny profile: it writes one row per run and backend with
+//! positive in-render and raw rates whose ratio is their quotient, the raw speedup over
+//! cwbvh of the same run, a summary per backend with the targets, and a report section; an
+//! unknown profile is refused with the profiles the config has.
 
 use std::collections::BTreeMap;
 use std::process::Command;
@@ -22,8 +23,10 @@ fn num(r: &BTreeMap<String, String>, k: &str) -> f64 {
     r[k].parse().unwrap_or_else(|_| panic!("{k} = {:?}", r[k]))
 }
 
-/// Every run is `ok`, traced both kinds of ray, retraced all it captured, and reports
-/// ratio = in-render rate ÷ raw rate; the summary's median lies within the runs' range.
+/// Every run is `ok` for both backends, traced both kinds of ray, retraced all it
+/// captured (the capturing backend, cwbvh, reproducing every outcome), and reports ratio =
+/// in-render rate ÷ raw rate and speedup = raw rate ÷ cwbvh's raw rate in that run; the
+/// summary's medians lie within the runs' range.
 #[test]
 fn tiny_profile_measures_and_reports() {
     let out = std::env::temp_dir().join(format!("ptlab-rays-{}", std::process::id()));
@@ -37,7 +40,10 @@ fn tiny_profile_measures_and_reports() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let res = out.join("results/rays");
     let runs = rows(&res.join("tiny.csv"));
-    assert_eq!(runs.len(), 2);
+    assert_eq!(runs.len(), 4, "2 runs × 2 backends");
+    for backend in ["cwbvh", "wide"] {
+        assert_eq!(runs.iter().filter(|r| r["backend"] == backend).count(), 2);
+    }
     for r in &runs {
         assert_eq!(r["status"], "ok");
         let total = num(r, "closest_rays") + num(r, "shadow_rays");
@@ -49,16 +55,39 @@ fn tiny_profile_measures_and_reports() {
         );
         assert!(a > 0.0 && b > 0.0);
         assert!((num(r, "ratio_cpu") - a / b).abs() <= 1e-4 * (a / b));
+        let cw = runs
+            .iter()
+            .find(|x| x["run"] == r["run"] && x["backend"] == "cwbvh")
+            .unwrap();
+        let speedup = b / num(cw, "raw_rays_per_cpu_s");
+        assert!((num(r, "raw_speedup_vs_cwbvh") - speedup).abs() <= 1e-4 * speedup);
+        if r["backend"] == "cwbvh" {
+            assert_eq!(r["raw_mismatches"], "0");
+            assert_eq!(r["simd"], "-");
+        } else {
+            assert!(["avx2", "sse2", "scalar"].contains(&r["simd"].as_str()));
+        }
     }
     let s = rows(&res.join("tiny_summary.csv"));
-    assert_eq!(s.len(), 1);
-    let (lo, med, hi) = (
-        num(&s[0], "ratio_min"),
-        num(&s[0], "ratio_median"),
-        num(&s[0], "ratio_max"),
-    );
-    assert!(lo <= med && med <= hi);
-    assert_eq!(s[0]["meets_target"], (med >= 0.7).to_string());
+    assert_eq!(s.len(), 2, "one summary row per backend");
+    for r in &s {
+        let (lo, med, hi) = (
+            num(r, "ratio_min"),
+            num(r, "ratio_median"),
+            num(r, "ratio_max"),
+        );
+        assert!(lo <= med && med <= hi);
+        assert_eq!(r["meets_target"], (med >= 0.7).to_string());
+        let (lo, med, hi) = (
+            num(r, "raw_speedup_min"),
+            num(r, "raw_speedup_median"),
+            num(r, "raw_speedup_max"),
+        );
+        assert!(lo <= med && med <= hi);
+        if r["backend"] == "wide" {
+            assert_eq!(r["meets_speedup_target"], (med >= 2.5).to_string());
+        }
+    }
 
     let o = Command::new(env!("CARGO_BIN_EXE_report"))
         .arg("--out")
@@ -72,7 +101,8 @@ fn tiny_profile_measures_and_reports() {
         md.contains("## Rays: in-render vs raw traversal throughput"),
         "{md}"
     );
-    assert!(md.contains("| cornell-box | 32 |"), "{md}");
+    assert!(md.contains("| cornell-box | cwbvh | 32 |"), "{md}");
+    assert!(md.contains("| cornell-box | wide | 32 |"), "{md}");
 
     let o = Command::new(env!("CARGO_BIN_EXE_rays"))
         .args(["--profile", "nope", "--out"])

@@ -1,5 +1,6 @@
-//! Report section of the `rays` experiment (issue #9): in-render ray throughput against
-//! obvhs' raw traversal of the same captured rays, with the ≥ 0.70 target. Reads
+//! Report section of the `rays` experiment (issues #9, #15): every backend's raw traversal
+//! of the same captured rays, its speedup over obvhs' CWBVH (≥ 2.5 target for `wide`), and
+//! in-render ray throughput against it (≥ 0.70 target). Reads
 //! `results/rays/<profile>_summary.csv` and `<profile>.csv`.
 
 use crate::common::read_rows;
@@ -36,21 +37,24 @@ pub fn section(results: &Path) -> Result<Option<String>> {
     let mut s = String::from("## Rays: in-render vs raw traversal throughput\n\n");
     writeln!(
         s,
-        "**Question.** How close does the renderer come to obvhs' raw traversal rate on the \
-         rays it actually traces (issue #9's target: in-render ≥ {} × raw)?\n",
-        c["target"]
+        "**Question.** How fast does each acceleration backend trace the rays the renderer \
+         actually traces (issue #15's target: `wide` raw ≥ {} × cwbvh raw), and how close \
+         does the renderer come to that raw rate (issue #9's target: in-render ≥ {} × raw)?\n",
+        c["speedup_target"], c["target"]
     )?;
     writeln!(
         s,
         "**Method.** One thread, {res}×{res} px, {spp} spp, `max_depth` {md}, independent \
-         sampler. A capture render records every ray the kernel traces (closest-hit and \
-         shadow, in order); then, alternating {runs} times, the normal kernel renders the \
-         same job (its image and ray counts checked bit-identical to the capture's) and \
-         obvhs alone traces the recorded rays (`ray_traverse` / `ray_traverse_miss` with \
-         the scene's triangle callback; every outcome checked equal to the render's). Rates \
-         are rays per CPU-second (getrusage); the ratio is formed within each run. It is \
-         about the share of render time spent in BVH traversal: the rest is hit-point \
-         reconstruction, BSDF and emitter evaluation, sampling and film accumulation.\n",
+         sampler. A capture render with the first backend records every ray the kernel traces \
+         (closest-hit and shadow, in order); then, {runs} times, each backend in turn \
+         renders the same job with the normal kernel (image and ray counts checked \
+         bit-identical run to run) and alone traces the recorded rays (`Accel::closest_raw` \
+         / `occluded_raw`; outcomes checked against the capture: exactly for the capturing \
+         backend, up to 10⁻⁴ edge cases for the others). Rates are rays per CPU-second \
+         (getrusage); ratios are formed within each run. In-render ÷ raw is about the share \
+         of render time spent in traversal: the rest is hit-point reconstruction, BSDF and \
+         emitter evaluation, sampling and film accumulation. `simd` is the node-test path \
+         `wide` ran; the CPU is in the provenance line.\n",
         res = c["res"],
         spp = c["spp"],
         md = c["max_depth"],
@@ -58,17 +62,25 @@ pub fn section(results: &Path) -> Result<Option<String>> {
     )?;
     writeln!(
         s,
-        "| scene | triangles | in-render M rays/CPU-s | raw M rays/CPU-s | ratio min | median | max | target | met |"
+        "| scene | backend | triangles | simd | in-render M rays/CPU-s | raw M rays/CPU-s | raw ÷ cwbvh min | median | max | in-render ÷ raw min | median | max | target | met |"
     )?;
-    writeln!(s, "|---|---|---|---|---|---|---|---|---|")?;
+    writeln!(
+        s,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    )?;
     for r in read_rows(&summary_path)? {
         writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             r["scene"],
+            r["backend"],
             r["triangles"],
+            r["simd"],
             mrays(&r["in_render_rays_per_cpu_s"]),
             mrays(&r["raw_rays_per_cpu_s"]),
+            ratio(&r["raw_speedup_min"]),
+            ratio(&r["raw_speedup_median"]),
+            ratio(&r["raw_speedup_max"]),
             ratio(&r["ratio_min"]),
             ratio(&r["ratio_median"]),
             ratio(&r["ratio_max"]),
@@ -85,16 +97,20 @@ pub fn section(results: &Path) -> Result<Option<String>> {
         )?;
         writeln!(
             s,
-            "| scene | closest-hit rays | shadow rays | raw closest-hit | raw shadow |"
+            "| scene | backend | closest-hit rays | shadow rays | raw closest-hit | raw shadow | raw mismatches |"
         )?;
-        writeln!(s, "|---|---|---|---|---|")?;
+        writeln!(s, "|---|---|---|---|---|---|---|")?;
         let mut seen = Vec::new();
         for r in rows.iter().filter(|r| r["status"] == "ok") {
-            if seen.contains(&r["scene"]) {
+            let key = (r["scene"].clone(), r["backend"].clone());
+            if seen.contains(&key) {
                 continue;
             }
-            seen.push(r["scene"].clone());
-            let mut of: Vec<&_> = rows.iter().filter(|x| x["scene"] == r["scene"]).collect();
+            seen.push(key);
+            let mut of: Vec<&_> = rows
+                .iter()
+                .filter(|x| x["scene"] == r["scene"] && x["backend"] == r["backend"])
+                .collect();
             of.sort_by(|a, b| {
                 let k = |x: &&std::collections::BTreeMap<String, String>| {
                     x["ratio_cpu"].parse::<f64>().unwrap_or(f64::NAN)
@@ -104,12 +120,14 @@ pub fn section(results: &Path) -> Result<Option<String>> {
             let m = of[of.len() / 2];
             writeln!(
                 s,
-                "| {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} |",
                 m["scene"],
+                m["backend"],
                 m["closest_rays"],
                 m["shadow_rays"],
                 mrays(&m["raw_closest_per_cpu_s"]),
                 mrays(&m["raw_shadow_per_cpu_s"]),
+                m["raw_mismatches"],
             )?;
         }
         for r in rows.iter().filter(|r| r["status"] == "skipped") {

@@ -1,21 +1,71 @@
 //! Ray–scene intersection behind a small API: closest hit ([`Accel::intersect`]) and
-//! occlusion ([`Accel::occluded`]).
+//! occlusion ([`Accel::occluded`]), over one of several triangle [`Backend`]s.
 //!
-//! Triangles go into obvhs' compressed 8-wide BVH (Ylitie et al. 2017, "Efficient
-//! Incoherent Ray Traversal on GPUs Through Compressed Wide BVHs"), with the triangles
-//! reordered into BVH leaf order so traversal reads them sequentially and no index lookup
-//! sits in the inner loop. Analytic spheres are few in every scene we know, so they are
-//! tested linearly after the BVH (and shorten the BVH ray when hit first is not possible:
-//! they are tested first, so the BVH ray starts with the sphere's t as `tmax`).
+//! * [`Backend::Wide`] (`wide`, the default): ptlab's own 8-wide BVH with SIMD node tests
+//!   ([`wide`]);
+//! * [`Backend::Cwbvh`] (`cwbvh`): obvhs' compressed wide BVH ([`cwbvh`]).
+//!
+//! Both use the same triangle arithmetic (Möller–Trumbore as obvhs' `RtTriangle`), so they
+//! report the same distance for the same triangle; they can differ only in which of two
+//! coincident hits (a ray through a shared edge) their traversal finds first. The backend
+//! is one enum match per query, not a virtual call. Analytic spheres are few in every
+//! scene we know, so they are tested linearly before the BVH (and shorten the BVH ray).
 
+pub mod cwbvh;
 pub mod sphere;
+pub mod wide;
 
 use crate::math::{Ray, Vec3};
 use glam::Vec3A;
-use obvhs::{
-    BvhBuildParams, cwbvh::CwBvh, ray::RayHit, rt_triangle::RtTriangle, triangle::Triangle,
-};
+use obvhs::triangle::Triangle;
 use std::time::{Duration, Instant};
+
+/// Which triangle acceleration structure a scene is built with (`--accel NAME`).
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    /// obvhs' CWBVH.
+    Cwbvh,
+    /// ptlab's 8-wide BVH (the fastest pure-Rust backend, so the default).
+    #[default]
+    Wide,
+}
+
+impl Backend {
+    /// Every backend, in the order experiments report them.
+    pub const ALL: [Backend; 2] = [Backend::Cwbvh, Backend::Wide];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Cwbvh => "cwbvh",
+            Backend::Wide => "wide",
+        }
+    }
+}
+
+impl std::fmt::Display for Backend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Backend {
+    type Err = crate::Error;
+    fn from_str(s: &str) -> crate::Result<Backend> {
+        Backend::ALL
+            .into_iter()
+            .find(|b| b.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<_> = Backend::ALL.iter().map(|b| b.name()).collect();
+                crate::Error::Invalid(format!(
+                    "unknown acceleration backend `{s}` (expected one of: {})",
+                    names.join(", ")
+                ))
+            })
+    }
+}
 
 /// What was hit: a triangle (by its index in the scene's global triangle list) or a sphere.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -32,9 +82,9 @@ pub struct Hit {
 }
 
 /// A ray as the BVH traverses it (the BVH's scaled space, `tmin` 0): what ray capture
-/// records (`kernel::capture`), so that a retrace is obvhs' traversal and nothing else.
-/// A closest-hit ray's `tmax` is the ray's own, before any sphere shortens it (exact for
-/// scenes without spheres, which are all the scenes measured).
+/// records (`kernel::capture`), so that a retrace is the backend's traversal and nothing
+/// else. A closest-hit ray's `tmax` is the ray's own, before any sphere shortens it (exact
+/// for scenes without spheres, which are all the scenes measured).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TraversalRay {
     pub o: Vec3,
@@ -42,18 +92,25 @@ pub struct TraversalRay {
     pub tmax: f32,
 }
 
+/// The triangle structure of one backend.
+enum Tris {
+    None,
+    Cwbvh(cwbvh::CwbvhAccel),
+    Wide(wide::WideBvh),
+}
+
 /// The scene's acceleration structure.
 pub struct Accel {
-    bvh: Option<CwBvh>,
-    /// Triangles in BVH leaf order (obvhs' `primitive_indices` order).
-    tris: Vec<RtTriangle>,
-    /// `tri_ids[i]` = global triangle index of `tris[i]`.
+    tris: Tris,
+    backend: Backend,
+    /// `tri_ids[i]` = global triangle index of leaf-order triangle `i`.
     tri_ids: Vec<u32>,
     spheres: Vec<sphere::SphereGeom>,
     /// Power of two the triangles are scaled by inside the BVH (1 for geometry a unit or
     /// more across). obvhs' node test ignores boxes closer than an absolute 1e-4
     /// (`cwbvh::node::EPSILON`), which in a scene 1e-4 units across culls real hits;
-    /// scaling by a power of two is exact, so hit distances are unchanged otherwise.
+    /// scaling by a power of two is exact, so hit distances are unchanged otherwise. Both
+    /// backends use it, so their traversal rays are the same.
     scale: f32,
     /// Wall time of the BVH build.
     pub build_time: Duration,
@@ -61,13 +118,17 @@ pub struct Accel {
 
 impl Accel {
     /// Builds over world-space triangles (given as vertex triples, indexed globally in this
-    /// order) and spheres. The build is deterministic: the same input gives the same tree,
-    /// which every MPI rank relies on.
-    pub fn build(triangles: &[[Vec3; 3]], spheres: Vec<sphere::SphereGeom>) -> Accel {
+    /// order) and spheres with `backend`. The build is deterministic: the same input gives
+    /// the same tree, which every MPI rank relies on.
+    pub fn build(
+        triangles: &[[Vec3; 3]],
+        spheres: Vec<sphere::SphereGeom>,
+        backend: Backend,
+    ) -> crate::Result<Accel> {
         let start = Instant::now();
         let scale = bvh_scale(triangles);
-        let (bvh, tris, tri_ids) = if triangles.is_empty() {
-            (None, Vec::new(), Vec::new())
+        let (tris, tri_ids) = if triangles.is_empty() {
+            (Tris::None, Vec::new())
         } else {
             let input: Vec<Triangle> = triangles
                 .iter()
@@ -77,37 +138,74 @@ impl Accel {
                     v2: Vec3A::from(t[2] * scale),
                 })
                 .collect();
-            let bvh = obvhs::cwbvh::builder::build_cwbvh_from_tris(
-                &input,
-                BvhBuildParams::medium_build(),
-                &mut Duration::default(),
-            );
-            let tris = bvh
-                .primitive_indices
-                .iter()
-                .map(|&i| RtTriangle::from(&input[i as usize]))
-                .collect();
-            let ids = bvh.primitive_indices.clone();
-            (Some(bvh), tris, ids)
+            match backend {
+                Backend::Cwbvh => {
+                    let (b, ids) = cwbvh::CwbvhAccel::build(&input);
+                    (Tris::Cwbvh(b), ids)
+                }
+                Backend::Wide => {
+                    let (b, ids) = wide::WideBvh::build(&input).map_err(crate::Error::Invalid)?;
+                    (Tris::Wide(b), ids)
+                }
+            }
         };
-        Accel {
-            bvh,
+        Ok(Accel {
             tris,
+            backend,
             tri_ids,
             spheres,
             scale,
             build_time: start.elapsed(),
+        })
+    }
+
+    pub fn backend(&self) -> Backend {
+        self.backend
+    }
+
+    /// The backend and, for `wide`, the SIMD path its node test runs: `wide (avx2)`.
+    pub fn describe(&self) -> String {
+        match &self.tris {
+            Tris::Wide(w) => format!("wide ({})", w.simd_path().name()),
+            _ => self.backend.name().to_string(),
         }
     }
 
-    #[inline]
-    fn to_obvhs(&self, ray: &Ray, tmax: f32) -> obvhs::ray::Ray {
-        obvhs::ray::Ray::new(
-            Vec3A::from(ray.o * self.scale),
-            Vec3A::from(ray.d),
-            0.0,
-            tmax * self.scale,
-        )
+    /// The `wide` BVH, if that is the backend (for tests and measurements).
+    pub fn wide_mut(&mut self) -> Option<&mut wide::WideBvh> {
+        match &mut self.tris {
+            Tris::Wide(w) => Some(w),
+            _ => None,
+        }
+    }
+
+    /// Heap bytes of the triangle structure (nodes, triangles, index maps).
+    pub fn memory_bytes(&self) -> usize {
+        self.tri_ids.len() * 4
+            + match &self.tris {
+                Tris::None => 0,
+                Tris::Cwbvh(b) => b.memory_bytes(),
+                Tris::Wide(w) => w.memory_bytes(),
+            }
+    }
+
+    /// The backend's closest hit in BVH space: `(t, leaf-order index)`.
+    #[inline(always)]
+    fn tri_closest(&self, o: Vec3, d: Vec3, tmax: f32) -> Option<(f32, u32)> {
+        match &self.tris {
+            Tris::None => None,
+            Tris::Cwbvh(b) => b.closest(o.into(), d.into(), tmax),
+            Tris::Wide(w) => w.closest(o.into(), d.into(), tmax),
+        }
+    }
+
+    #[inline(always)]
+    fn tri_occluded(&self, o: Vec3, d: Vec3, tmax: f32) -> bool {
+        match &self.tris {
+            Tris::None => false,
+            Tris::Cwbvh(b) => b.occluded(o.into(), d.into(), tmax),
+            Tris::Wide(w) => w.occluded(o.into(), d.into(), tmax),
+        }
     }
 
     /// Closest hit in `(0, ray.tmax)`.
@@ -124,16 +222,11 @@ impl Accel {
                 });
             }
         }
-        if let Some(bvh) = &self.bvh {
-            let r = self.to_obvhs(ray, tmax);
-            let mut hit = RayHit::none();
-            let tris = &self.tris;
-            if bvh.ray_traverse(r, &mut hit, |r, id| tris[id].intersect(r)) {
-                best = Some(Hit {
-                    t: hit.t / self.scale,
-                    prim: Prim::Triangle(self.tri_ids[hit.primitive_id as usize]),
-                });
-            }
+        if let Some((t, id)) = self.tri_closest(ray.o * self.scale, ray.d, tmax * self.scale) {
+            best = Some(Hit {
+                t: t / self.scale,
+                prim: Prim::Triangle(self.tri_ids[id as usize]),
+            });
         }
         best
     }
@@ -148,13 +241,7 @@ impl Accel {
         {
             return true;
         }
-        match &self.bvh {
-            Some(bvh) => {
-                let tris = &self.tris;
-                !bvh.ray_traverse_miss(self.to_obvhs(ray, ray.tmax), |r, id| tris[id].intersect(r))
-            }
-            None => false,
-        }
+        self.tri_occluded(ray.o * self.scale, ray.d, ray.tmax * self.scale)
     }
 
     pub fn triangle_count(&self) -> usize {
@@ -162,7 +249,7 @@ impl Accel {
     }
 
     /// `ray` in the BVH's space, as [`Accel::intersect`] and [`Accel::occluded`] hand it
-    /// to obvhs.
+    /// to the backend.
     pub fn traversal_ray(&self, ray: &Ray) -> TraversalRay {
         TraversalRay {
             o: ray.o * self.scale,
@@ -171,28 +258,19 @@ impl Accel {
         }
     }
 
-    /// obvhs' closest-hit traversal alone (no spheres, no hit record), with the callback
-    /// [`Accel::intersect`] uses: the raw rate in-render throughput is measured against.
-    /// Returns the hit distance in BVH space.
+    /// The backend's closest-hit traversal alone (no spheres, no hit record): the raw
+    /// rate in-render throughput is measured against. Returns the hit distance in BVH
+    /// space and the global triangle index.
     #[inline]
-    pub fn closest_raw(&self, r: &TraversalRay) -> Option<f32> {
-        let bvh = self.bvh.as_ref()?;
-        let ray = obvhs::ray::Ray::new(Vec3A::from(r.o), Vec3A::from(r.d), 0.0, r.tmax);
-        let mut hit = RayHit::none();
-        let tris = &self.tris;
-        bvh.ray_traverse(ray, &mut hit, |r, id| tris[id].intersect(r))
-            .then_some(hit.t)
+    pub fn closest_raw(&self, r: &TraversalRay) -> Option<(f32, u32)> {
+        self.tri_closest(r.o, r.d, r.tmax)
+            .map(|(t, id)| (t, self.tri_ids[id as usize]))
     }
 
-    /// obvhs' occlusion traversal alone, with [`Accel::occluded`]'s callback.
+    /// The backend's occlusion traversal alone.
     #[inline]
     pub fn occluded_raw(&self, r: &TraversalRay) -> bool {
-        let Some(bvh) = &self.bvh else {
-            return false;
-        };
-        let ray = obvhs::ray::Ray::new(Vec3A::from(r.o), Vec3A::from(r.d), 0.0, r.tmax);
-        let tris = &self.tris;
-        !bvh.ray_traverse_miss(ray, |r, id| tris[id].intersect(r))
+        self.tri_occluded(r.o, r.d, r.tmax)
     }
 }
 

@@ -45,7 +45,7 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
             .unwrap_or(1)
     });
     let scene_hash = format!("{:016x}", desc.content_hash);
-    let scene = Scene::build(desc).unwrap_or_else(|e| mpi.fail(&e.to_string()));
+    let scene = Scene::build_with(desc, args.accel).unwrap_or_else(|e| mpi.fail(&e.to_string()));
     let frames = args.frames.unwrap_or(spp);
     let total_spp = if args.sched.scheduler == "mpi-static-rows" {
         frames

@@ -42,6 +42,10 @@ pub struct RenderArgs {
     /// Mitsuba-style parameter override `name=value` (repeatable), as `mitsuba -D`.
     #[arg(short = 'D', value_name = "NAME=VALUE")]
     pub define: Vec<String>,
+    /// Triangle acceleration structure: wide (ptlab's 8-wide SIMD BVH) or cwbvh (obvhs).
+    /// The image may differ between backends only where a ray hits a shared edge.
+    #[arg(long, default_value_t = ptlab::accel::Backend::default())]
+    pub accel: ptlab::accel::Backend,
     /// Sampler: independent, sobol, burley, stratified, halton (`ptlab sampler list`).
     #[arg(long, default_value = "independent")]
     pub sampler: String,
@@ -186,6 +190,7 @@ impl RenderArgs {
             max_depth: scene.integrator().max_depth,
             git_commit: GIT_COMMIT.into(),
             crate_version: CRATE_VERSION.into(),
+            accel: scene.accel().describe(),
             ..Default::default()
         }
     }
@@ -281,7 +286,7 @@ pub fn render(args: RenderArgs) -> Result<()> {
     let (width, height) = (desc.film.width, desc.film.height);
     let scene_hash = format!("{:016x}", desc.content_hash);
     let tris = desc.triangle_count();
-    let scene = Scene::build(desc)?;
+    let scene = Scene::build_with(desc, args.accel)?;
     let total_spp = if args.interactive { frames } else { spp };
     let sampler = args.build_sampler(total_spp, width, height)?;
     ptlab::kernel::validate_job(&scene, &sampler, total_spp)?;
@@ -577,6 +582,9 @@ struct ResourceReport {
     triangles: usize,
     load_s: f64,
     bvh_s: f64,
+    /// Acceleration backend (`Accel::describe`) and the heap bytes its structure holds.
+    accel: String,
+    accel_bytes: usize,
     /// Peak resident set of the whole process (scene, BVH, film), bytes.
     peak_rss_bytes: u64,
     render_wall_s: f64,
@@ -605,6 +613,8 @@ impl ResourceReport {
             triangles: tris,
             load_s,
             bvh_s,
+            accel: scene.accel().describe(),
+            accel_bytes: scene.accel().memory_bytes(),
             peak_rss_bytes: peak,
             render_wall_s,
             render_cpu_s: after.cpu_s - before.cpu_s,
@@ -619,8 +629,11 @@ impl ResourceReport {
     fn scale_summary(&self) -> String {
         let rss = self.peak_rss_bytes as f64 / (1u64 << 20) as f64;
         let mut s = format!(
-            "load {:.2} s, BVH {:.2} s, peak RSS {rss:.0} MiB",
-            self.load_s, self.bvh_s
+            "load {:.2} s, BVH {:.2} s ({}, {:.0} MiB), peak RSS {rss:.0} MiB",
+            self.load_s,
+            self.bvh_s,
+            self.accel,
+            self.accel_bytes as f64 / (1u64 << 20) as f64
         );
         if self.triangles >= 10_000 {
             s += &format!(

@@ -1,7 +1,7 @@
 //! The render-ready scene: immutable, `Send + Sync`, built once from a [`SceneDesc`].
 
 use super::{Camera, IntegratorDesc, SceneDesc};
-use crate::accel::{Accel, Prim, sphere::SphereGeom};
+use crate::accel::{Accel, Backend, Prim, sphere::SphereGeom};
 use crate::bsdf::Bsdf;
 use crate::emitter::Emitter;
 use crate::film::filter::FilmSampler;
@@ -111,9 +111,14 @@ pub struct Scene {
 }
 
 impl Scene {
-    /// Builds the acceleration structure; checks cross-references so the kernel can index
-    /// without bounds surprises.
-    pub fn build(mut desc: SceneDesc) -> Result<Scene> {
+    /// [`Scene::build_with`] the default acceleration backend.
+    pub fn build(desc: SceneDesc) -> Result<Scene> {
+        Scene::build_with(desc, Backend::default())
+    }
+
+    /// Builds the acceleration structure with `backend`; checks cross-references so the
+    /// kernel can index without bounds surprises.
+    pub fn build_with(mut desc: SceneDesc, backend: Backend) -> Result<Scene> {
         fit_directional_lights(&mut desc);
         let nb = desc.bsdfs.len() as u32;
         let ne = desc.emitters.len() as u32;
@@ -189,7 +194,7 @@ impl Scene {
         } else {
             1.0
         };
-        let accel = Accel::build(&tris, spheres);
+        let accel = Accel::build(&tris, spheres, backend)?;
         Ok(Scene {
             offset_floor,
             env: envs.first().copied(),

@@ -34,6 +34,23 @@ use ptlab::scene::{self, Scene};
 use ptlab::sched::{DynamicRows, NoProgress, RenderJob, Scheduler};
 use std::path::Path;
 
+/// The acceleration backend the scene-building tests use: `PTLAB_TEST_ACCEL` (`wide`,
+/// `cwbvh`) or the default, so the determinism and agreement suites run against every
+/// backend (`PTLAB_TEST_ACCEL=cwbvh cargo test --test determinism`).
+pub fn test_backend() -> ptlab::accel::Backend {
+    match std::env::var("PTLAB_TEST_ACCEL") {
+        Ok(s) => s
+            .parse()
+            .unwrap_or_else(|e| panic!("PTLAB_TEST_ACCEL: {e}")),
+        Err(_) => ptlab::accel::Backend::default(),
+    }
+}
+
+/// [`Scene::build_with`] the [`test_backend`].
+pub fn build_scene(desc: ptlab::scene::SceneDesc) -> ptlab::Result<Scene> {
+    Scene::build_with(desc, test_backend())
+}
+
 pub fn render<S: Sampler>(scene: &Scene, sampler: &S, spp: u32, threads: usize) -> Film {
     let mut film = Film::new(scene.desc.film.width, scene.desc.film.height);
     let job = RenderJob {
@@ -83,7 +100,7 @@ pub fn render_and_compare_with(
         (desc.film.width, desc.film.height),
         (reference.width, reference.height)
     );
-    let scene = Scene::build(desc).unwrap();
+    let scene = build_scene(desc).unwrap();
     let sampler = Independent::new(12345);
     let mut film = Film::new(reference.width, reference.height);
     let job = RenderJob {

@@ -1,0 +1,186 @@
+//! `wide`: ptlab's own 8-wide BVH in pure Rust.
+//!
+//! * [`build`]: obvhs' PLOC binary BVH collapsed into 8-wide nodes (largest box first);
+//! * [`node`]: the node layout (f32 SoA child boxes, 224 bytes);
+//! * [`simd`]: ray vs eight boxes — AVX2 / SSE2 / scalar, picked at run time, bit-identical;
+//! * [`traverse`]: ordered single-ray traversal with a fixed stack, any-hit for shadows;
+//! * [`triangle`]: Möller–Trumbore, the same arithmetic as obvhs' `RtTriangle`.
+//!
+//! Eight lanes rather than four: one AVX2 instruction tests all eight boxes, so a node
+//! visit costs what a 4-wide one does on AVX2 while the tree has about half the levels
+//! (Embree's `BVH8` on AVX2 machines, for the same reason); SSE2 machines pay two 4-lane
+//! passes per node, still fewer visits than a binary tree.
+
+pub mod build;
+pub mod node;
+pub mod simd;
+pub mod traverse;
+pub mod triangle;
+
+use node::Node8;
+pub use simd::SimdPath;
+use std::mem::MaybeUninit;
+use traverse::{Entry, stack_len};
+use triangle::Tri;
+
+/// Stack entries kept on the thread's stack; deeper trees (only pathological inputs)
+/// use a heap stack per query instead.
+const INLINE_STACK: usize = 256;
+
+/// The wide BVH over triangles given in BVH space.
+pub struct WideBvh {
+    nodes: Vec<Node8>,
+    tris: Vec<Tri>,
+    depth: u32,
+    path: SimdPath,
+}
+
+impl WideBvh {
+    /// Builds over `tris` (non-empty); returns the tree and, per leaf-order triangle, its
+    /// input index. Uses the widest SIMD path the CPU has.
+    pub fn build(input: &[obvhs::triangle::Triangle]) -> Result<(WideBvh, Vec<u32>), String> {
+        let c = build::build(input)?;
+        let tris = c
+            .order
+            .iter()
+            .map(|&i| {
+                let t = &input[i as usize];
+                Tri::new(t.v0.into(), t.v1.into(), t.v2.into())
+            })
+            .collect();
+        Ok((
+            WideBvh {
+                nodes: c.nodes,
+                tris,
+                depth: c.depth,
+                path: SimdPath::detect(),
+            },
+            c.order,
+        ))
+    }
+
+    /// The SIMD path the node test uses.
+    pub fn simd_path(&self) -> SimdPath {
+        self.path
+    }
+
+    /// Uses `path` for the node test (for tests and measurements: every supported path
+    /// gives identical results).
+    pub fn set_simd_path(&mut self, path: SimdPath) -> Result<(), String> {
+        if !path.is_supported() {
+            return Err(format!(
+                "SIMD path `{}` is not supported by this CPU",
+                path.name()
+            ));
+        }
+        self.path = path;
+        Ok(())
+    }
+
+    pub fn node_count(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Heap bytes held (nodes and triangles).
+    pub fn memory_bytes(&self) -> usize {
+        self.nodes.len() * size_of::<Node8>() + self.tris.len() * size_of::<Tri>()
+    }
+
+    /// Closest hit with `0 ≤ t < tmax`: `(t, leaf-order triangle index)`.
+    #[inline]
+    pub fn closest(&self, o: [f32; 3], d: [f32; 3], tmax: f32) -> Option<(f32, u32)> {
+        let need = stack_len(self.depth);
+        if need <= INLINE_STACK {
+            let mut stack = [const { MaybeUninit::<Entry>::uninit() }; INLINE_STACK];
+            self.closest_with(o, d, tmax, &mut stack)
+        } else {
+            let mut stack = vec![MaybeUninit::<Entry>::uninit(); need];
+            self.closest_with(o, d, tmax, &mut stack)
+        }
+    }
+
+    #[inline(always)]
+    fn closest_with(
+        &self,
+        o: [f32; 3],
+        d: [f32; 3],
+        tmax: f32,
+        stack: &mut [MaybeUninit<Entry>],
+    ) -> Option<(f32, u32)> {
+        let (n, t) = (&self.nodes[..], &self.tris[..]);
+        // SAFETY: `path` is supported (checked when set); the stack holds `stack_len`.
+        unsafe {
+            match self.path {
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx2 => closest_avx2(n, t, o, d, tmax, stack),
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Sse2 => traverse::closest::<simd::Sse2>(n, t, o, d, tmax, stack),
+                _ => traverse::closest::<simd::Scalar>(n, t, o, d, tmax, stack),
+            }
+        }
+    }
+
+    /// Whether any triangle is hit with `0 ≤ t < tmax`.
+    #[inline]
+    pub fn occluded(&self, o: [f32; 3], d: [f32; 3], tmax: f32) -> bool {
+        let need = stack_len(self.depth);
+        if need <= INLINE_STACK {
+            let mut stack = [const { MaybeUninit::<u32>::uninit() }; INLINE_STACK];
+            self.occluded_with(o, d, tmax, &mut stack)
+        } else {
+            let mut stack = vec![MaybeUninit::<u32>::uninit(); need];
+            self.occluded_with(o, d, tmax, &mut stack)
+        }
+    }
+
+    #[inline(always)]
+    fn occluded_with(
+        &self,
+        o: [f32; 3],
+        d: [f32; 3],
+        tmax: f32,
+        stack: &mut [MaybeUninit<u32>],
+    ) -> bool {
+        let (n, t) = (&self.nodes[..], &self.tris[..]);
+        // SAFETY: as in `closest_with`.
+        unsafe {
+            match self.path {
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx2 => occluded_avx2(n, t, o, d, tmax, stack),
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Sse2 => traverse::occluded::<simd::Sse2>(n, t, o, d, tmax, stack),
+                _ => traverse::occluded::<simd::Scalar>(n, t, o, d, tmax, stack),
+            }
+        }
+    }
+}
+
+/// The AVX2 instantiation, compiled with AVX2 enabled so the node test inlines into the
+/// loop. No FMA: see [`simd`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn closest_avx2(
+    n: &[Node8],
+    t: &[Tri],
+    o: [f32; 3],
+    d: [f32; 3],
+    tmax: f32,
+    stack: &mut [MaybeUninit<Entry>],
+) -> Option<(f32, u32)> {
+    // SAFETY: forwarded.
+    unsafe { traverse::closest::<simd::Avx2>(n, t, o, d, tmax, stack) }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn occluded_avx2(
+    n: &[Node8],
+    t: &[Tri],
+    o: [f32; 3],
+    d: [f32; 3],
+    tmax: f32,
+    stack: &mut [MaybeUninit<u32>],
+) -> bool {
+    // SAFETY: forwarded.
+    unsafe { traverse::occluded::<simd::Avx2>(n, t, o, d, tmax, stack) }
+}

@@ -1,0 +1,175 @@
+//! Single-ray traversal of the 8-wide BVH: a stack of `(child, entry distance)` with the
+//! nearest hit child taken next and the others pushed far-to-near (ordered traversal,
+//! Wald et al. 2008 §4), popped entries skipped when they start beyond the closest hit so
+//! far; occlusion rays stop at the first hit and skip the sort (any hit ends them).
+//!
+//! The stack is a caller-provided uninitialised slice (no allocation, no zeroing per
+//! ray): DFS keeps at most `WIDTH − 1` entries per level on it, so `7 · depth + 1` entries
+//! always suffice. Ties in entry distance keep lane order, so the visiting order — and
+//! with it which of two coincident hits is reported — is a function of the ray alone.
+
+use super::node::{LEAF_BIT, Node8, WIDTH, leaf_range};
+use super::simd::{BoxRay, NodeTest};
+use super::triangle::Tri;
+use std::mem::MaybeUninit;
+
+/// A pushed child and the distance at which the ray enters its box.
+#[derive(Clone, Copy, Debug)]
+pub struct Entry {
+    pub child: u32,
+    pub t: f32,
+}
+
+/// Stack entries needed for a tree of `depth` node levels.
+pub fn stack_len(depth: u32) -> usize {
+    (WIDTH - 1) * depth as usize + 1
+}
+
+/// Closest hit with `t < tmax`: `(t, leaf-order triangle index)`.
+///
+/// # Safety
+/// `T`'s instructions must be supported; `stack.len() ≥ stack_len(depth of nodes)`;
+/// `nodes` and `tris` must come from one build.
+#[inline(always)]
+pub(super) unsafe fn closest<T: NodeTest>(
+    nodes: &[Node8],
+    tris: &[Tri],
+    o: [f32; 3],
+    d: [f32; 3],
+    tmax: f32,
+    stack: &mut [MaybeUninit<Entry>],
+) -> Option<(f32, u32)> {
+    let ray = BoxRay::new(o, d);
+    let mut tmax = tmax;
+    let mut best = u32::MAX;
+    let mut sp = 0usize;
+    let mut cur = 0u32;
+    let mut tnear = [0.0f32; WIDTH];
+    loop {
+        if cur & LEAF_BIT == 0 {
+            // SAFETY: child words of one build index its nodes.
+            let node = unsafe { nodes.get_unchecked(cur as usize) };
+            // SAFETY: forwarded.
+            let mut mask = unsafe { T::test(node, &ray, tmax, &mut tnear) };
+            if mask != 0 {
+                let first = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                if mask == 0 {
+                    cur = node.child[first];
+                    continue;
+                }
+                // Two or more: insertion-sort the hit lanes by entry distance (stable).
+                let mut ents = [Entry { child: 0, t: 0.0 }; WIDTH];
+                ents[0] = Entry {
+                    child: node.child[first],
+                    t: tnear[first],
+                };
+                let mut n = 1;
+                while mask != 0 {
+                    let i = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    let e = Entry {
+                        child: node.child[i],
+                        t: tnear[i],
+                    };
+                    let mut j = n;
+                    while j > 0 && ents[j - 1].t > e.t {
+                        ents[j] = ents[j - 1];
+                        j -= 1;
+                    }
+                    ents[j] = e;
+                    n += 1;
+                }
+                for e in ents[1..n].iter().rev() {
+                    // SAFETY: at most WIDTH − 1 pushes per level (see `stack_len`).
+                    unsafe { stack.get_unchecked_mut(sp).write(*e) };
+                    sp += 1;
+                }
+                cur = ents[0].child;
+                continue;
+            }
+        } else {
+            let (first, count) = leaf_range(cur);
+            for k in first..first + count {
+                // SAFETY: leaf ranges of one build lie inside its triangles.
+                let tri = unsafe { tris.get_unchecked(k as usize) };
+                if let Some(t) = tri.intersect(o, d, tmax)
+                    && t < tmax
+                {
+                    tmax = t;
+                    best = k;
+                }
+            }
+        }
+        // Pop the next entry that can still hold a closer hit.
+        loop {
+            if sp == 0 {
+                return (best != u32::MAX).then_some((tmax, best));
+            }
+            sp -= 1;
+            // SAFETY: entries below `sp` were written.
+            let e = unsafe { stack.get_unchecked(sp).assume_init() };
+            if e.t <= tmax {
+                cur = e.child;
+                break;
+            }
+        }
+    }
+}
+
+/// Whether any triangle is hit with `t < tmax`.
+///
+/// # Safety
+/// As [`closest`].
+#[inline(always)]
+pub(super) unsafe fn occluded<T: NodeTest>(
+    nodes: &[Node8],
+    tris: &[Tri],
+    o: [f32; 3],
+    d: [f32; 3],
+    tmax: f32,
+    stack: &mut [MaybeUninit<u32>],
+) -> bool {
+    let ray = BoxRay::new(o, d);
+    let mut sp = 0usize;
+    let mut cur = 0u32;
+    let mut tnear = [0.0f32; WIDTH];
+    loop {
+        if cur & LEAF_BIT == 0 {
+            // SAFETY: as in `closest`.
+            let node = unsafe { nodes.get_unchecked(cur as usize) };
+            // SAFETY: forwarded.
+            let mut mask = unsafe { T::test(node, &ray, tmax, &mut tnear) };
+            if mask != 0 {
+                cur = node.child[mask.trailing_zeros() as usize];
+                mask &= mask - 1;
+                while mask != 0 {
+                    // SAFETY: as in `closest`.
+                    unsafe {
+                        stack
+                            .get_unchecked_mut(sp)
+                            .write(node.child[mask.trailing_zeros() as usize])
+                    };
+                    sp += 1;
+                    mask &= mask - 1;
+                }
+                continue;
+            }
+        } else {
+            let (first, count) = leaf_range(cur);
+            for k in first..first + count {
+                // SAFETY: as in `closest`.
+                let tri = unsafe { tris.get_unchecked(k as usize) };
+                if tri.intersect(o, d, tmax).is_some_and(|t| t < tmax) {
+                    return true;
+                }
+            }
+        }
+        if sp == 0 {
+            return false;
+        }
+        sp -= 1;
+        // SAFETY: entries below `sp` were written.
+        cur = unsafe { stack.get_unchecked(sp).assume_init() };
+    }
+}
