@@ -103,8 +103,10 @@ enum Tris {
 pub struct Accel {
     tris: Tris,
     backend: Backend,
-    /// `tri_ids[i]` = global triangle index of leaf-order triangle `i`.
+    /// `tri_ids[i]` = global triangle index of the backend's leaf-order index `i`
+    /// (`wide` pads its four-lane packets with `u32::MAX`, never hit).
     tri_ids: Vec<u32>,
+    triangle_count: usize,
     spheres: Vec<sphere::SphereGeom>,
     /// Power of two the triangles are scaled by inside the BVH (1 for geometry a unit or
     /// more across). obvhs' node test ignores boxes closer than an absolute 1e-4
@@ -152,6 +154,7 @@ impl Accel {
         Ok(Accel {
             tris,
             backend,
+            triangle_count: triangles.len(),
             tri_ids,
             spheres,
             scale,
@@ -245,7 +248,7 @@ impl Accel {
     }
 
     pub fn triangle_count(&self) -> usize {
-        self.tri_ids.len()
+        self.triangle_count
     }
 
     /// `ray` in the BVH's space, as [`Accel::intersect`] and [`Accel::occluded`] hand it

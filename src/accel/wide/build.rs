@@ -6,20 +6,23 @@
 //! its binary children and repeatedly opens the inner child of largest surface area into
 //! its two children until it has eight or only leaves remain. Opening the largest box
 //! first minimises the expected number of node visits under the SAH's uniform-ray model.
-//! Leaves keep obvhs' SAH-collapsed triangle runs (at most [`MAX_LEAF_TRIS`]).
+//! Leaves keep obvhs' SAH-collapsed triangle runs (at most [`MAX_LEAF_TRIS`]); a leaf
+//! word numbers the leaf, whose triangles become one [`super::triangle::Tri4`] packet.
 
 use super::node::{LEAF_BIT, MAX_FIRST, MAX_LEAF, Node8, WIDTH, leaf};
 use obvhs::{BvhBuildParams, bvh2::Bvh2, triangle::Triangle};
 use std::time::Duration;
 
-/// Leaf size cap handed to obvhs' SAH leaf collapser: the triangle test is scalar, so
-/// longer runs cost more per visited leaf than the nodes they save.
+/// Leaf size cap handed to obvhs' SAH leaf collapser: one leaf is one four-lane
+/// triangle packet ([`super::triangle::Tri4`]).
 pub const MAX_LEAF_TRIS: u32 = 4;
 
-/// The collapsed tree: nodes (root at 0) and, for triangle `i` in leaf order, its index in
-/// the input.
+/// The collapsed tree: nodes (root at 0), the leaves their leaf words number (each a run
+/// `first .. first + count` of `order`), and `order`: for position `i`, the input index
+/// of the triangle there.
 pub struct Collapsed {
     pub nodes: Vec<Node8>,
+    pub leaves: Vec<(u32, u32)>,
     pub order: Vec<u32>,
     /// Levels of nodes on the longest root-to-leaf path (1 for a root holding leaves only).
     pub depth: u32,
@@ -56,6 +59,7 @@ pub fn collapse(b: &Bvh2) -> Collapsed {
     let mut nodes: Vec<Node8> = Vec::with_capacity(b.nodes.len() / 4 + 1);
     // (binary node, parent wide node and lane, depth of the wide node to create)
     let mut work: Vec<(u32, Option<(u32, usize)>, u32)> = vec![(0, None, 1)];
+    let mut leaves: Vec<(u32, u32)> = Vec::new();
     let mut depth = 0;
     while let Some((bi, parent, level)) = work.pop() {
         let wi = nodes.len() as u32;
@@ -96,7 +100,8 @@ pub fn collapse(b: &Bvh2) -> Collapsed {
                     "obvhs leaf of {} triangles (capped at {MAX_LEAF_TRIS})",
                     node.prim_count
                 );
-                nodes[wi as usize].child[lane] = leaf(node.first_index, node.prim_count);
+                nodes[wi as usize].child[lane] = leaf(leaves.len() as u32, node.prim_count);
+                leaves.push((node.first_index, node.prim_count));
             } else {
                 work.push((c, Some((wi, lane)), level + 1));
             }
@@ -109,6 +114,7 @@ pub fn collapse(b: &Bvh2) -> Collapsed {
     }));
     Collapsed {
         nodes,
+        leaves,
         order: b.primitive_indices.clone(),
         depth,
     }

@@ -4,7 +4,8 @@
 //! * [`node`]: the node layout (f32 SoA child boxes, 224 bytes);
 //! * [`simd`]: ray vs eight boxes — AVX2 / SSE2 / scalar, picked at run time, bit-identical;
 //! * [`traverse`]: ordered single-ray traversal with a fixed stack, any-hit for shadows;
-//! * [`triangle`]: Möller–Trumbore, the same arithmetic as obvhs' `RtTriangle`.
+//! * [`triangle`]: Möller–Trumbore, the same arithmetic as obvhs' `RtTriangle`, four
+//!   triangles of a leaf at a time.
 //!
 //! Eight lanes rather than four: one AVX2 instruction tests all eight boxes, so a node
 //! visit costs what a 4-wide one does on AVX2 while the tree has about half the levels
@@ -21,7 +22,7 @@ use node::Node8;
 pub use simd::SimdPath;
 use std::mem::MaybeUninit;
 use traverse::{Entry, stack_len};
-use triangle::Tri;
+use triangle::{Tri, Tri4};
 
 /// Stack entries kept on the thread's stack; deeper trees (only pathological inputs)
 /// use a heap stack per query instead.
@@ -30,24 +31,28 @@ const INLINE_STACK: usize = 256;
 /// The wide BVH over triangles given in BVH space.
 pub struct WideBvh {
     nodes: Vec<Node8>,
-    tris: Vec<Tri>,
+    /// One four-lane packet per leaf.
+    tris: Vec<Tri4>,
     depth: u32,
     path: SimdPath,
 }
 
 impl WideBvh {
-    /// Builds over `tris` (non-empty); returns the tree and, per leaf-order triangle, its
-    /// input index. Uses the widest SIMD path the CPU has.
+    /// Builds over `tris` (non-empty); returns the tree and, per leaf-order index (packet
+    /// · 4 + lane, as [`WideBvh::closest`] reports hits), the input index (`u32::MAX` for
+    /// unused lanes). Uses the widest SIMD path the CPU has.
     pub fn build(input: &[obvhs::triangle::Triangle]) -> Result<(WideBvh, Vec<u32>), String> {
         let c = build::build(input)?;
-        let tris = c
-            .order
-            .iter()
-            .map(|&i| {
+        let mut tris = vec![Tri4::EMPTY; c.leaves.len()];
+        let mut ids = vec![u32::MAX; 4 * c.leaves.len()];
+        for (p, &(first, count)) in c.leaves.iter().enumerate() {
+            for lane in 0..count as usize {
+                let i = c.order[first as usize + lane];
                 let t = &input[i as usize];
-                Tri::new(t.v0.into(), t.v1.into(), t.v2.into())
-            })
-            .collect();
+                tris[p].set(lane, &Tri::new(t.v0.into(), t.v1.into(), t.v2.into()));
+                ids[4 * p + lane] = i;
+            }
+        }
         Ok((
             WideBvh {
                 nodes: c.nodes,
@@ -55,7 +60,7 @@ impl WideBvh {
                 depth: c.depth,
                 path: SimdPath::detect(),
             },
-            c.order,
+            ids,
         ))
     }
 
@@ -83,7 +88,7 @@ impl WideBvh {
 
     /// Heap bytes held (nodes and triangles).
     pub fn memory_bytes(&self) -> usize {
-        self.nodes.len() * size_of::<Node8>() + self.tris.len() * size_of::<Tri>()
+        self.nodes.len() * size_of::<Node8>() + self.tris.len() * size_of::<Tri4>()
     }
 
     /// Closest hit with `0 ≤ t < tmax`: `(t, leaf-order triangle index)`.
@@ -161,7 +166,7 @@ impl WideBvh {
 #[target_feature(enable = "avx2")]
 unsafe fn closest_avx2(
     n: &[Node8],
-    t: &[Tri],
+    t: &[Tri4],
     o: [f32; 3],
     d: [f32; 3],
     tmax: f32,
@@ -175,7 +180,7 @@ unsafe fn closest_avx2(
 #[target_feature(enable = "avx2")]
 unsafe fn occluded_avx2(
     n: &[Node8],
-    t: &[Tri],
+    t: &[Tri4],
     o: [f32; 3],
     d: [f32; 3],
     tmax: f32,

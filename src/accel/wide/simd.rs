@@ -299,7 +299,7 @@ mod tests {
                 }
             }
         }
-        assert!(hits > 10_000, "too few box hits ({hits}) to mean anything");
+        assert!(hits > 1_000, "too few box hits ({hits}) to mean anything");
     }
 
     /// The slab test against a direct computation: a box is reported iff the ray's

@@ -10,8 +10,36 @@
 
 use super::node::{LEAF_BIT, Node8, WIDTH, leaf_range};
 use super::simd::{BoxRay, NodeTest};
-use super::triangle::Tri;
+use super::triangle::Tri4;
 use std::mem::MaybeUninit;
+
+/// Asks for the cache lines of the hit children in `mask` (nodes: 224 bytes, packets:
+/// 192 bytes) before the sort, so the memory latency of the children visited next
+/// overlaps the work on this node; on large meshes traversal waits on memory, not
+/// arithmetic. A no-op off x86-64.
+#[inline(always)]
+fn prefetch_children(nodes: &[Node8], tris: &[Tri4], node: &Node8, mut mask: u32) {
+    #[cfg(target_arch = "x86_64")]
+    while mask != 0 {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let c = node.child[mask.trailing_zeros() as usize];
+        mask &= mask - 1;
+        let (p, lines) = if c & LEAF_BIT == 0 {
+            (nodes.as_ptr().wrapping_add(c as usize) as *const i8, 4)
+        } else {
+            (
+                tris.as_ptr().wrapping_add(leaf_range(c).0 as usize) as *const i8,
+                3,
+            )
+        };
+        for l in 0..lines {
+            // SAFETY: prefetch never faults, even on a bad address.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(64 * l)) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (nodes, tris, node, mask);
+}
 
 /// A pushed child and the distance at which the ray enters its box.
 #[derive(Clone, Copy, Debug)]
@@ -25,7 +53,7 @@ pub fn stack_len(depth: u32) -> usize {
     (WIDTH - 1) * depth as usize + 1
 }
 
-/// Closest hit with `t < tmax`: `(t, leaf-order triangle index)`.
+/// Closest hit with `t < tmax`: `(t, 4 · packet + lane)`.
 ///
 /// # Safety
 /// `T`'s instructions must be supported; `stack.len() ≥ stack_len(depth of nodes)`;
@@ -33,7 +61,7 @@ pub fn stack_len(depth: u32) -> usize {
 #[inline(always)]
 pub(super) unsafe fn closest<T: NodeTest>(
     nodes: &[Node8],
-    tris: &[Tri],
+    tris: &[Tri4],
     o: [f32; 3],
     d: [f32; 3],
     tmax: f32,
@@ -52,6 +80,7 @@ pub(super) unsafe fn closest<T: NodeTest>(
             // SAFETY: forwarded.
             let mut mask = unsafe { T::test(node, &ray, tmax, &mut tnear) };
             if mask != 0 {
+                prefetch_children(nodes, tris, node, mask);
                 let first = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
                 if mask == 0 {
@@ -89,15 +118,18 @@ pub(super) unsafe fn closest<T: NodeTest>(
                 continue;
             }
         } else {
-            let (first, count) = leaf_range(cur);
-            for k in first..first + count {
-                // SAFETY: leaf ranges of one build lie inside its triangles.
-                let tri = unsafe { tris.get_unchecked(k as usize) };
-                if let Some(t) = tri.intersect(o, d, tmax)
-                    && t < tmax
-                {
-                    tmax = t;
-                    best = k;
+            let (leaf, count) = leaf_range(cur);
+            // SAFETY: leaf words of one build number its packets.
+            let p = unsafe { tris.get_unchecked(leaf as usize) };
+            let (mut m, ts) = p.intersect(o, d, tmax, count);
+            // In lane order with a strict `<`: the first of equal distances wins, as in a
+            // triangle-by-triangle loop.
+            while m != 0 {
+                let lane = m.trailing_zeros();
+                m &= m - 1;
+                if ts[lane as usize] < tmax {
+                    tmax = ts[lane as usize];
+                    best = 4 * leaf + lane;
                 }
             }
         }
@@ -124,7 +156,7 @@ pub(super) unsafe fn closest<T: NodeTest>(
 #[inline(always)]
 pub(super) unsafe fn occluded<T: NodeTest>(
     nodes: &[Node8],
-    tris: &[Tri],
+    tris: &[Tri4],
     o: [f32; 3],
     d: [f32; 3],
     tmax: f32,
@@ -141,6 +173,7 @@ pub(super) unsafe fn occluded<T: NodeTest>(
             // SAFETY: forwarded.
             let mut mask = unsafe { T::test(node, &ray, tmax, &mut tnear) };
             if mask != 0 {
+                prefetch_children(nodes, tris, node, mask);
                 cur = node.child[mask.trailing_zeros() as usize];
                 mask &= mask - 1;
                 while mask != 0 {
@@ -156,11 +189,14 @@ pub(super) unsafe fn occluded<T: NodeTest>(
                 continue;
             }
         } else {
-            let (first, count) = leaf_range(cur);
-            for k in first..first + count {
-                // SAFETY: as in `closest`.
-                let tri = unsafe { tris.get_unchecked(k as usize) };
-                if tri.intersect(o, d, tmax).is_some_and(|t| t < tmax) {
+            let (leaf, count) = leaf_range(cur);
+            // SAFETY: as in `closest`.
+            let p = unsafe { tris.get_unchecked(leaf as usize) };
+            let (mut m, ts) = p.intersect(o, d, tmax, count);
+            while m != 0 {
+                let lane = m.trailing_zeros() as usize;
+                m &= m - 1;
+                if ts[lane] < tmax {
                     return true;
                 }
             }
