@@ -82,6 +82,78 @@ fn render_writes_outputs_with_provenance() {
     std::fs::remove_dir_all(&d).unwrap();
 }
 
+/// `--accel` picks the backend for the render and is recorded in the EXR header
+/// (`ptlab.accel`) and `--stats`; both backends render the Cornell box; an unknown backend
+/// is refused with the choices.
+#[test]
+fn accel_flag_is_used_and_recorded() {
+    let d = tmp("accel");
+    for (name, want) in [("wide", "wide ("), ("cwbvh", "cwbvh")] {
+        let exr = d.join(format!("{name}.exr"));
+        let stats = d.join(format!("{name}.json"));
+        let out = ptlab()
+            .args([
+                "render",
+                concat!(
+                    env!("CARGO_MANIFEST_DIR"),
+                    "/data/scenes/cornell-box/scene.xml"
+                ),
+                "--spp",
+                "2",
+                "--res",
+                "16x12",
+                "--quiet",
+                "--accel",
+                name,
+                "-o",
+            ])
+            .arg(&exr)
+            .arg("--stats")
+            .arg(&stats)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let img = ptlab::film::exr_io::read_rgb(&exr).unwrap();
+        let accel = img
+            .attributes
+            .iter()
+            .find(|(a, _)| a == "ptlab.accel")
+            .map(|(_, v)| v.clone());
+        assert!(
+            accel.as_deref().is_some_and(|a| a.starts_with(want)),
+            "{accel:?}"
+        );
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
+        assert!(
+            v["provenance"]["accel"]
+                .as_str()
+                .is_some_and(|a| a.starts_with(want)),
+            "{v}"
+        );
+        assert!(
+            v["resources"]["accel_bytes"]
+                .as_u64()
+                .is_some_and(|b| b > 0),
+            "{v}"
+        );
+    }
+    let out = ptlab()
+        .args(["render", "x.xml", "--accel", "embree"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("embree") && err.contains("cwbvh, wide"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
 /// A malformed scene: non-zero exit, a message naming the file and line, no output file.
 #[test]
 fn malformed_scene_is_a_clear_error() {

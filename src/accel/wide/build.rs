@@ -53,12 +53,15 @@ fn is_leaf(b: &Bvh2, i: u32) -> bool {
     b.nodes[i as usize].is_leaf()
 }
 
+/// A binary node to turn into a wide node: its index, the parent wide node and lane to
+/// link it from (none for the root), and the depth of the wide node.
+type Work = (u32, Option<(u32, usize)>, u32);
+
 /// Collapses a binary tree (root at 0) into 8-wide nodes, iteratively (no recursion, so a
 /// degenerate deep tree cannot overflow the thread stack).
 pub fn collapse(b: &Bvh2) -> Collapsed {
     let mut nodes: Vec<Node8> = Vec::with_capacity(b.nodes.len() / 4 + 1);
-    // (binary node, parent wide node and lane, depth of the wide node to create)
-    let mut work: Vec<(u32, Option<(u32, usize)>, u32)> = vec![(0, None, 1)];
+    let mut work: Vec<Work> = vec![(0, None, 1)];
     let mut leaves: Vec<(u32, u32)> = Vec::new();
     let mut depth = 0;
     while let Some((bi, parent, level)) = work.pop() {

@@ -135,7 +135,7 @@ impl NodeTest for Scalar {
     #[inline(always)]
     unsafe fn test(node: &Node8, ray: &BoxRay, tmax: f32, tnear: &mut [f32; WIDTH]) -> u32 {
         let mut mask = 0;
-        for i in 0..WIDTH {
+        for (i, out) in tnear.iter_mut().enumerate() {
             let mut tn = 0.0f32;
             let mut tf = f32::INFINITY;
             for a in 0..3 {
@@ -145,7 +145,7 @@ impl NodeTest for Scalar {
                 tf = min_x86(f, tf);
             }
             let tf = min_x86(tf * EXIT_SCALE, tmax);
-            tnear[i] = tn;
+            *out = tn;
             mask |= u32::from(tn <= tf) << i;
         }
         mask

@@ -139,10 +139,10 @@ impl Tri4 {
     ) -> (u32, [f32; 4]) {
         let mut mask = 0;
         let mut ts = [0.0; 4];
-        for lane in 0..count as usize {
+        for (lane, out) in ts.iter_mut().enumerate().take(count as usize) {
             if let Some(t) = self.get(lane).intersect(o, d, tmax) {
                 mask |= 1 << lane;
-                ts[lane] = t;
+                *out = t;
             }
         }
         (mask, ts)
