@@ -70,7 +70,7 @@ fn main() -> Result<()> {
     let t0 = std::time::Instant::now();
     let mut scenes = Vec::new();
     for s in &profile.scenes {
-        scenes.push(load_ref_scene(&root, s, profile.downsample)?);
+        scenes.push(load_ref_scene(&root, s, profile.downsample, args.accel)?);
     }
     let provenance = serde_json::json!({
         "experiment": "convergence",

@@ -150,7 +150,7 @@ fn main() -> Result<()> {
         desc.film.height = res;
         desc.camera.width = res;
         desc.camera.height = res;
-        let scene = ptlab::scene::Scene::build(desc)?;
+        let scene = ptlab::scene::Scene::build_with(desc, args.accel)?;
         for &threads in &profile.threads {
             let pool = thread_pool(threads)?;
             for sched in &variants {

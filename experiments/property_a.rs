@@ -161,7 +161,7 @@ fn main() -> Result<()> {
         maps.push((map, has_a));
     }
     let levels = spp_levels(p.max_spp)?;
-    let rs = load_ref_scene(&root, &p.scene, p.downsample)?;
+    let rs = load_ref_scene(&root, &p.scene, p.downsample, args.accel)?;
     let json_path = results.join(format!("{}.json", args.profile));
     if let Ok(old) = std::fs::read_to_string(&json_path) {
         let old: serde_json::Value = serde_json::from_str(&old)?;

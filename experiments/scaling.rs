@@ -118,7 +118,12 @@ fn policy_of(name: &str) -> String {
     name.split('(').next().unwrap_or(name).to_string()
 }
 
-fn load_scene(root: &Path, name: &str, res: u32) -> Result<(Scene, PathBuf)> {
+fn load_scene(
+    root: &Path,
+    name: &str,
+    res: u32,
+    accel: ptlab::accel::Backend,
+) -> Result<(Scene, PathBuf)> {
     let path = root.join(format!("data/scenes/{name}/scene.xml"));
     let mut desc =
         ptlab::scene::load(&path, &[]).with_context(|| format!("loading {}", path.display()))?;
@@ -126,7 +131,7 @@ fn load_scene(root: &Path, name: &str, res: u32) -> Result<(Scene, PathBuf)> {
     desc.film.height = res;
     desc.camera.width = res;
     desc.camera.height = res;
-    Ok((Scene::build(desc)?, path))
+    Ok((Scene::build_with(desc, accel)?, path))
 }
 
 /// The sampler `ptlab render` builds for the same job (independent, seed 0), so MPI film
@@ -372,7 +377,7 @@ fn main() -> Result<()> {
         ("interactive", profile.interactive_frames),
     ];
     for (si, name) in profile.scenes.iter().enumerate() {
-        let (scene, _) = load_scene(&root, name, res)?;
+        let (scene, _) = load_scene(&root, name, res, args.accel)?;
         let mut warmed = false;
         for rep in 0..profile.repeats {
             for &(mode, n) in &modes {

@@ -44,7 +44,12 @@ pub struct RefScene {
 /// render and the reference solve the same problem. `downsample` f > 1 renders at
 /// resolution/f and box-filters the reference (and its standard error, as the standard
 /// error of an f×f mean) to match: the same integrand per output pixel, f² cheaper.
-pub fn load_ref_scene(root: &Path, name: &str, downsample: u32) -> Result<RefScene> {
+pub fn load_ref_scene(
+    root: &Path,
+    name: &str,
+    downsample: u32,
+    accel: ptlab::accel::Backend,
+) -> Result<RefScene> {
     let refs = root.join("data/references");
     let json_path = refs.join(format!("{name}.json"));
     let prov: serde_json::Value = serde_json::from_str(
@@ -96,7 +101,7 @@ pub fn load_ref_scene(root: &Path, name: &str, downsample: u32) -> Result<RefSce
     };
     Ok(RefScene {
         name: name.to_string(),
-        scene: Scene::build(desc)?,
+        scene: Scene::build_with(desc, accel)?,
         width: w,
         height: h,
         reference: rimg,
@@ -542,6 +547,10 @@ pub struct ExperimentArgs {
     /// Output root: results go to `<out>/results/<experiment>/`, figures to `<out>/figures/`.
     #[arg(long, default_value = "reports")]
     pub out: PathBuf,
+    /// Triangle acceleration backend the experiment renders with (`rays` measures its
+    /// profile's `backends` instead).
+    #[arg(long, default_value_t = ptlab::accel::Backend::default())]
+    pub accel: ptlab::accel::Backend,
     /// The experiment's name as in its config and results folder (`property_a`).
     #[arg(skip)]
     pub experiment: String,
