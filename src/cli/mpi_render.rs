@@ -49,7 +49,7 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
     });
     let scene_hash = format!("{:016x}", desc.content_hash);
     let scene_sampler = (desc.sampler.clone(), desc.sampler_params.clone());
-    let scene = Scene::build(desc).unwrap_or_else(|e| mpi.fail(&e.to_string()));
+    let scene = Scene::build_with(desc, args.accel).unwrap_or_else(|e| mpi.fail(&e.to_string()));
     let frames = args.frames.unwrap_or(spp);
     let total_spp = if args.sched.scheduler == "mpi-static-rows" {
         frames
