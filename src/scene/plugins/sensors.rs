@@ -2,9 +2,9 @@
 //! (`src/sensors/orthographic.cpp`).
 
 use super::{Builder, SensorDesc, f32_of};
-use crate::scene::SceneSamplerParams;
 use crate::math::Mat4;
 use crate::scene::FilmDesc;
+use crate::scene::SceneSamplerParams;
 use crate::scene::camera::Camera;
 use crate::scene::props::Props;
 
