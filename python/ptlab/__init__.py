@@ -123,9 +123,9 @@ class Scene:
     def render(
         self,
         spp: Optional[int] = None,
-        sampler: str = "independent",
+        sampler: Optional[str] = None,
         randomize: Optional[str] = None,
-        seed: int = 0,
+        seed: Optional[int] = None,
         scheduler: str = "dynamic-rows",
         threads: Optional[int] = None,
         max_depth: Optional[int] = None,
@@ -137,6 +137,7 @@ class Scene:
         stats: bool = False,
         stderr: bool = False,
         progress: Optional[Callable[[int, int], Any]] = None,
+        accel: Optional[str] = None,
     ) -> Any:
         """Render and return the image as an (H, W, 3) float32 ``numpy.ndarray``.
 
@@ -144,10 +145,13 @@ class Scene:
         and the result is that command's image bit for bit (equal ``film_hash``):
 
         * ``spp``: samples per pixel (default: the scene's ``sample_count``);
-        * ``sampler``: independent, sobol, burley, stratified, halton (``sampler_list()``);
+        * ``sampler``: independent, sobol, burley, stratified, halton, multijitter,
+          orthogonal, ldsampler (``sampler_list()``; default: the scene's ``<sampler>``
+          with its ``seed``, ``jitter`` and ``strength``, as Mitsuba renders it);
           ``randomize``: sobol none|xor|cp|owen|owen-lk|owen-exact (default owen), halton
           none|permute-digits|owen; ``decorrelation``: sobol none|shuffle|zsobol (default
-          shuffle); ``dim_map``: identity | offset:K | list:1,5,9; ``seed``;
+          shuffle); ``dim_map``: identity | offset:K | list:1,5,9; ``seed`` (default: the
+          scene sampler's when it is used, else 0);
         * ``scheduler``: a shared-memory scheduler (``scheduler_list()``), optionally with
           its ``ptlab render`` options in the same string: ``"tile-stack --tile 16
           --order spiral"``, ``"dynamic-rows --chunk 4"``. The image does not depend on it
@@ -162,7 +166,9 @@ class Scene:
           process-level ``resources``);
         * ``stderr=True``: also return the per-pixel standard error of the mean (H, W, 3);
         * ``progress``: called as ``progress(samples_done, samples_total)`` about ten
-          times a second and once at the end; an exception it raises stops the render.
+          times a second and once at the end; an exception it raises stops the render;
+        * ``accel``: the triangle acceleration structure, ``"wide"`` (default) or
+          ``"cwbvh"`` (``--accel``).
 
         Returns ``img``, or a tuple ``(img, stderr)``, ``(img, stats)`` or
         ``(img, stderr, stats)``. The GIL is released while rendering; Ctrl-C raises
@@ -188,6 +194,7 @@ class Scene:
             stats=stats,
             stderr=stderr,
             progress=progress,
+            accel=accel,
         )
         out: list = [_image(w, h, rgb)]
         if stderr:

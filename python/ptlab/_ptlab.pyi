@@ -23,11 +23,11 @@ class Scene:
     def render_raw(
         self,
         spp: Optional[int] = None,
-        sampler: str = "independent",
+        sampler: Optional[str] = None,
         randomize: Optional[str] = None,
         decorrelation: Optional[str] = None,
         dim_map: Optional[str] = None,
-        seed: int = 0,
+        seed: Optional[int] = None,
         scheduler: str = "dynamic-rows",
         threads: Optional[int] = None,
         max_depth: Optional[int] = None,
@@ -36,6 +36,7 @@ class Scene:
         stats: bool = False,
         stderr: bool = False,
         progress: Optional[Callable[[int, int], object]] = None,
+        accel: Optional[str] = None,
     ) -> Tuple[int, int, bytes, Optional[bytes], Optional[str]]: ...
 
 class Film:

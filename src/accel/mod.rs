@@ -417,7 +417,7 @@ mod tests {
                     radius: size * (0.005 + 0.03 * rng.random::<f32>()),
                 })
                 .collect();
-            let with_bvh = Accel::build(&[], spheres.clone());
+            let with_bvh = Accel::build(&[], spheres.clone(), Backend::default()).unwrap();
             assert!(with_bvh.sphere_bvh.is_some());
             let (mut hits, mut blocked) = (0, 0);
             for _ in 0..4000 {

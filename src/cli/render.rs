@@ -8,7 +8,7 @@ use ptlab::film::Film;
 use ptlab::film::nonfinite::NonfiniteCheck;
 use ptlab::provenance::{CRATE_VERSION, GIT_COMMIT, RenderProvenance};
 use ptlab::resources::Usage;
-use ptlab::sampler::registry::{self, AnySampler, SamplerConfig};
+use ptlab::sampler::registry::{self, AnySampler};
 use ptlab::scene::{self, Scene, SceneDesc};
 use ptlab::sched::AnyScheduler;
 use ptlab::sched::{self, Orbit, Progress, RenderJob, SchedulerArgs};
@@ -174,37 +174,40 @@ impl RenderArgs {
         height: u32,
     ) -> Result<AnySampler> {
         let (name, params) = scene_sampler;
-        let from_scene = self.sampler.is_none();
-        let cfg = SamplerConfig {
-            name: self.sampler.clone().unwrap_or_else(|| name.to_string()),
-            jitter: if from_scene { params.jitter } else { None },
-            strength: if from_scene { params.strength } else { None },
-            randomize: self.randomize.clone(),
-            decorrelation: self.decorrelation.clone(),
-            dim_map: self
-                .dim_map
-                .as_deref()
-                .map(str::parse)
-                .transpose()
-                .map_err(|e| anyhow::anyhow!("--dim-map: {e}"))?,
-            seed: self.effective_seed(params),
-            spp: spp as u64,
-            // Only ZSobol's global index depends on the film size.
-            resolution: (self.decorrelation.as_deref() == Some("zsobol"))
-                .then_some([width, height]),
-            ..SamplerConfig::default()
-        };
+        let dim_map = self
+            .dim_map
+            .as_deref()
+            .map(str::parse)
+            .transpose()
+            .map_err(|e| anyhow::anyhow!("--dim-map: {e}"))?;
+        let cfg = self
+            .render_sampler(name, params, dim_map)
+            .config(spp, [width, height]);
         Ok(registry::build(&cfg)?)
+    }
+
+    /// The library's sampler choice for these flags ([`registry::RenderSampler`]).
+    fn render_sampler<'a>(
+        &'a self,
+        scene_sampler: &'a str,
+        scene_params: &'a ptlab::scene::SceneSamplerParams,
+        dim_map: Option<ptlab::sampler::sobol::DimensionMap>,
+    ) -> registry::RenderSampler<'a> {
+        registry::RenderSampler {
+            sampler: self.sampler.as_deref(),
+            seed: self.seed,
+            scene_sampler,
+            scene_params,
+            randomize: self.randomize.as_deref(),
+            decorrelation: self.decorrelation.as_deref(),
+            dim_map,
+        }
     }
 
     /// The sampler seed: `--seed`, else the scene sampler's `seed` when the scene's sampler
     /// is used, else 0.
     pub fn effective_seed(&self, scene_params: &ptlab::scene::SceneSamplerParams) -> u64 {
-        match (self.seed, self.sampler.is_none()) {
-            (Some(s), _) => s,
-            (None, true) => scene_params.seed,
-            (None, false) => 0,
-        }
+        self.render_sampler("", scene_params, None).seed()
     }
 
     /// Provenance common to every render path (scheduler, wall time, hashes filled later).

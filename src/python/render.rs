@@ -1,7 +1,7 @@
 //! `Scene.render` and `ptlab.Film`: the offline render of `ptlab render`, run from Python.
 //!
 //! The job is built from the same library definitions as the CLI's
-//! (`SceneDesc::apply_render_overrides`, `SamplerConfig::for_render`,
+//! (`SceneDesc::apply_render_overrides`, `sampler::registry::RenderSampler`,
 //! `SchedulerArgs::from_spec` + `sched::build`, `kernel::validate_job`) and rendered by the
 //! same pass loop (`checkpoint::render_passes`, passes of about a second), so the pixels
 //! and `film_hash` equal `ptlab render`'s for the same arguments (pass sizes cannot change
@@ -19,7 +19,7 @@ use super::value_err;
 use crate::checkpoint::{JobIdentity, PassPlan, PassReport, render_passes};
 use crate::film::Film;
 use crate::provenance::{CRATE_VERSION, GIT_COMMIT, RenderProvenance};
-use crate::sampler::registry::{self, SamplerConfig};
+use crate::sampler::registry::{self, RenderSampler};
 use crate::sched::{self, Progress, RenderJob, SchedulerArgs};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -40,17 +40,19 @@ pub type RawRender<'py> = (
 /// `Scene.render`'s arguments (the `ptlab render` flags of the same names).
 pub struct RenderOptions {
     pub spp: Option<u32>,
-    pub sampler: String,
+    /// None: the scene's `<sampler>` (as `ptlab render` without `--sampler`).
+    pub sampler: Option<String>,
     pub randomize: Option<String>,
     pub decorrelation: Option<String>,
     pub dim_map: Option<String>,
-    pub seed: u64,
+    pub seed: Option<u64>,
     pub scheduler: String,
     pub threads: Option<usize>,
     pub max_depth: Option<i32>,
     pub res: Option<(u32, u32)>,
     pub stats: bool,
     pub stderr: bool,
+    pub accel: crate::accel::Backend,
 }
 
 /// What a film accumulated, and of which job.
@@ -194,25 +196,27 @@ pub fn render<'py>(
     if spp == 0 {
         return Err(PyValueError::new_err("spp must be at least 1"));
     }
-    let built = scene.built(py, o.res, o.max_depth)?;
+    let built = scene.built(py, o.res, o.max_depth, o.accel)?;
     let (width, height) = (built.camera().width, built.camera().height);
-    let sampler = registry::build(&SamplerConfig::for_render(
-        &o.sampler,
-        o.randomize.as_deref(),
-        o.decorrelation.as_deref(),
+    let choice = RenderSampler {
+        sampler: o.sampler.as_deref(),
+        seed: o.seed,
+        scene_sampler: &scene.desc.sampler,
+        scene_params: &scene.desc.sampler_params,
+        randomize: o.randomize.as_deref(),
+        decorrelation: o.decorrelation.as_deref(),
         dim_map,
-        o.seed,
-        spp,
-        [width, height],
-    ))
-    .map_err(value_err)?;
+    };
+    let seed = choice.seed();
+    let cfg = choice.config(spp, [width, height]);
+    let sampler = registry::build(&cfg).map_err(value_err)?;
     crate::kernel::validate_job(&built, &sampler, spp).map_err(value_err)?;
 
     let identity = JobIdentity {
         scene_hash: scene.scene_hash(),
         defines: scene.defines.clone(),
         sampler: sampler.describe(),
-        seed: o.seed,
+        seed,
         width,
         height,
         max_depth: built.integrator().max_depth,
@@ -228,7 +232,7 @@ pub fn render<'py>(
     });
     let (mut film, start) = match previous {
         Some((prev_identity, prev_film, prev_spp)) => {
-            if o.sampler == "stratified" || o.decorrelation.as_deref() == Some("zsobol") {
+            if cfg.pattern_depends_on_spp() {
                 return Err(PyValueError::new_err(format!(
                     "accumulate: the points of `{}` depend on the total spp, so a longer \
                      render is not a continuation of a shorter one",
@@ -320,12 +324,16 @@ pub fn render<'py>(
         scene_hash: identity.scene_hash.clone(),
         spp,
         spp_completed: report.spp_completed,
-        sampler: identity.sampler.clone(),
+        sampler: if choice.from_scene() {
+            format!("{} (the scene's <sampler>)", identity.sampler)
+        } else {
+            identity.sampler.clone()
+        },
         scheduler: report.stats.as_ref().map_or_else(
             || sched::Scheduler::name(&scheduler),
             |s| s.scheduler.clone(),
         ),
-        seed: o.seed,
+        seed,
         threads,
         ranks: 1,
         width,
@@ -336,6 +344,7 @@ pub fn render<'py>(
         crate_version: CRATE_VERSION.into(),
         nonfinite: film.dropped(),
         film_hash: format!("{:016x}", film.hash()),
+        accel: built.accel().describe(),
     };
     let stats_json = if o.stats {
         let mut v = match &report.stats {

@@ -3,13 +3,14 @@
 
 use super::render::{self, PyFilm, RenderOptions};
 use super::scene_err;
+use crate::accel::Backend;
 use crate::scene::{self, Scene, SceneDesc};
 use pyo3::prelude::*;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
 /// The overrides a built scene was made with: a render with others rebuilds it.
-type BuildKey = (Option<(u32, u32)>, Option<i32>);
+type BuildKey = (Option<(u32, u32)>, Option<i32>, Backend);
 
 /// A loaded Mitsuba 3 XML scene (`ptlab.load`).
 #[pyclass(frozen, name = "Scene", module = "ptlab._ptlab")]
@@ -46,8 +47,9 @@ impl PyScene {
         py: Python<'_>,
         res: Option<(u32, u32)>,
         max_depth: Option<i32>,
+        accel: Backend,
     ) -> PyResult<Arc<Scene>> {
-        let key = (res, max_depth);
+        let key = (res, max_depth, accel);
         // The lock is never held while the GIL is released (another thread holding the
         // GIL and waiting for it would deadlock with this one waiting for the GIL).
         let lock = || self.built.lock().unwrap_or_else(|p| p.into_inner());
@@ -59,7 +61,10 @@ impl PyScene {
         let mut desc = self.desc.clone();
         desc.apply_render_overrides(res, max_depth);
         crate::film::check_memory(desc.film.width, desc.film.height).map_err(scene_err)?;
-        let s = Arc::new(py.detach(|| Scene::build(desc)).map_err(scene_err)?);
+        let s = Arc::new(
+            py.detach(|| Scene::build_with(desc, accel))
+                .map_err(scene_err)?,
+        );
         *lock() = Some((key, s.clone()));
         Ok(s)
     }
@@ -135,20 +140,20 @@ impl PyScene {
 
     /// Renders; see `ptlab.Scene.render` in the Python package for the arguments. Returns
     /// `(width, height, rgb bytes, stderr bytes or None, stats JSON or None)`.
-    #[pyo3(signature = (spp=None, sampler="independent".to_string(), randomize=None,
-        decorrelation=None, dim_map=None, seed=0, scheduler="dynamic-rows".to_string(),
+    #[pyo3(signature = (spp=None, sampler=None, randomize=None,
+        decorrelation=None, dim_map=None, seed=None, scheduler="dynamic-rows".to_string(),
         threads=None, max_depth=None, res=None, accumulate=None, stats=false, stderr=false,
-        progress=None))]
+        progress=None, accel=None))]
     #[allow(clippy::too_many_arguments)]
     fn render_raw<'py>(
         &self,
         py: Python<'py>,
         spp: Option<u32>,
-        sampler: String,
+        sampler: Option<String>,
         randomize: Option<String>,
         decorrelation: Option<String>,
         dim_map: Option<String>,
-        seed: u64,
+        seed: Option<u64>,
         scheduler: String,
         threads: Option<usize>,
         max_depth: Option<i32>,
@@ -157,8 +162,16 @@ impl PyScene {
         stats: bool,
         stderr: bool,
         progress: Option<Py<PyAny>>,
+        accel: Option<String>,
     ) -> PyResult<render::RawRender<'py>> {
+        let accel = match accel {
+            Some(a) => a.parse().map_err(|e: crate::Error| {
+                pyo3::exceptions::PyValueError::new_err(e.to_string())
+            })?,
+            None => Backend::default(),
+        };
         let opts = RenderOptions {
+            accel,
             spp,
             sampler,
             randomize,

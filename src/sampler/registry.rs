@@ -58,6 +58,17 @@ impl Default for SamplerConfig {
 }
 
 impl SamplerConfig {
+    /// Do the points of sample `i` depend on the total spp? Then an `n`-sample prefix of a
+    /// longer render is not an `n`-sample render, and a render cannot be continued:
+    /// Mitsuba's fixed-count samplers build one pattern per sample count, and ZSobol sizes
+    /// its global index by it.
+    pub fn pattern_depends_on_spp(&self) -> bool {
+        matches!(
+            self.name.as_str(),
+            "stratified" | "multijitter" | "orthogonal" | "ldsampler"
+        ) || self.decorrelation.as_deref() == Some("zsobol")
+    }
+
     /// A configuration with the defaults for sampler `name` (16 spp; 25 for `orthogonal`,
     /// whose sample count must be a prime power).
     pub fn named(name: &str) -> Self {
@@ -67,29 +78,63 @@ impl SamplerConfig {
             ..Default::default()
         }
     }
+}
 
-    /// The sampler of a render of `spp` samples per pixel on a `width`×`height` film, as
-    /// `ptlab render --sampler --randomize --decorrelation --dim-map --seed` describes it
-    /// (the Python module's `Scene.render`; the CLI's `RenderArgs::build_sampler` builds
-    /// the same configuration inline, and `python/tests` hold the two renders equal). Only
-    /// ZSobol's global index depends on the film size, so only it is given the resolution.
-    pub fn for_render(
-        name: &str,
-        randomize: Option<&str>,
-        decorrelation: Option<&str>,
-        dim_map: Option<DimensionMap>,
-        seed: u64,
-        spp: u32,
-        [width, height]: [u32; 2],
-    ) -> Self {
+/// How a render chooses its sampler, as `ptlab render` and the Python module's
+/// `Scene.render` both do: `--sampler`/`--seed` when given; otherwise the scene's own
+/// `<sampler>` (type, `seed`, `jitter`, `strength`), as Mitsuba renders a scene.
+#[derive(Clone, Debug)]
+pub struct RenderSampler<'a> {
+    /// `--sampler` (None: the scene's).
+    pub sampler: Option<&'a str>,
+    /// `--seed` (None: the scene sampler's `seed` when the scene's sampler is used, else 0).
+    pub seed: Option<u64>,
+    /// The scene's `<sampler>` type and parameters.
+    pub scene_sampler: &'a str,
+    pub scene_params: &'a crate::scene::SceneSamplerParams,
+    pub randomize: Option<&'a str>,
+    pub decorrelation: Option<&'a str>,
+    pub dim_map: Option<DimensionMap>,
+}
+
+impl RenderSampler<'_> {
+    /// Is the scene's `<sampler>` the one used (provenance says so)?
+    pub fn from_scene(&self) -> bool {
+        self.sampler.is_none()
+    }
+
+    /// The sampler seed.
+    pub fn seed(&self) -> u64 {
+        match (self.seed, self.from_scene()) {
+            (Some(s), _) => s,
+            (None, true) => self.scene_params.seed,
+            (None, false) => 0,
+        }
+    }
+
+    /// The configuration of a render of `spp` samples per pixel on a `width`×`height`
+    /// film. Only ZSobol's global index depends on the film size, so only it is given the
+    /// resolution; Mitsuba's `jitter`/`strength` come with the scene's sampler only.
+    pub fn config(&self, spp: u32, [width, height]: [u32; 2]) -> SamplerConfig {
+        let from_scene = self.from_scene();
         SamplerConfig {
-            name: name.into(),
-            randomize: randomize.map(str::to_string),
-            decorrelation: decorrelation.map(str::to_string),
-            dim_map,
-            seed,
+            name: self.sampler.unwrap_or(self.scene_sampler).into(),
+            jitter: if from_scene {
+                self.scene_params.jitter
+            } else {
+                None
+            },
+            strength: if from_scene {
+                self.scene_params.strength
+            } else {
+                None
+            },
+            randomize: self.randomize.map(str::to_string),
+            decorrelation: self.decorrelation.map(str::to_string),
+            dim_map: self.dim_map.clone(),
+            seed: self.seed(),
             spp: spp as u64,
-            resolution: (decorrelation == Some("zsobol")).then_some([width, height]),
+            resolution: (self.decorrelation == Some("zsobol")).then_some([width, height]),
             ..SamplerConfig::default()
         }
     }
@@ -350,13 +395,27 @@ pub fn list() -> Vec<(&'static str, &'static str)> {
 mod tests {
     use super::*;
 
-    /// `for_render` is the configuration `ptlab render` always built: the film size only
-    /// for ZSobol (the one sampler whose index depends on it).
+    /// The render's sampler: the explicit one with its seed, else the scene's with the
+    /// scene's seed, jitter and strength; the film size only for ZSobol (the one sampler
+    /// whose index depends on it).
     #[test]
     fn render_config() {
-        let c = SamplerConfig::for_render("sobol", Some("xor"), None, None, 3, 16, [8, 4]);
+        let params = crate::scene::SceneSamplerParams {
+            seed: 7,
+            jitter: Some(false),
+            strength: Some(3),
+        };
+        let explicit = RenderSampler {
+            sampler: Some("sobol"),
+            seed: Some(3),
+            scene_sampler: "orthogonal",
+            scene_params: &params,
+            randomize: Some("xor"),
+            decorrelation: None,
+            dim_map: None,
+        };
         assert_eq!(
-            c,
+            explicit.config(16, [8, 4]),
             SamplerConfig {
                 name: "sobol".into(),
                 randomize: Some("xor".into()),
@@ -365,7 +424,34 @@ mod tests {
                 ..SamplerConfig::default()
             }
         );
-        let z = SamplerConfig::for_render("sobol", None, Some("zsobol"), None, 0, 4, [8, 4]);
+        let unseeded = RenderSampler {
+            seed: None,
+            ..explicit.clone()
+        };
+        assert_eq!(unseeded.seed(), 0);
+        let scene = RenderSampler {
+            sampler: None,
+            seed: None,
+            randomize: None,
+            ..explicit.clone()
+        };
+        assert_eq!(
+            scene.config(27, [8, 4]),
+            SamplerConfig {
+                name: "orthogonal".into(),
+                seed: 7,
+                spp: 27,
+                jitter: Some(false),
+                strength: Some(3),
+                ..SamplerConfig::default()
+            }
+        );
+        let z = RenderSampler {
+            decorrelation: Some("zsobol"),
+            randomize: None,
+            ..explicit
+        }
+        .config(4, [8, 4]);
         assert_eq!(z.resolution, Some([8, 4]));
         assert_eq!(z.decorrelation.as_deref(), Some("zsobol"));
     }
