@@ -14,35 +14,6 @@ use std::path::PathBuf;
 /// plugin ptlab does not support yet).
 const WAITING: &[(&str, &str)] = &[
     (
-        "bsdf_blendbsdf.xml",
-        "unsupported bsdf plugin \"blendbsdf\"",
-    ),
-    (
-        "bsdf_bumpmap_with.xml",
-        "unsupported bsdf plugin \"bumpmap\"",
-    ),
-    (
-        "bsdf_normalmap_with.xml",
-        "unsupported bsdf plugin \"normalmap\"",
-    ),
-    ("bsdf_pplastic.xml", "unsupported bsdf plugin \"pplastic\""),
-    (
-        "bsdf_pplastic_diffuse.xml",
-        "unsupported bsdf plugin \"pplastic\"",
-    ),
-    (
-        "bsdf_pplastic_specular.xml",
-        "unsupported bsdf plugin \"pplastic\"",
-    ),
-    (
-        "bsdf_roughconductor_textured_carbon.xml",
-        "parameter \"alpha_u\" must be a <float>",
-    ),
-    (
-        "bsdf_roughdielectric_textured.xml",
-        "parameter \"alpha\" must be a <float>",
-    ),
-    (
         "emitter_projector_constant.xml",
         "unsupported emitter plugin \"projector\"",
     ),
@@ -57,18 +28,6 @@ const WAITING: &[(&str, &str)] = &[
     (
         "integrator_aov.xml",
         "unsupported integrator plugin \"aov\"",
-    ),
-    (
-        "integrator_direct_both.xml",
-        "unsupported integrator plugin \"direct\"",
-    ),
-    (
-        "integrator_direct_bsdf.xml",
-        "unsupported integrator plugin \"direct\"",
-    ),
-    (
-        "integrator_direct_lum.xml",
-        "unsupported integrator plugin \"direct\"",
     ),
     (
         "shape_cylinder_onesided.xml",
