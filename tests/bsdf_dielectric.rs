@@ -391,7 +391,11 @@ fn loader_dielectric_parameters() {
     let e = err(r#"<bsdf type="dielectric"><string name="int_ior" value="glass"/></bsdf>"#);
     assert!(e.contains("\"glass\"") && e.contains("bk7"), "{e}");
     let e = err(r#"<bsdf type="dielectric"><float name="ext_ior" value="-1"/></bsdf>"#);
-    assert!(e.contains("must be positive"), "{e}");
+    // The parser's domain check (`scene/domains.rs`) names the parameter and its domain.
+    assert!(
+        e.contains("ext_ior = -1") && e.contains("expected a finite number > 0"),
+        "{e}"
+    );
     let e = err(r#"<bsdf type="dielectric"><rgb name="int_ior" value="1.5"/></bsdf>"#);
     assert!(e.contains("int_ior"), "{e}");
     let e = err(r#"<bsdf type="thindielectric"><float name="eta" value="1.5"/></bsdf>"#);
