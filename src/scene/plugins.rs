@@ -1058,25 +1058,14 @@ impl Builder<'_> {
     ///
     /// Mask: `opacity` (float or texture, default 0.5) and exactly one nested BSDF.
     fn coated_or_mask_bsdf(&mut self, p: &Props) -> crate::Result<Bsdf> {
-        let g = self.g;
         let ty = p.obj.ty.as_str();
         if ty == "mask" {
             let opacity = self.texture_param(p, "opacity", 0.5)?;
-            let mut nested = None;
-            for prop in p.objects() {
-                let c = g.resolve(prop)?.expect("object property");
-                if g.objs[c].class != Class::Bsdf {
-                    continue;
-                }
-                p.consume(prop);
-                if nested.is_some() {
-                    return Err(p.err_at(prop, "cannot specify more than one child BSDF"));
-                }
-                nested = Some(self.bsdf(c)?);
-            }
-            let Some(nested) = nested else {
-                return Err(p.err("child BSDF not specified"));
-            };
+            let nested = self.one_nested_bsdf(
+                p,
+                "cannot specify more than one child BSDF",
+                "child BSDF not specified",
+            )?;
             return Ok(Bsdf::Mask {
                 opacity,
                 nested: Box::new(nested),

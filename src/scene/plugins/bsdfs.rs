@@ -40,6 +40,21 @@ impl Builder<'_> {
     /// single BSDF child object can be specified" / "Exactly one BSDF child object must be
     /// specified".
     fn single_nested_bsdf(&mut self, p: &Props) -> crate::Result<Bsdf> {
+        self.one_nested_bsdf(
+            p,
+            "only a single BSDF child object can be specified",
+            "exactly one BSDF child object must be specified",
+        )
+    }
+
+    /// The one nested BSDF of an adapter, with the plugin's own Mitsuba messages for a
+    /// second child (`too_many`, at its line) and for none (`missing`).
+    pub(in crate::scene) fn one_nested_bsdf(
+        &mut self,
+        p: &Props,
+        too_many: &str,
+        missing: &str,
+    ) -> crate::Result<Bsdf> {
         let g = self.g;
         let mut nested = None;
         for prop in p.objects() {
@@ -49,11 +64,11 @@ impl Builder<'_> {
             }
             p.consume(prop);
             if nested.is_some() {
-                return Err(p.err_at(prop, "only a single BSDF child object can be specified"));
+                return Err(p.err_at(prop, too_many));
             }
             nested = Some(self.bsdf(c)?);
         }
-        nested.ok_or_else(|| p.err("exactly one BSDF child object must be specified"))
+        nested.ok_or_else(|| p.err(missing))
     }
 
     /// `bumpmap`: one nested texture (any name; the height field) and one nested BSDF,
