@@ -1962,7 +1962,7 @@ fn thinlens_sensor() {
 /// times the elements take well under 40 times as long (linear: 10×; the quadratic loader
 /// this replaced took about 100× per decade). Best of five loads each, so that a busy
 /// machine's noise (and the other tests running beside this one) does not decide.
-/// Ignored by default, as every timing in this project (README, Benchmarks): run it with
+/// Ignored by default, as every timing in this project (docs/benchmarks.md): run it with
 /// `cargo test --release --test loader -- --ignored load_time` on a quiet machine;
 /// `benches/loader.rs` and the `loader-scale` experiment measure the same sweep.
 #[test]
