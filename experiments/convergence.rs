@@ -180,7 +180,7 @@ fn main() -> Result<()> {
             &args
                 .out
                 .join("figures")
-                .join(format!("convergence_{}", rs.name)),
+                .join(figure_stem("convergence", &args.profile, &rs.name)),
             &rs.name,
             &rows,
             &PlotSpec {

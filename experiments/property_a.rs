@@ -139,7 +139,7 @@ fn main() -> Result<()> {
         format!("property A′ (d ≤ {})", p.max_d_a_prime),
         as_points(&ap, 0.05),
     ));
-    chart.write(&figures.join("property_a_prefixes"))?;
+    chart.write(&figures.join(figure_stem("property_a", &args.profile, "prefixes")))?;
 
     // Part 2: renders with vs without property A.
     let mut maps = Vec::new();
@@ -248,7 +248,7 @@ fn main() -> Result<()> {
         &slopes,
     )?;
     plot_scene(
-        &figures.join(format!("property_a_{}", rs.name)),
+        &figures.join(figure_stem("property_a", &args.profile, &rs.name)),
         &rs.name,
         &rows,
         &PlotSpec {

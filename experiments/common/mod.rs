@@ -142,6 +142,18 @@ fn box_downsample(
     (out, out_se)
 }
 
+/// A figure's file stem for one profile: `<experiment>_<rest>` for the `quick` (CI) and
+/// `tiny` (test) profiles, `<experiment>_<profile>_<rest>` for the others, so that a
+/// `medium` or `full` run writes its figures beside quick's instead of over them (the
+/// report links the figures of the profile it reports).
+#[allow(dead_code)]
+pub fn figure_stem(experiment: &str, profile: &str, rest: &str) -> String {
+    match profile {
+        "quick" | "tiny" => format!("{experiment}_{rest}"),
+        _ => format!("{experiment}_{profile}_{rest}"),
+    }
+}
+
 /// A short, seed-free label for a sampler configuration (the CSV's `sampler` key), e.g.
 /// `sobol-owen`, `sobol-owen[offset:1111]`, `burley`.
 pub fn sampler_label(cfg: &SamplerConfig) -> String {
