@@ -21,7 +21,8 @@
 //!   partial ones (their rows are removed first, atomically);
 //! * `results/convergence/<profile>.json` — provenance (git commit, config, machine, crate
 //!   version, every reference's provenance JSON);
-//! * `results/convergence/<profile>_slopes.csv` — least-squares log-log slope of MSE vs spp
+//! * `results/convergence/<profile>_slopes.csv` (rewritten after every replicate, so that an
+//!   interrupted run's rows are summarised too) — least-squares log-log slope of MSE vs spp
 //!   over spp ≥ `fit_min_spp`, per replicate and as mean ± t·sd/√R over replicates, and
 //!   each sampler's MSE at the largest spp relative to the independent sampler's;
 //! * `figures/convergence_<scene>.{svg,png}` (MSE vs spp, with reference slopes −1, −1.5,
@@ -120,18 +121,51 @@ fn main() -> Result<()> {
         .collect();
     let per_combo = |k: &[String]| counts.get(&k[1]).copied().unwrap_or(levels.len());
     let mut csv = ResumableCsv::open_with(&csv_path, &HEADER, 3, &per_combo)?;
-    for rs in &scenes {
-        for cfg in &profile.samplers {
-            let label = sampler_label(cfg);
-            let fixed = fixed_levels(cfg, fixed_max);
-            for r in 0..profile.replicates {
-                let seed = profile.seed0 + r as u64;
+    // The slopes and figures of every row so far (rewritten after each replicate, so an
+    // interrupted run's partial results are summarised too; the report shows the seeds).
+    let summarize = |csv: &ResumableCsv| -> Result<usize> {
+        let rows = csv.read_all()?;
+        let slopes = fit_slopes(&rows, profile.fit_min_spp, profile.max_spp, "independent")?;
+        write_csv(
+            &results.join(format!("{}_slopes.csv", args.profile)),
+            &SLOPE_HEADER,
+            &slopes,
+        )?;
+        for rs in &scenes {
+            plot_scene(
+                &args
+                    .out
+                    .join("figures")
+                    .join(figure_stem("convergence", &args.profile, &rs.name)),
+                &rs.name,
+                &rows,
+                &PlotSpec {
+                    replicates: profile.replicates,
+                    threads: profile.threads,
+                    fit_min_spp: profile.fit_min_spp,
+                    max_spp: profile.max_spp,
+                    baseline: "independent",
+                },
+            )?;
+        }
+        Ok(rows.len())
+    };
+    // Replicate-major order: an interrupted run holds whole replicates of every (scene,
+    // sampler), so its partial results already compare every sampler (on fewer seeds).
+    for r in 0..profile.replicates {
+        let seed = profile.seed0 + r as u64;
+        let mut rendered = false;
+        for rs in &scenes {
+            for cfg in &profile.samplers {
+                let label = sampler_label(cfg);
+                let fixed = fixed_levels(cfg, fixed_max);
                 let key = vec![rs.name.clone(), label.clone(), seed.to_string()];
                 if csv.is_complete(&key) {
                     continue;
                 }
                 // (sampler, the levels it is evaluated at): one progressive render, or one
                 // fresh render per level for the fixed-count samplers.
+                rendered = true;
                 let runs: Vec<(u32, Vec<u32>)> = match &fixed {
                     None => vec![(profile.max_spp, levels.clone())],
                     Some(l) => l.iter().map(|&n| (n, vec![n])).collect(),
@@ -167,35 +201,19 @@ fn main() -> Result<()> {
                 );
             }
         }
+        if rendered && r + 1 < profile.replicates {
+            summarize(&csv)?;
+            eprintln!(
+                "replicate {} of {}: summary written",
+                r + 1,
+                profile.replicates
+            );
+        }
     }
-    let rows = csv.read_all()?;
-    let slopes = fit_slopes(&rows, profile.fit_min_spp, profile.max_spp, "independent")?;
-    write_csv(
-        &results.join(format!("{}_slopes.csv", args.profile)),
-        &SLOPE_HEADER,
-        &slopes,
-    )?;
-    for rs in &scenes {
-        plot_scene(
-            &args
-                .out
-                .join("figures")
-                .join(figure_stem("convergence", &args.profile, &rs.name)),
-            &rs.name,
-            &rows,
-            &PlotSpec {
-                replicates: profile.replicates,
-                threads: profile.threads,
-                fit_min_spp: profile.fit_min_spp,
-                max_spp: profile.max_spp,
-                baseline: "independent",
-            },
-        )?;
-    }
+    let n = summarize(&csv)?;
     eprintln!(
-        "wrote {} ({} rows) in {:.1} s",
+        "wrote {} ({n} rows) in {:.1} s",
         csv_path.display(),
-        rows.len(),
         t0.elapsed().as_secs_f64()
     );
     Ok(())

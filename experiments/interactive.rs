@@ -218,7 +218,13 @@ fn main() -> Result<()> {
         &SUMMARY_HEADER,
         &summary.iter().map(|s| s.to_csv()).collect::<Vec<_>>(),
     )?;
-    plot(&profile, &rows, &summary, &args.out.join("figures"))?;
+    plot(
+        &args.profile,
+        &profile,
+        &rows,
+        &summary,
+        &args.out.join("figures"),
+    )?;
     eprintln!(
         "wrote {} ({} rows) in {:.1} s",
         csv_path.display(),
@@ -367,7 +373,9 @@ fn summarize(rows: &[BTreeMap<String, String>]) -> Result<Vec<Summary>> {
         .collect())
 }
 
+/// The figures, named by [`figure_stem`] so that each profile's sit beside the others'.
 fn plot(
+    name: &str,
     profile: &Profile,
     _rows: &[BTreeMap<String, String>],
     summary: &[Summary],
@@ -428,7 +436,7 @@ fn plot(
         if cdf.series.is_empty() {
             continue;
         }
-        cdf.write(&figures.join(format!("interactive_{scene}_cdf")))?;
+        cdf.write(&figures.join(figure_stem("interactive", name, &format!("{scene}_cdf"))))?;
         let mut max_w: f64 = 1.0;
         for (n, mut pts) in by_sched {
             pts.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -441,7 +449,7 @@ fn plot(
                 vec![(1.0, y1), (max_w, y1 / max_w)],
             ));
         }
-        p50.write(&figures.join(format!("interactive_{scene}_p50")))?;
+        p50.write(&figures.join(figure_stem("interactive", name, &format!("{scene}_p50"))))?;
     }
     Ok(())
 }

@@ -12,7 +12,8 @@
 //!    stands for the first `offset:K` (K ≥ `search_from`) whose set `K+1 … K+check_dims`
 //!    fails the analytic check, `auto-pass` for the first K ≥ 1 whose set passes it (a
 //!    control off the identity); the CSV records every map's check result.
-//!    → `<profile>.csv` (resumable, like `convergence`), `<profile>_slopes.csv`,
+//!    → `<profile>.csv` (resumable, like `convergence`), `<profile>_slopes.csv` (rewritten
+//!    after every replicate),
 //!    `figures/property_a_<scene>.{svg,png}` (+ `_time`).
 //!
 //! ```text
@@ -191,21 +192,54 @@ fn main() -> Result<()> {
     )?;
     let csv_path = results.join(format!("{}.csv", args.profile));
     let mut csv = ResumableCsv::open(&csv_path, &HEADER, 3, levels.len())?;
-    let mut labels = Vec::new();
-    for (map, has_a) in &maps {
-        let cfg = SamplerConfig {
-            randomize: Some(p.randomize.clone()),
-            dim_map: Some(map.clone()),
-            ..SamplerConfig::named("sobol")
-        };
-        let label = sampler_label(&cfg);
-        labels.push(label.clone());
-        for r in 0..p.replicates {
-            let seed = p.seed0 + r as u64;
+    let cfg_of = |map: &DimensionMap| SamplerConfig {
+        randomize: Some(p.randomize.clone()),
+        dim_map: Some(map.clone()),
+        ..SamplerConfig::named("sobol")
+    };
+    let labels: Vec<String> = maps
+        .iter()
+        .map(|(m, _)| sampler_label(&cfg_of(m)))
+        .collect();
+    let baseline = labels
+        .first()
+        .cloned()
+        .context("the config lists no dimension maps")?;
+    // The slopes and figure of every row so far, rewritten after each replicate (so an
+    // interrupted run's rows are summarised too; the report shows the seeds).
+    let summarize = |csv: &ResumableCsv| -> Result<usize> {
+        let rows = csv.read_all()?;
+        let slopes = fit_slopes(&rows, p.fit_min_spp, p.max_spp, &baseline)?;
+        write_csv(
+            &results.join(format!("{}_slopes.csv", args.profile)),
+            &SLOPE_HEADER,
+            &slopes,
+        )?;
+        plot_scene(
+            &figures.join(figure_stem("property_a", &args.profile, &rs.name)),
+            &rs.name,
+            &rows,
+            &PlotSpec {
+                replicates: p.replicates,
+                threads: p.threads,
+                fit_min_spp: p.fit_min_spp,
+                max_spp: p.max_spp,
+                baseline: &baseline,
+            },
+        )?;
+        Ok(rows.len())
+    };
+    // Replicate-major order: an interrupted run holds whole replicates of every map.
+    for r in 0..p.replicates {
+        let seed = p.seed0 + r as u64;
+        let mut rendered = false;
+        for ((map, has_a), label) in maps.iter().zip(&labels) {
+            let cfg = cfg_of(map);
             let key = vec![rs.name.clone(), label.clone(), seed.to_string()];
             if csv.is_complete(&key) {
                 continue;
             }
+            rendered = true;
             let sampler = registry::build(&SamplerConfig {
                 seed,
                 spp: p.max_spp as u64,
@@ -235,34 +269,15 @@ fn main() -> Result<()> {
                 t0.elapsed().as_secs_f64()
             );
         }
+        if rendered && r + 1 < p.replicates {
+            summarize(&csv)?;
+            eprintln!("replicate {} of {}: summary written", r + 1, p.replicates);
+        }
     }
-    let rows = csv.read_all()?;
-    let baseline = labels
-        .first()
-        .cloned()
-        .context("the config lists no dimension maps")?;
-    let slopes = fit_slopes(&rows, p.fit_min_spp, p.max_spp, &baseline)?;
-    write_csv(
-        &results.join(format!("{}_slopes.csv", args.profile)),
-        &SLOPE_HEADER,
-        &slopes,
-    )?;
-    plot_scene(
-        &figures.join(figure_stem("property_a", &args.profile, &rs.name)),
-        &rs.name,
-        &rows,
-        &PlotSpec {
-            replicates: p.replicates,
-            threads: p.threads,
-            fit_min_spp: p.fit_min_spp,
-            max_spp: p.max_spp,
-            baseline: &baseline,
-        },
-    )?;
+    let n = summarize(&csv)?;
     eprintln!(
-        "wrote {} ({} rows) in {:.1} s",
+        "wrote {} ({n} rows) in {:.1} s",
         csv_path.display(),
-        rows.len(),
         t0.elapsed().as_secs_f64()
     );
     Ok(())

@@ -33,13 +33,18 @@
 //!
 //! Outputs under `--out` (default `reports/`): `results/rays/<profile>.csv` (one row per
 //! scene × run × backend), `<profile>_summary.csv` (per scene and backend: medians, ratio
-//! and speedup min/median/max, targets, met), `<profile>.json` (provenance).
+//! and speedup min/median/max, targets, met), `<profile>.json` (provenance, and the scenes
+//! measured so far). Both CSVs are rewritten after each scene: an interrupted run resumes
+//! at the first scene not measured (a scene's runs are one side-by-side measurement); a
+//! profile whose configuration changed refuses to resume into old results.
 
 #[path = "common/mod.rs"]
 mod common;
 
 use anyhow::{Context, Result, bail};
-use common::{ExperimentArgs, fmt, min_med_max, repo_root, write_csv, write_json};
+use common::{
+    ExperimentArgs, fmt, guard_profile, min_med_max, read_rows, repo_root, write_csv, write_json,
+};
 use ptlab::accel::Backend;
 use ptlab::film::{PixelAccum, Rect};
 use ptlab::kernel::capture::{CapturedRay, RayCapture, render_rect_captured};
@@ -149,9 +154,64 @@ fn main() -> Result<()> {
     let results = args.results_dir();
     std::fs::create_dir_all(&results)?;
     let t0 = Instant::now();
-    let mut rows = Vec::new();
-    let mut summary = Vec::new();
+    let csv_path = results.join(format!("{}.csv", args.profile));
+    let summary_path = results.join(format!("{}_summary.csv", args.profile));
+    let json_path = results.join(format!("{}.json", args.profile));
+    // Resuming: a scene's runs are one side-by-side measurement (ratios are formed within
+    // each run), so the unit of resumption is the scene. The JSON lists the scenes whose
+    // rows are complete; they are kept, the others measured.
+    guard_profile(&json_path, &p)?;
+    let done: Vec<String> = std::fs::read_to_string(&json_path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| serde_json::from_value(v["scenes_done"].clone()).ok())
+        .unwrap_or_default();
+    let keep = |path: &Path, header: &[&str]| -> Result<Vec<Vec<String>>> {
+        if done.is_empty() || !path.is_file() {
+            return Ok(Vec::new());
+        }
+        Ok(read_rows(path)?
+            .into_iter()
+            .filter(|r| done.contains(&r["scene"]))
+            .map(|r| {
+                header
+                    .iter()
+                    .map(|h| r.get(*h).cloned().unwrap_or_default())
+                    .collect()
+            })
+            .collect())
+    };
+    let mut rows = keep(&csv_path, &HEADER)?;
+    let mut summary = keep(&summary_path, &SUMMARY_HEADER)?;
+    let mut scenes_done = done.clone();
+    if !done.is_empty() {
+        eprintln!("resuming: {} already measured", done.join(", "));
+    }
+    let provenance = |scenes_done: &[String], complete: bool| {
+        serde_json::json!({
+            "experiment": "rays",
+            "profile": args.profile,
+            "config": p,
+            "scenes_done": scenes_done,
+            "complete": complete,
+            "git_commit": GIT_COMMIT,
+            "crate_version": CRATE_VERSION,
+            "machine": Machine::detect(),
+            "wide_simd_path": ptlab::accel::wide::SimdPath::detect().name(),
+            "threads": 1,
+            "sampler": "independent",
+            "measurement": "one thread; CPU seconds from getrusage(RUSAGE_SELF) across the \
+                normal kernel's render of the whole job with each backend (in-render) and \
+                across each backend's traversal of the rays captured with the first backend, \
+                in recorded order (raw); ratios within each run",
+            "loadavg_end": common::loadavg(),
+            "elapsed_s": t0.elapsed().as_secs_f64(),
+        })
+    };
     for s in &p.scenes {
+        if done.contains(&s.name) {
+            continue;
+        }
         let file = s
             .files
             .iter()
@@ -211,37 +271,15 @@ fn main() -> Result<()> {
         for m in &scene_rows {
             rows.push(m.row(&s.name, &file));
         }
+        // This scene is complete: rows first, then the JSON that says so.
+        write_csv(&csv_path, &HEADER, &rows)?;
+        write_csv(&summary_path, &SUMMARY_HEADER, &summary)?;
+        scenes_done.push(s.name.clone());
+        write_json(&json_path, &provenance(&scenes_done, false))?;
     }
-    write_csv(
-        &results.join(format!("{}.csv", args.profile)),
-        &HEADER,
-        &rows,
-    )?;
-    write_csv(
-        &results.join(format!("{}_summary.csv", args.profile)),
-        &SUMMARY_HEADER,
-        &summary,
-    )?;
-    write_json(
-        &results.join(format!("{}.json", args.profile)),
-        &serde_json::json!({
-            "experiment": "rays",
-            "profile": args.profile,
-            "config": p,
-            "git_commit": GIT_COMMIT,
-            "crate_version": CRATE_VERSION,
-            "machine": Machine::detect(),
-            "wide_simd_path": ptlab::accel::wide::SimdPath::detect().name(),
-            "threads": 1,
-            "sampler": "independent",
-            "measurement": "one thread; CPU seconds from getrusage(RUSAGE_SELF) across the \
-                normal kernel's render of the whole job with each backend (in-render) and \
-                across each backend's traversal of the rays captured with the first backend, \
-                in recorded order (raw); ratios within each run",
-            "loadavg_end": common::loadavg(),
-            "elapsed_s": t0.elapsed().as_secs_f64(),
-        }),
-    )?;
+    write_csv(&csv_path, &HEADER, &rows)?;
+    write_csv(&summary_path, &SUMMARY_HEADER, &summary)?;
+    write_json(&json_path, &provenance(&scenes_done, true))?;
     eprintln!(
         "wrote {} in {:.1} s",
         results.display(),

@@ -503,7 +503,14 @@ fn main() -> Result<()> {
         &SLOPE_COLS,
         &slopes,
     )?;
-    plot(&profile, &variants, &summary, &traces, &figures)?;
+    plot(
+        &args.profile,
+        &profile,
+        &variants,
+        &summary,
+        &traces,
+        &figures,
+    )?;
     eprintln!(
         "wrote {} ({} rows) in {:.1} s",
         csv_path.display(),
@@ -736,7 +743,9 @@ fn fit(summary: &[SummaryRow], cores: usize) -> Vec<Vec<String>> {
     out
 }
 
+/// The figures, named by [`figure_stem`] so that each profile's sit beside the others'.
 fn plot(
+    name: &str,
     profile: &Profile,
     variants: &[AnyScheduler],
     summary: &[SummaryRow],
@@ -779,7 +788,11 @@ fn plot(
                 "linear ideal",
                 vec![(1.0, 1.0), (max_t, max_t)],
             ));
-            sp.write(&figures.join(format!("scaling_speedup_{scene}_{mode}")))?;
+            sp.write(&figures.join(figure_stem(
+                "scaling",
+                name,
+                &format!("speedup_{scene}_{mode}"),
+            )))?;
 
             let mut eff = Chart::new(
                 &format!(
@@ -806,7 +819,11 @@ fn plot(
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));
                 eff.series.push(Series::new(p, pts));
             }
-            eff.write(&figures.join(format!("scaling_unit_{scene}_{mode}")))?;
+            eff.write(&figures.join(figure_stem(
+                "scaling",
+                name,
+                &format!("unit_{scene}_{mode}"),
+            )))?;
         }
     }
     if let Some(mp) = &profile.mpi {
@@ -841,7 +858,7 @@ fn plot(
                 "linear ideal",
                 vec![(1.0, 1.0), (max_w, max_w)],
             ));
-            c.write(&figures.join(format!("scaling_mpi_{scene}")))?;
+            c.write(&figures.join(figure_stem("scaling", name, &format!("mpi_{scene}"))))?;
         }
     }
     // One Gantt chart per policy, from its default variant's trace file.
@@ -865,7 +882,11 @@ fn plot(
                 st.wall_ns,
                 st.units.iter().map(|u| (u.worker, u.start_ns, u.end_ns)),
             );
-            g.write(&figures.join(format!("scaling_gantt_{}", policy_of(d))))?;
+            g.write(&figures.join(figure_stem(
+                "scaling",
+                name,
+                &format!("gantt_{}", policy_of(d)),
+            )))?;
         }
     }
     Ok(())

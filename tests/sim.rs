@@ -331,12 +331,11 @@ fn report_section_renders_committed_results() {
     let md = report_simulate::section(&results)
         .unwrap()
         .expect("committed quick results");
-    // The full profile's results when committed, else the quick one's.
-    let profile = if results.join("simulate/full_scaling.csv").exists() {
-        "full"
-    } else {
-        "quick"
-    };
+    // The medium profile's results when committed, else full's, else quick's.
+    let profile = ["medium", "full", "quick"]
+        .into_iter()
+        .find(|p| results.join(format!("simulate/{p}_scaling.csv")).exists())
+        .unwrap();
     assert!(
         md.contains(&format!("](figures/simulate_{profile}_offline.svg)")),
         "{md}"

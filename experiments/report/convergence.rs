@@ -1,16 +1,22 @@
 //! Report section of the `convergence` experiment: fitted MSE slopes per scene × sampler,
-//! the independent sampler's slope against the Monte Carlo rate −1, and how far
-//! Owen-scrambled Sobol' beats independent sampling at the largest spp.
+//! the independent sampler's slope against the Monte Carlo rate −1, and every sampler's
+//! MSE against independent sampling's with its 95 % interval over seeds
+//! ([`crate::compare`]); a ratio whose interval contains 1 is reported as within the noise.
 
 use crate::common::read_rows;
-use crate::{field, figure, num, pick_profile, provenance, provenance_line, table};
+use crate::compare::Curves;
+use crate::stats::ratio_verdict;
+use crate::{
+    Section, field, fig_stem, figure, num, pick_error_profile, profile_note, provenance,
+    provenance_line, table,
+};
 use anyhow::Result;
 use std::fmt::Write as _;
 use std::path::Path;
 
-pub fn section(results: &Path) -> Result<Option<String>> {
+pub fn section(results: &Path) -> Result<Option<Section>> {
     let dir = results.join("convergence");
-    let Some(profile) = pick_profile(&dir) else {
+    let Some(profile) = pick_error_profile(&dir) else {
         return Ok(None);
     };
     let prov = provenance(&dir, &profile)?;
@@ -22,6 +28,8 @@ pub fn section(results: &Path) -> Result<Option<String>> {
     let c = &prov["config"];
     let max_spp = c["max_spp"].as_u64().unwrap_or(0);
     let mut s = String::from("## Convergence: error vs samples per pixel\n\n");
+    s.push_str(&profile_note(&dir, &profile));
+    s.push('\n');
     let _ = writeln!(
         s,
         "**Question.** How fast does the MSE against the Mitsuba 3 reference fall with the \
@@ -62,6 +70,9 @@ pub fn section(results: &Path) -> Result<Option<String>> {
         c["fit_min_spp"]
     );
     let means: Vec<_> = rows.iter().filter(|r| r["seed"] == "mean").collect();
+    if let Some(note) = crate::partial_note(&means, &c["replicates"], &profile, "convergence") {
+        s.push_str(&note);
+    }
     let body: Vec<Vec<String>> = means
         .iter()
         .map(|r| {
@@ -91,53 +102,139 @@ pub fn section(results: &Path) -> Result<Option<String>> {
         &body,
     ));
     s.push('\n');
-    let _ = writeln!(s, "**Checks.**\n");
+    let _ = writeln!(
+        s,
+        "MSE vs spp is a property of the samples alone (bit-identical on any machine and \
+         load); only the equal-time figures' seconds depend on the machine and its load.\n"
+    );
+    let curves = Curves::read(&dir.join(format!("{profile}.csv")))?;
+    let mut findings = Vec::new();
     let scenes: Vec<String> = {
         let mut v: Vec<String> = means.iter().map(|r| r["scene"].clone()).collect();
         v.dedup();
         v
     };
+    let _ = writeln!(
+        s,
+        "**Comparisons with independent sampling** (same scene, same spp: the compared \
+         sampler's largest, independent's MSE interpolated log-log where that is not a power \
+         of two). *MSE ratio* is the ratio of geometric means over seeds with its 95 % Welch \
+         interval on log MSE; *slope difference* is the compared sampler's mean slope minus \
+         independent's, 95 % Welch interval. A ratio whose interval contains 1 is *within \
+         the noise*.\n"
+    );
+    let mut body = Vec::new();
     for scene in &scenes {
-        let get = |sampler: &str| {
-            means
-                .iter()
-                .find(|r| &r["scene"] == scene && r["sampler"] == sampler)
-        };
-        if let Some(r) = get("independent") {
-            let slope = field(r, "slope").unwrap_or(f64::NAN);
-            let _ = writeln!(
-                s,
-                "* `{scene}`: independent sampler's slope {} — {} of −1 (Monte Carlo's \
-                 O(1/N) variance).",
-                num(Some(slope), 3),
-                if (slope + 1.0).abs() <= 0.1 {
-                    "within ±0.1"
-                } else {
-                    "**not** within ±0.1"
+        let mut best: Option<(String, crate::stats::Interval, u32)> = None;
+        for r in means.iter().filter(|r| &r["scene"] == scene) {
+            let sampler = &r["sampler"];
+            if sampler == "independent" {
+                continue;
+            }
+            let Some(cmp) = curves.compare(&rows, scene, sampler, "independent") else {
+                continue;
+            };
+            let verdict = cmp.ratio.as_ref().map_or("–".to_string(), |i| {
+                ratio_verdict(i, "lower error", "higher error")
+            });
+            if let Some(i) = cmp.ratio {
+                if best.as_ref().is_none_or(|b| i.value < b.1.value) {
+                    best = Some((sampler.clone(), i, cmp.spp));
                 }
-            );
+            }
+            body.push(vec![
+                scene.clone(),
+                format!("`{sampler}`"),
+                cmp.spp.to_string(),
+                format!("{}/{}", cmp.n.0, cmp.n.1),
+                cmp.ratio.map_or("–".into(), |i| i.show(3)),
+                cmp.slope_diff.map_or("–".into(), |i| i.show(2)),
+                verdict,
+            ]);
         }
-        if let Some(r) = get("sobol-owen") {
-            let ratio = field(r, "mse_ratio_vs_baseline").unwrap_or(f64::NAN);
-            let _ = writeln!(
-                s,
-                "* `{scene}`: Owen-scrambled Sobol' slope {} ± {}; at {max_spp} spp its MSE \
-                 is {}× lower than independent sampling's.",
-                num(field(r, "slope"), 3),
-                num(field(r, "slope_ci95"), 2),
-                num(Some(1.0 / ratio), 3)
-            );
+        let fig = fig_stem("convergence", &profile, scene);
+        let fig_link = if figure(results, &fig, "").is_some() {
+            format!(" ([figure](figures/{fig}.png))")
+        } else {
+            String::new()
+        };
+        let indep = means
+            .iter()
+            .find(|r| &r["scene"] == scene && r["sampler"] == "independent");
+        let indep_txt = indep.map(|r| {
+            let m = field(r, "slope").unwrap_or(f64::NAN);
+            let h = field(r, "slope_ci95").unwrap_or(f64::NAN);
+            format!(
+                "independent sampling's slope {} [{}, {}] ({}−1 inside the interval; \
+                 noise-floor-corrected {})",
+                num(Some(m), 3),
+                num(Some(m - h), 3),
+                num(Some(m + h), 3),
+                if (crate::stats::Interval {
+                    value: m,
+                    lo: m - h,
+                    hi: m + h,
+                })
+                .contains(-1.0)
+                {
+                    ""
+                } else {
+                    "**not** "
+                },
+                num(field(r, "slope_corrected"), 3)
+            )
+        });
+        if let Some((b, i, spp)) = &best {
+            // Samplers whose interval overlaps the best one's are not separated from it.
+            let tied: Vec<String> = body
+                .iter()
+                .filter(|row| &row[0] == scene && row[1] != format!("`{b}`"))
+                .filter_map(|row| {
+                    let sampler = row[1].trim_matches('`');
+                    let c = curves.compare(&rows, scene, sampler, "independent")?;
+                    c.ratio
+                        .filter(|j| j.overlaps(i))
+                        .map(|_| format!("`{sampler}`"))
+                })
+                .collect();
+            findings.push(format!(
+                "`{scene}`: lowest error `{b}`, MSE {}× independent sampling's at {spp} spp \
+                 ({}){}; {}{fig_link}.",
+                i.show(3),
+                ratio_verdict(i, "lower", "higher"),
+                if tied.is_empty() {
+                    String::new()
+                } else {
+                    format!(
+                        "; {} overlap its interval (not separated from it)",
+                        tied.join(", ")
+                    )
+                },
+                indep_txt.clone().unwrap_or_default(),
+            ));
         }
     }
+    s.push_str(&table(
+        &[
+            "scene",
+            "sampler",
+            "at spp",
+            "seeds",
+            "MSE ÷ independent [95 % CI]",
+            "slope − independent's [95 % CI]",
+            "verdict",
+        ],
+        &body,
+    ));
     s.push('\n');
     for scene in &scenes {
         for (stem, cap) in [
             (
-                format!("convergence_{scene}"),
+                fig_stem("convergence", &profile, scene),
                 format!("{scene}: MSE vs spp"),
             ),
             (
-                format!("convergence_{scene}_time"),
+                fig_stem("convergence", &profile, &format!("{scene}_time")),
                 format!("{scene}: MSE vs render time"),
             ),
         ] {
@@ -153,7 +250,7 @@ pub fn section(results: &Path) -> Result<Option<String>> {
         provenance_line(&prov),
         reference_line(&prov)
     );
-    Ok(Some(s))
+    Ok(Some(Section::new(&profile, s, findings)))
 }
 
 /// The Mitsuba references' provenance, one phrase per scene.

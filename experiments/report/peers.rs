@@ -2,10 +2,11 @@
 //! Mitsuba 3 per scene and variant (and Blender Cycles where measured), how each peer's
 //! image agrees with ptlab's, and the CPU time each renderer needs to reach a relMSE
 //! target against the Mitsuba references. Reads `results/peers/<profile>_ratios.csv`,
-//! `<profile>_agreement.csv` and `<profile>_time_to_error.csv`, preferring the `full`
-//! profile over `quick` over `tiny`; the `cycles` profile's section follows when present.
+//! `<profile>_agreement.csv` and `<profile>_time_to_error.csv`. Shared with the `peers`
+//! binary (which writes `<profile>.md`); the report's choice of profile and its findings
+//! are `peers_summary.rs`.
 
-#![allow(dead_code)] // the report binary uses `section`, the peers binary `section_for`
+#![allow(dead_code)] // the peers binary uses `section_for`, the report binary also `g`
 
 use anyhow::Result;
 use std::fmt::Write as _;
@@ -43,22 +44,8 @@ pub const AGREEMENT_HEADER: [&str; 10] = [
 /// Columns of `<profile>_time_to_error.csv`.
 pub const TTE_HEADER: [&str; 5] = ["scene", "renderer", "relmse_target", "cpu_s", "method"];
 
-/// The section for the most complete profile present, `None` when no results exist.
-pub fn section(results: &Path) -> Result<Option<String>> {
-    let mut out = None;
-    for p in ["full", "quick", "tiny"] {
-        if let Some(s) = section_for(results, p)? {
-            out = Some(s);
-            break;
-        }
-    }
-    if let Some(c) = section_for(results, "cycles")? {
-        out = Some(out.map_or(c.clone(), |s| format!("{s}\n{c}")));
-    }
-    Ok(out)
-}
-
-fn g(v: &str) -> String {
+/// A rate or ratio for the tables: millions above 10⁴, else three decimals.
+pub fn g(v: &str) -> String {
     match v.parse::<f64>() {
         Ok(x) if x.is_finite() => {
             if x.abs() >= 1e4 {
@@ -178,7 +165,8 @@ pub fn section_for(results: &Path, profile: &str) -> Result<Option<String>> {
         if let Some(first) = t.first() {
             writeln!(
                 s,
-                "\nCPU seconds to reach relMSE {} against the Mitsuba reference:\n",
+                "\nCPU seconds to reach relMSE {} against the Mitsuba reference (one render \
+                 per spp level, interpolated: no interval, indicative only):\n",
                 g(&first["relmse_target"])
             )?;
             writeln!(s, "| scene | renderer | CPU s | how |")?;

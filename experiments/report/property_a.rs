@@ -3,14 +3,19 @@
 //! dimensions.
 
 use crate::common::read_rows;
-use crate::{field, figure, num, pick_profile, provenance, provenance_line, table};
+use crate::compare::Curves;
+use crate::stats::ratio_verdict;
+use crate::{
+    Section, field, fig_stem, figure, num, pick_error_profile, profile_note, provenance,
+    provenance_line, table,
+};
 use anyhow::Result;
 use std::fmt::Write as _;
 use std::path::Path;
 
-pub fn section(results: &Path) -> Result<Option<String>> {
+pub fn section(results: &Path) -> Result<Option<Section>> {
     let dir = results.join("property_a");
-    let Some(profile) = pick_profile(&dir) else {
+    let Some(profile) = pick_error_profile(&dir) else {
         return Ok(None);
     };
     let prov = provenance(&dir, &profile)?;
@@ -22,6 +27,8 @@ pub fn section(results: &Path) -> Result<Option<String>> {
     let c = &prov["config"];
     let mut s =
         String::from("## Property A: does it matter which Sobol' dimensions the kernel gets?\n\n");
+    s.push_str(&profile_note(&dir, &profile));
+    s.push('\n');
     let _ = writeln!(
         s,
         "**Question.** Sobol' points have property A (every elementary 2-D interval of the \
@@ -85,14 +92,84 @@ pub fn section(results: &Path) -> Result<Option<String>> {
         &body,
     ));
     s.push('\n');
-    let scene = c["scene"].as_str().unwrap_or("");
+    let scene = c["scene"].as_str().unwrap_or("").to_string();
+    // Every map against the first (the identity, which has property A).
+    let curves = Curves::read(&dir.join(format!("{profile}.csv")))?;
+    let means: Vec<_> = rows.iter().filter(|r| r["seed"] == "mean").collect();
+    if let Some(note) = crate::partial_note(&means, &c["replicates"], &profile, "property-a") {
+        s.push_str(&note);
+    }
+    let baseline = means
+        .first()
+        .map(|r| r["sampler"].clone())
+        .unwrap_or_default();
+    let has_a = |label: &str| -> Option<bool> {
+        let map = label.split_once('[')?.1.trim_end_matches(']');
+        prov["resolved_maps"]
+            .as_array()?
+            .iter()
+            .find(|m| m["dim_map"].as_str() == Some(map))
+            .and_then(|m| m["set_has_property_a"].as_bool())
+    };
+    let mut findings = Vec::new();
+    let mut cmp_rows = Vec::new();
+    for r in means.iter().skip(1) {
+        let label = &r["sampler"];
+        let Some(cmp) = curves.compare(&rows, &scene, label, &baseline) else {
+            continue;
+        };
+        let verdict = cmp.ratio.as_ref().map_or("–".to_string(), |i| {
+            ratio_verdict(i, "lower error", "higher error")
+        });
+        let a = match has_a(label) {
+            Some(true) => "has A",
+            Some(false) => "lacks A",
+            None => "?",
+        };
+        cmp_rows.push(vec![
+            format!("`{label}` ({a})"),
+            cmp.spp.to_string(),
+            cmp.ratio.map_or("–".into(), |i| i.show(3)),
+            cmp.slope_diff.map_or("–".into(), |i| i.show(2)),
+            verdict.clone(),
+        ]);
+        if let Some(i) = cmp.ratio {
+            let fig = fig_stem("property_a", &profile, &scene);
+            findings.push(format!(
+                "`{label}` ({a}) against `{baseline}` (has A) on `{scene}`: MSE ratio {} at \
+                 {} spp — {verdict}; slope difference {} ([figure](figures/{fig}.png)).",
+                i.show(3),
+                cmp.spp,
+                cmp.slope_diff.map_or("–".into(), |d| d.show(2)),
+            ));
+        }
+    }
+    if !cmp_rows.is_empty() {
+        let _ = writeln!(
+            s,
+            "**Comparisons with `{baseline}`** (95 % Welch intervals over seeds: MSE as the \
+             ratio of geometric means, slopes as the difference of means; *within the noise* \
+             when the ratio's interval contains 1):\n"
+        );
+        s.push_str(&table(
+            &[
+                "dimension map",
+                "at spp",
+                "MSE ÷ baseline [95 % CI]",
+                "slope − baseline's [95 % CI]",
+                "verdict",
+            ],
+            &cmp_rows,
+        ));
+        s.push('\n');
+    }
     for (stem, cap) in [
         (
-            "property_a_prefixes".to_string(),
+            fig_stem("property_a", &profile, "prefixes"),
             "prefixes with property A / A′".to_string(),
         ),
         (
-            format!("property_a_{scene}"),
+            fig_stem("property_a", &profile, &scene),
             format!("{scene}: MSE vs spp per map"),
         ),
     ] {
@@ -102,5 +179,5 @@ pub fn section(results: &Path) -> Result<Option<String>> {
         }
     }
     let _ = writeln!(s, "{}\n", provenance_line(&prov));
-    Ok(Some(s))
+    Ok(Some(Section::new(&profile, s, findings)))
 }

@@ -4,7 +4,8 @@
 //! `results/rays/<profile>_summary.csv` and `<profile>.csv`.
 
 use crate::common::read_rows;
-use crate::{pick_profile, provenance, provenance_line};
+use crate::stats::Interval;
+use crate::{Section, pick_profile, profile_note, provenance, provenance_line};
 use anyhow::Result;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -23,9 +24,20 @@ fn ratio(v: &str) -> String {
         .map_or("–".into(), |x| format!("{x:.3}"))
 }
 
-pub fn section(results: &Path) -> Result<Option<String>> {
+/// A min–max range against a target: met in every run, in none, or the target inside.
+fn against(i: &Interval, target: f64) -> &'static str {
+    if i.lo >= target {
+        "met in every run"
+    } else if i.hi < target {
+        "missed in every run"
+    } else {
+        "the target lies inside the range (within the noise)"
+    }
+}
+
+pub fn section(results: &Path) -> Result<Option<Section>> {
     let dir = results.join("rays");
-    let Some(profile) = pick_profile(&dir) else {
+    let Some(profile) = pick_profile(&dir, "_summary.csv") else {
         return Ok(None);
     };
     let summary_path = dir.join(format!("{profile}_summary.csv"));
@@ -35,6 +47,8 @@ pub fn section(results: &Path) -> Result<Option<String>> {
     let prov = provenance(&dir, &profile)?;
     let c = &prov["config"];
     let mut s = String::from("## Rays: in-render vs raw traversal throughput\n\n");
+    s.push_str(&profile_note(&dir, &profile));
+    s.push('\n');
     writeln!(
         s,
         "**Question.** How fast does each acceleration backend trace the rays the renderer \
@@ -68,7 +82,47 @@ pub fn section(results: &Path) -> Result<Option<String>> {
         s,
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     )?;
-    for r in read_rows(&summary_path)? {
+    let summary = read_rows(&summary_path)?;
+    let mut findings = Vec::new();
+    let iv = |r: &std::collections::BTreeMap<String, String>, k: &str| -> Option<Interval> {
+        let g = |x: &str| r[&format!("{k}_{x}")].parse::<f64>().ok();
+        Some(Interval {
+            value: g("median")?,
+            lo: g("min")?,
+            hi: g("max")?,
+        })
+    };
+    for r in &summary {
+        let target = |k: &str| r[k].parse::<f64>().ok();
+        if r["backend"] == "wide" {
+            if let (Some(i), Some(t)) = (iv(r, "raw_speedup"), target("speedup_target")) {
+                findings.push(format!(
+                    "`{}` ({} triangles): `wide` raw ÷ `cwbvh` raw {} (median [min–max] over \
+                     runs): {} ({t}×){}.",
+                    r["scene"],
+                    r["triangles"],
+                    i.show(3),
+                    against(&i, t),
+                    if i.lo > 1.0 {
+                        "; faster than cwbvh in every run"
+                    } else {
+                        ""
+                    }
+                ));
+            }
+        }
+        if let (Some(i), Some(t)) = (iv(r, "ratio"), target("target")) {
+            if r["backend"] == "wide" {
+                findings.push(format!(
+                    "`{}`: in-render ÷ raw with `wide` {}: {} ({t}).",
+                    r["scene"],
+                    i.show(3),
+                    against(&i, t)
+                ));
+            }
+        }
+    }
+    for r in summary {
         writeln!(
             s,
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
@@ -135,5 +189,5 @@ pub fn section(results: &Path) -> Result<Option<String>> {
         }
     }
     writeln!(s, "\n{}", provenance_line(&prov))?;
-    Ok(Some(s))
+    Ok(Some(Section::new(&profile, s, findings)))
 }

@@ -3,7 +3,11 @@
 //! unit-size and Gantt figures.
 
 use crate::common::read_rows;
-use crate::{field, figure, json_list, num, pick_profile, provenance, provenance_line, table};
+use crate::stats::Interval;
+use crate::{
+    Section, field, figure, json_list, num, pick_profile, profile_note, provenance,
+    provenance_line, table,
+};
 use anyhow::Result;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -11,9 +15,9 @@ use std::path::Path;
 
 type Row = BTreeMap<String, String>;
 
-pub fn section(results: &Path) -> Result<Option<String>> {
+pub fn section(results: &Path) -> Result<Option<Section>> {
     let dir = results.join("scaling");
-    let Some(profile) = pick_profile(&dir) else {
+    let Some(profile) = pick_profile(&dir, "_summary.csv") else {
         return Ok(None);
     };
     let summary_path = dir.join(format!("{profile}_summary.csv"));
@@ -37,6 +41,43 @@ pub fn section(results: &Path) -> Result<Option<String>> {
         })
         .unwrap_or(1);
     let mut s = String::from("## Scaling: schedulers × threads × work-unit sizes\n\n");
+    s.push_str(&profile_note(&dir, &profile));
+    s.push('\n');
+    // Per-repeat times (the summary holds the best of them): the efficiency's min–max
+    // range over repeats, T(1) and T(p) each taken at their extremes.
+    let raw_path = dir.join(format!("{profile}.csv"));
+    let raw = if raw_path.is_file() {
+        read_rows(&raw_path)?
+    } else {
+        Vec::new()
+    };
+    let times = |scene: &str, mode: &str, sched: &str, threads: u64| -> Vec<f64> {
+        raw.iter()
+            .filter(|r| {
+                r["scene"] == scene
+                    && r["mode"] == mode
+                    && r["backend"] == "threads"
+                    && r["scheduler"] == sched
+                    && r["threads"] == threads.to_string()
+            })
+            .filter_map(|r| field(r, "time_s"))
+            .collect()
+    };
+    let e_range = |scene: &str, mode: &str, sched: &str, p: u64, best: f64| -> Option<Interval> {
+        let t1 = times(scene, mode, sched, 1);
+        let tp = times(scene, mode, sched, p);
+        if t1.is_empty() || tp.is_empty() {
+            return None;
+        }
+        let mn = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+        let mx = |v: &[f64]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        Some(Interval {
+            value: best,
+            lo: mn(&t1) / (p as f64 * mx(&tp)),
+            hi: mx(&t1) / (p as f64 * mn(&tp)),
+        })
+    };
+    let mut findings = Vec::new();
     let _ = writeln!(
         s,
         "**Question.** How close to linear does each scheduler scale with workers (threads, \
@@ -93,12 +134,20 @@ pub fn section(results: &Path) -> Result<Option<String>> {
             }
         }
         let _ = writeln!(s, "### `{scene}` (threads)\n");
+        let mut ranges: Vec<(String, Option<Interval>, Option<Interval>)> = Vec::new();
         let body: Vec<Vec<String>> = scheds
             .iter()
             .map(|sched| {
                 let off = find(scene, "offline", sched, cores);
                 let int = find(scene, "interactive", sched, cores);
                 let over = find(scene, "offline", sched, max_t);
+                let eo = off
+                    .and_then(|r| field(r, "efficiency"))
+                    .and_then(|e| e_range(scene, "offline", sched, cores, e));
+                let ei = int
+                    .and_then(|r| field(r, "efficiency"))
+                    .and_then(|e| e_range(scene, "interactive", sched, cores, e));
+                ranges.push((sched.clone(), eo, ei));
                 vec![
                     format!("`{sched}`"),
                     num(off.and_then(|r| field(r, "unit_pixels")), 3),
@@ -108,7 +157,10 @@ pub fn section(results: &Path) -> Result<Option<String>> {
                             .and_then(|r| field(r, "strong_scaling_slope")),
                         3,
                     ),
-                    num(off.and_then(|r| field(r, "efficiency")), 3),
+                    eo.map_or_else(
+                        || num(off.and_then(|r| field(r, "efficiency")), 3),
+                        |i| i.show(3),
+                    ),
                     num(off.and_then(|r| field(r, "imbalance")), 3),
                     num(
                         off.and_then(|r| field(r, "overhead_fraction"))
@@ -117,22 +169,59 @@ pub fn section(results: &Path) -> Result<Option<String>> {
                     ),
                     num(over.and_then(|r| field(r, "efficiency")), 3),
                     num(int.and_then(|r| field(r, "time_s")).map(|t| t * 1e3), 3),
-                    num(int.and_then(|r| field(r, "efficiency")), 3),
+                    ei.map_or_else(
+                        || num(int.and_then(|r| field(r, "efficiency")), 3),
+                        |i| i.show(3),
+                    ),
                 ]
             })
             .collect();
+        for (k, mode) in [(1usize, "offline"), (2, "interactive")] {
+            let pick = |r: &(String, Option<Interval>, Option<Interval>)| {
+                if k == 1 { r.1 } else { r.2 }
+            };
+            let with: Vec<(&String, Interval)> = ranges
+                .iter()
+                .filter_map(|r| pick(r).map(|i| (&r.0, i)))
+                .collect();
+            let best = with.iter().max_by(|a, b| a.1.value.total_cmp(&b.1.value));
+            let worst = with.iter().min_by(|a, b| a.1.value.total_cmp(&b.1.value));
+            if let (Some((b, bi)), Some((w, wi))) = (best, worst) {
+                let tied = with
+                    .iter()
+                    .filter(|(n, i)| n != b && i.overlaps(bi))
+                    .count();
+                let fig = crate::fig_stem("scaling", &profile, &format!("speedup_{scene}_{mode}"));
+                findings.push(format!(
+                    "`{scene}` {mode}, {cores} threads: highest efficiency `{b}` {} \
+                     (best of {} repeats [min–max]); {} of the other {} variants overlap that \
+                     range (not separated from it); lowest `{w}` {}{} \
+                     ([figure](figures/{fig}.png)).",
+                    bi.show(3),
+                    c["repeats"],
+                    tied,
+                    with.len() - 1,
+                    wi.show(3),
+                    if wi.overlaps(bi) {
+                        " — within the noise of the highest"
+                    } else {
+                        " — separated from the highest"
+                    },
+                ));
+            }
+        }
         s.push_str(&table(
             &[
                 "scheduler",
                 "px/unit",
                 &format!("offline T({cores}) ms"),
                 "offline slope",
-                &format!("offline E({cores})"),
+                &format!("offline E({cores}) [min–max]"),
                 &format!("imbalance ({cores}t)"),
                 &format!("overhead % ({cores}t)"),
                 &format!("offline E({max_t})"),
                 &format!("interactive T({cores}) ms"),
-                &format!("interactive E({cores})"),
+                &format!("interactive E({cores}) [min–max]"),
             ],
             &body,
         ));
@@ -140,11 +229,11 @@ pub fn section(results: &Path) -> Result<Option<String>> {
         for mode in ["offline", "interactive"] {
             for (stem, cap) in [
                 (
-                    format!("scaling_speedup_{scene}_{mode}"),
+                    crate::fig_stem("scaling", &profile, &format!("speedup_{scene}_{mode}")),
                     format!("{scene} {mode}: speedup vs threads"),
                 ),
                 (
-                    format!("scaling_unit_{scene}_{mode}"),
+                    crate::fig_stem("scaling", &profile, &format!("unit_{scene}_{mode}")),
                     format!("{scene} {mode}: efficiency vs unit size"),
                 ),
             ] {
@@ -199,7 +288,7 @@ pub fn section(results: &Path) -> Result<Option<String>> {
             let scene = scene.as_str().unwrap_or("");
             if let Some(f) = figure(
                 results,
-                &format!("scaling_mpi_{scene}"),
+                &crate::fig_stem("scaling", &profile, &format!("mpi_{scene}")),
                 &format!("{scene}: MPI speedup"),
             ) {
                 s.push_str(&f);
@@ -208,13 +297,16 @@ pub fn section(results: &Path) -> Result<Option<String>> {
         }
     }
     let figs = results.parent().map(|o| o.join("figures"));
+    // This profile's Gantt charts: `scaling_gantt_<policy>` (quick) or
+    // `scaling_<profile>_gantt_<policy>`.
+    let gantt_prefix = crate::fig_stem("scaling", &profile, "gantt_");
     let mut gantts: Vec<String> = figs
         .and_then(|d| std::fs::read_dir(d).ok())
         .into_iter()
         .flatten()
         .filter_map(|e| e.ok())
         .filter_map(|e| e.file_name().into_string().ok())
-        .filter(|n| n.starts_with("scaling_gantt_") && n.ends_with(".png"))
+        .filter(|n| n.starts_with(&gantt_prefix) && n.ends_with(".png"))
         .map(|n| n.trim_end_matches(".png").to_string())
         .collect();
     gantts.sort();
@@ -225,7 +317,7 @@ pub fn section(results: &Path) -> Result<Option<String>> {
             c["gantt_threads"]
         );
         for g in gantts {
-            let cap = g.trim_start_matches("scaling_gantt_").to_string();
+            let cap = g.trim_start_matches(&gantt_prefix).to_string();
             if let Some(f) = figure(results, &g, &cap) {
                 s.push_str(&f);
                 s.push('\n');
@@ -233,5 +325,5 @@ pub fn section(results: &Path) -> Result<Option<String>> {
         }
     }
     let _ = writeln!(s, "{}\n", provenance_line(&prov));
-    Ok(Some(s))
+    Ok(Some(Section::new(&profile, s, findings)))
 }

@@ -1,7 +1,8 @@
 //! Report section of the `simulate` experiment (issue #8): predicted strong scaling of
 //! every scheduler on 1…1024 Salomon nodes beside the slides' CyclesPhi points, where each
 //! falls below 90 % efficiency and why, and the simulator's validation errors on this
-//! machine. Reads `results/simulate/{quick,full}_*.csv` and `validate.csv`.
+//! machine. Reads `results/simulate/<profile>_*.csv` (`medium`, else `full`, else `quick`)
+//! and `validate.csv`.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -41,12 +42,30 @@ fn pct(v: f64) -> String {
 
 /// The section's Markdown, or `None` when the experiment has not been run. `results` is
 /// the `reports/results` directory; figure links are relative to `reports/`.
+/// The Markdown alone, for `tests/sim.rs` (the report calls [`section_parts`]).
+#[allow(dead_code)]
 pub fn section(results: &Path) -> anyhow::Result<Option<String>> {
+    Ok(section_parts(results, &["medium", "full", "quick"])?.map(|p| p.body))
+}
+
+/// A section's parts: the profile it reports, its Markdown and its findings (the report's
+/// `Section`; this file is also compiled alone by `tests/sim.rs`, hence no crate types).
+#[allow(dead_code)] // `tests/sim.rs` reads only `body`
+pub struct Parts {
+    pub profile: String,
+    pub body: String,
+    pub findings: Vec<String>,
+}
+
+/// The section for the first of `profiles` with a scaling table.
+pub fn section_parts(results: &Path, profiles: &[&str]) -> anyhow::Result<Option<Parts>> {
     let dir = results.join("simulate");
-    let profile = if dir.join("full_scaling.csv").exists() {
-        "full"
-    } else {
-        "quick"
+    let Some(profile) = profiles
+        .iter()
+        .copied()
+        .find(|p| dir.join(format!("{p}_scaling.csv")).is_file())
+    else {
+        return Ok(None);
     };
     let Some(rows) = read(&dir.join(format!("{profile}_scaling.csv")))? else {
         return Ok(None);
@@ -54,6 +73,60 @@ pub fn section(results: &Path) -> anyhow::Result<Option<String>> {
     let below = read(&dir.join(format!("{profile}_below90.csv")))?.unwrap_or_default();
     let mut md = String::new();
     md.push_str("## Simulated strong scaling to 1024 nodes\n\n");
+    md.push_str(
+        "A simulation is deterministic: it has no replicates and no timing noise. Its \
+         uncertainty is the model's, which the validation below bounds on this machine and \
+         the CyclesPhi reproduction bounds against the slides.\n\n",
+    );
+    let mut findings = Vec::new();
+    for mode in ["offline", "interactive"] {
+        let of: Vec<&Row> = below.iter().filter(|r| r["mode"] == mode).collect();
+        let first = |r: &Row| r["first_below_90"].parse::<f64>().unwrap_or(f64::INFINITY);
+        let best = of.iter().max_by(|a, b| first(a).total_cmp(&first(b)));
+        let worst = of.iter().min_by(|a, b| first(a).total_cmp(&first(b)));
+        if let (Some(b), Some(w)) = (best, worst) {
+            let when = |r: &Row| {
+                if r["first_below_90"].is_empty() {
+                    "never (to 1024 nodes)".to_string()
+                } else {
+                    format!("at {} nodes", r["first_below_90"])
+                }
+            };
+            findings.push(format!(
+                "{mode} ({}): `{}` stays longest above 90 % efficiency (falls below {}; \
+                 {} at 64 nodes); `{}` falls first, {} ({}) \
+                 ([figure](figures/simulate_{profile}_{mode}.png)).",
+                if mode == "offline" {
+                    "1920×1080, 1024 spp"
+                } else {
+                    "1-spp frames"
+                },
+                b["scheduler"],
+                when(b),
+                pct(num(b, "efficiency_64")),
+                w["scheduler"],
+                when(w),
+                w["cause"],
+            ));
+        }
+    }
+    if let Some(fit) = read(&dir.join("cyclesphi_slides.csv"))? {
+        for mode in ["offline", "interactive"] {
+            let g: Vec<&Row> = fit
+                .iter()
+                .filter(|r| r["mode"] == mode && r["scheduler"] == "cyclesphi")
+                .collect();
+            if !g.is_empty() {
+                let worst = g.iter().fold(0.0f64, |a, r| a.max(num(r, "error").abs()));
+                findings.push(format!(
+                    "CyclesPhi as built, {mode}: the slides' Salomon times reproduced within \
+                     {:.1} % at every node count 1–64 with one fitted per-node speed \
+                     ([section](#simulate)).",
+                    100.0 * worst
+                ));
+            }
+        }
+    }
     md.push_str(
         "`simulate` (`src/sim/`) replays every scheduler's decisions in simulated time from a \
          measured per-pixel cost map (a 1-thread `dynamic-pixels --chunk 16` trace of \
@@ -172,8 +245,20 @@ pub fn section(results: &Path) -> anyhow::Result<Option<String>> {
             md.push_str(&format!("| {g} | {} | {} |\n", pct(*e), pct(worst_m[g])));
         }
         md.push_str("\nPer run: `results/simulate/validate.csv`.\n\n");
+        if let (Some(b), Some(m)) = (worst.get("shared-memory"), worst_m.get("shared-memory")) {
+            findings.push(format!(
+                "Simulator against this machine's measurements (shared-memory schedulers): \
+                 largest wall-time error {} blind, {} speed-matched.",
+                pct(*b),
+                pct(*m)
+            ));
+        }
     }
-    Ok(Some(md))
+    Ok(Some(Parts {
+        profile: profile.to_string(),
+        body: md,
+        findings,
+    }))
 }
 
 /// The slides' tables beside the simulated CyclesPhi (`cyclesphi_slides.csv` of
