@@ -496,13 +496,25 @@ randomize = "owen"
     assert!(md.contains("## Scaling"));
     assert!(!md.contains("## Interactive"));
     assert!(md.contains("Not run (no results): property_a, interactive, simulate, peers, rays."));
-    assert!(md.contains("This is a `tiny` run"));
-    assert!(md.contains("independent sampler's slope"));
-    assert!(md.contains("Owen-scrambled Sobol' slope"));
+    // The summary names each section's profile and links it; every comparison carries an
+    // interval.
+    assert!(md.contains("## Summary"));
+    assert!(md.contains("(profile `tiny`: CI-sized, indicative only)"));
+    assert!(md.contains("*Profile:* **`tiny`**"));
+    assert!(md.contains("independent sampling's slope"));
+    assert!(md.contains("MSE ÷ independent [95 % CI]"));
+    assert!(md.contains("lowest error `sobol-owen`"));
     assert!(md.contains("offline E("));
     let mut links = 0;
     for part in md.split("](").skip(1) {
         let link = &part[..part.find(')').unwrap()];
+        if let Some(anchor) = link.strip_prefix('#') {
+            assert!(
+                md.contains(&format!("<a id=\"{anchor}\">")),
+                "broken anchor {link}"
+            );
+            continue;
+        }
         assert!(dir.join(link).is_file(), "broken figure link {link}");
         links += 1;
     }

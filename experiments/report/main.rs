@@ -385,7 +385,7 @@ fn main() -> Result<()> {
     if profiles.iter().any(|p| p == "quick" || p == "tiny") {
         let _ = writeln!(
             doc,
-            "> Sections from the `quick` profile are CI-sized (few replicates, 64² images, \
+            "> Sections from the `quick` (or test-sized `tiny`) profile are CI-sized (few replicates, 64² images, \
              tens of milliseconds per timing) and indicative only; their timings come from a \
              shared 2-core machine. `scripts/experiments medium` gives the research-grade \
              numbers.\n"
