@@ -44,6 +44,12 @@ impl Curves {
                 .or_default()
                 .insert(spp, mse);
         }
+        // A seed with fewer levels than its sampler's others is a combo still being
+        // rendered (or dropped by the next resume): leave it out.
+        for seeds in m.values_mut() {
+            let full = seeds.values().map(|c| c.len()).max().unwrap_or(0);
+            seeds.retain(|_, c| c.len() == full);
+        }
         Ok(Curves(m))
     }
 
