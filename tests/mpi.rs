@@ -414,12 +414,44 @@ impl EmulatedHosts {
         Some(h)
     }
 
-    /// The command that takes mpiexec's arguments and runs them across the hosts.
+    /// The command that takes mpiexec's arguments and runs them across the hosts, bounded
+    /// in time (a hung job fails the test instead of stalling it; `Drop` then kills
+    /// whatever is left in the namespaces).
     fn launcher(&self) -> Command {
-        let mut c = Command::new(Self::script());
+        let mut c = Command::new("timeout");
         c.env("PTLAB_NETNS_PREFIX", &self.prefix)
+            .args(["-k", "5", "180"])
+            .arg(Self::script())
             .args(["run", "--"]);
         c
+    }
+
+    /// As [`EmulatedHosts::launcher`], with the ranks on these hosts only (`0,2`).
+    fn launcher_on(&self, hosts: &str) -> Command {
+        let mut c = Command::new("timeout");
+        c.env("PTLAB_NETNS_PREFIX", &self.prefix)
+            .args(["-k", "5", "180"])
+            .arg(Self::script())
+            .args(["run", "--hosts", hosts, "--"]);
+        c
+    }
+
+    /// SIGKILLs every process inside the hosts' and the control namespace (a job that
+    /// cannot end by itself because one host is unreachable).
+    fn kill_all(&self) {
+        let o = Command::new("ip").args(["netns", "list"]).output().unwrap();
+        for ns in String::from_utf8_lossy(&o.stdout).split_whitespace() {
+            if !ns.starts_with(&format!("{}-", self.prefix)) {
+                continue;
+            }
+            let pids = Command::new("ip")
+                .args(["netns", "pids", ns])
+                .output()
+                .unwrap();
+            for pid in String::from_utf8_lossy(&pids.stdout).split_whitespace() {
+                let _ = Command::new("kill").args(["-9", pid]).status();
+            }
+        }
     }
 
     /// Bytes each host sent over its veth, from `run`'s report.
@@ -454,7 +486,6 @@ impl Drop for EmulatedHosts {
 /// equal the single-process render bit for bit, and the results really crossed the links:
 /// every worker host sent at least its share of the pixels (64 bytes each) over its veth.
 #[test]
-#[ignore = "MPICH 4.0.2 ch4:ucx hangs in MPI_Finalize in most runs across network namespaces (the image is already written); run with --ignored as root"]
 fn bit_identical_across_emulated_hosts() {
     let Some(hosts) = EmulatedHosts::up(3, "b") else {
         return;
@@ -529,7 +560,6 @@ fn bit_identical_across_emulated_hosts() {
 /// namespace's host name); the checkpoint is kept and `--resume` on two of the hosts is
 /// bit-identical (the assertions of `killed_worker_case`).
 #[test]
-#[ignore = "MPICH 4.0.2 ch4:ucx hangs in MPI_Finalize in most runs across network namespaces (the image is already written); run with --ignored as root"]
 fn killed_worker_across_emulated_hosts() {
     let Some(hosts) = EmulatedHosts::up(3, "f") else {
         return;
@@ -539,4 +569,102 @@ fn killed_worker_across_emulated_hosts() {
         text.contains(&format!("on {}-h1", hosts.prefix)),
         "the dead rank's host is not named:\n{text}"
     );
+}
+
+/// Property (issue #14, faults across hosts): a worker's link taken down mid-job
+/// (`ip link set eth0 down` inside its namespace; the process lives on, silent) under
+/// `cyclesphi` is noticed by the master within 10 s from the missing heartbeats, and named
+/// with its rank, pid and host; the master ends (no output image) and the last periodic
+/// checkpoint is valid and partial; `--resume` on the two remaining hosts completes
+/// bit-identically to an uninterrupted single-process render.
+#[test]
+fn worker_link_down_across_emulated_hosts() {
+    use ptlab::sched::mpi::job_checkpoint::JobsCheckpoint;
+    use std::time::{Duration, Instant};
+    let Some(hosts) = EmulatedHosts::up(3, "l") else {
+        return;
+    };
+    let d = dir().join("linkdown");
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let out = d.join("lost.exr");
+    let ckpt = d.join("lost.exr.ckpt");
+    let log = d.join("lost.log");
+    let mut c = hosts.launcher();
+    c.args(["-n", "3"]);
+    fault_job(&mut c, &out, 2048, "cyclesphi");
+    let f = std::fs::File::create(&log).unwrap();
+    let mut child = c.stdout(f.try_clone().unwrap()).stderr(f).spawn().unwrap();
+    let t0 = Instant::now();
+    while !ckpt.exists() {
+        assert!(t0.elapsed().as_secs() < 60, "no checkpoint after 60 s");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let marker = out.to_string_lossy().to_string();
+    let master = *rank_pids(&marker, 0).first().expect("rank 0 is running");
+    let victim = *rank_pids(&marker, 1).first().expect("rank 1 is running");
+    run(Command::new("ip").args([
+        "-n",
+        &format!("{}-h1", hosts.prefix),
+        "link",
+        "set",
+        "eth0",
+        "down",
+    ]));
+    let down_at = Instant::now();
+    let text = loop {
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        if text.contains("stopped responding") {
+            break text;
+        }
+        assert!(
+            down_at.elapsed() < Duration::from_secs(10),
+            "the master did not notice the lost link within 10 s:\n{text}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    // The master ends by itself (MPI_Abort, or its watcher's exit when it is stuck in a
+    // collective): its process is gone soon after the message.
+    let alive = |pid: u32| Path::new(&format!("/proc/{pid}")).exists();
+    while alive(master) {
+        assert!(
+            down_at.elapsed() < Duration::from_secs(15),
+            "rank 0 still running after naming the lost rank:\n{text}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // mpiexec may wait for the unreachable host's proxy: end what is left.
+    let _ = child.kill();
+    hosts.kill_all();
+    let _ = child.wait();
+    let text = std::fs::read_to_string(&log).unwrap_or_default();
+    assert!(
+        text.contains(&format!("rank 1 (pid {victim} on {}-h1)", hosts.prefix)),
+        "the lost rank and its host are not named:\n{text}"
+    );
+    assert!(text.contains("no heartbeat"), "{text}");
+    assert!(!out.exists(), "a lost job left an output image");
+    let ck = JobsCheckpoint::read(&ckpt).unwrap();
+    assert_eq!(ck.jobs, 32);
+    assert!(
+        !ck.completed.is_empty() && ck.completed.len() < 32,
+        "checkpoint holds {} of 32 jobs",
+        ck.completed.len()
+    );
+
+    // Resume on the hosts that are left.
+    let mut c = hosts.launcher_on("0,2");
+    c.args(["-n", "2"]);
+    fault_job(&mut c, &out, 2048, "cyclesphi");
+    let o = run(c.arg("--resume").arg(&ckpt).arg("--master-renders"));
+    let sent = hosts.sent(&String::from_utf8_lossy(&o.stderr));
+    assert_eq!(sent.len(), 3, "byte counters of all three hosts");
+    let single = d.join("single.exr");
+    let mut c = Command::new(env!("CARGO_BIN_EXE_ptlab"));
+    c.args([
+        "render", SCENE, "--spp", "2048", "--res", "32x32", "--quiet", "-o",
+    ])
+    .arg(&single);
+    run(&mut c);
+    assert_eq!(film_hash(&out), film_hash(&single));
 }

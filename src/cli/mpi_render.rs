@@ -218,6 +218,7 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
             "unknown MPI scheduler `{other}` (available: mpi-master-worker, mpi-static-rows)"
         )),
     }
+    mpi.finish();
     Ok(())
 }
 

@@ -17,11 +17,12 @@
 //! Workers on other hosts cannot be watched this way; their death ends the job through
 //! Hydra, and the periodic checkpoint survives all the same.
 
-use super::Mpi;
+use super::{Mpi, heartbeat};
 use mpi::traits::*;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicI32, AtomicU32, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
 
 /// Bytes of a host name sent at start-up (longer names are cut).
 const HOST_BYTES: usize = 64;
@@ -127,7 +128,17 @@ impl Watcher {
     /// Starts watching every peer other than this process that runs on this host. Peers
     /// whose pidfd cannot be opened (another PID namespace, an old kernel) are not
     /// watched; the job still ends through Hydra if they die.
-    pub fn start(peers: Vec<Peer>, checkpoint: Arc<CheckpointState>) -> Watcher {
+    ///
+    /// With `beats` (rank 0's [`heartbeat::Listener`]) a second thread also names a worker
+    /// that falls silent for [`heartbeat::LOST_AFTER`], on any host: a rank whose link is
+    /// down. `every_rank_needed`: the protocol's collectives wait for every rank (`cyclesphi`,
+    /// `blocking-rounds`), so a silent rank is lost even if it owes no job.
+    pub fn start(
+        peers: Vec<Peer>,
+        checkpoint: Arc<CheckpointState>,
+        beats: Option<heartbeat::Listener>,
+        every_rank_needed: bool,
+    ) -> Watcher {
         let dead = Arc::new(AtomicI32::new(-1));
         let finished = Arc::new(AtomicBool::new(false));
         let owed: Arc<Vec<AtomicU32>> = Arc::new(peers.iter().map(|_| 0.into()).collect());
@@ -157,6 +168,34 @@ impl Watcher {
             if let Err(e) = spawned {
                 eprintln!(
                     "warning: cannot watch the MPI workers ({e}); a dead worker is not named"
+                );
+            }
+        }
+        if let Some(beats) = beats {
+            let (dead, finished, owed, ck, peers) = (
+                dead.clone(),
+                finished.clone(),
+                owed.clone(),
+                checkpoint.clone(),
+                peers.clone(),
+            );
+            let spawned = std::thread::Builder::new()
+                .name("ptlab-mpi-beats".into())
+                .spawn(move || {
+                    watch_beats(
+                        &beats,
+                        &peers,
+                        &dead,
+                        &finished,
+                        &owed,
+                        every_rank_needed,
+                        &ck,
+                    )
+                });
+            if let Err(e) = spawned {
+                eprintln!(
+                    "warning: cannot watch the MPI workers' heartbeats ({e}); a worker whose \
+                     link goes down is not named"
                 );
             }
         }
@@ -244,6 +283,72 @@ fn watch(
             dead.store(p.rank, Ordering::SeqCst);
             return;
         }
+    }
+}
+
+/// How long the beats' watcher leaves the master, after naming a lost rank, to give up by
+/// itself (save a final checkpoint, `MPI_Abort`) before it ends the process: the master may
+/// be blocked in a collective step that waits for the lost rank and never polls again.
+const GIVE_UP_GRACE: Duration = Duration::from_secs(2);
+
+/// The heartbeats' watcher thread (see [`heartbeat`]): records when each rank last beat;
+/// a rank silent for [`heartbeat::LOST_AFTER`] that the job still needs is named on
+/// stderr with its host and recorded for the master. If the master has not ended the job
+/// [`GIVE_UP_GRACE`] later, this thread ends the process (exit status 1); the last
+/// periodic checkpoint, written whole and renamed into place, is what the message names.
+fn watch_beats(
+    beats: &heartbeat::Listener,
+    peers: &[Peer],
+    dead: &AtomicI32,
+    finished: &AtomicBool,
+    owed: &[AtomicU32],
+    every_rank_needed: bool,
+    ck: &CheckpointState,
+) {
+    let t0 = Instant::now();
+    let mut last = vec![t0; peers.len()];
+    loop {
+        if finished.load(Ordering::SeqCst) || dead.load(Ordering::SeqCst) >= 0 {
+            return;
+        }
+        if let Some(r) = beats.receive(heartbeat::PERIOD) {
+            if r > 0 && (r as usize) < last.len() {
+                last[r as usize] = Instant::now();
+            }
+        }
+        let lost = (1..peers.len()).find(|&r| {
+            last[r].elapsed() > heartbeat::LOST_AFTER
+                && (every_rank_needed || owed[r].load(Ordering::SeqCst) > 0)
+        });
+        let Some(r) = lost else { continue };
+        if finished.load(Ordering::SeqCst)
+            || dead
+                .compare_exchange(-1, r as i32, Ordering::SeqCst, Ordering::SeqCst)
+                .is_err()
+        {
+            return;
+        }
+        let p = &peers[r];
+        super::print_line(&format!(
+            "error: rank {} (pid {} on {}) stopped responding: no heartbeat for {:.1} s \
+             (its host or its link is down); {}",
+            p.rank,
+            p.pid,
+            p.host,
+            last[r].elapsed().as_secs_f64(),
+            ck.describe()
+        ));
+        std::thread::sleep(GIVE_UP_GRACE);
+        if !finished.load(Ordering::SeqCst) {
+            super::print_line(&format!(
+                "error: rank 0 ends the job: it is still waiting for rank {} in MPI",
+                p.rank
+            ));
+            std::thread::sleep(super::OUTPUT_DRAIN);
+            // SAFETY: ends the process; no MPI call from this thread (Funneled).
+            unsafe { libc::_exit(1) }
+        }
+        return;
     }
 }
 

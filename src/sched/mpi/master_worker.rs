@@ -31,6 +31,7 @@
 //! can then write a last checkpoint and end the job with MPI_Abort. All three protocols
 //! do this (in `cyclesphi` the first Gatherv of every round is the polled wait).
 
+use super::heartbeat;
 use super::job_checkpoint::JobsCheckpoint;
 use super::jobs::{self, JobShape};
 use super::liveness::{self, CheckpointState, Watcher};
@@ -463,14 +464,16 @@ pub fn render<S: Sampler + ?Sized>(
     if opts.announce && mpi.rank == 0 {
         eprintln!("mpi-master-worker: {}", liveness::describe(&peers));
     }
+    let beats = heartbeat::start(mpi);
     mpi.world.barrier();
     let t0 = Instant::now();
     let mut collector =
         (mpi.rank == 0).then(|| Collector::new(job_list.clone(), opts.shape, w, h, checkpointing));
     let resumed_jobs = collector.as_ref().map_or(0, |c| c.received);
-    let watcher = collector
-        .as_ref()
-        .map(|c| Watcher::start(peers, c.state.clone()));
+    let watcher = collector.as_ref().map(|c| {
+        let every_rank_needed = opts.protocol != Protocol::Async;
+        Watcher::start(peers, c.state.clone(), beats, every_rank_needed)
+    });
     let ctx = Ctx {
         mpi,
         scene,

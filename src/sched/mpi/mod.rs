@@ -16,6 +16,7 @@
 //! bit-identical to a single-process render.
 
 pub mod broadcast;
+pub mod heartbeat;
 pub mod job_checkpoint;
 pub mod jobs;
 pub mod liveness;
@@ -76,9 +77,46 @@ impl Mpi {
         if self.rank == 0 {
             eprintln!("error: {msg}");
         }
+        self.end(1)
+    }
+
+    /// Ends MPI on every rank after a job all ranks completed (collective): a barrier, so
+    /// that no rank leaves while another still expects a message from it, then
+    /// `MPI_Finalize` — except on MPICH's `ch4:ucx` device, where the process exits at once
+    /// after the barrier without finalising.
+    ///
+    /// **Why.** MPICH 4.0.2's UCX finalize hook closes every endpoint with
+    /// `ucp_disconnect_nb` (flush mode) and then blocks in a PMI barrier without progressing
+    /// UCX. Over UCX's TCP transport (ranks on different hosts, `UCX_TLS=tcp,self`) the flush
+    /// of an endpoint can need the peer's progress, and a peer that finished its own
+    /// disconnects first sits in the PMI read: both wait forever (seen across emulated hosts
+    /// in 5 of 6 runs of a plain C program that broadcasts 1 MB; gdb: two ranks in
+    /// `uct_tcp_iface_progress` under `PMPI_Finalize`, the third in the PMI `read`). It is
+    /// the deadlock of UCX issue #8738 / Open MPI #11087, which Open MPI fixed by
+    /// progressing during its fence. Leaving after the barrier is safe: every rank's
+    /// outputs are written and renamed, every message of the job has been received (the
+    /// barrier orders them), and Hydra takes a zero exit without `finalize` as success.
+    pub fn finish(self) {
+        if skip_finalize() {
+            self.end(0)
+        }
         self.world.barrier();
         drop(self);
-        std::process::exit(1)
+    }
+
+    /// Barrier, then finalise (or not, see [`Mpi::finish`]) and exit with `code`.
+    fn end(self, code: i32) -> ! {
+        self.world.barrier();
+        if skip_finalize() {
+            use std::io::Write;
+            let _ = std::io::stdout().flush();
+            let _ = std::io::stderr().flush();
+            // SAFETY: ends this process without running MPI's or UCX's teardown (see
+            // `finish`); stdio is flushed above and every output file is closed.
+            unsafe { libc::_exit(code) }
+        }
+        drop(self);
+        std::process::exit(code)
     }
 
     /// Ends the whole job from any rank with a message naming it (MPI_Abort).
@@ -92,6 +130,14 @@ impl Mpi {
         std::thread::sleep(OUTPUT_DRAIN);
         self.world.abort(1)
     }
+}
+
+/// Whether this MPI library's `MPI_Finalize` can deadlock across hosts and is skipped at
+/// the end of a job (MPICH's `ch4:ucx` device; see [`Mpi::finish`]).
+fn skip_finalize() -> bool {
+    mpi::environment::library_version()
+        .map(|v| v.contains("ch4:ucx"))
+        .unwrap_or(false)
 }
 
 /// How long a rank that ends the job waits after its last message before it exits or
