@@ -392,7 +392,7 @@ mod tests {
     #[test]
     fn names_the_process_that_died() {
         let (mut a, mut b) = (sleeper(), sleeper());
-        let w = Watcher::start(peers(&[&a, &b]), state());
+        let w = Watcher::start(peers(&[&a, &b]), state(), None, false);
         w.assigned(1);
         w.assigned(2);
         assert!(w.dead_rank().is_none());
@@ -421,7 +421,7 @@ mod tests {
     #[test]
     fn a_worker_owing_nothing_is_not_reported() {
         let (mut a, mut b) = (sleeper(), sleeper());
-        let w = Watcher::start(peers(&[&a, &b]), state());
+        let w = Watcher::start(peers(&[&a, &b]), state(), None, false);
         w.assigned(1);
         w.returned(1);
         a.kill().unwrap();
@@ -441,7 +441,7 @@ mod tests {
         assert_eq!(w.dead_rank().unwrap().rank, 2);
         let _ = b.wait();
         let mut c = sleeper();
-        let w = Watcher::start(peers(&[&c]), state());
+        let w = Watcher::start(peers(&[&c]), state(), None, false);
         w.assigned(1);
         w.finish();
         c.kill().unwrap();

@@ -95,7 +95,8 @@ impl Mpi {
     /// the deadlock of UCX issue #8738 / Open MPI #11087, which Open MPI fixed by
     /// progressing during its fence. Leaving after the barrier is safe: every rank's
     /// outputs are written and renamed, every message of the job has been received (the
-    /// barrier orders them), and Hydra takes a zero exit without `finalize` as success.
+    /// barrier orders them), and the rank still tells Hydra it finalised ([`pmi_finalize`]),
+    /// so that its exit is taken as a normal one.
     pub fn finish(self) {
         if skip_finalize() {
             self.end(0)
@@ -111,6 +112,7 @@ impl Mpi {
             use std::io::Write;
             let _ = std::io::stdout().flush();
             let _ = std::io::stderr().flush();
+            pmi_finalize();
             // SAFETY: ends this process without running MPI's or UCX's teardown (see
             // `finish`); stdio is flushed above and every output file is closed.
             unsafe { libc::_exit(code) }
@@ -130,6 +132,52 @@ impl Mpi {
         std::thread::sleep(OUTPUT_DRAIN);
         self.world.abort(1)
     }
+}
+
+/// The process-manager half of `MPI_Finalize`, without the network teardown: tells
+/// Hydra this rank ended normally (PMI-1 wire protocol, which MPICH's client speaks on the
+/// descriptor `PMI_FD`: `cmd=finalize`, answered by `cmd=finalize_ack`). Without it,
+/// Hydra's proxy takes the exit of a rank that did not finalise as a failure and SIGKILLs
+/// the ranks it runs beside (seen with several ranks on one host: exit code 9). Waits at
+/// most 10 s for the answer; returns whether it came.
+fn pmi_finalize() -> bool {
+    let Some(fd) = std::env::var("PMI_FD")
+        .ok()
+        .and_then(|v| v.parse::<libc::c_int>().ok())
+    else {
+        return false;
+    };
+    let msg = b"cmd=finalize\n";
+    let mut sent = 0;
+    while sent < msg.len() {
+        // SAFETY: writes from a live buffer to a descriptor this process inherited.
+        let n = unsafe { libc::write(fd, msg[sent..].as_ptr().cast(), msg.len() - sent) };
+        if n <= 0 {
+            return false;
+        }
+        sent += n as usize;
+    }
+    let mut got = Vec::new();
+    let mut buf = [0u8; 256];
+    while !got.contains(&b'\n') {
+        let mut p = libc::pollfd {
+            fd,
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        // SAFETY: one valid pollfd; then a read into a live buffer of its length.
+        let n = unsafe {
+            if libc::poll(&mut p, 1, 10_000) != 1 {
+                return false;
+            }
+            libc::read(fd, buf.as_mut_ptr().cast(), buf.len())
+        };
+        if n <= 0 {
+            return false;
+        }
+        got.extend_from_slice(&buf[..n as usize]);
+    }
+    String::from_utf8_lossy(&got).contains("finalize_ack")
 }
 
 /// Whether this MPI library's `MPI_Finalize` can deadlock across hosts and is skipped at
