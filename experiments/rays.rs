@@ -20,7 +20,8 @@
 //!      closest-hit and shadow rays separately for the breakdown. The raw rate is rays
 //!      over CPU seconds.
 //!
-//! Ratios are formed within each run (in-render ÷ raw of one backend; raw ÷ cwbvh's raw),
+//! Ratios are formed within each run (in-render ÷ raw of one backend; raw ÷ cwbvh's raw;
+//! raw ÷ embree's raw, when this build has `--features embree`),
 //! then min/median/max over runs; in-render ÷ raw is the share of the render that would
 //! remain if everything but traversal were free. CPU seconds come from `getrusage` (the
 //! process is single-threaded here), so load from other processes does not shorten a rate
@@ -62,7 +63,7 @@ struct SceneSpec {
 }
 
 fn all_backends() -> Vec<Backend> {
-    Backend::ALL.to_vec()
+    Backend::available()
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -78,7 +79,9 @@ struct Profile {
     max_rays: usize,
     /// Target of in-render ÷ raw rays per CPU-second.
     target: f64,
-    /// Backends measured; the first one captures the rays (default: all, cwbvh first).
+    /// Backends measured; the first one captures the rays (default: all this build has,
+    /// cwbvh first). One this build lacks (`embree` without its cargo feature) is skipped
+    /// with a note, and named under `skipped_backends` in the JSON.
     #[serde(default = "all_backends")]
     backends: Vec<Backend>,
     /// Target of a backend's raw rate ÷ cwbvh's raw rate (issue #15: 2.5 for `wide`).
@@ -86,7 +89,7 @@ struct Profile {
     speedup_target: Option<f64>,
 }
 
-pub const HEADER: [&str; 24] = [
+pub const HEADER: [&str; 25] = [
     "scene",
     "run",
     "backend",
@@ -111,9 +114,10 @@ pub const HEADER: [&str; 24] = [
     "raw_mismatches",
     "ratio_cpu",
     "raw_speedup_vs_cwbvh",
+    "raw_vs_embree",
 ];
 
-pub const SUMMARY_HEADER: [&str; 19] = [
+pub const SUMMARY_HEADER: [&str; 20] = [
     "scene",
     "backend",
     "simd",
@@ -133,6 +137,7 @@ pub const SUMMARY_HEADER: [&str; 19] = [
     "raw_speedup_max",
     "speedup_target",
     "meets_speedup_target",
+    "raw_vs_embree_median",
 ];
 
 fn main() -> Result<()> {
@@ -142,7 +147,17 @@ fn main() -> Result<()> {
         "Raw traversal of every acceleration backend and in-render ray throughput on the same rays",
     );
     let root = repo_root()?;
-    let p: Profile = args.load_profile(&root)?;
+    let mut p: Profile = args.load_profile(&root)?;
+    let skipped: Vec<Backend> = p
+        .backends
+        .iter()
+        .copied()
+        .filter(|b| !b.is_available())
+        .collect();
+    for b in &skipped {
+        eprintln!("rays: backend `{b}` skipped: not in this build (cargo feature `{b}`)");
+    }
+    p.backends.retain(|b| b.is_available());
     if p.backends.is_empty() {
         bail!("profile `{}`: `backends` is empty", args.profile);
     }
@@ -200,6 +215,7 @@ fn main() -> Result<()> {
                     (Some(t), Backend::Wide) => (smid >= t).to_string(),
                     _ => String::new(),
                 },
+                fmt(med(&|m| m.vs_embree.unwrap_or(f64::NAN)).1),
             ]);
             eprintln!(
                 "{} {:>5}: in-render ÷ raw = {mid:.3} (min {lo:.3}, max {hi:.3}), raw ÷ cwbvh = {smid:.3} (min {slo:.3}, max {shi:.3}), {:.1} s elapsed",
@@ -232,6 +248,7 @@ fn main() -> Result<()> {
             "crate_version": CRATE_VERSION,
             "machine": Machine::detect(),
             "wide_simd_path": ptlab::accel::wide::SimdPath::detect().name(),
+            "skipped_backends": skipped,
             "threads": 1,
             "sampler": "independent",
             "measurement": "one thread; CPU seconds from getrusage(RUSAGE_SELF) across the \
@@ -279,6 +296,9 @@ struct Measured {
     mismatches: usize,
     /// Raw rate ÷ cwbvh's raw rate in the same run (when cwbvh is measured).
     speedup: Option<f64>,
+    /// Raw rate ÷ Embree's raw rate in the same run (when embree is measured): the
+    /// issue's goal for `wide` is ≥ 1.
+    vs_embree: Option<f64>,
 }
 
 impl Measured {
@@ -317,6 +337,7 @@ impl Measured {
             self.mismatches.to_string(),
             fmt(self.ratio()),
             self.speedup.map_or(String::new(), fmt),
+            self.vs_embree.map_or(String::new(), fmt),
         ]
     }
 }
@@ -385,7 +406,7 @@ fn measure_scene(name: &str, file: &Path, p: &Profile) -> Result<Vec<Measured>> 
 
     let mut out = Vec::new();
     for run in 0..p.runs {
-        let mut cwbvh_rate = None;
+        let (mut cwbvh_rate, mut embree_rate) = (None, None);
         let mut this_run = Vec::new();
         for (k, (backend, scene)) in scenes.iter().enumerate() {
             let accel = scene.accel();
@@ -456,14 +477,18 @@ fn measure_scene(name: &str, file: &Path, p: &Profile) -> Result<Vec<Measured>> 
                 shadow_cpu_s,
                 mismatches,
                 speedup: None,
+                vs_embree: None,
             };
-            if *backend == Backend::Cwbvh {
-                cwbvh_rate = Some(m.raw_cpu_rate());
+            match backend {
+                Backend::Cwbvh => cwbvh_rate = Some(m.raw_cpu_rate()),
+                Backend::Embree => embree_rate = Some(m.raw_cpu_rate()),
+                Backend::Wide => {}
             }
             this_run.push(m);
         }
         for m in &mut this_run {
             m.speedup = cwbvh_rate.map(|c| m.raw_cpu_rate() / c);
+            m.vs_embree = embree_rate.map(|e| m.raw_cpu_rate() / e);
         }
         out.extend(this_run);
     }

@@ -1,5 +1,5 @@
-//! The acceleration backends against each other (issue #15): `wide` (ptlab's 8-wide BVH)
-//! and `cwbvh` (obvhs) find the same closest hits on random rays through random triangle
+//! The acceleration backends against each other (issue #15): `wide` (ptlab's 8-wide BVH),
+//! `cwbvh` (obvhs) and, with the cargo feature `embree`, Intel Embree 3 find the same closest hits on random rays through random triangle
 //! soups and the project's scenes; occlusion is "a closest hit exists" for both; `wide`'s
 //! SIMD paths (AVX2, SSE2, scalar) give bit-identical results; and `wide` agrees with a
 //! brute-force loop over all triangles.
@@ -80,21 +80,25 @@ struct Tally {
     other_prim: usize,
 }
 
-/// Compares `wide` and `cwbvh` on `rays`; panics on a hit whose distance differs by more
-/// than 1e-6 relative, or on more than `max_edge` rays where one hits and the other not.
+/// Compares two backends on `rays` (the closest hit as the render sees it,
+/// [`Accel::closest_traversal`]); panics on the same triangle at different distance bits,
+/// on different triangles more than 1e-6 relative apart, on occlusion ≠ "a closest hit
+/// exists", or on more than `max_edge` rays where one hits and the other not.
 fn compare(a: &Accel, b: &Accel, rays: &[TraversalRay], max_edge: usize, what: &str) -> Tally {
     let mut t = Tally::default();
     for r in rays {
-        let (x, y) = (a.closest_raw(r), b.closest_raw(r));
+        let (x, y) = (a.closest_traversal(r), b.closest_traversal(r));
         assert_eq!(
             x.is_some(),
             a.occluded_raw(r),
-            "{what}: wide occluded ≠ closest exists, {r:?}"
+            "{what}: {} occluded ≠ closest exists, {r:?}",
+            a.backend()
         );
         assert_eq!(
             y.is_some(),
             b.occluded_raw(r),
-            "{what}: cwbvh occluded ≠ closest exists, {r:?}"
+            "{what}: {} occluded ≠ closest exists, {r:?}",
+            b.backend()
         );
         match (x, y) {
             (Some((tx, px)), Some((ty, py))) => {
@@ -276,11 +280,28 @@ fn backend_names() {
     for b in Backend::ALL {
         assert_eq!(b.name().parse::<Backend>().unwrap(), b);
     }
-    let e = "embree".parse::<Backend>().unwrap_err().to_string();
+    let e = "optix".parse::<Backend>().unwrap_err().to_string();
     assert!(
-        e.contains("embree") && e.contains("wide") && e.contains("cwbvh"),
+        e.contains("optix") && e.contains("embree") && e.contains("wide") && e.contains("cwbvh"),
         "{e}"
     );
+    assert_eq!(
+        Backend::available().contains(&Backend::Embree),
+        cfg!(feature = "embree")
+    );
+}
+
+/// Without the cargo feature, `embree` is refused at build time with a message that says
+/// how to get it (not silently replaced by another backend).
+#[cfg(not(feature = "embree"))]
+#[test]
+fn embree_without_feature_is_refused() {
+    let tris = [[Vec3::ZERO, Vec3::X, Vec3::Y]];
+    let e = Accel::build(&tris, Vec::new(), Backend::Embree)
+        .err()
+        .expect("embree must be refused without its feature")
+        .to_string();
+    assert!(e.contains("--features embree"), "{e}");
 }
 
 /// An unsupported SIMD path is refused, not silently used.
@@ -293,5 +314,79 @@ fn unsupported_simd_path_is_refused() {
             a.wide_mut().unwrap().set_simd_path(p).is_ok(),
             p.is_supported()
         );
+    }
+}
+
+/// Embree (cargo feature `embree`) against the pure-Rust backends: on random soups and the
+/// project's scenes it finds the same closest triangles as `wide` (same triangle ⇒ same
+/// distance bits, since `embree` re-measures Embree's hit with the shared test; another
+/// triangle only at a tie within 1e-6), occlusion is "a closest hit exists", and its own
+/// distances (Embree's arithmetic, `closest_raw`) are within 1e-5 relative of the shared
+/// test's. Edge rays may hit in one backend only (Embree's robust test is watertight,
+/// Möller–Trumbore's sign test is not), at most 1 in 2 000.
+#[cfg(feature = "embree")]
+#[test]
+fn embree_agrees_with_wide() {
+    let mut rng = SmallRng::seed_from_u64(5);
+    let mut sets: Vec<(String, Vec<[Vec3; 3]>)> = [1, 9, 1000, 20_000]
+        .into_iter()
+        .map(|n| (format!("soup {n}"), soup(&mut rng, n)))
+        .collect();
+    for rel in [
+        "data/scenes/cornell-box/scene.xml",
+        "data/scenes/features/scene.xml",
+        "data/scenes/large-mesh/scene.xml",
+    ] {
+        if let Some(t) = scene_triangles(rel) {
+            sets.push((rel.to_string(), t));
+        }
+    }
+    for (what, tris) in sets {
+        let e = Accel::build(&tris, Vec::new(), Backend::Embree).unwrap();
+        let w = Accel::build(&tris, Vec::new(), Backend::Wide).unwrap();
+        assert!(e.describe().starts_with("embree (3."), "{}", e.describe());
+        assert!(e.memory_bytes() > tris.len() * 48, "{}", e.memory_bytes());
+        let (lo, hi) = bounds(&tris);
+        let rs: Vec<TraversalRay> = rays(&mut rng, lo, hi, 20_000)
+            .iter()
+            .map(|r| w.traversal_ray(&ptlab::math::Ray::new(r.o, r.d, r.tmax)))
+            .collect();
+        let t = compare(&e, &w, &rs, rs.len() / 2000, &what);
+        if tris.len() >= 1000 {
+            assert!(t.hits > rs.len() / 4, "{what}: {t:?}");
+        }
+        assert!(t.other_prim <= rs.len() / 1000, "{what}: {t:?}");
+        for r in &rs {
+            if let (Some((tr, pr)), Some((tt, pt))) = (e.closest_raw(r), e.closest_traversal(r)) {
+                assert_eq!(pr, pt);
+                assert!(
+                    (tr - tt).abs() <= 1e-5 * tt.abs().max(1e-30),
+                    "{what}: Embree t {tr} vs shared test {tt}, {r:?}"
+                );
+            }
+        }
+    }
+}
+
+/// Two Embree builds of the same triangles answer every ray with the same bits (closest
+/// triangle, distance, occlusion): what every MPI rank, building its own copy, relies on.
+#[cfg(feature = "embree")]
+#[test]
+fn embree_builds_are_deterministic() {
+    let mut rng = SmallRng::seed_from_u64(6);
+    let mut sets = vec![soup(&mut rng, 50_000)];
+    if let Some(t) = scene_triangles("data/scenes/features/scene.xml") {
+        sets.push(t);
+    }
+    for tris in sets {
+        let a = Accel::build(&tris, Vec::new(), Backend::Embree).unwrap();
+        let b = Accel::build(&tris, Vec::new(), Backend::Embree).unwrap();
+        let (lo, hi) = bounds(&tris);
+        for r in rays(&mut rng, lo, hi, 20_000) {
+            let bits = |x: Option<(f32, u32)>| x.map(|(t, p)| (t.to_bits(), p));
+            assert_eq!(bits(a.closest_raw(&r)), bits(b.closest_raw(&r)), "{r:?}");
+            assert_eq!(bits(a.closest_traversal(&r)), bits(b.closest_traversal(&r)));
+            assert_eq!(a.occluded_raw(&r), b.occluded_raw(&r), "{r:?}");
+        }
     }
 }

@@ -3,10 +3,13 @@
 //!
 //! * [`Backend::Wide`] (`wide`, the default): ptlab's own 8-wide BVH with SIMD node tests
 //!   ([`wide`]);
-//! * [`Backend::Cwbvh`] (`cwbvh`): obvhs' compressed wide BVH ([`cwbvh`]).
+//! * [`Backend::Cwbvh`] (`cwbvh`): obvhs' compressed wide BVH ([`cwbvh`]);
+//! * [`Backend::Embree`] (`embree`, cargo feature `embree`): Intel Embree 3 through a thin
+//!   FFI layer (`embree`); without the feature the name parses but building refuses it.
 //!
-//! Both use the same triangle arithmetic (Möller–Trumbore as obvhs' `RtTriangle`), so they
-//! report the same distance for the same triangle; they can differ only in which of two
+//! All report distances with the same triangle arithmetic (Möller–Trumbore as obvhs'
+//! `RtTriangle`; `embree` re-measures the triangle Embree finds with it), so they report
+//! the same distance for the same triangle; they can differ only in which of two
 //! coincident hits (a ray through a shared edge) their traversal finds first. The backend
 //! is one enum match per query, not a virtual call.
 //!
@@ -16,6 +19,8 @@
 //! of 100 000 spheres costs O(log N) per ray instead of O(N) (issue 19).
 
 pub mod cwbvh;
+#[cfg(feature = "embree")]
+pub mod embree;
 pub mod sphere;
 pub mod wide;
 
@@ -119,17 +124,36 @@ pub enum Backend {
     /// ptlab's 8-wide BVH (the fastest pure-Rust backend, so the default).
     #[default]
     Wide,
+    /// Intel Embree 3 (needs the cargo feature `embree`).
+    Embree,
 }
 
 impl Backend {
-    /// Every backend, in the order experiments report them.
-    pub const ALL: [Backend; 2] = [Backend::Cwbvh, Backend::Wide];
+    /// Every backend, in the order experiments report them (whether built in or not).
+    pub const ALL: [Backend; 3] = [Backend::Cwbvh, Backend::Wide, Backend::Embree];
 
     pub fn name(self) -> &'static str {
         match self {
             Backend::Cwbvh => "cwbvh",
             Backend::Wide => "wide",
+            Backend::Embree => "embree",
         }
+    }
+
+    /// Whether this build of ptlab has the backend (`embree` only with its feature).
+    pub fn is_available(self) -> bool {
+        match self {
+            Backend::Embree => cfg!(feature = "embree"),
+            _ => true,
+        }
+    }
+
+    /// The backends this build has, in [`Backend::ALL`]'s order.
+    pub fn available() -> Vec<Backend> {
+        Backend::ALL
+            .into_iter()
+            .filter(|b| b.is_available())
+            .collect()
     }
 }
 
@@ -185,6 +209,8 @@ enum Tris {
     None,
     Cwbvh(cwbvh::CwbvhAccel),
     Wide(wide::WideBvh),
+    #[cfg(feature = "embree")]
+    Embree(embree::EmbreeAccel),
 }
 
 /// The scene's acceleration structure.
@@ -218,6 +244,9 @@ impl Accel {
         backend: Backend,
     ) -> crate::Result<Accel> {
         let start = Instant::now();
+        if !backend.is_available() {
+            return Err(Self::embree_missing());
+        }
         let scale = bvh_scale(triangles.iter().flatten());
         let (tris, tri_ids) = if triangles.is_empty() {
             (Tris::None, Vec::new())
@@ -239,6 +268,14 @@ impl Accel {
                     let (b, ids) = wide::WideBvh::build(&input).map_err(crate::Error::Invalid)?;
                     (Tris::Wide(b), ids)
                 }
+                #[cfg(feature = "embree")]
+                Backend::Embree => {
+                    let (b, ids) =
+                        embree::EmbreeAccel::build(&input).map_err(crate::Error::Invalid)?;
+                    (Tris::Embree(b), ids)
+                }
+                #[cfg(not(feature = "embree"))]
+                Backend::Embree => return Err(Self::embree_missing()),
             }
         };
         let sphere_bvh = (spheres.len() > SPHERE_BVH_FROM).then(|| SphereBvh::build(&spheres));
@@ -254,6 +291,14 @@ impl Accel {
         })
     }
 
+    fn embree_missing() -> crate::Error {
+        crate::Error::Invalid(
+            "acceleration backend `embree` is not in this build of ptlab: rebuild with \
+             `--features embree` (Embree 3 from `scripts/setup-embree`)"
+                .into(),
+        )
+    }
+
     pub fn backend(&self) -> Backend {
         self.backend
     }
@@ -262,6 +307,8 @@ impl Accel {
     pub fn describe(&self) -> String {
         match &self.tris {
             Tris::Wide(w) => format!("wide ({})", w.simd_path().name()),
+            #[cfg(feature = "embree")]
+            Tris::Embree(e) => format!("embree ({})", e.version()),
             _ => self.backend.name().to_string(),
         }
     }
@@ -281,6 +328,8 @@ impl Accel {
                 Tris::None => 0,
                 Tris::Cwbvh(b) => b.memory_bytes(),
                 Tris::Wide(w) => w.memory_bytes(),
+                #[cfg(feature = "embree")]
+                Tris::Embree(e) => e.memory_bytes(),
             }
     }
 
@@ -291,6 +340,8 @@ impl Accel {
             Tris::None => None,
             Tris::Cwbvh(b) => b.closest(o.into(), d.into(), tmax),
             Tris::Wide(w) => w.closest(o.into(), d.into(), tmax),
+            #[cfg(feature = "embree")]
+            Tris::Embree(e) => e.closest(o.into(), d.into(), tmax),
         }
     }
 
@@ -300,6 +351,8 @@ impl Accel {
             Tris::None => false,
             Tris::Cwbvh(b) => b.occluded(o.into(), d.into(), tmax),
             Tris::Wide(w) => w.occluded(o.into(), d.into(), tmax),
+            #[cfg(feature = "embree")]
+            Tris::Embree(e) => e.occluded(o.into(), d.into(), tmax),
         }
     }
 
@@ -371,6 +424,20 @@ impl Accel {
     /// space and the global triangle index.
     #[inline]
     pub fn closest_raw(&self, r: &TraversalRay) -> Option<(f32, u32)> {
+        let hit = match &self.tris {
+            // Embree's traversal and triangle test alone, without the re-measured distance.
+            #[cfg(feature = "embree")]
+            Tris::Embree(e) => e.closest_embree(r.o.into(), r.d.into(), r.tmax),
+            _ => self.tri_closest(r.o, r.d, r.tmax),
+        };
+        hit.map(|(t, id)| (t, self.tri_ids[id as usize]))
+    }
+
+    /// The closest triangle hit in BVH space as [`Accel::intersect`] sees it (for `embree`,
+    /// with the distance re-measured by the shared triangle test; for the others the same
+    /// as [`Accel::closest_raw`]): `(t, global triangle index)`.
+    #[inline]
+    pub fn closest_traversal(&self, r: &TraversalRay) -> Option<(f32, u32)> {
         self.tri_closest(r.o, r.d, r.tmax)
             .map(|(t, id)| (t, self.tri_ids[id as usize]))
     }
