@@ -350,11 +350,14 @@ fn timed<T>(f: impl FnOnce() -> T) -> (T, f64, f64) {
     (out, Usage::now().cpu_s - u0.cpu_s, wall)
 }
 
-/// The SIMD path of a scene's backend (`accel.describe()` is `wide (avx2)` or `cwbvh`).
+/// The SIMD path of `wide` (`accel.describe()` is `wide (avx2)`); `-` for the others
+/// (`embree` picks its own ISA inside the library).
 fn simd_of(scene: &Scene) -> String {
     let d = scene.accel().describe();
-    d.split_once('(')
-        .map_or("-".into(), |(_, r)| r.trim_end_matches(')').to_string())
+    match d.strip_prefix("wide (") {
+        Some(r) => r.trim_end_matches(')').to_string(),
+        None => "-".into(),
+    }
 }
 
 fn measure_scene(name: &str, file: &Path, p: &Profile) -> Result<Vec<Measured>> {

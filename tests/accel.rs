@@ -321,8 +321,8 @@ fn unsupported_simd_path_is_refused() {
 /// project's scenes it finds the same closest triangles as `wide` (same triangle ⇒ same
 /// distance bits, since `embree` re-measures Embree's hit with the shared test; another
 /// triangle only at a tie within 1e-6), occlusion is "a closest hit exists", and its own
-/// distances (Embree's arithmetic, `closest_raw`) are within 1e-5 relative of the shared
-/// test's. Edge rays may hit in one backend only (Embree's robust test is watertight,
+/// distances (Embree's arithmetic, `closest_raw`) are within 32 ulps of `|t| + |o|∞` of
+/// the shared test's (all but 1 in 1 000, slivers, within 1e-3). Edge rays may hit in one backend only (Embree's robust test is watertight,
 /// Möller–Trumbore's sign test is not), at most 1 in 2 000.
 #[cfg(feature = "embree")]
 #[test]
@@ -352,19 +352,40 @@ fn embree_agrees_with_wide() {
             .map(|r| w.traversal_ray(&ptlab::math::Ray::new(r.o, r.d, r.tmax)))
             .collect();
         let t = compare(&e, &w, &rs, rs.len() / 2000, &what);
+        eprintln!("{what}: {t:?}");
         if tris.len() >= 1000 {
             assert!(t.hits > rs.len() / 4, "{what}: {t:?}");
         }
         assert!(t.other_prim <= rs.len() / 1000, "{what}: {t:?}");
+        // Embree's own distance against the shared test's on the same triangle. Both round
+        // `v0 − o`, so the error scales with the coordinates, not with t: within 32 ulps of
+        // |t| + |o|∞ but for ill-conditioned slivers (a normal from a cross product of tiny
+        // edges), at most 1 in 1 000 hits, and those within 1e-3 of it.
+        let (mut near, mut loose) = (0usize, 0usize);
         for r in &rs {
             if let (Some((tr, pr)), Some((tt, pt))) = (e.closest_raw(r), e.closest_traversal(r)) {
                 assert_eq!(pr, pt);
+                let scale = tt.abs() + r.o.abs().max_element();
                 assert!(
-                    (tr - tt).abs() <= 1e-5 * tt.abs().max(1e-30),
+                    (tr - tt).abs() <= 1e-3 * scale,
                     "{what}: Embree t {tr} vs shared test {tt}, {r:?}"
                 );
+                if (tr - tt).abs() <= 4e-6 * scale {
+                    near += 1;
+                } else {
+                    loose += 1;
+                }
             }
         }
+        eprintln!(
+            "{what}: Embree t beyond 32 ulps on {loose} of {} hits",
+            near + loose
+        );
+        assert!(
+            loose * 1000 <= near + loose,
+            "{what}: {loose} of {} hits",
+            near + loose
+        );
     }
 }
 

@@ -40,9 +40,15 @@ fn tiny_profile_measures_and_reports() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let res = out.join("results/rays");
     let runs = rows(&res.join("tiny.csv"));
-    assert_eq!(runs.len(), 4, "2 runs × 2 backends");
-    for backend in ["cwbvh", "wide"] {
-        assert_eq!(runs.iter().filter(|r| r["backend"] == backend).count(), 2);
+    // `embree` is measured exactly when this build has it.
+    let backends: &[&str] = if cfg!(feature = "embree") {
+        &["cwbvh", "wide", "embree"]
+    } else {
+        &["cwbvh", "wide"]
+    };
+    assert_eq!(runs.len(), 2 * backends.len(), "2 runs × each backend");
+    for backend in backends {
+        assert_eq!(runs.iter().filter(|r| r["backend"] == *backend).count(), 2);
     }
     for r in &runs {
         assert_eq!(r["status"], "ok");
@@ -61,15 +67,27 @@ fn tiny_profile_measures_and_reports() {
             .unwrap();
         let speedup = b / num(cw, "raw_rays_per_cpu_s");
         assert!((num(r, "raw_speedup_vs_cwbvh") - speedup).abs() <= 1e-4 * speedup);
-        if r["backend"] == "cwbvh" {
-            assert_eq!(r["raw_mismatches"], "0");
+        match runs
+            .iter()
+            .find(|x| x["run"] == r["run"] && x["backend"] == "embree")
+        {
+            Some(e) => {
+                let vs = b / num(e, "raw_rays_per_cpu_s");
+                assert!((num(r, "raw_vs_embree") - vs).abs() <= 1e-4 * vs);
+            }
+            None => assert_eq!(r["raw_vs_embree"], ""),
+        }
+        if r["backend"] != "wide" {
+            if r["backend"] == "cwbvh" {
+                assert_eq!(r["raw_mismatches"], "0");
+            }
             assert_eq!(r["simd"], "-");
         } else {
             assert!(["avx2", "sse2", "scalar"].contains(&r["simd"].as_str()));
         }
     }
     let s = rows(&res.join("tiny_summary.csv"));
-    assert_eq!(s.len(), 2, "one summary row per backend");
+    assert_eq!(s.len(), backends.len(), "one summary row per backend");
     for r in &s {
         let (lo, med, hi) = (
             num(r, "ratio_min"),

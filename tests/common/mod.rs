@@ -35,7 +35,7 @@ use ptlab::sched::{DynamicRows, NoProgress, RenderJob, Scheduler};
 use std::path::Path;
 
 /// The acceleration backend the scene-building tests use: `PTLAB_TEST_ACCEL` (`wide`,
-/// `cwbvh`) or the default, so the determinism and agreement suites run against every
+/// `cwbvh`, `embree` with its feature) or the default, so the determinism and agreement suites run against every
 /// backend (`PTLAB_TEST_ACCEL=cwbvh cargo test --test determinism`).
 pub fn test_backend() -> ptlab::accel::Backend {
     match std::env::var("PTLAB_TEST_ACCEL") {

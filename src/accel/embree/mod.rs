@@ -93,7 +93,10 @@ impl EmbreeAccel {
             let device = ffi::rtcNewDevice(std::ptr::null());
             if device.is_null() {
                 let code = ffi::rtcGetDeviceError(std::ptr::null_mut());
-                return Err(format!("embree: rtcNewDevice failed ({})", error_name(code)));
+                return Err(format!(
+                    "embree: rtcNewDevice failed ({})",
+                    error_name(code)
+                ));
             }
             rtcSetDeviceMemoryMonitorFunction(
                 device,
