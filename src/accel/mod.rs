@@ -142,10 +142,7 @@ impl Backend {
 
     /// Whether this build of ptlab has the backend (`embree` only with its feature).
     pub fn is_available(self) -> bool {
-        match self {
-            Backend::Embree => cfg!(feature = "embree"),
-            _ => true,
-        }
+        self != Backend::Embree || cfg!(feature = "embree")
     }
 
     /// The backends this build has, in [`Backend::ALL`]'s order.
