@@ -1988,3 +1988,71 @@ fn load_time_is_linear_in_the_element_count() {
         );
     }
 }
+
+/// Property: the analytic sphere's texture coordinates and `dp/du` follow its `to_world`
+/// rotation and mirroring as Mitsuba's `sphere.cpp` does (object-space uv). The expected
+/// values are Mitsuba 3.9.1 `scalar_rgb`'s `ray_intersect` on a unit sphere with these
+/// transforms, rays from `−3·d` along `d` (printed by a short Python script).
+#[test]
+fn sphere_uv_follows_to_world_like_mitsuba() {
+    let dir = tmpdir("sphere-uv");
+    let cases: [(&str, [f32; 3], [f32; 2], [f32; 3]); 6] = [
+        (
+            r#"<rotate z="1" angle="225"/>"#,
+            [1.0, 0.3, 0.2],
+            [0.921387, 0.560247],
+            [1.77322, -5.91072, 0.0],
+        ),
+        (
+            r#"<rotate z="1" angle="225"/>"#,
+            [0.2, 1.0, -0.5],
+            [0.0935836, 0.354899],
+            [5.53204, -1.10641, 0.0],
+        ),
+        (
+            r#"<scale x="-1"/>"#,
+            [1.0, 0.3, 0.2],
+            [0.953613, 0.560247],
+            [-1.77322, 5.91072, 0.0],
+        ),
+        (
+            r#"<scale x="-1"/>"#,
+            [0.2, 1.0, -0.5],
+            [0.781416, 0.354899],
+            [-5.53204, 1.10641, 0.0],
+        ),
+        (
+            r#"<scale y="-1"/><rotate z="1" angle="30"/>"#,
+            [1.0, 0.3, 0.2],
+            [0.536947, 0.560247],
+            [-1.77322, 5.91072, 0.0],
+        ),
+        (
+            r#"<scale y="-1"/><rotate z="1" angle="30"/>"#,
+            [0.2, 1.0, -0.5],
+            [0.36475, 0.354899],
+            [-5.53204, 1.10641, 0.0],
+        ),
+    ];
+    for (tf, d, uv, dp_du) in cases {
+        let desc = ok(
+            &dir,
+            &format!(r#"<shape type="sphere"><transform name="to_world">{tf}</transform></shape>"#),
+        );
+        let scene = ptlab::scene::Scene::build(desc).unwrap();
+        let d = Vec3::from(d).normalize();
+        let hit = scene
+            .intersect(&ptlab::math::Ray::new(-3.0 * d, d, f32::INFINITY))
+            .unwrap_or_else(|| panic!("{tf}: ray {d} misses"));
+        assert!(
+            (hit.uv - Vec2::from(uv)).abs().max_element() < 1e-4,
+            "{tf}, d = {d}: uv {} (Mitsuba {uv:?})",
+            hit.uv
+        );
+        assert!(
+            (hit.dp_du - Vec3::from(dp_du)).abs().max_element() < 1e-3,
+            "{tf}, d = {d}: dp/du {} (Mitsuba {dp_du:?})",
+            hit.dp_du
+        );
+    }
+}

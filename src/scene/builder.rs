@@ -97,6 +97,7 @@ pub fn sphere(center: Vec3, radius: f32, bsdf: u32, emitter: Option<u32>) -> Sph
     Sphere {
         center,
         radius,
+        rotation: crate::math::Mat3::IDENTITY,
         bsdf,
         emitter,
         flip_normals: false,

@@ -23,7 +23,7 @@ pub use render::{Scene, SurfaceHit};
 
 use crate::bsdf::Bsdf;
 use crate::emitter::Emitter;
-use crate::math::{Vec2, Vec3};
+use crate::math::{Mat3, Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -115,6 +115,12 @@ pub const INSTANCE_PREFIX: &str = "instance ";
 pub struct Sphere {
     pub center: Vec3,
     pub radius: f32,
+    /// The orthogonal part of the sphere's `to_world` (linear part / radius; a reflection
+    /// when the transform mirrors). Mitsuba's `sphere.cpp` computes `uv` and `dp/du`,
+    /// `dp/dv` in object space (`m_to_object`), so a rotated sphere turns its texture with
+    /// it; identity for an untransformed sphere.
+    #[serde(default)]
+    pub rotation: Mat3,
     pub bsdf: u32,
     pub emitter: Option<u32>,
     pub flip_normals: bool,

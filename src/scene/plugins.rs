@@ -442,7 +442,8 @@ impl Builder<'_> {
         };
         let wrap = |e: String| p.err(e);
         if let Geo::Sphere { center, radius } = geo {
-            let (center, radius, flip) = shapes::sphere(&to_world, center, radius).map_err(wrap)?;
+            let (center, radius, rotation, flip) =
+                shapes::sphere(&to_world, center, radius).map_err(wrap)?;
             let emitter = match emitter {
                 Some(e) => Some(self.area_emitter(e, AreaShape::Sphere { center, radius })?),
                 None => None,
@@ -450,6 +451,7 @@ impl Builder<'_> {
             self.spheres.push(Sphere {
                 center,
                 radius,
+                rotation,
                 bsdf,
                 emitter,
                 flip_normals: flip_normals ^ flip,

@@ -350,8 +350,10 @@ impl Scene {
             }
             Prim::Sphere(i) => {
                 let s = &self.desc.spheres[i as usize];
-                let local = (p_ray - s.center) / s.radius;
-                let mut n = local.normalize();
+                let mut n = ((p_ray - s.center) / s.radius).normalize();
+                // Object space (`sphere.cpp`: `m_to_object`): the inverse of the orthogonal
+                // `rotation` is its transpose.
+                let local = s.rotation.transpose() * n;
                 // Project onto the sphere for a precise position (Mitsuba does the same).
                 let p = s.center + n * s.radius;
                 if s.flip_normals {
@@ -366,13 +368,16 @@ impl Scene {
                 // in the sphere's frame (ρ the distance to the axis; (1, 0, 0) at a pole).
                 let l = local.normalize();
                 let rho = (l.x * l.x + l.y * l.y).sqrt();
-                let dp_du = Vec3::new(-l.y, l.x, 0.0) * (s.radius * 2.0 * std::f32::consts::PI);
-                let dp_dv = if rho == 0.0 {
-                    Vec3::X * s.radius * std::f32::consts::PI
-                } else {
-                    Vec3::new(l.z * l.x / rho, l.z * l.y / rho, -rho)
-                        * (s.radius * std::f32::consts::PI)
-                };
+                let dp_du = s.rotation
+                    * Vec3::new(-l.y, l.x, 0.0)
+                    * (s.radius * 2.0 * std::f32::consts::PI);
+                let dp_dv = s.rotation
+                    * if rho == 0.0 {
+                        Vec3::X
+                    } else {
+                        Vec3::new(l.z * l.x / rho, l.z * l.y / rho, -rho)
+                    }
+                    * (s.radius * std::f32::consts::PI);
                 SurfaceHit {
                     t: hit.t,
                     p,

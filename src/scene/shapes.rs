@@ -4,7 +4,7 @@
 
 use super::Mesh;
 use super::transform;
-use crate::math::{Mat4, Vec2, Vec3};
+use crate::math::{Mat3, Mat4, Vec2, Vec3};
 
 /// Segments of the disk's polygon. With the area-preserving radius of [`disk`] the polygon
 /// deviates from the unit circle by at most ±5·10⁻⁵ radially.
@@ -131,12 +131,18 @@ pub fn disk(to_world: &Mat4) -> Mesh {
     m
 }
 
-/// Mitsuba's `sphere` (`src/shapes/sphere.cpp`) reduced to centre and radius:
-/// `to_world · translate(center) · scale(radius)`, `radius = |T·(1,0,0)|`, `center = T·0`;
-/// a mirroring transform flips the normals (Mitsuba: `S[0][0] <= 0`). Mitsuba only warns
+/// Mitsuba's `sphere` (`src/shapes/sphere.cpp`) reduced to centre, radius and orientation:
+/// `T = to_world · translate(center) · scale(radius)`, `radius = |T·(1,0,0)|`, `center = T·0`,
+/// `rotation` = the linear part of `T` / radius (orthogonal; a reflection when `T` mirrors:
+/// Mitsuba's object-space uv is `T⁻¹·p` with the mirror, checked against Mitsuba 3.9.1 in
+/// the tests); a mirroring transform flips the normals (Mitsuba: `S[0][0] <= 0`). Mitsuba only warns
 /// about non-uniform scale or shear and then renders a sphere of the x-axis radius; ptlab
 /// refuses such transforms (`Err` with the reason) rather than guess.
-pub fn sphere(to_world: &Mat4, center: Vec3, radius: f32) -> Result<(Vec3, f32, bool), String> {
+pub fn sphere(
+    to_world: &Mat4,
+    center: Vec3,
+    radius: f32,
+) -> Result<(Vec3, f32, Mat3, bool), String> {
     let t = *to_world * Mat4::from_translation(center) * Mat4::from_scale(Vec3::splat(radius));
     let c = t.transform_point3(Vec3::ZERO);
     let ax = t.transform_vector3(Vec3::X);
@@ -157,7 +163,8 @@ pub fn sphere(to_world: &Mat4, center: Vec3, radius: f32) -> Result<(Vec3, f32, 
         );
     }
     let flip = transform::det3(&t) < 0.0;
-    Ok((c, r, flip))
+    let rotation = Mat3::from_cols(ax / r, ay / r, az / r);
+    Ok((c, r, rotation, flip))
 }
 
 /// Applies `to_world` to a mesh read in object space and settles its normals as Mitsuba's
@@ -344,13 +351,15 @@ mod tests {
     fn sphere_from_to_world() {
         let tw =
             Mat4::from_translation(Vec3::new(1.0, 0.0, 0.0)) * Mat4::from_scale(Vec3::splat(2.0));
-        let (c, r, flip) = sphere(&tw, Vec3::ZERO, 1.0).unwrap();
+        let (c, r, rot, flip) = sphere(&tw, Vec3::ZERO, 1.0).unwrap();
         assert!((c - Vec3::X).length() < 1e-6 && (r - 2.0).abs() < 1e-6 && !flip);
-        let (c, r, _) = sphere(&tw, Vec3::new(0.0, 1.0, 0.0), 0.5).unwrap();
+        assert!(rot.abs_diff_eq(Mat3::IDENTITY, 1e-6));
+        let (c, r, _, _) = sphere(&tw, Vec3::new(0.0, 1.0, 0.0), 0.5).unwrap();
         assert!((c - Vec3::new(1.0, 2.0, 0.0)).length() < 1e-6 && (r - 1.0).abs() < 1e-6);
         assert!(sphere(&Mat4::from_scale(Vec3::new(1.0, 2.0, 1.0)), Vec3::ZERO, 1.0).is_err());
-        let (_, _, flip) = sphere(&Mat4::from_scale(Vec3::splat(-1.0)), Vec3::ZERO, 1.0).unwrap();
-        assert!(flip);
+        let (_, _, rot, flip) =
+            sphere(&Mat4::from_scale(Vec3::splat(-1.0)), Vec3::ZERO, 1.0).unwrap();
+        assert!(flip && rot.abs_diff_eq(-Mat3::IDENTITY, 1e-6));
     }
 
     #[test]
