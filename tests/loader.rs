@@ -2056,3 +2056,25 @@ fn sphere_uv_follows_to_world_like_mitsuba() {
         );
     }
 }
+
+/// Property: the unbounded wavelength:value spectra of the documentation's `blendbsdf` gold
+/// conductor become the RGB values Mitsuba 3.9.1 `scalar_rgb` gives them (read back with
+/// `mi.traverse`: eta (0.0452341, 0.585709, 1.33692), k (3.38869, 2.34904, 1.87516)).
+#[test]
+fn conductor_spectra_in_rgb_like_mitsuba() {
+    let dir = tmpdir("conductor-spectra");
+    let desc = ok(
+        &dir,
+        r#"<bsdf type="conductor" id="gold">
+            <spectrum name="eta" value="300:1.8, 400:1.65, 500:0.9, 600:0.2, 700:0.16, 800:0.18"/>
+            <spectrum name="k" value="300:1.92, 400:1.95, 500:1.95, 600:2.97, 700:3.8, 800:5.12"/>
+        </bsdf>
+        <shape type="sphere"><ref id="gold"/></shape>"#,
+    );
+    let Bsdf::Conductor { eta, k, .. } = &desc.bsdfs[desc.spheres[0].bsdf as usize] else {
+        panic!("{:?}", desc.bsdfs)
+    };
+    let close = |a: Vec3, b: [f32; 3]| (a - Vec3::from(b)).abs().max_element() < 1e-4;
+    assert!(close(*eta, [0.0452341, 0.585709, 1.33692]), "eta {eta}");
+    assert!(close(*k, [3.38869, 2.34904, 1.87516]), "k {k}");
+}
