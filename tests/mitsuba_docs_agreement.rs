@@ -1,0 +1,365 @@
+//! Agreement of ptlab with Mitsuba 3.9.1 on Mitsuba's documentation scene suite
+//! (mitsuba-renderer/mitsuba-data `docs/scenes/`), read in place from
+//! `$PTLAB_EXTERNAL_SCENES/mitsuba-data` when that folder exists (skips, saying so,
+//! otherwise).
+//!
+//! References: `data/references/mitsuba-docs/<scene>.exr` (+ `_stderr.exr`, `.json`), made by
+//! `scripts/docs_references.py` — `llvm_ad_rgb`, the scene's own integrator, sampler and
+//! filter, the film shrunk to a longest side of 64 px in a temporary copy of the suite,
+//! independent passes with distinct seeds whose spread gives the per-pixel standard error.
+//!
+//! Property held: every in-scope scene that ptlab loads, rendered at the reference's
+//! resolution (the same film override, [`SceneDesc::apply_render_overrides`]) with the
+//! scene's integrator settings and the independent sampler, agrees with Mitsuba up to noise
+//! — per-channel image means within 1 % and within 4σ (σ from both images' per-pixel
+//! standard errors), no 8×8 block beyond 4σ in more than 1 % of blocks and none beyond 6σ
+//! (the criteria of `tests/mitsuba_agreement.rs`; at 64×48 one block beyond 4σ is already
+//! more than 1 %). The thresholds are calibrated by [`calibration_renders_agree`]: a second,
+//! independent Mitsuba render of several scenes, compared with the same code, is never
+//! flagged.
+//!
+//! A scene that legitimately cannot agree yet is in [`DISAGREES`] with its measured numbers
+//! and the reason; the test fails when a listed scene starts agreeing, so the list stays
+//! true. Scenes that do not load are the business of `tests/mitsuba_docs.rs` (its `WAITING`
+//! list); here they are reported and skipped, so they are compared as soon as they load.
+//!
+//! The test prints the table (scene, mean difference, worst block z) and writes it to
+//! `reports/results/mitsuba-docs/agreement.csv` (deterministic: same build ⇒ same file).
+
+mod common;
+
+use ptlab::film::{Film, exr_io};
+use ptlab::metrics::{Comparison, Inputs, compare};
+use ptlab::sampler::Independent;
+use ptlab::sched::{DynamicRows, NoProgress, RenderJob, Scheduler};
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// Samples per pixel ptlab renders a scene with, unless [`SPP_OVERRIDES`] says otherwise.
+const SPP: u32 = 256;
+
+/// Scenes rendered at more samples per pixel: heavy-tailed caustic noise through specular
+/// chains, whose per-pixel standard errors are themselves unreliable at 256 spp.
+const SPP_OVERRIDES: &[(&str, u32)] = &[];
+
+/// In-scope scenes that load but cannot agree yet: (scene, reason with measured numbers).
+const DISAGREES: &[(&str, &str)] = &[
+    // Measured at 64×48, 256 spp against 4096 spp: channel means +4.93 / +3.52 / +2.02 %
+    // (18.7σ, 16.5σ, 10.2σ), 20 % of blocks beyond 4σ, worst block 12.1σ. Red-heavy, so the
+    // gold lobe's share is too large; its spectral eta/k match Mitsuba's RGB values
+    // (`tests/loader.rs` `conductor_spectra_in_rgb_like_mitsuba`). Not yet diagnosed: the
+    // `weight` texture (`noise_01.jpg`, sRGB-linearised, `eval_1`) and the blend's
+    // sampling/MIS are the candidates.
+    (
+        "bsdf_blendbsdf.xml",
+        "gold lobe too bright (+4.9 % R); weight texture or blend MIS, not yet diagnosed",
+    ),
+];
+
+const REFS: &str = "data/references/mitsuba-docs";
+
+fn suite() -> Option<PathBuf> {
+    let root = PathBuf::from(std::env::var_os("PTLAB_EXTERNAL_SCENES")?).join("mitsuba-data");
+    root.join("MANIFEST.tsv").is_file().then_some(root)
+}
+
+fn in_scope(root: &Path) -> Vec<String> {
+    let manifest = std::fs::read_to_string(root.join("MANIFEST.tsv")).unwrap();
+    manifest
+        .lines()
+        .enumerate()
+        .skip(1)
+        .filter_map(|(i, line)| {
+            let cols: Vec<&str> = line.split('\t').collect();
+            assert!(cols.len() >= 3, "MANIFEST.tsv:{}: bad line {line:?}", i + 1);
+            (cols[2] == "yes").then(|| cols[0].to_string())
+        })
+        .collect()
+}
+
+fn stem(scene: &str) -> &str {
+    scene.strip_suffix(".xml").unwrap_or(scene)
+}
+
+/// The agreement criteria; `Ok` when the comparison passes, else why not.
+fn verdict(c: &Comparison) -> Result<(), String> {
+    let mut why = Vec::new();
+    for ch in 0..3 {
+        let rel = c.mean_diff[ch] / c.mean_ref[ch];
+        if rel.abs() >= 0.01 {
+            why.push(format!("channel {ch} mean differs by {:.3} %", 100.0 * rel));
+        }
+        if c.mean_diff[ch].abs() >= 4.0 * c.mean_diff_se[ch] {
+            why.push(format!(
+                "channel {ch} mean differs by {:.2}σ",
+                c.mean_diff[ch] / c.mean_diff_se[ch]
+            ));
+        }
+    }
+    if c.block_frac_gt4 > 0.01 {
+        why.push(format!(
+            "{:.2} % of blocks beyond 4σ",
+            100.0 * c.block_frac_gt4
+        ));
+    }
+    if c.block_z_max >= 6.0 {
+        why.push(format!("a block is {:.2}σ off", c.block_z_max));
+    }
+    if why.is_empty() {
+        Ok(())
+    } else {
+        Err(why.join("; "))
+    }
+}
+
+/// Largest relative channel mean difference (signed, %) and the largest |z| of a channel mean.
+fn mean_summary(c: &Comparison) -> (f64, f64) {
+    let (mut rel, mut z) = (0.0f64, 0.0f64);
+    for ch in 0..3 {
+        let r = 100.0 * c.mean_diff[ch] / c.mean_ref[ch];
+        if r.abs() > rel.abs() {
+            rel = r;
+        }
+        if c.mean_diff_se[ch] > 0.0 {
+            z = z.max((c.mean_diff[ch] / c.mean_diff_se[ch]).abs());
+        }
+    }
+    (rel, z)
+}
+
+enum Outcome {
+    NoReference(String),
+    NotLoaded(String),
+    Compared {
+        spp: u32,
+        width: u32,
+        height: u32,
+        c: Comparison,
+    },
+}
+
+fn render_scene(root: &Path, scene: &str, spp: u32) -> Outcome {
+    let refs = Path::new(env!("CARGO_MANIFEST_DIR")).join(REFS);
+    let ref_path = refs.join(format!("{}.exr", stem(scene)));
+    let reference = match exr_io::read_rgb(&ref_path) {
+        Ok(r) => r,
+        Err(e) => return Outcome::NoReference(e.to_string()),
+    };
+    let ref_se = exr_io::read_rgb(&refs.join(format!("{}_stderr.exr", stem(scene)))).unwrap();
+    let (w, h) = (reference.width, reference.height);
+    let mut desc = match ptlab::scene::mitsuba::load(&root.join("docs/scenes").join(scene), &[]) {
+        Ok(d) => d,
+        Err(e) => return Outcome::NotLoaded(e.to_string()),
+    };
+    desc.apply_render_overrides(Some((w, h)), None);
+    let scene_built = common::build_scene(desc).unwrap();
+    let sampler = Independent::new(12345);
+    let mut film = Film::new(w, h);
+    let job = RenderJob {
+        scene: &scene_built,
+        sampler: &sampler,
+        samples: 0..spp,
+        threads: 1,
+        progress: &NoProgress,
+        camera: None,
+        pool: None,
+        cancel: None,
+        finish: None,
+    };
+    DynamicRows::default().render(&job, &mut film).unwrap();
+    assert_eq!(film.dropped(), 0, "{scene}: non-finite samples");
+    let test = film.to_rgb();
+    let test_se = film.to_stderr_rgb();
+    let c = compare(&Inputs {
+        width: w,
+        height: h,
+        test: &test,
+        reference: &reference.pixels,
+        test_stderr: Some(&test_se),
+        ref_stderr: Some(&ref_se.pixels),
+    })
+    .unwrap();
+    Outcome::Compared {
+        spp,
+        width: w,
+        height: h,
+        c,
+    }
+}
+
+/// Writes `text` to `path` through a temporary file and a rename.
+fn write_atomic(path: &Path, text: &str) {
+    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+    let tmp = path.with_extension("csv.tmp");
+    std::fs::write(&tmp, text).unwrap();
+    std::fs::rename(&tmp, path).unwrap();
+}
+
+#[test]
+fn documentation_scenes_agree_with_mitsuba() {
+    let Some(root) = suite() else {
+        eprintln!(
+            "PTLAB_EXTERNAL_SCENES/mitsuba-data not present: skipping the documentation suite"
+        );
+        return;
+    };
+    let scenes = in_scope(&root);
+    let listed = DISAGREES.iter().map(|(s, _)| *s);
+    for s in listed.chain(SPP_OVERRIDES.iter().map(|(s, _)| *s)) {
+        assert!(
+            scenes.iter().any(|x| x == s),
+            "{s} is listed but not an in-scope scene"
+        );
+    }
+    let outcomes: Vec<(String, Outcome)> = scenes
+        .par_iter()
+        .map(|s| {
+            let spp = SPP_OVERRIDES
+                .iter()
+                .find(|(x, _)| x == s)
+                .map_or(SPP, |(_, n)| *n);
+            (s.clone(), render_scene(&root, s, spp))
+        })
+        .collect();
+
+    let mut csv = String::from(
+        "scene,status,width,height,spp,mean_ref_r,mean_ref_g,mean_ref_b,\
+         mean_diff_max_pct,mean_diff_z_max,block_frac_gt4,block_z_max,note\n",
+    );
+    let mut table = format!(
+        "{:<46} {:>10} {:>9} {:>8} {:>7}  {}\n",
+        "scene", "status", "Δmean %", "z(mean)", "z(blk)", "note"
+    );
+    let (mut agree, mut problems, mut not_loaded) = (0, Vec::new(), 0);
+    for (scene, outcome) in &outcomes {
+        let listed = DISAGREES.iter().find(|(s, _)| s == scene);
+        match outcome {
+            Outcome::NoReference(e) => {
+                problems.push(format!(
+                    "{scene}: no reference ({e}); make it with `scripts/docs_references.py {scene}`"
+                ));
+                csv += &format!("{scene},no reference,,,,,,,,,,,\n");
+                table += &format!("{scene:<46} {:>10}\n", "no ref");
+            }
+            Outcome::NotLoaded(e) => {
+                not_loaded += 1;
+                let note = e.replace(['\n', ','], " ");
+                csv += &format!("{scene},not loaded,,,,,,,,,,,{note}\n");
+                table += &format!("{scene:<46} {:>10}  {note}\n", "not loaded");
+                if listed.is_some() {
+                    problems.push(format!("{scene} is in DISAGREES but does not load"));
+                }
+            }
+            Outcome::Compared {
+                spp,
+                width,
+                height,
+                c,
+            } => {
+                let v = verdict(c);
+                let (rel, z) = mean_summary(c);
+                let status = match (&v, listed) {
+                    (Ok(()), None) => {
+                        agree += 1;
+                        "agrees"
+                    }
+                    (Ok(()), Some(_)) => {
+                        problems.push(format!(
+                            "{scene} agrees now (Δmean {rel:+.3} %, block z {:.2}): \
+                             remove it from DISAGREES",
+                            c.block_z_max
+                        ));
+                        "agrees"
+                    }
+                    (Err(why), None) => {
+                        problems.push(format!("{scene}: {why}"));
+                        "FLAGGED"
+                    }
+                    (Err(_), Some(_)) => "disagrees",
+                };
+                let note = match (&v, listed) {
+                    (_, Some((_, reason))) => reason.to_string(),
+                    (Err(why), None) => why.clone(),
+                    _ => String::new(),
+                };
+                csv += &format!(
+                    "{scene},{status},{width},{height},{spp},{:.6},{:.6},{:.6},{rel:.4},{z:.3},{:.4},{:.3},{}\n",
+                    c.mean_ref[0],
+                    c.mean_ref[1],
+                    c.mean_ref[2],
+                    c.block_frac_gt4,
+                    c.block_z_max,
+                    note.replace(['\n', ','], " ")
+                );
+                table += &format!(
+                    "{scene:<46} {status:>10} {rel:>+9.3} {z:>8.2} {:>7.2}  {note}\n",
+                    c.block_z_max
+                );
+            }
+        }
+    }
+    eprintln!("{table}");
+    eprintln!(
+        "documentation suite: {agree} of {} in-scope scenes agree, {} listed as disagreeing, \
+         {not_loaded} do not load",
+        scenes.len(),
+        DISAGREES.len()
+    );
+    write_atomic(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("reports/results/mitsuba-docs/agreement.csv"),
+        &csv,
+    );
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
+
+/// Property: the agreement criteria do not flag Mitsuba against itself. Each image in
+/// `data/references/mitsuba-docs/calibration/` is a second, independent Mitsuba render of a
+/// scene (`scripts/docs_references.py --calibration`: distinct seeds, the sample count the
+/// test gives ptlab), compared with that scene's reference by [`verdict`]; none may be
+/// flagged. Needs only the committed images, not the suite.
+#[test]
+fn calibration_renders_agree() {
+    let refs = Path::new(env!("CARGO_MANIFEST_DIR")).join(REFS);
+    let mut names: Vec<String> = std::fs::read_dir(refs.join("calibration"))
+        .expect("data/references/mitsuba-docs/calibration/")
+        .filter_map(|e| {
+            let n = e.unwrap().file_name().into_string().unwrap();
+            n.strip_suffix(".json").map(str::to_string)
+        })
+        .collect();
+    names.sort();
+    assert!(names.len() >= 5, "only {} calibration renders", names.len());
+    let mut flagged = Vec::new();
+    for name in &names {
+        let read = |dir: &Path, suffix: &str| {
+            exr_io::read_rgb(&dir.join(format!("{name}{suffix}.exr"))).unwrap()
+        };
+        let (cal, cal_se) = (
+            read(&refs.join("calibration"), ""),
+            read(&refs.join("calibration"), "_stderr"),
+        );
+        let (reference, ref_se) = (read(&refs, ""), read(&refs, "_stderr"));
+        let c = compare(&Inputs {
+            width: reference.width,
+            height: reference.height,
+            test: &cal.pixels,
+            reference: &reference.pixels,
+            test_stderr: Some(&cal_se.pixels),
+            ref_stderr: Some(&ref_se.pixels),
+        })
+        .unwrap();
+        let (rel, z) = mean_summary(&c);
+        eprintln!(
+            "calibration {name}: Δmean {rel:+.3} % ({z:.2}σ), block z max {:.2}",
+            c.block_z_max
+        );
+        if let Err(why) = verdict(&c) {
+            flagged.push(format!("{name}: {why}"));
+        }
+    }
+    assert!(
+        flagged.is_empty(),
+        "Mitsuba flagged against itself:\n{}",
+        flagged.join("\n")
+    );
+}
