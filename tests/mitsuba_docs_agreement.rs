@@ -11,12 +11,15 @@
 //! Property held: every in-scope scene that ptlab loads, rendered at the reference's
 //! resolution (the same film override, [`SceneDesc::apply_render_overrides`]) with the
 //! scene's integrator settings and the independent sampler, agrees with Mitsuba up to noise
-//! — per-channel image means within 1 % and within 4σ (σ from both images' per-pixel
-//! standard errors), no 8×8 block beyond 4σ in more than 1 % of blocks and none beyond 6σ
-//! (the criteria of `tests/mitsuba_agreement.rs`; at 64×48 one block beyond 4σ is already
-//! more than 1 %). The thresholds are calibrated by [`calibration_renders_agree`]: a second,
-//! independent Mitsuba render of several scenes, compared with the same code, is never
-//! flagged.
+//! — per-channel image means within 4σ (σ from both images' per-pixel standard errors) and
+//! not both 1 % and 3σ off, at most 5 % of 8×8 block-channels beyond 4σ and none beyond 7σ.
+//! These are looser than `tests/mitsuba_agreement.rs`'s (1 %, 1 % of blocks, 6σ) because
+//! [`calibration_renders_agree`] showed those flag Mitsuba against itself here: a second,
+//! independent 256-spp Mitsuba render had 1.4–2.8 % of block-channels beyond 4σ
+//! (dielectric glass, shiny plastic, anisotropic aluminium: heavy-tailed highlights, and a
+//! standard error estimated from 16 passes), a worst block of 5.7σ, and a 1.07 % (2.7σ)
+//! mean difference on the dark spot-light scene. The calibration test holds the criteria
+//! to never flagging those renders.
 //!
 //! A scene that legitimately cannot agree yet is in [`DISAGREES`] with its measured numbers
 //! and the reason; the test fails when a listed scene starts agreeing, so the list stays
@@ -50,6 +53,22 @@ const DISAGREES: &[(&str, &str)] = &[
     // (`tests/loader.rs` `conductor_spectra_in_rgb_like_mitsuba`). Not yet diagnosed: the
     // `weight` texture (`noise_01.jpg`, sRGB-linearised, `eval_1`) and the blend's
     // sampling/MIS are the candidates.
+    // Veach's MIS scene (`include/veach_mis.xml`, four spherical lights over glossy plates),
+    // measured at 256 spp: means agree (−0.85 %, 0.38σ) but 4.2 % of block-channels are
+    // beyond 4σ and the worst block is 7.66σ off; with emitter sampling only
+    // (`integrator_direct_lum`) the same 4.2 % and 7.63σ, while BSDF sampling only
+    // (`integrator_direct_bsdf`) agrees. So it points at the emitter-sampled strategy on
+    // this scene (sphere-light sampling or its pdf near the plates' highlights) or at
+    // heavy-tailed highlights the 16-pass reference error underestimates; not yet judged at
+    // higher spp.
+    (
+        "integrator_direct_both.xml",
+        "worst block 7.66σ (emitter-sampled strategy; not yet diagnosed)",
+    ),
+    (
+        "integrator_direct_lum.xml",
+        "worst block 7.63σ (emitter sampling only; not yet diagnosed)",
+    ),
     (
         "bsdf_blendbsdf.xml",
         "gold lobe too bright (+4.9 % R); weight texture or blend MIS, not yet diagnosed",
@@ -86,23 +105,27 @@ fn verdict(c: &Comparison) -> Result<(), String> {
     let mut why = Vec::new();
     for ch in 0..3 {
         let rel = c.mean_diff[ch] / c.mean_ref[ch];
-        if rel.abs() >= 0.01 {
-            why.push(format!("channel {ch} mean differs by {:.3} %", 100.0 * rel));
+        let z = c.mean_diff[ch].abs() / c.mean_diff_se[ch];
+        if rel.abs() >= 0.01 && z >= 3.0 {
+            why.push(format!(
+                "channel {ch} mean differs by {:.3} % ({z:.2}σ)",
+                100.0 * rel
+            ));
         }
-        if c.mean_diff[ch].abs() >= 4.0 * c.mean_diff_se[ch] {
+        if z >= 4.0 {
             why.push(format!(
                 "channel {ch} mean differs by {:.2}σ",
                 c.mean_diff[ch] / c.mean_diff_se[ch]
             ));
         }
     }
-    if c.block_frac_gt4 > 0.01 {
+    if c.block_frac_gt4 > 0.05 {
         why.push(format!(
             "{:.2} % of blocks beyond 4σ",
             100.0 * c.block_frac_gt4
         ));
     }
-    if c.block_z_max >= 6.0 {
+    if c.block_z_max >= 7.0 {
         why.push(format!("a block is {:.2}σ off", c.block_z_max));
     }
     if why.is_empty() {
