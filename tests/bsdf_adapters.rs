@@ -133,6 +133,7 @@ fn fixture() -> Fixture {
                 ng: v3(&s["ng"]),
                 dp_du: v3(&s["dp_du"]),
                 dp_dv: v3(&s["dp_dv"]),
+                attrs: ptlab::texture::NO_ATTRIBUTES,
             }
         })
         .collect();

@@ -499,3 +499,125 @@ fn envmap_loads_bunny_scene_map() {
     let s = em.sample_direction(Vec3::ZERO, [0.4, 0.6]).unwrap();
     assert!(s.pdf > 0.0 && s.weight.is_finite());
 }
+
+/// A 2×2 nearest-neighbour bitmap with four distinct texels (row-major, top row first).
+fn quad_texture() -> ptlab::texture::Texture {
+    use ptlab::texture::{Bitmap, BitmapOptions, TexFilter, Texture};
+    Texture::Bitmap(Bitmap {
+        width: 2,
+        height: 2,
+        pixels: vec![
+            Rgb::new(1.0, 0.0, 0.0),
+            Rgb::new(0.0, 1.0, 0.0),
+            Rgb::new(0.0, 0.0, 1.0),
+            Rgb::new(1.0, 1.0, 1.0),
+        ],
+        options: BitmapOptions {
+            filter: TexFilter::Nearest,
+            ..BitmapOptions::default()
+        },
+    })
+}
+
+/// Textured `spot` (`spot.cpp`): the intensity is multiplied by the texture at
+/// `direction_to_uv(d) = ½ + ½ (x, y) / (z tan(cutoff))`, so a direction tilted towards the
+/// light's +X and +Y (inside the beam) sees the texel at u > ½, v > ½ (the bottom-right
+/// one of the 2×2 image) and the opposite tilt the top-left one; the falloff is unchanged.
+#[test]
+fn spot_light_texture_modulates_by_direction() {
+    use ptlab::emitter::spot::Spot;
+    let spot = Spot::new(Mat4::IDENTITY, Rgb::splat(8.0), 30.0, 30.0).with_texture(quad_texture());
+    let e = Emitter::Spot(spot);
+    let tilt = 10f32.to_radians().tan();
+    // The light is at the origin looking along +Z; the reference point lies along +Z
+    // tilted in x and y, at distance 2.
+    for (sx, sy, texel) in [
+        (1.0, 1.0, Rgb::ONE),
+        (-1.0, -1.0, Rgb::new(1.0, 0.0, 0.0)),
+        (1.0, -1.0, Rgb::new(0.0, 1.0, 0.0)),
+        (-1.0, 1.0, Rgb::new(0.0, 0.0, 1.0)),
+    ] {
+        let dir = Vec3::new(sx * tilt, sy * tilt, 1.0).normalize();
+        let s = e
+            .sample_direction(dir * 2.0, [0.5, 0.5])
+            .expect("inside the cone");
+        let want = texel * (8.0 / 4.0);
+        assert!(
+            (s.weight - want).abs().max_element() < 1e-5,
+            "{sx},{sy}: {:?}",
+            s.weight
+        );
+        let uv = match &e {
+            Emitter::Spot(s) => s.direction_to_uv(dir),
+            _ => unreachable!(),
+        };
+        let k = 0.5 * tilt / 30f32.to_radians().tan();
+        assert!((uv.x - (0.5 + sx * k)).abs() < 1e-5 && (uv.y - (0.5 + sy * k)).abs() < 1e-5);
+    }
+}
+
+/// `projector` (`projector.cpp`), analytically: a constant irradiance `E` projected onto
+/// the plane z = d in front of the light gives the direction-sample weight
+/// `π · scale · E / (z² cos θ)`, so the irradiance it deposits on that plane
+/// (weight · cos θ at the receiver, whose normal is the axis) is `π · scale · E / d²`
+/// everywhere inside the image, independent of the position — Mitsuba's "inverse camera
+/// importance" design. The image edge is `|x/z| = tan(fov/2)`, `|y/z| = tan(fov/2)/aspect`;
+/// points outside it and behind the light are unlit. With a 2×2 texture (aspect 1) the
+/// quadrants map as the perspective camera's: +X in the light frame is u < ½ (the image's
+/// left), +Y is v < ½ (its top).
+#[test]
+fn projector_irradiance_is_analytic() {
+    use ptlab::emitter::projector::Projector;
+    use ptlab::texture::Texture;
+    let fov = 40.0f32;
+    let th = (fov.to_radians() * 0.5).tan();
+    let pos = Vec3::new(1.0, 2.0, 3.0);
+    // Light axis +Z rotated to −Y: rotation about +X by +90° (local +Y → world +Z).
+    let to_world = Mat4::from_translation(pos) * Mat4::from_rotation_x(std::f32::consts::FRAC_PI_2);
+    let e = Emitter::Projector(Projector::new(
+        to_world,
+        Texture::Constant(Rgb::new(1.0, 2.0, 3.0)),
+        fov,
+        0.5,
+    ));
+    let (axis, ex, ey) = (Vec3::new(0.0, -1.0, 0.0), Vec3::X, Vec3::Z);
+    let depth = 2.5;
+    for (fx, fy) in [(0.0, 0.0), (0.5, 0.2), (-0.9, 0.9), (0.99, -0.99)] {
+        let p = pos + axis * depth + ex * (fx * th * depth) + ey * (fy * th * depth);
+        let s = e.sample_direction(p, [0.5, 0.5]).expect("inside the image");
+        assert!(s.delta && s.pdf == 1.0);
+        let irradiance = s.weight * s.d.dot(-axis);
+        let want = Rgb::new(1.0, 2.0, 3.0) * (PI * 0.5 / (depth * depth));
+        assert!(
+            (irradiance - want).abs().max_element() < 1e-4 * want.max_element(),
+            "({fx}, {fy}): {irradiance:?} vs {want:?}"
+        );
+    }
+    for (fx, fy) in [(1.01, 0.0), (0.0, -1.02)] {
+        let p = pos + axis * depth + ex * (fx * th * depth) + ey * (fy * th * depth);
+        assert!(
+            e.sample_direction(p, [0.5, 0.5]).is_none(),
+            "({fx}, {fy}) is outside"
+        );
+    }
+    assert!(
+        e.sample_direction(pos - axis, [0.5, 0.5]).is_none(),
+        "behind the light"
+    );
+
+    let tex = Projector::new(Mat4::IDENTITY, quad_texture(), fov, 1.0);
+    for (x, y, uv_left, uv_top) in [
+        (0.3, 0.3, true, true),
+        (-0.3, 0.3, false, true),
+        (0.3, -0.3, true, false),
+    ] {
+        let uv = tex.local_to_uv(Vec3::new(x, y, 1.0)).unwrap();
+        assert_eq!(
+            (uv.x < 0.5, uv.y < 0.5),
+            (uv_left, uv_top),
+            "{x},{y}: {uv:?}"
+        );
+        let want = 0.5 - 0.5 * x / th;
+        assert!((uv.x - want).abs() < 1e-6);
+    }
+}

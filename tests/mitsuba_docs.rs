@@ -12,40 +12,10 @@ use std::path::PathBuf;
 
 /// In-scope scenes that do not load yet, and the text their error must contain (the
 /// plugin ptlab does not support yet).
-const WAITING: &[(&str, &str)] = &[
-    (
-        "emitter_projector_constant.xml",
-        "unsupported emitter plugin \"projector\"",
-    ),
-    (
-        "emitter_projector_textured.xml",
-        "unsupported emitter plugin \"projector\"",
-    ),
-    (
-        "emitter_spot_texture.xml",
-        "the projected \"texture\" is not supported",
-    ),
-    (
-        "integrator_aov.xml",
-        "unsupported integrator plugin \"aov\"",
-    ),
-    (
-        "shape_cylinder_onesided.xml",
-        "unsupported shape plugin \"cylinder\"",
-    ),
-    (
-        "shape_cylinder_twosided.xml",
-        "unsupported shape plugin \"cylinder\"",
-    ),
-    (
-        "texture_mesh_attribute_face.xml",
-        "unsupported texture plugin \"mesh_attribute\"",
-    ),
-    (
-        "texture_mesh_attribute_vertex.xml",
-        "unsupported texture plugin \"mesh_attribute\"",
-    ),
-];
+const WAITING: &[(&str, &str)] = &[(
+    "integrator_aov.xml",
+    "unsupported integrator plugin \"aov\"",
+)];
 
 fn suite() -> Option<PathBuf> {
     let root = PathBuf::from(std::env::var_os("PTLAB_EXTERNAL_SCENES")?).join("mitsuba-data");

@@ -13,9 +13,12 @@
 //! Analytic spheres are tested before the triangles, so the triangle BVH's ray starts with
 //! the nearest sphere's t as `tmax`: up to [`SPHERE_BVH_FROM`] spheres linearly (the data
 //! scenes have a handful), more through a CWBVH over their bounding boxes, so that a scene
-//! of 100 000 spheres costs O(log N) per ray instead of O(N) (issue 19).
+//! of 100 000 spheres costs O(log N) per ray instead of O(N) (issue 19). Analytic
+//! cylinders (Mitsuba's `cylinder`) are handled the same way, after the spheres, through
+//! the same [`Analytic`] seam.
 
 pub mod cwbvh;
+pub mod cylinder;
 pub mod sphere;
 pub mod wide;
 
@@ -28,28 +31,90 @@ use std::time::{Duration, Instant};
 /// is as fast and keeps the hit order of the data scenes unchanged.
 pub const SPHERE_BVH_FROM: usize = 16;
 
-/// Spheres behind a CWBVH over their bounding boxes.
-struct SphereBvh {
+/// An analytic primitive (sphere, cylinder): its world-space bounds and its own exact
+/// ray test, which [`AnalyticBvh`] and the linear test call on the unscaled ray.
+pub trait Analytic: Copy {
+    fn bounds(&self) -> [Vec3; 2];
+    /// Nearest hit distance in `(0, tmax)`.
+    fn intersect(&self, o: Vec3, d: Vec3, tmax: f32) -> Option<f32>;
+}
+
+impl Analytic for sphere::SphereGeom {
+    fn bounds(&self) -> [Vec3; 2] {
+        let r = Vec3::splat(self.radius);
+        [self.center - r, self.center + r]
+    }
+    #[inline]
+    fn intersect(&self, o: Vec3, d: Vec3, tmax: f32) -> Option<f32> {
+        sphere::SphereGeom::intersect(self, o, d, tmax)
+    }
+}
+
+impl Analytic for cylinder::CylinderGeom {
+    fn bounds(&self) -> [Vec3; 2] {
+        cylinder::CylinderGeom::bounds(self)
+    }
+    #[inline]
+    fn intersect(&self, o: Vec3, d: Vec3, tmax: f32) -> Option<f32> {
+        cylinder::CylinderGeom::intersect(self, o, d, tmax)
+    }
+}
+
+/// Analytic primitives behind a CWBVH over their bounding boxes.
+struct AnalyticBvh<G> {
     bvh: CwBvh,
-    /// Spheres in BVH leaf order.
-    spheres: Vec<sphere::SphereGeom>,
+    /// Primitives in BVH leaf order.
+    spheres: Vec<G>,
     /// `ids[i]` = scene index of `spheres[i]`.
     ids: Vec<u32>,
     /// Power of two the boxes are scaled by (see [`Accel`]'s `scale`).
     scale: f32,
 }
 
-impl SphereBvh {
-    fn build(spheres: &[sphere::SphereGeom]) -> SphereBvh {
-        let corners: Vec<[Vec3; 2]> = spheres
-            .iter()
-            .map(|s| {
-                [
-                    s.center - Vec3::splat(s.radius),
-                    s.center + Vec3::splat(s.radius),
-                ]
-            })
-            .collect();
+/// A set of analytic primitives: tested linearly up to [`SPHERE_BVH_FROM`], through a BVH
+/// beyond.
+struct AnalyticSet<G> {
+    prims: Vec<G>,
+    bvh: Option<AnalyticBvh<G>>,
+}
+
+impl<G: Analytic> AnalyticSet<G> {
+    fn new(prims: Vec<G>) -> Self {
+        let bvh = (prims.len() > SPHERE_BVH_FROM).then(|| AnalyticBvh::build(&prims));
+        AnalyticSet { prims, bvh }
+    }
+
+    /// Nearest hit in `(0, tmax)`: (t, scene index).
+    #[inline]
+    fn intersect(&self, ray: &Ray, tmax: f32) -> Option<(f32, u32)> {
+        if let Some(b) = &self.bvh {
+            return b.intersect(ray, tmax);
+        }
+        let (mut tmax, mut best) = (tmax, None);
+        for (i, s) in self.prims.iter().enumerate() {
+            if let Some(t) = s.intersect(ray.o, ray.d, tmax) {
+                tmax = t;
+                best = Some((t, i as u32));
+            }
+        }
+        best
+    }
+
+    #[inline]
+    fn occluded(&self, ray: &Ray) -> bool {
+        match &self.bvh {
+            Some(b) => b.occluded(ray),
+            None => self
+                .prims
+                .iter()
+                .any(|s| s.intersect(ray.o, ray.d, ray.tmax).is_some()),
+        }
+    }
+}
+
+impl<G: Analytic> AnalyticBvh<G> {
+    fn build(spheres: &[G]) -> AnalyticBvh<G> {
+        let corners: Vec<[Vec3; 2]> = spheres.iter().map(|s| s.bounds()).collect();
         let scale = bvh_scale(corners.iter().flatten());
         let boxes: Vec<Aabb> = corners
             .iter()
@@ -62,7 +127,7 @@ impl SphereBvh {
         );
         let ids = bvh.primitive_indices.clone();
         let spheres = ids.iter().map(|&i| spheres[i as usize]).collect();
-        SphereBvh {
+        AnalyticBvh {
             bvh,
             spheres,
             ids,
@@ -160,6 +225,7 @@ impl std::str::FromStr for Backend {
 pub enum Prim {
     Triangle(u32),
     Sphere(u32),
+    Cylinder(u32),
 }
 
 /// Closest intersection along a ray.
@@ -195,9 +261,8 @@ pub struct Accel {
     /// (`wide` pads its four-lane packets with `u32::MAX`, never hit).
     tri_ids: Vec<u32>,
     triangle_count: usize,
-    spheres: Vec<sphere::SphereGeom>,
-    /// Over `spheres` when there are more than [`SPHERE_BVH_FROM`].
-    sphere_bvh: Option<SphereBvh>,
+    spheres: AnalyticSet<sphere::SphereGeom>,
+    cylinders: AnalyticSet<cylinder::CylinderGeom>,
     /// Power of two the triangles are scaled by inside the BVH (1 for geometry a unit or
     /// more across). obvhs' node test ignores boxes closer than an absolute 1e-4
     /// (`cwbvh::node::EPSILON`), which in a scene 1e-4 units across culls real hits;
@@ -215,6 +280,16 @@ impl Accel {
     pub fn build(
         triangles: &[[Vec3; 3]],
         spheres: Vec<sphere::SphereGeom>,
+        backend: Backend,
+    ) -> crate::Result<Accel> {
+        Accel::build_with_cylinders(triangles, spheres, Vec::new(), backend)
+    }
+
+    /// [`Accel::build`] with analytic cylinders as well.
+    pub fn build_with_cylinders(
+        triangles: &[[Vec3; 3]],
+        spheres: Vec<sphere::SphereGeom>,
+        cylinders: Vec<cylinder::CylinderGeom>,
         backend: Backend,
     ) -> crate::Result<Accel> {
         let start = Instant::now();
@@ -241,14 +316,13 @@ impl Accel {
                 }
             }
         };
-        let sphere_bvh = (spheres.len() > SPHERE_BVH_FROM).then(|| SphereBvh::build(&spheres));
         Ok(Accel {
             tris,
             backend,
             triangle_count: triangles.len(),
             tri_ids,
-            spheres,
-            sphere_bvh,
+            spheres: AnalyticSet::new(spheres),
+            cylinders: AnalyticSet::new(cylinders),
             scale,
             build_time: start.elapsed(),
         })
@@ -308,24 +382,21 @@ impl Accel {
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         let mut tmax = ray.tmax;
-        if let Some(sb) = &self.sphere_bvh {
-            if let Some((t, i)) = sb.intersect(ray, tmax) {
-                tmax = t;
-                best = Some(Hit {
-                    t,
-                    prim: Prim::Sphere(i),
-                });
-            }
-        } else {
-            for (i, s) in self.spheres.iter().enumerate() {
-                if let Some(t) = s.intersect(ray.o, ray.d, tmax) {
-                    tmax = t;
-                    best = Some(Hit {
-                        t,
-                        prim: Prim::Sphere(i as u32),
-                    });
-                }
-            }
+        if let Some((t, i)) = self.spheres.intersect(ray, tmax) {
+            tmax = t;
+            best = Some(Hit {
+                t,
+                prim: Prim::Sphere(i),
+            });
+        }
+        if !self.cylinders.prims.is_empty()
+            && let Some((t, i)) = self.cylinders.intersect(ray, tmax)
+        {
+            tmax = t;
+            best = Some(Hit {
+                t,
+                prim: Prim::Cylinder(i),
+            });
         }
         if let Some((t, id)) = self.tri_closest(ray.o * self.scale, ray.d, tmax * self.scale) {
             best = Some(Hit {
@@ -339,14 +410,7 @@ impl Accel {
     /// Is anything hit in `(0, tmax)`?
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
-        let sphere_hit = match &self.sphere_bvh {
-            Some(sb) => sb.occluded(ray),
-            None => self
-                .spheres
-                .iter()
-                .any(|s| s.intersect(ray.o, ray.d, ray.tmax).is_some()),
-        };
-        if sphere_hit {
+        if self.spheres.occluded(ray) || self.cylinders.occluded(ray) {
             return true;
         }
         self.tri_occluded(ray.o * self.scale, ray.d, ray.tmax * self.scale)
@@ -418,7 +482,7 @@ mod tests {
                 })
                 .collect();
             let with_bvh = Accel::build(&[], spheres.clone(), Backend::default()).unwrap();
-            assert!(with_bvh.sphere_bvh.is_some());
+            assert!(with_bvh.spheres.bvh.is_some());
             let (mut hits, mut blocked) = (0, 0);
             for _ in 0..4000 {
                 let o = v(&mut rng) * 1.2 - Vec3::splat(0.1 * size);

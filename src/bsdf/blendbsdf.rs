@@ -14,7 +14,7 @@ use crate::texture::Texture;
 
 #[inline]
 fn weight(w: &Texture, sp: &ShadingPoint) -> f32 {
-    w.eval_1(sp.uv).clamp(0.0, 1.0)
+    w.eval_1_at(sp.uv, &sp.attrs).clamp(0.0, 1.0)
 }
 
 pub fn sample(

@@ -19,7 +19,8 @@ pub fn sample(
     if cos_theta_i <= 0.0 {
         return None;
     }
-    let weight = specular_reflectance.eval(sp.uv) * fresnel_conductor(cos_theta_i, eta, k);
+    let weight =
+        specular_reflectance.eval_at(sp.uv, &sp.attrs) * fresnel_conductor(cos_theta_i, eta, k);
     Some(BsdfSample {
         wo: Vec3::new(-wi.x, -wi.y, wi.z),
         pdf: 1.0,

@@ -35,7 +35,7 @@ pub fn sample(
         BsdfSample {
             wo: reflect_local(wi),
             pdf: r_i,
-            weight: specular_reflectance.eval(sp.uv),
+            weight: specular_reflectance.eval_at(sp.uv, &sp.attrs),
             delta: true,
             eta: 1.0,
         }
@@ -43,7 +43,7 @@ pub fn sample(
         BsdfSample {
             wo: refract_local(wi, cos_theta_t, eta_ti),
             pdf: t_i,
-            weight: specular_transmittance.eval(sp.uv) * (eta_ti * eta_ti),
+            weight: specular_transmittance.eval_at(sp.uv, &sp.attrs) * (eta_ti * eta_ti),
             delta: true,
             eta: eta_it,
         }

@@ -25,7 +25,7 @@ pub fn sample(
     Some(BsdfSample {
         wo,
         pdf,
-        weight: reflectance.eval(sp.uv),
+        weight: reflectance.eval_at(sp.uv, &sp.attrs),
         delta: false,
         eta: 1.0,
     })
@@ -37,7 +37,7 @@ pub fn eval(reflectance: &Texture, sp: &ShadingPoint, wi: Vec3, wo: Vec3) -> Rgb
     if wi.z <= 0.0 || wo.z <= 0.0 {
         return Rgb::ZERO;
     }
-    reflectance.eval(sp.uv) * (INV_PI * wo.z)
+    reflectance.eval_at(sp.uv, &sp.attrs) * (INV_PI * wo.z)
 }
 
 #[inline]

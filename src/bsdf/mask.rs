@@ -21,7 +21,7 @@ use crate::texture::Texture;
 
 #[inline]
 fn opacity(opacity: &Texture, sp: &ShadingPoint) -> f32 {
-    opacity.eval_1(sp.uv).clamp(0.0, 1.0)
+    opacity.eval_1_at(sp.uv, &sp.attrs).clamp(0.0, 1.0)
 }
 
 pub fn sample(

@@ -56,6 +56,8 @@ pub struct ShadingPoint {
     /// tangents from `dp_du` as Mitsuba does.
     pub dp_du: Vec3,
     pub dp_dv: Vec3,
+    /// Mesh-attribute values at the point (what `mesh_attribute` textures read).
+    pub attrs: crate::texture::AttributeValues,
 }
 
 impl ShadingPoint {
@@ -72,6 +74,7 @@ impl ShadingPoint {
             ng: Vec3::Z,
             dp_du: Vec3::X,
             dp_dv: Vec3::Y,
+            attrs: crate::texture::NO_ATTRIBUTES,
         }
     }
 }
@@ -389,8 +392,8 @@ impl Bsdf {
             } => Some(RoughDielectric {
                 distr: MicrofacetDistribution::new(
                     *distribution,
-                    alpha_u.eval_1(sp.uv),
-                    alpha_v.eval_1(sp.uv),
+                    alpha_u.eval_1_at(sp.uv, &sp.attrs),
+                    alpha_v.eval_1_at(sp.uv, &sp.attrs),
                     *sample_visible,
                 ),
                 eta: *eta,
@@ -418,8 +421,8 @@ impl Bsdf {
             } => Some(RoughConductor {
                 distr: MicrofacetDistribution::new(
                     *distribution,
-                    alpha_u.eval_1(sp.uv),
-                    alpha_v.eval_1(sp.uv),
+                    alpha_u.eval_1_at(sp.uv, &sp.attrs),
+                    alpha_v.eval_1_at(sp.uv, &sp.attrs),
                     *sample_visible,
                 ),
                 eta: *eta,

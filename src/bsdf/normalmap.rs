@@ -16,7 +16,7 @@ use crate::texture::Texture;
 /// The normal-mapped frame at `sp`.
 #[inline]
 pub fn frame(normals: &Texture, sp: &ShadingPoint) -> Perturbed {
-    let c = normals.eval(sp.uv);
+    let c = normals.eval_at(sp.uv, &sp.attrs);
     let n = (c * 2.0 - Vec3::ONE).normalize();
     let s = (Vec3::X - n * n.x).normalize();
     Perturbed::new(

@@ -66,7 +66,7 @@ impl Plastic {
     /// The diffuse lobe's value without the `cos θo / π` factor.
     #[inline]
     fn diffuse_factor(&self, sp: &ShadingPoint, f_i: f32, f_o: f32) -> Rgb {
-        let diff = self.diffuse_reflectance.eval(sp.uv);
+        let diff = self.diffuse_reflectance.eval_at(sp.uv, &sp.attrs);
         let denom = if self.nonlinear {
             Rgb::ONE - diff * self.fdr_int
         } else {
@@ -89,7 +89,8 @@ impl Plastic {
         let f_i = fresnel_dielectric(cos_theta_i, self.eta).0;
         let prob_specular = self.prob_specular(f_i);
         if u_lobe < prob_specular {
-            let weight = self.specular_reflectance.eval(sp.uv) * (f_i / prob_specular);
+            let weight =
+                self.specular_reflectance.eval_at(sp.uv, &sp.attrs) * (f_i / prob_specular);
             return Some(BsdfSample {
                 wo: reflect_local(wi),
                 pdf: prob_specular,

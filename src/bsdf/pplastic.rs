@@ -65,8 +65,8 @@ impl PPlastic {
     fn distr(&self, sp: &ShadingPoint) -> MicrofacetDistribution {
         MicrofacetDistribution::new(
             self.distribution,
-            self.alpha_u.eval_1(sp.uv),
-            self.alpha_v.eval_1(sp.uv),
+            self.alpha_u.eval_1_at(sp.uv, &sp.attrs),
+            self.alpha_v.eval_1_at(sp.uv, &sp.attrs),
             self.sample_visible,
         )
     }
@@ -118,12 +118,12 @@ impl PPlastic {
         let ks = self
             .specular_reflectance
             .as_ref()
-            .map_or(Rgb::ONE, |t| t.eval(sp.uv));
+            .map_or(Rgb::ONE, |t| t.eval_at(sp.uv, &sp.attrs));
         let specular = ks * (f_spec * d * g / (4.0 * cos_i));
         let r_i = fresnel_dielectric(cos_i, self.eta).0;
         let r_o = fresnel_dielectric(cos_o, self.eta).0;
-        let diffuse =
-            self.diffuse_reflectance.eval(sp.uv) * ((1.0 - r_o) * (1.0 - r_i) * INV_PI * cos_o);
+        let diffuse = self.diffuse_reflectance.eval_at(sp.uv, &sp.attrs)
+            * ((1.0 - r_o) * (1.0 - r_i) * INV_PI * cos_o);
         let p_spec = if wi.dot(h) <= 0.0 || wo.dot(h) <= 0.0 {
             0.0
         } else if self.sample_visible {

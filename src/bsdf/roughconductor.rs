@@ -38,7 +38,7 @@ impl RoughConductor<'_> {
         // Jacobian of the half-direction mapping.
         let pdf = pdf_m / (4.0 * wo.dot(m));
         let f = fresnel_conductor(wi.dot(m), self.eta, self.k);
-        let weight = f * g_weight * self.specular_reflectance.eval(sp.uv);
+        let weight = f * g_weight * self.specular_reflectance.eval_at(sp.uv, &sp.attrs);
         if !(pdf > 0.0 && pdf.is_finite() && weight.is_finite()) {
             return None;
         }
@@ -86,7 +86,7 @@ impl RoughConductor<'_> {
         let g = g1_wi * self.distr.smith_g1(wo, h);
         let value = d * g / (4.0 * cos_theta_i);
         let f = fresnel_conductor(wi.dot(h), self.eta, self.k);
-        let result = f * value * self.specular_reflectance.eval(sp.uv);
+        let result = f * value * self.specular_reflectance.eval_at(sp.uv, &sp.attrs);
         let pdf = if want_pdf && wi.dot(h) > 0.0 && wo.dot(h) > 0.0 {
             if self.distr.sample_visible {
                 d * g1_wi / (4.0 * cos_theta_i)

@@ -82,11 +82,11 @@ impl RoughDielectric<'_> {
         let selected_r = u_lobe <= f;
         let (wo, eta, mut weight, dwh_dwo, lobe_p) = if selected_r {
             let wo = reflect(wi, m);
-            let w = self.specular_reflectance.eval(sp.uv);
+            let w = self.specular_reflectance.eval_at(sp.uv, &sp.attrs);
             (wo, 1.0, w, 1.0 / (4.0 * wo.dot(m)), f)
         } else {
             let wo = refract_m(wi, m, cos_theta_t, eta_ti);
-            let w = self.specular_transmittance.eval(sp.uv) * (eta_ti * eta_ti);
+            let w = self.specular_transmittance.eval_at(sp.uv, &sp.attrs) * (eta_ti * eta_ti);
             let wo_m = wo.dot(m);
             let denom = eta_it.mul_add(wo_m, wi_m);
             (
@@ -140,13 +140,14 @@ impl RoughDielectric<'_> {
         let f = fresnel_dielectric(wi_m, self.eta).0;
         let g = self.distr.g(wi, wo, m);
         if reflect {
-            self.specular_reflectance.eval(sp.uv) * (f * d * g / (4.0 * cos_theta_i.abs()))
+            self.specular_reflectance.eval_at(sp.uv, &sp.attrs)
+                * (f * d * g / (4.0 * cos_theta_i.abs()))
         } else {
             let denom = eta.mul_add(wo_m, wi_m);
             let value = (inv_eta * inv_eta * (1.0 - f) * d * g * eta * eta * wi_m * wo_m
                 / (cos_theta_i * denom * denom))
                 .abs();
-            self.specular_transmittance.eval(sp.uv) * value
+            self.specular_transmittance.eval_at(sp.uv, &sp.attrs) * value
         }
     }
 

@@ -259,9 +259,10 @@ impl RoughPlastic {
 
         let f = fresnel_dielectric(wi.dot(h), self.eta).0;
         let g = distr.smith_g1(wo, h) * g1_wi;
-        let specular = self.specular_reflectance.eval(sp.uv) * (f * d * g / (4.0 * cos_theta_i));
+        let specular =
+            self.specular_reflectance.eval_at(sp.uv, &sp.attrs) * (f * d * g / (4.0 * cos_theta_i));
         let t_o = self.transmittance(cos_theta_o);
-        let diff = self.diffuse_reflectance.eval(sp.uv);
+        let diff = self.diffuse_reflectance.eval_at(sp.uv, &sp.attrs);
         let denom = if self.nonlinear {
             Rgb::ONE - diff * self.internal_reflectance
         } else {

@@ -36,7 +36,7 @@ pub fn sample(
         BsdfSample {
             wo: reflect_local(wi),
             pdf: r,
-            weight: specular_reflectance.eval(sp.uv),
+            weight: specular_reflectance.eval_at(sp.uv, &sp.attrs),
             delta: true,
             eta: 1.0,
         }
@@ -44,7 +44,7 @@ pub fn sample(
         BsdfSample {
             wo: -wi,
             pdf: t,
-            weight: specular_transmittance.eval(sp.uv),
+            weight: specular_transmittance.eval_at(sp.uv, &sp.attrs),
             delta: true,
             eta: 1.0,
         }

@@ -12,6 +12,11 @@
 //!   is sampled uniformly (Akalin's construction, with Mitsuba's small-angle Taylor
 //!   branch); from inside, a uniform point on the sphere (which always faces away from an
 //!   inside point, so it is never valid for an outward-facing emitter).
+//! * Cylinders (`cylinder.cpp`): a uniform point on the tube, `φ = 2π u₁`, `z = u₀ · length`,
+//!   area pdf `1 / (2π r length)` converted to solid angle (`dist² / (|cos θ_light| · area)`).
+//!   The normal is the world-space one the intersection reports (`cylinder.cpp`'s
+//!   `sample_position` returns the object-space normal `(cos φ, sin φ, 0)` untransformed,
+//!   which differs from it once `to_world` rotates the axis; ptlab uses the surface's own).
 
 use super::distribution::sample_cdf_reuse;
 use super::{AreaShape, EmitterSample};
@@ -66,6 +71,7 @@ impl AreaShape {
         match self {
             AreaShape::Triangles { area, .. } => *area,
             AreaShape::Sphere { radius, .. } => 4.0 * PI * radius * radius,
+            AreaShape::Cylinder { radius, length, .. } => 2.0 * PI * radius * length,
         }
     }
 }
@@ -192,7 +198,41 @@ pub fn sample_direction(
                 )
             }
         }
+        &AreaShape::Cylinder {
+            to_world,
+            radius,
+            length,
+            flip_normals,
+        } => {
+            let (p_light, n) = cylinder_point(&to_world, radius, length, flip_normals, u);
+            let area = shape.surface_area();
+            finish(
+                p,
+                p_light,
+                n,
+                |d, dist| dist * dist / (n.dot(d).abs() * area),
+                radiance,
+            )
+        }
     }
+}
+
+/// The cylinder's point for `u` (`cylinder.cpp`'s `sample_position`: `φ = 2π u₁`,
+/// `z = u₀ · length`) and its world normal, the intersection's `normalize(dp_du × dp_dv)`.
+#[inline]
+pub fn cylinder_point(
+    to_world: &crate::math::Mat4,
+    radius: f32,
+    length: f32,
+    flip_normals: bool,
+    u: [f32; 2],
+) -> (Vec3, Vec3) {
+    let (sin_phi, cos_phi) = (2.0 * PI * u[1]).sin_cos();
+    let p = to_world.transform_point3(Vec3::new(cos_phi * radius, sin_phi * radius, u[0] * length));
+    let dp_du = to_world.transform_vector3(Vec3::new(-sin_phi, cos_phi, 0.0));
+    let dp_dv = to_world.transform_vector3(Vec3::Z);
+    let n = dp_du.cross(dp_dv).normalize();
+    (p, if flip_normals { -n } else { n })
 }
 
 pub fn pdf_surface(shape: &AreaShape, p: Vec3, n_light: Vec3, d: Vec3, dist: f32) -> f32 {
@@ -213,6 +253,7 @@ pub fn pdf_surface(shape: &AreaShape, p: Vec3, n_light: Vec3, d: Vec3, dist: f32
                 dist * dist / (shape.surface_area() * d.dot(n_light).abs())
             }
         }
+        AreaShape::Cylinder { .. } => dist * dist / (n_light.dot(d).abs() * shape.surface_area()),
     };
     if pdf.is_finite() { pdf } else { 0.0 }
 }

@@ -1,6 +1,7 @@
 //! Emitters matching Mitsuba 3 (`src/emitters/*.cpp`) and light selection.
 //!
-//! One module per emitter (`area`, `point`, `spot`, `directional`, `constant`, `envmap`) plus the sampling
+//! One module per emitter (`area`, `point`, `spot`, `projector`, `directional`, `constant`,
+//! `envmap`) plus the sampling
 //! distributions they share (`distribution`); this module keeps the enum and dispatches
 //! with `match` (no trait objects, no allocation in any per-sample method).
 
@@ -10,6 +11,7 @@ pub mod directional;
 pub mod distribution;
 pub mod envmap;
 pub mod point;
+pub mod projector;
 pub mod spot;
 
 use crate::math::{Mat4, Rgb, Vec3};
@@ -45,6 +47,13 @@ pub enum AreaShape {
     Sphere {
         center: Vec3,
         radius: f32,
+    },
+    /// Mitsuba's `cylinder` (`cylinder.cpp`): uniform in area, `to_world` rigid.
+    Cylinder {
+        to_world: Mat4,
+        radius: f32,
+        length: f32,
+        flip_normals: bool,
     },
 }
 
@@ -102,6 +111,9 @@ pub enum Emitter {
     },
     /// `spot`: a delta position with Mitsuba's angular falloff.
     Spot(spot::Spot),
+    /// `projector`: a delta position projecting a texture (the reciprocal of a perspective
+    /// camera).
+    Projector(projector::Projector),
     /// `directional`: a delta direction (sun-like), never hit by rays.
     Directional(directional::Directional),
     /// `constant` environment.
@@ -123,6 +135,7 @@ impl Emitter {
                 intensity,
             } => point::sample_direction(*position, *intensity, p),
             Emitter::Spot(s) => s.sample_direction(p),
+            Emitter::Projector(s) => s.sample_direction(p),
             Emitter::Directional(d) => d.sample_direction(),
             Emitter::Constant { radiance } => constant::sample_direction(*radiance, u),
             Emitter::Envmap(e) => e.sample(u),

@@ -3,12 +3,17 @@
 //! `cutoff_angle` and Mitsuba's falloff: 1 within `beam_width`, then *linear in the angle*
 //! down to 0 at the cutoff, `(cutoff − θ) / (cutoff − beam_width)`. A delta position: the
 //! direction sample has discrete probability 1 and weight `I · falloff(θ) / r²`.
+//!
+//! An optional spatially varying `texture` multiplies the intensity, looked up at
+//! `spot.cpp`'s `direction_to_uv`: `uv = ½ + ½ (x, y) / (z · tan(cutoff))` for the local
+//! direction `(x, y, z)`, so the texture's unit square spans the cone's circumscribed square.
 
 use super::EmitterSample;
-use crate::math::{Mat4, Rgb, Vec3};
+use crate::math::{Mat4, Rgb, Vec2, Vec3};
+use crate::texture::Texture;
 use serde::{Deserialize, Serialize};
 
-#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Spot {
     pub position: Vec3,
     /// World → light frame for directions (inverse of `to_world`'s linear part).
@@ -20,6 +25,10 @@ pub struct Spot {
     pub cos_beam_width: f32,
     /// `1 / (cutoff_angle − beam_width)`.
     pub inv_transition_width: f32,
+    /// `tan(cutoff_angle)`: `direction_to_uv`'s scale.
+    pub uv_factor: f32,
+    /// Mitsuba's `texture` (spatially varying), boxed so that the `Emitter` enum stays small.
+    pub texture: Option<Box<Texture>>,
 }
 
 impl Spot {
@@ -36,7 +45,23 @@ impl Spot {
             cos_cutoff: cutoff.cos(),
             cos_beam_width: beam.cos(),
             inv_transition_width: 1.0 / (cutoff - beam),
+            uv_factor: cutoff.tan(),
+            texture: None,
         }
+    }
+
+    /// The spot with Mitsuba's projected `texture` (which `spot.cpp` requires to be
+    /// spatially varying; the loader checks that).
+    pub fn with_texture(mut self, texture: Texture) -> Spot {
+        self.texture = Some(Box::new(texture));
+        self
+    }
+
+    /// `spot.cpp`'s `direction_to_uv` for a direction in the light frame.
+    #[inline]
+    pub fn direction_to_uv(&self, d_local: Vec3) -> Vec2 {
+        let s = 0.5 / (d_local.z * self.uv_factor);
+        Vec2::new(0.5 + d_local.x * s, 0.5 + d_local.y * s)
     }
 
     /// Mitsuba's `falloff_curve` for a direction `d_local` in the light frame.
@@ -62,15 +87,20 @@ impl Spot {
         }
         let dist = dist2.sqrt();
         let d = v / dist;
-        let falloff = self.falloff(self.to_local.transform_vector3(-d));
+        let d_local = self.to_local.transform_vector3(-d);
+        let falloff = self.falloff(d_local);
         if falloff <= 0.0 {
             return None;
         }
+        let intensity = match &self.texture {
+            Some(t) => self.intensity * t.eval(self.direction_to_uv(d_local)),
+            None => self.intensity,
+        };
         Some(EmitterSample {
             d,
             dist,
             pdf: 1.0,
-            weight: self.intensity * (falloff / dist2),
+            weight: intensity * (falloff / dist2),
             delta: true,
         })
     }

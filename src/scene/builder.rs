@@ -53,6 +53,8 @@ pub fn empty_scene(width: u32, height: u32, cam: Mat4, fov_x: f32, max_depth: i3
         warnings: Vec::new(),
         meshes: Vec::new(),
         spheres: Vec::new(),
+        cylinders: Vec::new(),
+        attribute_names: Vec::new(),
         bsdfs: Vec::new(),
         emitters: Vec::new(),
     }

@@ -104,6 +104,45 @@ pub struct Mesh {
     pub emitter: Option<u32>,
     /// Mitsuba's `flip_normals`: geometric and shading normals are negated.
     pub flip_normals: bool,
+    /// Mesh attributes read from the file (Mitsuba's `vertex_*` / `face_*`), what
+    /// `mesh_attribute` textures evaluate.
+    #[serde(default)]
+    pub attributes: Vec<MeshAttribute>,
+}
+
+/// One of a mesh's attributes (Mitsuba's `Mesh::add_attribute`): `name` starts with
+/// `vertex_` (`dim` values per vertex, interpolated with the barycentrics) or `face_`
+/// (`dim` values per triangle; a polygon's value is repeated on each of its triangles).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct MeshAttribute {
+    pub name: String,
+    pub dim: u32,
+    pub data: Vec<f32>,
+}
+
+impl MeshAttribute {
+    pub fn per_face(&self) -> bool {
+        self.name.starts_with("face_")
+    }
+    /// The attribute at triangle `tri` (vertices `idx`) and barycentrics `b`, as RGB (a
+    /// 1-channel attribute in all three channels). Only dims 1 and 3 are evaluated, as
+    /// Mitsuba's `eval_attribute`; the loader refuses others where a texture reads them.
+    #[inline]
+    pub fn eval(&self, tri: usize, idx: [u32; 3], b: [f32; 3]) -> crate::math::Rgb {
+        let d = self.dim as usize;
+        let at = |i: usize| -> crate::math::Rgb {
+            if d == 1 {
+                crate::math::Rgb::splat(self.data[i])
+            } else {
+                crate::math::Rgb::new(self.data[i * d], self.data[i * d + 1], self.data[i * d + 2])
+            }
+        };
+        if self.per_face() {
+            at(tri)
+        } else {
+            at(idx[0] as usize) * b[0] + at(idx[1] as usize) * b[1] + at(idx[2] as usize) * b[2]
+        }
+    }
 }
 
 /// Mesh names of shapes placed by an `instance` (flattened into world space) start with
@@ -118,6 +157,36 @@ pub struct Sphere {
     pub bsdf: u32,
     pub emitter: Option<u32>,
     pub flip_normals: bool,
+}
+
+/// Mitsuba's analytic `cylinder` (`src/shapes/cylinder.cpp`): the open tube (no end caps)
+/// of `radius` around the segment from the origin of `to_world` along its +Z for `length`.
+/// `to_world` is rigid (a rotation, possibly improper, and a translation): the loader
+/// folds `p0`, `p1`, `radius` and any uniform scale into `radius` and `length`, as
+/// `cylinder.cpp`'s `update()` does.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct Cylinder {
+    pub to_world: crate::math::Mat4,
+    pub radius: f32,
+    pub length: f32,
+    pub bsdf: u32,
+    pub emitter: Option<u32>,
+    pub flip_normals: bool,
+}
+
+impl Cylinder {
+    /// World-space bounds of the two end circles.
+    pub fn bounds(&self) -> [Vec3; 2] {
+        self.geom().bounds()
+    }
+    /// What the acceleration structure tests.
+    pub fn geom(&self) -> crate::accel::cylinder::CylinderGeom {
+        crate::accel::cylinder::CylinderGeom {
+            to_object: self.to_world.inverse(),
+            radius: self.radius,
+            length: self.length,
+        }
+    }
 }
 
 /// Mitsuba's sampler parameters besides type and `sample_count` (`src/samplers/*.cpp`).
@@ -151,6 +220,13 @@ pub struct SceneDesc {
     pub sampler_params: SceneSamplerParams,
     pub meshes: Vec<Mesh>,
     pub spheres: Vec<Sphere>,
+    /// Analytic cylinders.
+    #[serde(default)]
+    pub cylinders: Vec<Cylinder>,
+    /// The mesh-attribute names `mesh_attribute` textures read; a texture's `slot` indexes
+    /// this list (at most [`crate::texture::MAX_ATTRIBUTE_SLOTS`]).
+    #[serde(default)]
+    pub attribute_names: Vec<String>,
     pub bsdfs: Vec<Bsdf>,
     pub emitters: Vec<Emitter>,
     /// Things the loader skipped that cannot change the image (an object nothing references

@@ -2,10 +2,12 @@
 //! with Mitsuba 3's names and defaults (cited per plugin below) and everything else is an
 //! error naming the plugin or parameter and its file and line.
 //!
-//! Supported: shapes `obj ply serialized rectangle cube disk sphere shapegroup instance`;
+//! Supported: shapes `obj ply serialized rectangle cube disk sphere cylinder shapegroup
+//! instance`;
 //! BSDFs `diffuse conductor roughconductor dielectric thindielectric roughdielectric
 //! twosided plastic roughplastic mask` and (in `plugins/bsdfs.rs`) `bumpmap normalmap
-//! blendbsdf pplastic`; textures `bitmap checkerboard`; emitters `area point spot
+//! blendbsdf pplastic`; textures `bitmap checkerboard
+//! mesh_attribute`; emitters `area point spot projector
 //! directional constant envmap`; sensors `perspective thinlens` and (in
 //! `plugins/sensors.rs`) `orthographic`, with film `hdrfilm`, rfilters `box tent gaussian`
 //! and samplers `independent stratified multijitter orthogonal ldsampler` (nested or a
@@ -57,6 +59,14 @@ struct Builder<'g> {
     has_environment: bool,
     meshes: Vec<Mesh>,
     spheres: Vec<Sphere>,
+    cylinders: Vec<super::Cylinder>,
+    /// Mesh-attribute names the scene's `mesh_attribute` textures read (their slots).
+    attribute_names: Vec<String>,
+    /// Every attribute name a `mesh_attribute` texture was requested with, in order (a
+    /// BSDF's are the ones pushed while it was built).
+    attr_uses: Vec<String>,
+    /// BSDF index → the attribute names its textures read.
+    bsdf_attrs: HashMap<u32, Vec<String>>,
     bsdfs: Vec<Bsdf>,
     emitters: Vec<Emitter>,
     warnings: Vec<String>,
@@ -77,6 +87,10 @@ pub(crate) fn build(g: &Graph, search: Vec<PathBuf>, hash: &mut Fnv1a) -> crate:
         has_environment: false,
         meshes: Vec::new(),
         spheres: Vec::new(),
+        cylinders: Vec::new(),
+        attribute_names: Vec::new(),
+        attr_uses: Vec::new(),
+        bsdf_attrs: HashMap::new(),
         bsdfs: Vec::new(),
         emitters: Vec::new(),
         warnings: Vec::new(),
@@ -169,6 +183,8 @@ pub(crate) fn build(g: &Graph, search: Vec<PathBuf>, hash: &mut Fnv1a) -> crate:
         warnings: b.warnings,
         meshes: b.meshes,
         spheres: b.spheres,
+        cylinders: b.cylinders,
+        attribute_names: b.attribute_names,
         bsdfs: b.bsdfs,
         emitters: b.emitters,
     })
@@ -391,6 +407,11 @@ impl Builder<'_> {
                 center: Vec3,
                 radius: f32,
             },
+            Cylinder {
+                p0: Vec3,
+                p1: Vec3,
+                radius: f32,
+            },
         }
         let geo = match obj.ty.as_str() {
             "obj" => Geo::File {
@@ -421,11 +442,17 @@ impl Builder<'_> {
                 center: p.point("center")?.unwrap_or_default().as_vec3(),
                 radius: f32_of(p.float_or("radius", 1.0)?),
             },
+            // `src/shapes/cylinder.cpp`: `p0` (0, 0, 0), `p1` (0, 0, 1), `radius` 1.
+            "cylinder" => Geo::Cylinder {
+                p0: p.point("p0")?.unwrap_or_default().as_vec3(),
+                p1: p.point("p1")?.map_or(Vec3::Z, |v| v.as_vec3()),
+                radius: f32_of(p.float_or("radius", 1.0)?),
+            },
             _ => {
                 return Err(unsupported(
                     &p,
                     "shape",
-                    "obj, ply, serialized, rectangle, cube, disk, sphere, shapegroup, instance",
+                    "obj, ply, serialized, rectangle, cube, disk, sphere, cylinder, shapegroup, instance",
                 ));
             }
         };
@@ -441,6 +468,13 @@ impl Builder<'_> {
             None => self.default_bsdf(emitter.is_some()),
         };
         let wrap = |e: String| p.err(e);
+        let attr_names = self.bsdf_attrs.get(&bsdf).cloned().unwrap_or_default();
+        if !attr_names.is_empty() && matches!(geo, Geo::Sphere { .. } | Geo::Cylinder { .. }) {
+            return Err(p.err(format!(
+                "the BSDF reads the mesh attribute \"{}\" (mesh_attribute), but a {} has no attributes",
+                attr_names[0], obj.ty
+            )));
+        }
         if let Geo::Sphere { center, radius } = geo {
             let (center, radius, flip) = shapes::sphere(&to_world, center, radius).map_err(wrap)?;
             let emitter = match emitter {
@@ -453,6 +487,31 @@ impl Builder<'_> {
                 bsdf,
                 emitter,
                 flip_normals: flip_normals ^ flip,
+            });
+            return Ok(());
+        }
+        if let Geo::Cylinder { p0, p1, radius } = geo {
+            let (to_world, radius, length) =
+                shapes::cylinder(&to_world, p0, p1, radius).map_err(wrap)?;
+            let emitter = match emitter {
+                Some(e) => Some(self.area_emitter(
+                    e,
+                    AreaShape::Cylinder {
+                        to_world,
+                        radius,
+                        length,
+                        flip_normals,
+                    },
+                )?),
+                None => None,
+            };
+            self.cylinders.push(super::Cylinder {
+                to_world,
+                radius,
+                length,
+                bsdf,
+                emitter,
+                flip_normals,
             });
             return Ok(());
         }
@@ -501,8 +560,27 @@ impl Builder<'_> {
                 }
                 m
             }
-            Geo::Sphere { .. } => unreachable!("handled above"),
+            Geo::Sphere { .. } | Geo::Cylinder { .. } => unreachable!("handled above"),
         };
+        for name in &attr_names {
+            match mesh.attributes.iter().find(|a| &a.name == name) {
+                Some(a) if matches!(a.dim, 1 | 3) => {}
+                Some(a) => {
+                    return Err(p.err(format!(
+                        "mesh attribute \"{name}\" has {} channels; mesh_attribute reads 1 or 3",
+                        a.dim
+                    )));
+                }
+                None => {
+                    let have: Vec<&str> = mesh.attributes.iter().map(|a| a.name.as_str()).collect();
+                    return Err(p.err(format!(
+                        "the BSDF reads the mesh attribute \"{name}\" (mesh_attribute), which {} lacks (it has: {})",
+                        mesh.name,
+                        if have.is_empty() { "none".to_string() } else { have.join(", ") }
+                    )));
+                }
+            }
+        }
         mesh.bsdf = bsdf;
         mesh.flip_normals = flip_normals;
         if let Some((_, name)) = parent {
@@ -676,6 +754,7 @@ impl Builder<'_> {
                 }
             }
             "spot" => self.spot_emitter(&p)?,
+            "projector" => self.projector_emitter(&p)?,
             "directional" => self.directional_emitter(&p)?,
             "constant" => {
                 let radiance = self.color_param(&p, "radiance", 1.0)?;
@@ -705,7 +784,7 @@ impl Builder<'_> {
                 return Err(unsupported(
                     &p,
                     "emitter",
-                    "area (inside a shape), point, spot, directional, constant, envmap",
+                    "area (inside a shape), point, spot, projector, directional, constant, envmap",
                 ));
             }
         };
@@ -721,13 +800,20 @@ impl Builder<'_> {
 
     /// `spot` (`src/emitters/spot.cpp`): `to_world` (position and +Z axis), `intensity`
     /// (default 1), `cutoff_angle` (default 20°), `beam_width` (default ¾ of the cutoff).
-    /// Mitsuba's optional spatially varying `texture` is not supported.
+    /// and the optional projected `texture`, which must be spatially varying (as Mitsuba
+    /// requires).
     fn spot_emitter(&mut self, p: &Props) -> crate::Result<Emitter> {
-        if p.has("texture") {
-            return Err(p.err(
-                "spot: the projected \"texture\" is not supported by ptlab (only a constant intensity)",
-            ));
-        }
+        let texture = if p.has("texture") {
+            let t = self.texture_param(p, "texture", 1.0)?;
+            if !t.is_spatially_varying() {
+                return Err(p.err(
+                    "spot: the parameter 'texture' must be spatially varying (e.g. bitmap type)",
+                ));
+            }
+            Some(t)
+        } else {
+            None
+        };
         let to_world = Self::to_world(p)?;
         let intensity = self.color_param(p, "intensity", 1.0)?;
         let cutoff = p.float_or("cutoff_angle", 20.0)?;
@@ -744,12 +830,42 @@ impl Builder<'_> {
         }
         // Mitsuba's `falloff_curve` zeroes everything beyond the cutoff first, so a beam
         // width at or past the cutoff is a hard-edged cone: the same as `beam = cutoff`.
-        Ok(Emitter::Spot(crate::emitter::spot::Spot::new(
+        let spot = crate::emitter::spot::Spot::new(
             to_world,
             intensity,
             cutoff as f32,
             beam.min(cutoff) as f32,
-        )))
+        );
+        Ok(Emitter::Spot(match texture {
+            Some(t) => spot.with_texture(t),
+            None => spot,
+        }))
+    }
+
+    /// `projector` (`src/emitters/projector.cpp`): `irradiance` (a texture or constant,
+    /// required), `scale` (default 1), `to_world`, and the field of view as the
+    /// `perspective` sensor's (`fov`/`fov_axis`/`focal_length`) on an image of the
+    /// texture's aspect ratio.
+    fn projector_emitter(&mut self, p: &Props) -> crate::Result<Emitter> {
+        if !p.has("irradiance") {
+            return Err(p.err("projector: the parameter 'irradiance' has not been specified"));
+        }
+        let irradiance = self.texture_param(p, "irradiance", 1.0)?;
+        let scale = f32_of(p.float_or("scale", 1.0)?);
+        if !(scale >= 0.0) {
+            return Err(p.err(format!("projector: scale = {scale} must be non-negative")));
+        }
+        let to_world = Self::to_world(p)?;
+        let (w, h) = irradiance.resolution();
+        let fov_x = Self::fov_x(p, w as f64 / h as f64)?;
+        if !(fov_x > 0.0 && fov_x < 180.0) {
+            return Err(p.err(format!(
+                "projector: the horizontal field of view ({fov_x}°) must be in the range (0, 180)"
+            )));
+        }
+        Ok(Emitter::Projector(
+            crate::emitter::projector::Projector::new(to_world, irradiance, fov_x, scale),
+        ))
     }
 
     /// `directional` (`src/emitters/directional.cpp`): `irradiance` (default 1) and either
@@ -788,10 +904,17 @@ impl Builder<'_> {
         if let Some(&i) = self.bsdf_index.get(&idx) {
             return Ok(i);
         }
+        let before = self.attr_uses.len();
         let b = self.bsdf(idx)?;
         self.bsdfs.push(b);
         let i = (self.bsdfs.len() - 1) as u32;
         self.bsdf_index.insert(idx, i);
+        let mut names: Vec<String> = self.attr_uses[before..].to_vec();
+        names.sort();
+        names.dedup();
+        if !names.is_empty() {
+            self.bsdf_attrs.insert(i, names);
+        }
         Ok(i)
     }
 
@@ -1123,6 +1246,9 @@ impl Builder<'_> {
     /// (`color0` 0.4, `color1` 0.2, `to_uv`).
     fn texture(&mut self, idx: usize) -> crate::Result<Texture> {
         if let Some(t) = self.textures.get(&idx) {
+            if let Texture::MeshAttribute { name, .. } = t {
+                self.attr_uses.push(name.clone());
+            }
             return Ok(t.clone());
         }
         let g = self.g;
@@ -1173,7 +1299,50 @@ impl Builder<'_> {
                 color1: self.color_param(&p, "color1", 0.2)?,
                 to_uv: Self::to_uv(&p)?,
             },
-            _ => return Err(unsupported(&p, "texture", "bitmap, checkerboard")),
+            // `src/textures/mesh_attribute.cpp`: `name` (required, `vertex_*` or `face_*`),
+            // `scale` 1.
+            "mesh_attribute" => {
+                let Some((name, prop)) = p.string("name")? else {
+                    return Err(
+                        p.err("mesh_attribute: the parameter 'name' has not been specified")
+                    );
+                };
+                if !name.starts_with("vertex_") && !name.starts_with("face_") {
+                    return Err(p.err_at(
+                        prop,
+                        format!(
+                            "invalid mesh attribute name: must start with either \"vertex_\" or \"face_\" but was \"{name}\""
+                        ),
+                    ));
+                }
+                let scale = f32_of(p.float_or("scale", 1.0)?);
+                let slot = match self.attribute_names.iter().position(|n| n == name) {
+                    Some(i) => i,
+                    None => {
+                        if self.attribute_names.len() == crate::texture::MAX_ATTRIBUTE_SLOTS {
+                            return Err(p.err(format!(
+                                "mesh_attribute: at most {} distinct attribute names per scene are supported",
+                                crate::texture::MAX_ATTRIBUTE_SLOTS
+                            )));
+                        }
+                        self.attribute_names.push(name.to_string());
+                        self.attribute_names.len() - 1
+                    }
+                };
+                self.attr_uses.push(name.to_string());
+                Texture::MeshAttribute {
+                    name: name.to_string(),
+                    slot: slot as u32,
+                    scale,
+                }
+            }
+            _ => {
+                return Err(unsupported(
+                    &p,
+                    "texture",
+                    "bitmap, checkerboard, mesh_attribute",
+                ));
+            }
         };
         p.finish(g)?;
         self.textures.insert(idx, t.clone());
@@ -1181,6 +1350,50 @@ impl Builder<'_> {
     }
 
     // ---------------------------------------------------------------- sensor
+
+    /// Mitsuba's `parse_fov` (`sensor.h`), shared by `perspective`/`thinlens` and
+    /// `projector`: `fov` along `fov_axis` (default x) or `focal_length` (default 50mm, a
+    /// diagonal fov on 36×24 mm film); the horizontal field of view in degrees for an image
+    /// of aspect `width / height`.
+    fn fov_x(p: &Props, aspect: f64) -> crate::Result<f32> {
+        if p.has("fov") && p.has("focal_length") {
+            return Err(
+                p.err("specify either a focal length ('focal_length') or a field of view ('fov')")
+            );
+        }
+        let (fov, axis) = match p.float("fov")? {
+            Some(f) => {
+                let axis = match p.string("fov_axis")? {
+                    None => FovAxis::X,
+                    Some((a, prop)) => FovAxis::parse(&a.to_ascii_lowercase()).ok_or_else(|| {
+                        p.err_at(
+                            prop,
+                            format!("fov_axis \"{a}\" must be one of 'smaller', 'larger', 'diagonal', 'x' or 'y'"),
+                        )
+                    })?,
+                };
+                (f, axis)
+            }
+            None => {
+                let f = p.string("focal_length")?;
+                let text = f.map(|f| f.0).unwrap_or("50mm");
+                let num = text.strip_suffix("mm").unwrap_or(text);
+                let mm = super::mitsuba::parse_float(num)
+                    .filter(|v| *v > 0.0)
+                    .ok_or_else(|| {
+                        p.err(format!(
+                        "could not parse the focal length \"{text}\" (must be of the form <x>mm)"
+                    ))
+                    })?;
+                let diag = (36.0f64 * 36.0 + 24.0 * 24.0).sqrt();
+                (
+                    2.0 * (diag / (2.0 * mm)).atan().to_degrees(),
+                    FovAxis::Diagonal,
+                )
+            }
+        };
+        Ok(camera::fov_x_from_axis(fov as f32, axis, aspect as f32))
+    }
 
     /// `perspective` (`src/sensors/perspective.cpp`, `src/render/sensor.cpp`): `fov` with
     /// `fov_axis` (default x) or `focal_length` (default 50mm, a diagonal fov on 36×24 mm
@@ -1247,43 +1460,7 @@ impl Builder<'_> {
         if orthographic {
             return self.orthographic_sensor(&p, to_world, film, spp, sampler, sampler_params);
         }
-        if p.has("fov") && p.has("focal_length") {
-            return Err(
-                p.err("specify either a focal length ('focal_length') or a field of view ('fov')")
-            );
-        }
-        let (fov, axis) = match p.float("fov")? {
-            Some(f) => {
-                let axis = match p.string("fov_axis")? {
-                    None => FovAxis::X,
-                    Some((a, prop)) => FovAxis::parse(&a.to_ascii_lowercase()).ok_or_else(|| {
-                        p.err_at(
-                            prop,
-                            format!("fov_axis \"{a}\" must be one of 'smaller', 'larger', 'diagonal', 'x' or 'y'"),
-                        )
-                    })?,
-                };
-                (f, axis)
-            }
-            None => {
-                let f = p.string("focal_length")?;
-                let text = f.map(|f| f.0).unwrap_or("50mm");
-                let num = text.strip_suffix("mm").unwrap_or(text);
-                let mm = super::mitsuba::parse_float(num)
-                    .filter(|v| *v > 0.0)
-                    .ok_or_else(|| {
-                        p.err(format!(
-                        "could not parse the focal length \"{text}\" (must be of the form <x>mm)"
-                    ))
-                    })?;
-                let diag = (36.0f64 * 36.0 + 24.0 * 24.0).sqrt();
-                (
-                    2.0 * (diag / (2.0 * mm)).atan().to_degrees(),
-                    FovAxis::Diagonal,
-                )
-            }
-        };
-        let fov_x = camera::fov_x_from_axis(fov as f32, axis, aspect as f32);
+        let fov_x = Self::fov_x(&p, aspect)?;
         if !(fov_x > 0.0 && fov_x < 180.0) {
             return Err(p.err(format!(
                 "the horizontal field of view ({fov_x}°) must be in the range (0, 180)"

@@ -5,13 +5,22 @@
 //! under the names Mitsuba accepts, in its order of preference: `u v`, `texture_u
 //! texture_v`, `s t`. `face` needs a list `vertex_indices` (or `vertex_index`); triangles are
 //! taken as they are and larger polygons are fan-triangulated `(v0, vi, vi+1)` (Mitsuba
-//! itself reads triangles only). Other properties and elements are skipped, as Mitsuba
-//! skips them. UVs are not flipped (Mitsuba flips OBJ uvs only).
+//! itself reads triangles only). UVs are not flipped (Mitsuba flips OBJ uvs only).
+//!
+//! Other `vertex` and `face` properties become mesh attributes as Mitsuba's
+//! `find_other_fields` (`src/shapes/ply.h`) groups them: `r g b [a]` (or `red green blue
+//! [alpha]`) → `{vertex|face}_color`; contiguous `{prefix}_{c}` fields whose one-letter
+//! postfixes follow one of the sequences `x y z`, `r g b`, `0 1 2`, `1 2 3` → one attribute
+//! of 1–3 channels named `{vertex|face}_{prefix}` (`…_{prefix}_color` for `r g b`).
+//! Integer-typed values are normalised to [0, 1] and sRGB-decoded, as Mitsuba's struct
+//! conversion (`Normalized | Gamma`) does. Fields that fit no group (no `_` postfix, a
+//! repeated prefix, a broken sequence, four channels) are skipped, where Mitsuba warns.
+//! Other elements are skipped, as Mitsuba skips them.
 //!
 //! The reader checks every count in the header against the bytes left in the file before
 //! allocating anything, so a corrupt header is an error, not an out-of-memory abort.
 
-use super::Mesh;
+use super::{Mesh, MeshAttribute};
 use crate::error::Error;
 use crate::math::{Vec2, Vec3};
 use std::path::Path;
@@ -56,6 +65,20 @@ impl Ty {
     }
     fn is_int(self) -> bool {
         !matches!(self, Ty::F32 | Ty::F64)
+    }
+    /// The largest value of an integer type (what Mitsuba's `Normalized` divides by).
+    fn int_max(self) -> f64 {
+        match self {
+            Ty::I8 => i8::MAX as f64,
+            Ty::U8 => u8::MAX as f64,
+            Ty::I16 => i16::MAX as f64,
+            Ty::U16 => u16::MAX as f64,
+            Ty::I32 => i32::MAX as f64,
+            Ty::U32 => u32::MAX as f64,
+            Ty::I64 => i64::MAX as f64,
+            Ty::U64 => u64::MAX as f64,
+            Ty::F32 | Ty::F64 => 1.0,
+        }
     }
 }
 
@@ -425,6 +448,118 @@ fn list_len(r: &mut Reader, count: Ty, what: &str) -> crate::Result<usize> {
     Ok(n as usize)
 }
 
+/// Mitsuba's `find_other_fields` (`src/shapes/ply.h`): the attributes (name, property
+/// indices) among `props`, for element kind `kind` (`"vertex_"` or `"face_"`), ignoring
+/// `reserved` names and list properties.
+fn attribute_groups(
+    props: &[Property],
+    kind: &str,
+    reserved: &[&str],
+) -> Vec<(String, Vec<usize>)> {
+    let scalar = |name: &str| {
+        props
+            .iter()
+            .position(|p| p.name == name && matches!(p.kind, Kind::Scalar(_)))
+    };
+    let mut groups = Vec::new();
+    let mut used: Vec<usize> = Vec::new();
+    for names in [["r", "g", "b", "a"], ["red", "green", "blue", "alpha"]] {
+        if let (Some(r), Some(g), Some(b)) = (scalar(names[0]), scalar(names[1]), scalar(names[2]))
+        {
+            let mut fields = vec![r, g, b];
+            fields.extend(scalar(names[3]));
+            used.extend(&fields);
+            groups.push((format!("{kind}color"), fields));
+            break;
+        }
+    }
+    const POSTFIXES: [&[u8; 4]; 4] = [b"xr01", b"yg12", b"zb23", b"wa34"];
+    let mut encountered: Vec<String> = Vec::new();
+    // The attribute being read: prefix, postfix category, field indices.
+    let mut current: Option<(String, usize, Vec<usize>)> = None;
+    let flush = |current: &mut Option<(String, usize, Vec<usize>)>,
+                 groups: &mut Vec<(String, Vec<usize>)>,
+                 encountered: &mut Vec<String>| {
+        if let Some((prefix, cat, fields)) = current.take()
+            && (1..=3).contains(&fields.len())
+        {
+            let color = if cat == 1 { "_color" } else { "" };
+            groups.push((format!("{kind}{prefix}{color}"), fields));
+            encountered.push(prefix);
+        }
+    };
+    let mut skip_prefix: Option<String> = None;
+    for (i, p) in props.iter().enumerate() {
+        if reserved.contains(&p.name.as_str())
+            || used.contains(&i)
+            || !matches!(p.kind, Kind::Scalar(_))
+        {
+            continue;
+        }
+        let Some(pos) = p.name.rfind('_') else {
+            flush(&mut current, &mut groups, &mut encountered);
+            continue;
+        };
+        let (prefix, postfix) = (&p.name[..pos], &p.name.as_bytes()[pos + 1..]);
+        if skip_prefix.as_deref() == Some(prefix) {
+            continue;
+        }
+        skip_prefix = None;
+        if postfix.len() != 1 {
+            flush(&mut current, &mut groups, &mut encountered);
+            continue;
+        }
+        if current.as_ref().is_some_and(|c| c.0 != prefix) {
+            flush(&mut current, &mut groups, &mut encountered);
+        }
+        let ch = postfix[0];
+        match &mut current {
+            None => {
+                if encountered.iter().any(|e| e == prefix) {
+                    skip_prefix = Some(prefix.to_string());
+                    continue;
+                }
+                if let Some(cat) = POSTFIXES[0].iter().position(|&c| c == ch) {
+                    current = Some((prefix.to_string(), cat, vec![i]));
+                }
+            }
+            Some((_, cat, fields)) => {
+                if fields.len() < 4 && POSTFIXES[fields.len()][*cat] == ch {
+                    fields.push(i);
+                } else {
+                    current = None;
+                    skip_prefix = Some(prefix.to_string());
+                }
+            }
+        }
+    }
+    flush(&mut current, &mut groups, &mut encountered);
+    groups
+}
+
+/// An attribute value as Mitsuba converts it to float: integers normalised and
+/// sRGB-decoded.
+fn attribute_value(p: &Property, v: f64) -> f32 {
+    match p.kind {
+        Kind::Scalar(t) if t.is_int() => {
+            crate::texture::bitmap::srgb_to_linear((v / t.int_max()) as f32)
+        }
+        _ => v as f32,
+    }
+}
+
+/// Fresh attributes for `groups`, with room for `n` elements.
+fn new_attributes(groups: &[(String, Vec<usize>)], n: usize) -> Vec<MeshAttribute> {
+    groups
+        .iter()
+        .map(|(name, f)| MeshAttribute {
+            name: name.clone(),
+            dim: f.len() as u32,
+            data: Vec::with_capacity(n * f.len()),
+        })
+        .collect()
+}
+
 fn read_vertices(r: &mut Reader, el: &Element, mesh: &mut Mesh) -> crate::Result<()> {
     let find = |name: &str| {
         el.props
@@ -453,6 +588,12 @@ fn read_vertices(r: &mut Reader, el: &Element, mesh: &mut Mesh) -> crate::Result
     if uv.is_some() {
         mesh.uvs.reserve_exact(n);
     }
+    let mut reserved = vec!["x", "y", "z", "nx", "ny", "nz"];
+    if let Some([u, v]) = uv {
+        reserved.extend([el.props[u].name.as_str(), el.props[v].name.as_str()]);
+    }
+    let groups = attribute_groups(&el.props, "vertex_", &reserved);
+    let mut attrs = new_attributes(&groups, n);
     let mut vals = vec![0.0f64; el.props.len()];
     for i in 0..el.count {
         for (k, p) in el.props.iter().enumerate() {
@@ -463,6 +604,13 @@ fn read_vertices(r: &mut Reader, el: &Element, mesh: &mut Mesh) -> crate::Result
                 Kind::List { .. } => skip(r, p, "vertex", i)?,
             }
         }
+        for (a, (_, fields)) in attrs.iter_mut().zip(&groups) {
+            a.data.extend(
+                fields
+                    .iter()
+                    .map(|&f| attribute_value(&el.props[f], vals[f])),
+            );
+        }
         let v3 = |[a, b, c]: [usize; 3]| Vec3::new(vals[a] as f32, vals[b] as f32, vals[c] as f32);
         mesh.positions.push(v3([x, y, z]));
         if let Some(nidx) = normals {
@@ -472,6 +620,7 @@ fn read_vertices(r: &mut Reader, el: &Element, mesh: &mut Mesh) -> crate::Result
             mesh.uvs.push(Vec2::new(vals[u] as f32, vals[v] as f32));
         }
     }
+    mesh.attributes.extend(attrs);
     Ok(())
 }
 
@@ -496,11 +645,23 @@ fn read_faces(r: &mut Reader, el: &Element, mesh: &mut Mesh) -> crate::Result<()
         }
     }
     mesh.indices.reserve_exact(el.count as usize);
+    let groups = attribute_groups(&el.props, "face_", &[]);
+    let mut attrs = new_attributes(&groups, el.count as usize);
+    let in_group: Vec<bool> = (0..el.props.len())
+        .map(|k| groups.iter().any(|(_, f)| f.contains(&k)))
+        .collect();
+    let mut vals = vec![0.0f64; el.props.len()];
     let mut poly: Vec<u32> = Vec::new();
     for i in 0..el.count {
+        let first_tri = mesh.indices.len();
         for (k, p) in el.props.iter().enumerate() {
             if k != list {
-                skip(r, p, "face", i)?;
+                match p.kind {
+                    Kind::Scalar(t) if in_group[k] => {
+                        vals[k] = r.value(t, &format!("face {i} property \"{}\"", p.name))?;
+                    }
+                    _ => skip(r, p, "face", i)?,
+                }
                 continue;
             }
             let Kind::List { count, item } = p.kind else {
@@ -523,7 +684,18 @@ fn read_faces(r: &mut Reader, el: &Element, mesh: &mut Mesh) -> crate::Result<()
                 mesh.indices.push([poly[0], poly[j], poly[j + 1]]);
             }
         }
+        // One value per triangle: a fan-triangulated polygon repeats its own.
+        for _ in first_tri..mesh.indices.len() {
+            for (a, (_, fields)) in attrs.iter_mut().zip(&groups) {
+                a.data.extend(
+                    fields
+                        .iter()
+                        .map(|&f| attribute_value(&el.props[f], vals[f])),
+                );
+            }
+        }
     }
+    mesh.attributes.extend(attrs);
     Ok(())
 }
 

@@ -27,6 +27,8 @@ pub struct SurfaceHit {
     /// for spheres. `bumpmap` perturbs them.
     pub dp_du: Vec3,
     pub dp_dv: Vec3,
+    /// Mesh-attribute values at the hit, per slot of `SceneDesc::attribute_names`.
+    pub attrs: crate::texture::AttributeValues,
     pub bsdf: u32,
     pub emitter: Option<u32>,
     /// Distance spawned rays start off the surface ([`ray_offset_scale`] at `p`).
@@ -43,6 +45,7 @@ impl SurfaceHit {
             ng: self.ng,
             dp_du: self.dp_du,
             dp_dv: self.dp_dv,
+            attrs: self.attrs,
         }
     }
 
@@ -93,6 +96,32 @@ pub fn shading_frame(n: Vec3, dp_du: Vec3) -> Frame {
     }
 }
 
+/// `cylinder.cpp`'s `compute_surface_interaction` at the ray point `p_ray`: `uv = (φ / 2π,
+/// z / length)`, `dp_du = 2π (−y, x, 0)`, `dp_dv = (0, 0, length)` (object space, mapped by
+/// the rigid `to_world`), the normal `normalize(dp_du × dp_dv)` (negated by
+/// `flip_normals`), and the point moved along it onto the tube to undo round-off.
+/// Returns (p, n, uv, dp_du, dp_dv).
+#[inline]
+pub fn cylinder_surface(c: &super::Cylinder, p_ray: Vec3) -> (Vec3, Vec3, Vec2, Vec3, Vec3) {
+    let local = c.to_world.inverse().transform_point3(p_ray);
+    let mut phi = local.y.atan2(local.x);
+    if phi < 0.0 {
+        phi += 2.0 * std::f32::consts::PI;
+    }
+    let uv = Vec2::new(phi * INV_TWO_PI, local.z / c.length);
+    let dp_du = c
+        .to_world
+        .transform_vector3(Vec3::new(-local.y, local.x, 0.0) * (2.0 * std::f32::consts::PI));
+    let dp_dv = c.to_world.transform_vector3(Vec3::new(0.0, 0.0, c.length));
+    let mut n = dp_du.cross(dp_dv).normalize();
+    let rho = (local.x * local.x + local.y * local.y).sqrt();
+    let p = p_ray + n * (c.radius - rho);
+    if c.flip_normals {
+        n = -n;
+    }
+    (p, n, uv, dp_du, dp_dv)
+}
+
 /// Mitsuba's `Emitter::set_scene` for `directional`: the radius of the bounding sphere of
 /// the scene's bounding box (`BoundingBox::bounding_sphere`: centre at the box centre,
 /// radius to a corner), enlarged by `RayEpsilon` (`89 · 2⁻²⁴`), at least `RayEpsilon`.
@@ -114,6 +143,10 @@ fn fit_directional_lights(desc: &mut SceneDesc) {
     for s in &desc.spheres {
         lo = lo.min(s.center - Vec3::splat(s.radius));
         hi = hi.max(s.center + Vec3::splat(s.radius));
+    }
+    for c in &desc.cylinders {
+        let [a, b] = c.bounds();
+        (lo, hi) = (lo.min(a), hi.max(b));
     }
     let ray_epsilon = 89.0 * f32::EPSILON / 2.0;
     let radius = if lo.x <= hi.x {
@@ -137,6 +170,9 @@ pub struct Scene {
     tri_mesh: Vec<u32>,
     /// First global triangle of each mesh.
     mesh_first_tri: Vec<u32>,
+    /// Per mesh that has attributes a texture reads: for each slot of
+    /// `desc.attribute_names`, the index of that attribute in the mesh (`None`: absent).
+    mesh_attr_slots: Vec<Option<[Option<u32>; crate::texture::MAX_ATTRIBUTE_SLOTS]>>,
     /// The environment emitter (`constant`/`envmap`), at most one, as in Mitsuba.
     env: Option<u32>,
     /// Film position sampling from the reconstruction filter.
@@ -198,6 +234,13 @@ impl Scene {
                 ));
             }
         }
+        for c in &desc.cylinders {
+            if c.bsdf >= nb || c.emitter.is_some_and(|e| e >= ne) {
+                return Err(Error::Invalid(
+                    "cylinder: BSDF or emitter index out of range".into(),
+                ));
+            }
+        }
         let envs: Vec<u32> = (0..ne)
             .filter(|&i| desc.emitters[i as usize].is_environment())
             .collect();
@@ -223,13 +266,50 @@ impl Scene {
             let r = Vec3::splat(s.radius);
             (lo, hi) = (lo.min(s.center - r), hi.max(s.center + r));
         }
+        for c in &desc.cylinders {
+            let [a, b] = c.bounds();
+            (lo, hi) = (lo.min(a), hi.max(b));
+        }
         let extent = (hi - lo).max_element();
         let offset_floor = if extent > 0.0 && extent.is_finite() {
             extent.min(1.0)
         } else {
             1.0
         };
-        let accel = Accel::build(&tris, spheres, backend)?;
+        let cylinders = desc.cylinders.iter().map(|c| c.geom()).collect();
+        if desc.attribute_names.len() > crate::texture::MAX_ATTRIBUTE_SLOTS {
+            return Err(Error::Invalid(format!(
+                "{} mesh-attribute names are read by textures; at most {} are supported",
+                desc.attribute_names.len(),
+                crate::texture::MAX_ATTRIBUTE_SLOTS
+            )));
+        }
+        let mut mesh_attr_slots = Vec::with_capacity(desc.meshes.len());
+        for m in &desc.meshes {
+            let mut slots = [None; crate::texture::MAX_ATTRIBUTE_SLOTS];
+            for (slot, name) in desc.attribute_names.iter().enumerate() {
+                if let Some(ai) = m.attributes.iter().position(|a| &a.name == name) {
+                    let a = &m.attributes[ai];
+                    let n = if a.per_face() {
+                        m.indices.len()
+                    } else {
+                        m.positions.len()
+                    };
+                    if !matches!(a.dim, 1 | 3) || a.data.len() != n * a.dim as usize {
+                        return Err(Error::Invalid(format!(
+                            "mesh `{}`: attribute \"{name}\" has dimension {} and {} values for \
+                             {n} elements; expected dimension 1 or 3",
+                            m.name,
+                            a.dim,
+                            a.data.len()
+                        )));
+                    }
+                    slots[slot] = Some(ai as u32);
+                }
+            }
+            mesh_attr_slots.push(slots.iter().any(Option::is_some).then_some(slots));
+        }
+        let accel = Accel::build_with_cylinders(&tris, spheres, cylinders, backend)?;
         Ok(Scene {
             offset_floor,
             env: envs.first().copied(),
@@ -238,7 +318,31 @@ impl Scene {
             accel,
             tri_mesh,
             mesh_first_tri,
+            mesh_attr_slots,
         })
+    }
+
+    /// The attribute values of mesh `mi` at its triangle `tri` (vertices `idx`,
+    /// barycentrics `b`), for every slot its textures may read.
+    #[inline]
+    fn mesh_attributes(
+        &self,
+        mi: u32,
+        tri: usize,
+        idx: [usize; 3],
+        b: [f32; 3],
+    ) -> crate::texture::AttributeValues {
+        let mut out = crate::texture::NO_ATTRIBUTES;
+        if let Some(slots) = &self.mesh_attr_slots[mi as usize] {
+            let m = &self.desc.meshes[mi as usize];
+            let idx = idx.map(|i| i as u32);
+            for (o, s) in out.iter_mut().zip(slots) {
+                if let Some(ai) = s {
+                    *o = m.attributes[*ai as usize].eval(tri, idx, b);
+                }
+            }
+        }
+        out
     }
 
     pub fn camera(&self) -> &Camera {
@@ -344,6 +448,7 @@ impl Scene {
                     uv,
                     dp_du,
                     dp_dv,
+                    attrs: self.mesh_attributes(mi, local, [i0, i1, i2], [b0, b1, b2]),
                     bsdf: m.bsdf,
                     emitter: m.emitter,
                 }
@@ -382,8 +487,26 @@ impl Scene {
                     uv: Vec2::new(u, v),
                     dp_du,
                     dp_dv,
+                    attrs: crate::texture::NO_ATTRIBUTES,
                     bsdf: s.bsdf,
                     emitter: s.emitter,
+                }
+            }
+            Prim::Cylinder(i) => {
+                let c = &self.desc.cylinders[i as usize];
+                let (p, ng, uv, dp_du, dp_dv) = cylinder_surface(c, p_ray);
+                SurfaceHit {
+                    t: hit.t,
+                    p,
+                    offset: ray_offset_scale(p, self.offset_floor),
+                    ng,
+                    frame: shading_frame(ng, dp_du),
+                    uv,
+                    dp_du,
+                    dp_dv,
+                    attrs: crate::texture::NO_ATTRIBUTES,
+                    bsdf: c.bsdf,
+                    emitter: c.emitter,
                 }
             }
         })

@@ -1,4 +1,4 @@
-//! Textures (Mitsuba's `rgb` constants, `bitmap`, `checkerboard`).
+//! Textures (Mitsuba's `rgb` constants, `bitmap`, `checkerboard`, `mesh_attribute`).
 //!
 //! `bitmap` and `checkerboard` live in their own modules; this one keeps the enum and
 //! dispatches with `match` (no trait objects, no allocation: `eval` is in the hot loop).
@@ -10,6 +10,19 @@ pub mod image_formats;
 use crate::math::{Mat3, Rgb, Vec2};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+
+/// How many distinct mesh attributes (`vertex_*`/`face_*` names) the `mesh_attribute`
+/// textures of one scene may read: the hit carries one interpolated value per slot, so
+/// the bound keeps [`AttributeValues`] small and fixed-size (no allocation per hit).
+pub const MAX_ATTRIBUTE_SLOTS: usize = 4;
+
+/// The mesh-attribute values at a surface point, one per slot (the scene's
+/// [`crate::scene::SceneDesc::attribute_names`]); zero where the hit shape lacks the
+/// attribute or is not a mesh. A 1-channel attribute is stored in all three channels.
+pub type AttributeValues = [Rgb; MAX_ATTRIBUTE_SLOTS];
+
+/// No attributes (every slot zero).
+pub const NO_ATTRIBUTES: AttributeValues = [Rgb::ZERO; MAX_ATTRIBUTE_SLOTS];
 
 /// Mitsuba `bitmap`'s `filter_type`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -68,6 +81,14 @@ pub enum Texture {
         color1: Rgb,
         to_uv: Mat3,
     },
+    /// Mitsuba's `mesh_attribute` (`src/textures/mesh_attribute.cpp`): the hit mesh's
+    /// attribute `name` (`vertex_*` interpolated with the barycentrics, `face_*` constant
+    /// per face), times `scale`; `slot` is its index in the hit's [`AttributeValues`].
+    MeshAttribute {
+        name: String,
+        slot: u32,
+        scale: f32,
+    },
 }
 
 /// `dr::mean` of an RGB triple.
@@ -83,7 +104,13 @@ impl Texture {
     }
     #[inline]
     pub fn eval(&self, uv: Vec2) -> Rgb {
+        self.eval_at(uv, &NO_ATTRIBUTES)
+    }
+    /// [`Texture::eval`] at a surface point that also carries mesh-attribute values.
+    #[inline]
+    pub fn eval_at(&self, uv: Vec2, attrs: &AttributeValues) -> Rgb {
         match self {
+            Texture::MeshAttribute { slot, scale, .. } => attrs[*slot as usize] * *scale,
             Texture::Constant(c) => *c,
             Texture::Bitmap(b) => bitmap::eval(b, uv),
             Texture::Checkerboard {
@@ -104,7 +131,23 @@ impl Texture {
     /// 0.1, not the rounded mean of three copies.
     #[inline]
     pub fn eval_1(&self, uv: Vec2) -> f32 {
+        self.eval_1_at(uv, &NO_ATTRIBUTES)
+    }
+    /// [`Texture::eval_1`] at a surface point with mesh-attribute values: a 1-channel
+    /// attribute gives its value (Mitsuba's `eval_attribute_1`), a colour its luminance
+    /// (where Mitsuba's `eval_attribute_1` refuses a 3-channel attribute).
+    #[inline]
+    pub fn eval_1_at(&self, uv: Vec2, attrs: &AttributeValues) -> f32 {
         match self {
+            Texture::MeshAttribute { slot, scale, .. } => {
+                let c = attrs[*slot as usize];
+                let v = if c.x == c.y && c.y == c.z {
+                    c.x
+                } else {
+                    crate::math::luminance(c)
+                };
+                v * *scale
+            }
             Texture::Constant(c) if c.x == c.y && c.y == c.z => c.x,
             Texture::Constant(c) => channel_mean(*c),
             Texture::Bitmap(b) => crate::math::luminance(bitmap::eval(b, uv)),
@@ -123,7 +166,9 @@ impl Texture {
     pub fn eval_1_grad(&self, uv: Vec2) -> Vec2 {
         match self {
             Texture::Bitmap(b) => bitmap::eval_1_grad(b, uv),
-            Texture::Constant(_) | Texture::Checkerboard { .. } => Vec2::ZERO,
+            Texture::Constant(_) | Texture::Checkerboard { .. } | Texture::MeshAttribute { .. } => {
+                Vec2::ZERO
+            }
         }
     }
     /// Mitsuba's `Texture::mean()` in RGB variants (what `plastic`/`roughplastic` weigh their
@@ -143,6 +188,21 @@ impl Texture {
             Texture::Checkerboard { color0, color1, .. } => {
                 0.5 * (channel_mean(*color0) + channel_mean(*color1))
             }
+            // Mitsuba's `Texture::mean` default (no mean over a mesh's attribute data).
+            Texture::MeshAttribute { scale, .. } => *scale,
+        }
+    }
+    /// Mitsuba's `Texture::is_spatially_varying`: false only for constants (`spot` refuses
+    /// a constant `texture`).
+    pub fn is_spatially_varying(&self) -> bool {
+        !matches!(self, Texture::Constant(_))
+    }
+    /// Mitsuba's `Texture::resolution`: a bitmap's size in texels, `(1, 1)` for every other
+    /// texture (what `projector` takes its aspect ratio from).
+    pub fn resolution(&self) -> (u32, u32) {
+        match self {
+            Texture::Bitmap(b) => (b.width, b.height),
+            _ => (1, 1),
         }
     }
     /// Largest channel over the whole texture (albedo bounds, light power).
@@ -153,6 +213,9 @@ impl Texture {
             Texture::Checkerboard { color0, color1, .. } => {
                 color0.max_element().max(color1.max_element())
             }
+            // Attribute data is not bounded by the texture; callers use this for albedo
+            // bounds, where the attribute's colour range [0, 1] applies.
+            Texture::MeshAttribute { scale, .. } => scale.abs(),
         }
     }
 }
