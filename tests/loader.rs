@@ -650,9 +650,16 @@ fn unknown_plugins_tags_and_attributes() {
     );
     fails(
         &dir,
+        r#"    <emitter type="sunsky"/>"#,
+        "sunsky",
+        &["unsupported emitter plugin \"sunsky\""],
+    );
+    // `projector` is supported; its required `irradiance` is checked.
+    fails(
+        &dir,
         r#"    <emitter type="projector"/>"#,
         "projector",
-        &["unsupported emitter plugin \"projector\""],
+        &["projector: the parameter 'irradiance' has not been specified"],
     );
     fails(
         &dir,
