@@ -55,7 +55,7 @@ impl Projector {
     /// or outside the image.
     #[inline]
     pub fn local_to_uv(&self, p_local: Vec3) -> Option<Vec2> {
-        if !(p_local.z > 0.0) {
+        if p_local.z.is_nan() || p_local.z <= 0.0 {
             return None;
         }
         let k = 0.5 * self.cot_half_fov / p_local.z;
@@ -76,7 +76,7 @@ impl Projector {
         let cos = -self.axis.dot(d);
         let weight = self.irradiance.eval(uv)
             * (std::f32::consts::PI * self.scale / (local.z * local.z * cos));
-        if !(cos > 0.0) || !weight.is_finite() || weight.max_element() <= 0.0 {
+        if cos.is_nan() || cos <= 0.0 || !weight.is_finite() || weight.max_element() <= 0.0 {
             return None;
         }
         Some(EmitterSample {

@@ -852,7 +852,7 @@ impl Builder<'_> {
         }
         let irradiance = self.texture_param(p, "irradiance", 1.0)?;
         let scale = f32_of(p.float_or("scale", 1.0)?);
-        if !(scale >= 0.0) {
+        if scale.is_nan() || scale < 0.0 {
             return Err(p.err(format!("projector: scale = {scale} must be non-negative")));
         }
         let to_world = Self::to_world(p)?;
