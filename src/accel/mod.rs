@@ -565,7 +565,7 @@ mod tests {
                 }
                 let got = with_bvh.intersect(&ray).map(|h| match h.prim {
                     Prim::Sphere(i) => (h.t, i),
-                    Prim::Triangle(_) => panic!("no triangles"),
+                    Prim::Triangle(_) | Prim::Cylinder(_) => panic!("only spheres"),
                 });
                 assert_eq!(got, linear, "ray {ray:?}");
                 assert_eq!(with_bvh.occluded(&ray), linear.is_some(), "ray {ray:?}");
