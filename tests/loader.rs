@@ -2000,10 +2000,13 @@ fn load_time_is_linear_in_the_element_count() {
 /// rotation and mirroring as Mitsuba's `sphere.cpp` does (object-space uv). The expected
 /// values are Mitsuba 3.9.1 `scalar_rgb`'s `ray_intersect` on a unit sphere with these
 /// transforms, rays from `−3·d` along `d` (printed by a short Python script).
+/// One case: the `to_world` transform's XML, the ray direction, Mitsuba's uv and dp/du.
+type SphereUvCase = (&'static str, [f32; 3], [f32; 2], [f32; 3]);
+
 #[test]
 fn sphere_uv_follows_to_world_like_mitsuba() {
     let dir = tmpdir("sphere-uv");
-    let cases: [(&str, [f32; 3], [f32; 2], [f32; 3]); 6] = [
+    let cases: [SphereUvCase; 6] = [
         (
             r#"<rotate z="1" angle="225"/>"#,
             [1.0, 0.3, 0.2],

@@ -287,6 +287,69 @@ pub fn area(positions: &[Vec3], indices: &[[u32; 3]]) -> f64 {
         .sum()
 }
 
+/// Mitsuba's `cylinder` (`src/shapes/cylinder.cpp`): `to_world · translate(p0) ·
+/// to_frame(Frame(normalize(p1 − p0))) · scale(radius, radius, |p1 − p0|)`, then split as
+/// its `update()` does into a rigid transform (rotation and translation) and the radius
+/// (the scale of local x and y) and length (of local z). Returns (rigid `to_world`,
+/// radius, length). Mitsuba only warns about shear or unequal x/y scales, which a cylinder
+/// cannot represent; ptlab refuses them.
+pub fn cylinder(
+    to_world: &Mat4,
+    p0: Vec3,
+    p1: Vec3,
+    radius: f32,
+) -> Result<(Mat4, f32, f32), String> {
+    let d = p1 - p0;
+    let len = d.length();
+    if !(len > 0.0 && len.is_finite()) {
+        return Err(format!(
+            "p0 = {p0} and p1 = {p1} must be distinct finite points"
+        ));
+    }
+    if !(radius > 0.0 && radius.is_finite()) {
+        return Err(format!("radius = {radius} must be positive"));
+    }
+    let f = crate::math::Frame::from_normal(d / len);
+    let frame = Mat4::from_cols(
+        f.s.extend(0.0),
+        f.t.extend(0.0),
+        f.n.extend(0.0),
+        glam::Vec4::W,
+    );
+    let t = *to_world
+        * Mat4::from_translation(p0)
+        * frame
+        * Mat4::from_scale(Vec3::new(radius, radius, len));
+    let (ax, ay, az) = (
+        t.transform_vector3(Vec3::X),
+        t.transform_vector3(Vec3::Y),
+        t.transform_vector3(Vec3::Z),
+    );
+    let (r, ry, l) = (ax.length(), ay.length(), az.length());
+    let origin = t.transform_point3(Vec3::ZERO);
+    if !(r > 0.0 && r.is_finite() && l > 0.0 && l.is_finite() && origin.is_finite()) {
+        return Err(format!("degenerate cylinder (radius {r}, length {l})"));
+    }
+    let tol = 1e-4;
+    let orthogonal = ax.dot(ay).abs() <= tol * r * ry
+        && ax.dot(az).abs() <= tol * r * l
+        && ay.dot(az).abs() <= tol * ry * l;
+    if (ry - r).abs() > tol * r || !orthogonal {
+        return Err(
+            "to_world contains shear or non-uniform scaling across the axis, which a cylinder \
+             cannot represent"
+                .into(),
+        );
+    }
+    let rigid = Mat4::from_cols(
+        (ax / r).extend(0.0),
+        (ay / ry).extend(0.0),
+        (az / l).extend(0.0),
+        origin.extend(1.0),
+    );
+    Ok((rigid, r, l))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -394,67 +457,4 @@ mod tests {
         finish_mesh(&mut m, &Mat4::IDENTITY, true).unwrap();
         assert!(m.normals.is_empty());
     }
-}
-
-/// Mitsuba's `cylinder` (`src/shapes/cylinder.cpp`): `to_world · translate(p0) ·
-/// to_frame(Frame(normalize(p1 − p0))) · scale(radius, radius, |p1 − p0|)`, then split as
-/// its `update()` does into a rigid transform (rotation and translation) and the radius
-/// (the scale of local x and y) and length (of local z). Returns (rigid `to_world`,
-/// radius, length). Mitsuba only warns about shear or unequal x/y scales, which a cylinder
-/// cannot represent; ptlab refuses them.
-pub fn cylinder(
-    to_world: &Mat4,
-    p0: Vec3,
-    p1: Vec3,
-    radius: f32,
-) -> Result<(Mat4, f32, f32), String> {
-    let d = p1 - p0;
-    let len = d.length();
-    if !(len > 0.0 && len.is_finite()) {
-        return Err(format!(
-            "p0 = {p0} and p1 = {p1} must be distinct finite points"
-        ));
-    }
-    if !(radius > 0.0 && radius.is_finite()) {
-        return Err(format!("radius = {radius} must be positive"));
-    }
-    let f = crate::math::Frame::from_normal(d / len);
-    let frame = Mat4::from_cols(
-        f.s.extend(0.0),
-        f.t.extend(0.0),
-        f.n.extend(0.0),
-        glam::Vec4::W,
-    );
-    let t = *to_world
-        * Mat4::from_translation(p0)
-        * frame
-        * Mat4::from_scale(Vec3::new(radius, radius, len));
-    let (ax, ay, az) = (
-        t.transform_vector3(Vec3::X),
-        t.transform_vector3(Vec3::Y),
-        t.transform_vector3(Vec3::Z),
-    );
-    let (r, ry, l) = (ax.length(), ay.length(), az.length());
-    let origin = t.transform_point3(Vec3::ZERO);
-    if !(r > 0.0 && r.is_finite() && l > 0.0 && l.is_finite() && origin.is_finite()) {
-        return Err(format!("degenerate cylinder (radius {r}, length {l})"));
-    }
-    let tol = 1e-4;
-    let orthogonal = ax.dot(ay).abs() <= tol * r * ry
-        && ax.dot(az).abs() <= tol * r * l
-        && ay.dot(az).abs() <= tol * ry * l;
-    if (ry - r).abs() > tol * r || !orthogonal {
-        return Err(
-            "to_world contains shear or non-uniform scaling across the axis, which a cylinder \
-             cannot represent"
-                .into(),
-        );
-    }
-    let rigid = Mat4::from_cols(
-        (ax / r).extend(0.0),
-        (ay / ry).extend(0.0),
-        (az / l).extend(0.0),
-        origin.extend(1.0),
-    );
-    Ok((rigid, r, l))
 }
