@@ -126,7 +126,11 @@ def test_gil_released_while_rendering(cornell):
 
 
 CHILD = r"""
-import sys, ptlab
+import signal, sys, ptlab
+# Python installs its KeyboardInterrupt handler only where SIGINT is not ignored at start-up,
+# and a test command launched in the background (`cmd &` in a script, nohup) starts with it
+# ignored: give the child the handler an interactive session has.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 scene = ptlab.load(sys.argv[1], res=128)
 film = ptlab.Film()
 scene.render(spp=2, sampler="sobol", accumulate=film)
@@ -151,7 +155,12 @@ def test_ctrl_c_raises_keyboard_interrupt_within_a_pass(cornell):
     time.sleep(0.3)
     t0 = time.monotonic()
     p.send_signal(signal.SIGINT)
-    out, _ = p.communicate(timeout=60)
+    try:
+        out, _ = p.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        p.kill()  # never leave a million-spp render running behind the test suite
+        p.communicate()
+        raise
     assert out.strip() == "KeyboardInterrupt 2 True"
     assert p.returncode == 0
     assert time.monotonic() - t0 < 10  # one work unit (a row), not the million-spp job

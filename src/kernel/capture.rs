@@ -4,7 +4,7 @@
 //!
 //! The path loop is generic over a [`RayLog`]; normal rendering uses [`NoLog`], whose
 //! empty inlined methods compile away: images are bit-identical to the kernel before the
-//! hook existed, and its render CPU time side by side within noise (README, "Rays"). The
+//! hook existed, and its render CPU time side by side within noise (docs/experiments.md, "Rays"). The
 //! capturing kernel is a separate monomorphisation reached only through
 //! [`render_rect_captured`].
 
