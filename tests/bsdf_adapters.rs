@@ -403,8 +403,8 @@ fn chi2_adapters_and_textured_roughness() {
 }
 
 /// `sample`'s weight is `eval / pdf` at the sampled direction, and its pdf is `pdf`'s.
-/// (Not for `blendbsdf`, which returns the chosen child's sample as Mitsuba does: see
-/// [`blend_sample_is_the_chosen_childs`].)
+/// (For `blendbsdf` only where no child is a delta: see
+/// [`blend_sample_with_a_delta_child_matches_mitsuba`].)
 #[test]
 fn sample_weight_is_eval_over_pdf() {
     let fx = fixture();
@@ -417,6 +417,8 @@ fn sample_weight_is_eval_over_pdf() {
         "rc-textured-alpha",
         "pplastic-default",
         "pplastic-textured-alpha",
+        "blend-textured",
+        "blend-0.3",
     ] {
         let b = named(&fx, name);
         let mut checked = 0;
@@ -449,28 +451,72 @@ fn sample_weight_is_eval_over_pdf() {
 }
 
 /// `blendbsdf` samples child 1 when the lobe variate is `≤ weight` (rescaled by `1/w`) and
-/// child 0 otherwise, returning that child's own sample unchanged (Mitsuba's
-/// `blendbsdf.cpp`); averaged over lobe variates the weights give the blend's albedo.
+/// child 0 otherwise, and returns the mixture's sample as Mitsuba 3.9.1 does: `pdf =
+/// wᵢ·pdfᵢ + wⱼ·pⱼ(wo)`, `weight = (wᵢ·weightᵢ·pdfᵢ + wⱼ·fⱼ(wo)) / pdf` (`src/bsdf/blendbsdf.rs`).
+/// With a smooth delta-free pair that is `eval / pdf` (checked in
+/// [`sample_weight_is_eval_over_pdf`]); here the delta case, where it is not: a blend of
+/// rough plastic and a smooth conductor against Mitsuba's `BlendBSDF.sample` (`scalar_rgb`,
+/// `n = (0, 0, 1)`, `wi = (sin 0.6, 0, cos 0.6)`, lobe variate 0.1, so the conductor is
+/// taken; the values depend only on the mirror direction). The old behaviour, returning the
+/// conductor's own sample (pdf 1, weight = Fresnel), fails this by 2×.
 #[test]
-fn blend_sample_is_the_chosen_childs() {
-    let fx = fixture();
-    let b = named(&fx, "blend-0.3");
-    let Bsdf::Blend { bsdfs, .. } = &b else {
-        unreachable!()
+fn blend_sample_with_a_delta_child_matches_mitsuba() {
+    let plastic = Bsdf::RoughPlastic(Box::new(ptlab::bsdf::roughplastic::RoughPlastic::new(
+        MicrofacetKind::Ggx,
+        0.3,
+        true,
+        1.49 / 1.000277,
+        c(0.0),
+        c(1.0),
+        false,
+    )));
+    let gold = Bsdf::Conductor {
+        eta: Rgb::new(0.2, 0.9, 1.65),
+        k: Rgb::new(3.0, 1.95, 1.95),
+        specular_reflectance: c(1.0),
     };
-    let sp = fx.surfaces[1];
-    let wi = Vec3::new(0.3, 0.2, 0.9).normalize();
-    let u = [0.37, 0.81];
-    let s1 = b.sample(&sp, wi, 0.15, u).unwrap();
-    let want1 = bsdfs[1].sample(&sp, wi, 0.15 / 0.3, u).unwrap();
-    assert_eq!(
-        (s1.wo, s1.pdf, s1.weight),
-        (want1.wo, want1.pdf, want1.weight)
-    );
-    let s0 = b.sample(&sp, wi, 0.65, u).unwrap();
-    let want0 = bsdfs[0].sample(&sp, wi, (0.65 - 0.3) / 0.7, u).unwrap();
-    assert_eq!(
-        (s0.wo, s0.pdf, s0.weight),
-        (want0.wo, want0.pdf, want0.weight)
-    );
+    let sp = ShadingPoint {
+        uv: Vec2::new(0.3, 0.3),
+        frame: Frame {
+            s: Vec3::X,
+            t: Vec3::Y,
+            n: Vec3::Z,
+        },
+        ng: Vec3::Z,
+        dp_du: Vec3::X,
+        dp_dv: Vec3::Y,
+        attrs: ptlab::texture::NO_ATTRIBUTES,
+    };
+    let wi = Vec3::new(0.6f32.sin(), 0.0, 0.6f32.cos());
+    // (weight, Mitsuba's pdf, Mitsuba's sample weight).
+    let mitsuba = [
+        (0.5, 1.03013, Rgb::new(0.468933, 0.271796, 0.211341)),
+        (0.3, 1.04218, Rgb::new(0.294799, 0.177885, 0.142031)),
+    ];
+    for (w, want_pdf, want_weight) in mitsuba {
+        let b = Bsdf::Blend {
+            weight: c(w),
+            bsdfs: Box::new([plastic.clone(), gold.clone()]),
+        };
+        let s = b.sample(&sp, wi, 0.1, [0.3, 0.6]).unwrap();
+        assert!(s.delta, "the conductor's delta lobe is the sampled type");
+        assert!(
+            (s.pdf - want_pdf).abs() <= 1e-3 * want_pdf,
+            "w {w}: pdf {} vs Mitsuba {want_pdf}",
+            s.pdf
+        );
+        assert!(
+            ((s.weight - want_weight).abs() / want_weight).max_element() <= 2e-3,
+            "w {w}: weight {} vs Mitsuba {want_weight}",
+            s.weight
+        );
+    }
+    // A zero weight takes child 0 for every lobe variate, with its own sample unchanged.
+    let b = Bsdf::Blend {
+        weight: c(0.0),
+        bsdfs: Box::new([plastic.clone(), gold.clone()]),
+    };
+    let s = b.sample(&sp, wi, 0.0, [0.3, 0.6]).unwrap();
+    let want = plastic.sample(&sp, wi, 0.0, [0.3, 0.6]).unwrap();
+    assert_eq!((s.wo, s.pdf, s.weight), (want.wo, want.pdf, want.weight));
 }
