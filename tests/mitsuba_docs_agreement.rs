@@ -41,39 +41,26 @@ use std::path::{Path, PathBuf};
 /// Samples per pixel ptlab renders a scene with, unless [`SPP_OVERRIDES`] says otherwise.
 const SPP: u32 = 256;
 
-/// Scenes rendered at more samples per pixel: heavy-tailed caustic noise through specular
-/// chains, whose per-pixel standard errors are themselves unreliable at 256 spp.
+/// Scenes rendered at more samples per pixel: heavy-tailed noise whose per-pixel standard
+/// errors are themselves unreliable at 256 spp. None now.
+///
+/// Veach's MIS scene (`integrator_direct_lum` / `_both`) was listed as disagreeing (worst
+/// block 7.6σ at 256 spp, 19.3σ and 20 % of blocks beyond 4σ at 4096 spp: bias, not
+/// noise). The cause was the film override, not the emitter sampling: its sensor has
+/// `fov_axis="smaller"` on 768×512, and the 64×43 reference film has another aspect
+/// (1.488), for which Mitsuba recomputes the horizontal fov while ptlab kept the one of the
+/// original aspect (`Camera::set_resolution` now recomputes it). With it, 256 spp, three
+/// seeds: worst block 2.3–3.4σ (`_lum`), 2.3–4.1σ (`_both`), means within 1.2σ.
 const SPP_OVERRIDES: &[(&str, u32)] = &[];
 
 /// In-scope scenes that load but cannot agree yet: (scene, reason with measured numbers).
-const DISAGREES: &[(&str, &str)] = &[
-    // Measured at 64×48, 256 spp against 4096 spp: channel means +4.93 / +3.52 / +2.02 %
-    // (18.7σ, 16.5σ, 10.2σ), 20 % of blocks beyond 4σ, worst block 12.1σ. Red-heavy, so the
-    // gold lobe's share is too large; its spectral eta/k match Mitsuba's RGB values
-    // (`tests/loader.rs` `conductor_spectra_in_rgb_like_mitsuba`). Not yet diagnosed: the
-    // `weight` texture (`noise_01.jpg`, sRGB-linearised, `eval_1`) and the blend's
-    // sampling/MIS are the candidates.
-    // Veach's MIS scene (`include/veach_mis.xml`, four spherical lights over glossy plates),
-    // measured at 256 spp: means agree (−0.85 %, 0.38σ) but 4.2 % of block-channels are
-    // beyond 4σ and the worst block is 7.66σ off; with emitter sampling only
-    // (`integrator_direct_lum`) the same 4.2 % and 7.63σ, while BSDF sampling only
-    // (`integrator_direct_bsdf`) agrees. So it points at the emitter-sampled strategy on
-    // this scene (sphere-light sampling or its pdf near the plates' highlights) or at
-    // heavy-tailed highlights the 16-pass reference error underestimates; not yet judged at
-    // higher spp.
-    (
-        "integrator_direct_both.xml",
-        "worst block 7.66σ (emitter-sampled strategy; not yet diagnosed)",
-    ),
-    (
-        "integrator_direct_lum.xml",
-        "worst block 7.63σ (emitter sampling only; not yet diagnosed)",
-    ),
-    (
-        "bsdf_blendbsdf.xml",
-        "gold lobe too bright (+4.9 % R); weight texture or blend MIS, not yet diagnosed",
-    ),
-];
+///
+/// Empty now. `bsdf_blendbsdf.xml` was listed (+4.9 % R, worst block 12.1σ): Mitsuba 3.9.1's
+/// `BlendBSDF::sample` returns the mixture's pdf and `eval / pdf` weight, which with the
+/// smooth gold conductor as a child loses energy; ptlab returned the chosen child's own
+/// sample (see `src/bsdf/blendbsdf.rs`). With a constant weight 0.5, 1024 spp, ptlab was
+/// +22 % (R) brighter before and is +0.05 % now.
+const DISAGREES: &[(&str, &str)] = &[];
 
 const REFS: &str = "data/references/mitsuba-docs";
 

@@ -34,6 +34,7 @@ pub fn empty_scene(width: u32, height: u32, cam: Mat4, fov_x: f32, max_depth: i3
             height,
             lens: None,
             orthographic: false,
+            fov_spec: None,
         },
         film: FilmDesc {
             width,

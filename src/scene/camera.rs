@@ -25,6 +25,19 @@ pub struct Camera {
     /// sizes; `fov_x_deg` is unused.
     #[serde(default)]
     pub orthographic: bool,
+    /// The `fov` as the scene gave it, along its `fov_axis`: `fov_x_deg` depends on the film's
+    /// aspect for every axis but x, so a film-size override recomputes it from this
+    /// ([`Camera::set_resolution`]), as Mitsuba does for a film of that size. `None` where
+    /// the horizontal fov is given directly.
+    #[serde(default)]
+    pub fov_spec: Option<FovSpec>,
+}
+
+/// Mitsuba's `fov` parameter with its `fov_axis` (the focal length as its diagonal fov).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FovSpec {
+    pub fov_deg: f32,
+    pub axis: FovAxis,
 }
 
 /// Mitsuba's `thinlens` aperture and focus.
@@ -38,7 +51,7 @@ pub struct ThinLens {
 }
 
 /// Which axis Mitsuba's `fov` parameter refers to.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum FovAxis {
     X,
     Y,
@@ -96,6 +109,18 @@ pub fn fov_x_from_axis(fov_deg: f32, axis: FovAxis, aspect: f32) -> f32 {
 }
 
 impl Camera {
+    /// Renders at `width × height`: with a [`FovSpec`] the horizontal fov is recomputed for
+    /// the new aspect (Mitsuba's `parse_fov` on the new film), so an `fov_axis` of y,
+    /// smaller, larger or diagonal keeps its meaning — the image is the one Mitsuba renders
+    /// on a film of that size, not the old projection stretched to it.
+    pub fn set_resolution(&mut self, width: u32, height: u32) {
+        self.width = width;
+        self.height = height;
+        if let Some(f) = self.fov_spec {
+            self.fov_x_deg = fov_x_from_axis(f.fov_deg, f.axis, width as f32 / height as f32);
+        }
+    }
+
     /// Whether rays use the lens dimensions (`kernel::dims::LENS`).
     #[inline]
     pub fn has_lens(&self) -> bool {
@@ -195,6 +220,47 @@ mod tests {
         assert!((fd - 2.0 * (1.0f32 / 2f32.sqrt()).atan().to_degrees()).abs() < 1e-3);
     }
 
+    /// Property: a film-size override keeps the `fov_axis` meaning, as Mitsuba renders a
+    /// film of that size. `smaller` on 768×512 is a vertical fov; at 64×43 (the docs suite's
+    /// reduced size, aspect 1.488 instead of 1.5) the top-edge ray keeps that vertical angle,
+    /// where the horizontal fov computed for the old aspect (what `--res` used to keep)
+    /// tilts it by ~0.8 % of the half-height.
+    #[test]
+    fn resolution_override_recomputes_the_fov_for_the_new_aspect() {
+        let spec = FovSpec {
+            fov_deg: 28.0,
+            axis: FovAxis::Smaller,
+        };
+        let mut cam = Camera {
+            to_world: Mat4::IDENTITY,
+            fov_x_deg: fov_x_from_axis(28.0, FovAxis::Smaller, 1.5),
+            near_clip: 0.01,
+            far_clip: 1000.0,
+            width: 768,
+            height: 512,
+            lens: None,
+            orthographic: false,
+            fov_spec: Some(spec),
+        };
+        let top_angle = |c: &Camera| {
+            let r = c.generate_ray(Vec2::new(c.width as f32 * 0.5, 0.0), [0.5; 2]);
+            r.d.y.atan2(r.d.z).to_degrees()
+        };
+        assert!((top_angle(&cam) - 14.0).abs() < 1e-3);
+        let stale = Camera {
+            width: 64,
+            height: 43,
+            ..cam
+        };
+        assert!((top_angle(&stale) - 14.0).abs() > 0.05);
+        cam.set_resolution(64, 43);
+        assert!((top_angle(&cam) - 14.0).abs() < 1e-3, "{}", top_angle(&cam));
+        assert_eq!(
+            cam.fov_x_deg,
+            fov_x_from_axis(28.0, FovAxis::Smaller, 64.0 / 43.0)
+        );
+    }
+
     #[test]
     fn centre_ray_looks_forward_and_left_is_plus_x() {
         let cam = Camera {
@@ -206,6 +272,7 @@ mod tests {
             height: 64,
             lens: None,
             orthographic: false,
+            fov_spec: None,
         };
         let r = cam.generate_ray(Vec2::new(32.0, 32.0), [0.5; 2]);
         assert!((r.d - Vec3::Z).length() < 1e-6);
@@ -234,6 +301,7 @@ mod tests {
             height: 30,
             lens: None,
             orthographic: false,
+            fov_spec: None,
         };
         let lens = ThinLens {
             aperture_radius: 0.2,

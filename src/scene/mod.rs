@@ -254,8 +254,7 @@ impl SceneDesc {
         if let Some((w, h)) = res {
             self.film.width = w;
             self.film.height = h;
-            self.camera.width = w;
-            self.camera.height = h;
+            self.camera.set_resolution(w, h);
         }
         if let Some(d) = max_depth {
             self.integrator.max_depth = d;

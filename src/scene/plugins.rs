@@ -1358,6 +1358,13 @@ impl Builder<'_> {
     /// diagonal fov on 36×24 mm film); the horizontal field of view in degrees for an image
     /// of aspect `width / height`.
     fn fov_x(p: &Props, aspect: f64) -> crate::Result<f32> {
+        let f = Self::fov_spec(p)?;
+        Ok(camera::fov_x_from_axis(f.fov_deg, f.axis, aspect as f32))
+    }
+
+    /// The `fov` and its axis as given (a `focal_length` as its diagonal fov), before the
+    /// film's aspect turns them into a horizontal fov.
+    fn fov_spec(p: &Props) -> crate::Result<camera::FovSpec> {
         if p.has("fov") && p.has("focal_length") {
             return Err(
                 p.err("specify either a focal length ('focal_length') or a field of view ('fov')")
@@ -1394,7 +1401,10 @@ impl Builder<'_> {
                 )
             }
         };
-        Ok(camera::fov_x_from_axis(fov as f32, axis, aspect as f32))
+        Ok(camera::FovSpec {
+            fov_deg: fov as f32,
+            axis,
+        })
     }
 
     /// `perspective` (`src/sensors/perspective.cpp`, `src/render/sensor.cpp`): `fov` with
@@ -1462,7 +1472,8 @@ impl Builder<'_> {
         if orthographic {
             return self.orthographic_sensor(&p, to_world, film, spp, sampler, sampler_params);
         }
-        let fov_x = Self::fov_x(&p, aspect)?;
+        let fov_spec = Self::fov_spec(&p)?;
+        let fov_x = camera::fov_x_from_axis(fov_spec.fov_deg, fov_spec.axis, aspect as f32);
         if !(fov_x > 0.0 && fov_x < 180.0) {
             return Err(p.err(format!(
                 "the horizontal field of view ({fov_x}°) must be in the range (0, 180)"
@@ -1502,6 +1513,7 @@ impl Builder<'_> {
                 height: film.height,
                 lens,
                 orthographic: false,
+                fov_spec: Some(fov_spec),
             },
             film,
             spp,

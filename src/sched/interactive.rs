@@ -284,6 +284,7 @@ mod tests {
             height: 8,
             lens: None,
             orthographic: false,
+            fov_spec: None,
         };
         let o = Orbit::per_frame(90.0);
         let c = o.camera_at(&base, Vec3::ZERO, Vec3::Y, 1);

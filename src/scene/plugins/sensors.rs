@@ -43,6 +43,7 @@ impl Builder<'_> {
                 height: film.height,
                 lens: None,
                 orthographic: true,
+                fov_spec: None,
             },
             film,
             spp,
