@@ -54,7 +54,7 @@ pub fn sample(
     }
     let (fj, pj) = b[1 - i].eval_pdf(sp, wi, s.wo);
     let pdf = wi_w * s.pdf + wj * pj;
-    if !(pdf > 0.0) {
+    if pdf.is_nan() || pdf <= 0.0 {
         return None;
     }
     let value = s.weight * (wi_w * s.pdf) + fj * wj;
