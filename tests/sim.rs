@@ -4,7 +4,9 @@
 use ptlab::film::Rect;
 use ptlab::sched::{Assign, TileOrder, TileSize};
 use ptlab::sim::validation::{self, max_errors};
-use ptlab::sim::{Cluster, CostMap, Costs, Job, JobShape, LocalCosts, Network, Policy, Protocol};
+use ptlab::sim::{
+    Cluster, CostMap, Costs, Job, JobShape, LocalCosts, Network, Policy, Protocol, RowLayout,
+};
 use std::path::Path;
 
 /// A cluster with free local operations (claims, steals, pass starts, packing), so closed
@@ -222,6 +224,37 @@ fn rounds_wait_for_the_slowest_job() {
     assert!((o.wall_ns - 4.0 * 100.0).abs() < 1e-9, "{}", o.wall_ns);
 }
 
+/// `mpi-static-rows --rows interleaved` (the real default) is modelled as such: on a map
+/// whose top half costs 3× the bottom half, 4 ranks with interleaved rows each get the same
+/// work (frame = total / 4), while contiguous bands leave the top bands' ranks the slowest
+/// (frame = 3 · 10 rows of the cheap cost = 1.5 × total / 4).
+#[test]
+fn static_rows_gather_models_interleaved_rows() {
+    let (w, h) = (10u32, 40u32);
+    let cost: Vec<f64> = (0..w * h)
+        .map(|i| if i / w < h / 2 { 30.0 } else { 10.0 })
+        .collect();
+    let costs = Costs::new(CostMap::from_pixels(w, h, 1, &cost).unwrap(), w, h, 1.0).unwrap();
+    let total: f64 = cost.iter().sum();
+    let frame = |rows| {
+        ptlab::sim::simulate(
+            &Policy::StaticRowsGather {
+                bytes_per_px: 12,
+                rows,
+            },
+            &costs,
+            &Job::frame(12),
+            &ideal(4, 1, free_network()),
+            false,
+        )
+        .unwrap()
+        .frame_ns
+    };
+    let (inter, contig) = (frame(RowLayout::Interleaved), frame(RowLayout::Contiguous));
+    assert!((inter - total / 4.0).abs() < 1e-6, "interleaved {inter}");
+    assert!((contig - 1.5 * total / 4.0).abs() < 1e-6, "contiguous {contig}");
+}
+
 /// Interactive static rows: frame = slowest band + gather of the display bytes through the
 /// root's adapter (α = 0).
 #[test]
@@ -232,7 +265,10 @@ fn static_rows_frame_is_band_plus_gather() {
         ..free_network()
     };
     let o = ptlab::sim::simulate(
-        &Policy::StaticRowsGather { bytes_per_px: 12 },
+        &Policy::StaticRowsGather {
+            bytes_per_px: 12,
+            rows: RowLayout::Contiguous,
+        },
         &costs,
         &Job::frame(12),
         &ideal(4, 1, net),

@@ -98,7 +98,11 @@ pub fn policy_of(name: &str) -> crate::Result<(Policy, usize, usize)> {
         // Measured as `--protocol rounds`, the name of `blocking-rounds` before issue #14.
         "mpi-rounds" => mw(Protocol::BlockingRounds),
         "mpi-async" => mw(Protocol::Async),
-        "mpi-static-rows" => Policy::StaticRowsGather { bytes_per_px: 12 },
+        // Measured with `--rows contiguous` (`scripts/sim-validate`).
+        "mpi-static-rows" => Policy::StaticRowsGather {
+            bytes_per_px: 12,
+            rows: super::RowLayout::Contiguous,
+        },
         _ => return Err(bad()),
     };
     Ok(if p.is_mpi() { (p, 1, n) } else { (p, n, 1) })

@@ -113,9 +113,12 @@ pub enum Policy {
         prefetch: bool,
         master_renders: bool,
     },
-    /// `mpi-static-rows`: interactive frames gathered as `bytes_per_px` display pixels.
+    /// `mpi-static-rows --rows ROWS`: interactive frames gathered as `bytes_per_px`
+    /// display pixels (`--frame-format`: f32 12, half4 8, f16 6, u8 3), every rank (the
+    /// root included) rendering its rows.
     StaticRowsGather {
         bytes_per_px: u64,
+        rows: RowLayout,
     },
     /// CyclesPhi on `nodes` clients plus a master node: offline jobs
     /// (`mpi-master-worker --protocol cyclesphi --job SHAPE`) and interactive frames
@@ -159,7 +162,10 @@ impl Policy {
                 prefetch: false,
                 master_renders: false,
             },
-            Policy::StaticRowsGather { bytes_per_px: 12 },
+            Policy::StaticRowsGather {
+                bytes_per_px: 12,
+                rows: RowLayout::Interleaved,
+            },
             Policy::CyclesPhi {
                 shape: JobShape::Rows(1),
                 rows: RowLayout::Interleaved,
@@ -199,9 +205,13 @@ impl Policy {
                     ""
                 }
             ),
-            Policy::StaticRowsGather { bytes_per_px } => {
-                format!("mpi-static-rows(frame={bytes_per_px}B/px)")
-            }
+            Policy::StaticRowsGather { bytes_per_px, rows } => format!(
+                "mpi-static-rows(frame={bytes_per_px}B/px,rows={})",
+                match rows {
+                    RowLayout::Interleaved => "interleaved",
+                    RowLayout::Contiguous => "contiguous",
+                }
+            ),
             Policy::CyclesPhi { shape, rows } => format!(
                 "cyclesphi(job={shape},rows={})",
                 match rows {
@@ -219,6 +229,10 @@ impl Policy {
                 Protocol::BlockingRounds => "mpi-mw-blocking-rounds".into(),
                 Protocol::Async => "mpi-mw-async".into(),
             },
+            Policy::StaticRowsGather {
+                rows: RowLayout::Contiguous,
+                ..
+            } => "mpi-static-rows-contiguous".into(),
             Policy::StaticRowsGather { .. } => "mpi-static-rows".into(),
             Policy::CyclesPhi {
                 rows: RowLayout::Contiguous,
@@ -245,6 +259,10 @@ impl Policy {
         let mut all = Policy::defaults();
         all.push(Policy::CyclesPhi {
             shape: JobShape::Rows(1),
+            rows: RowLayout::Contiguous,
+        });
+        all.push(Policy::StaticRowsGather {
+            bytes_per_px: 12,
             rows: RowLayout::Contiguous,
         });
         all.iter()
@@ -284,8 +302,8 @@ pub(crate) fn run(
             },
             record,
         ),
-        Policy::StaticRowsGather { bytes_per_px } => {
-            mpi::static_rows_frames(costs, job, cluster, bytes_per_px, record)
+        Policy::StaticRowsGather { bytes_per_px, rows } => {
+            mpi::static_rows_frames(costs, job, cluster, bytes_per_px, rows, record)
         }
         Policy::CyclesPhi { rows, .. } if job.interactive => {
             cyclesphi::interactive(costs, job, cluster, rows, record)

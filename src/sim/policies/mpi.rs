@@ -12,12 +12,13 @@
 //!   results in arrival order, each answered with the next job (or −1); with
 //!   `master_renders` it renders a job whenever no result is waiting.
 //! * `mpi-static-rows` (interactive): per frame, Bcast of the frame number, each rank
-//!   renders its band (`static_bands`) at 1 spp with its threads over rows, packs display
-//!   pixels, Gatherv to the root.
+//!   (the root included) renders its rows (`--rows interleaved`, the real default: row y on
+//!   rank y mod n; or `contiguous` bands, `static_bands`) at 1 spp with its threads over
+//!   their pixels one at a time, packs display pixels, Gatherv to the root.
 
 use super::super::event::EventQueue;
 use super::super::{Cluster, Costs, Job, Outcome};
-use super::{JobShape, Protocol};
+use super::{JobShape, Protocol, RowLayout};
 use crate::film::Rect;
 use crate::sched::UnitRecord;
 use std::collections::VecDeque;
@@ -340,6 +341,7 @@ pub(super) fn static_rows_frames(
     job: &Job,
     c: &Cluster,
     bytes_per_px: u64,
+    rows: RowLayout,
     record: bool,
 ) -> Outcome {
     let p = c.nodes;
@@ -355,19 +357,25 @@ pub(super) fn static_rows_frames(
     let bcast = net.bcast_s(4, p) * 1e9;
     let mut frame = 0.0f64;
     let mut remote = 0u64;
+    let mut px = Vec::new();
     for r in 0..p {
+        // The rank's rows (`--rows`), their pixels one at a time on its threads
+        // (`static_rows::render`: `with_max_len(1)`), then the serial encode.
+        let my_rows = rows.rows(h, r as u32, p as u32);
+        px.clear();
+        for &y in &my_rows {
+            px.extend((0..w).map(|x| costs.rect_ns(Rect::new(x, y, x + 1, y + 1)) * scale));
+        }
+        let d = makespan(px.iter().copied(), c.threads, &mut free)
+            + px.len() as f64 * c.local.encode_ns_per_px;
         let (y0, y1) = (
-            (h as u64 * r as u64 / p as u64) as u32,
-            ((h as u64 * (r as u64 + 1)) / p as u64) as u32,
+            my_rows.first().copied().unwrap_or(0),
+            my_rows.last().map_or(0, |y| y + 1),
         );
-        let band = Rect::new(0, y0, w, y1);
-        let rows = (y0..y1).map(|y| costs.rect_ns(Rect::new(0, y, w, y + 1)) * scale);
-        let d =
-            makespan(rows, c.threads, &mut free) + band.area() as f64 * c.local.encode_ns_per_px;
-        rec.unit(r, band, 1, bcast, bcast + d);
+        rec.unit(r, Rect::new(0, y0, w, y1), 1, bcast, bcast + d);
         frame = frame.max(d);
         if r != 0 {
-            remote += band.area() * bytes_per_px;
+            remote += px.len() as u64 * bytes_per_px;
         }
     }
     let gather = net.gather_s(remote, p) * 1e9;
