@@ -32,6 +32,8 @@
 
 #[path = "common/mod.rs"]
 mod common;
+#[path = "scaling_netns.rs"]
+mod netns;
 
 use anyhow::{Context, Result, bail};
 use common::*;
@@ -86,6 +88,18 @@ pub struct MpiProfile {
     /// `mpiexec` launcher (MPICH's does not pin ranks to cores).
     #[serde(default = "default_mpiexec")]
     pub mpiexec: String,
+    /// Whether the interactive mode (`mpi-static-rows`) runs too.
+    #[serde(default = "yes")]
+    pub interactive: bool,
+    /// Emulated-host links (`scripts/netns-cluster up --link`, e.g. `rate 50mbit`): when
+    /// given, every run goes through `netns-cluster run` once per link, one rank per
+    /// host, and is set beside the simulator's prediction (`scaling_netns.rs`).
+    #[serde(default)]
+    pub netns_links: Vec<String>,
+}
+
+fn yes() -> bool {
+    true
 }
 
 fn default_mpiexec() -> String {
@@ -112,6 +126,32 @@ const HEADER: [&str; 17] = [
     "git_commit",
 ];
 const KEY_COLS: usize = 7;
+
+/// `<profile>_links.csv` (netns profiles): each emulated-host run beside the simulator's
+/// prediction for its link (`scaling_netns.rs`); messages and bytes as `CommStats` count
+/// them, summed over the workers; `veth_bytes`: every host's veth, as sent on the wire.
+const LINKS_HEADER: [&str; 20] = [
+    "scene",
+    "mode",
+    "backend",
+    "scheduler",
+    "ranks",
+    "threads",
+    "repeat",
+    "link",
+    "rate_bit_per_s",
+    "latency_s",
+    "measured_s",
+    "simulated_s",
+    "time_error",
+    "messages",
+    "simulated_messages",
+    "bytes",
+    "simulated_bytes",
+    "rounds",
+    "veth_bytes",
+    "git_commit",
+];
 
 /// The policy of a scheduler name: `tile-stack(tile=32x32,order=hilbert)` → `tile-stack`.
 fn policy_of(name: &str) -> String {
@@ -222,11 +262,15 @@ fn mpi_run(
     protocol: Option<&str>,
     spp: u32,
     tmp: &Path,
-) -> Result<Measured> {
+    launcher: Option<&netns::Hosts>,
+) -> Result<(Measured, serde_json::Value, String)> {
     let ptlab = std::env::current_exe()?.with_file_name("ptlab");
     let stats = tmp.join("mpi-stats.json");
     let exr = tmp.join("mpi.exr");
-    let mut c = std::process::Command::new(&mp.mpiexec);
+    let mut c = match launcher {
+        Some(h) => h.launcher(ranks),
+        None => std::process::Command::new(&mp.mpiexec),
+    };
     c.arg("-n")
         .arg(ranks.to_string())
         .arg(&ptlab)
@@ -260,20 +304,21 @@ fn mpi_run(
         .and_then(|h| u64::from_str_radix(h, 16).ok())
         .context("MPI stats: no provenance.film_hash")?;
     let samples = (res as u64).pow(2) * spp as u64;
-    if scheduler == "mpi-static-rows" {
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    let measured = if scheduler == "mpi-static-rows" {
         let secs: Vec<f64> = serde_json::from_value(v["interactive"]["frame_seconds"].clone())
             .context("MPI stats: no interactive.frame_seconds")?;
         let p50 = v["latency"]["p50"]
             .as_f64()
             .context("MPI stats: latency.p50")?;
-        Ok(Measured {
+        Measured {
             units: ranks as usize,
             time_s: p50,
             imbalance: f64::NAN,
             overhead_fraction: f64::NAN,
             samples_per_s: samples as f64 / secs.iter().sum::<f64>(),
             film_hash: hash,
-        })
+        }
     } else {
         let run = &v["run"];
         let wall_ns = run["wall_ns"].as_f64().context("MPI stats: run.wall_ns")?;
@@ -291,15 +336,16 @@ fn mpi_run(
         let mean = active.iter().sum::<f64>() / active.len().max(1) as f64;
         let max = active.iter().copied().fold(0.0, f64::max);
         let cap = wall_ns * active.len().max(1) as f64;
-        Ok(Measured {
+        Measured {
             units: units.len(),
             time_s: wall_ns * 1e-9,
             imbalance: if mean > 0.0 { max / mean } else { f64::NAN },
             overhead_fraction: (cap - active.iter().sum::<f64>()) / cap,
             samples_per_s: samples as f64 / (wall_ns * 1e-9),
             film_hash: hash,
-        })
-    }
+        }
+    };
+    Ok((measured, v, stderr))
 }
 
 fn main() -> Result<()> {
@@ -424,67 +470,137 @@ fn main() -> Result<()> {
     if let (true, Some(mp)) = (run_mpi, &profile.mpi) {
         let tmp = std::env::temp_dir().join(format!("ptlab-scaling-{}", std::process::id()));
         std::fs::create_dir_all(&tmp)?;
-        for name in &mp.scenes {
-            let scene_path = root.join(format!("data/scenes/{name}/scene.xml"));
-            let mut runs: Vec<(String, &str, Option<&str>, u32)> = mp
-                .protocols
-                .iter()
-                .map(|p| {
-                    (
-                        format!("mpi-master-worker({p}, {})", mp.job),
-                        "offline",
-                        Some(p.as_str()),
-                        profile.offline_spp,
-                    )
-                })
-                .collect();
-            runs.push((
-                "mpi-static-rows".into(),
-                "interactive",
-                None,
-                profile.interactive_frames,
-            ));
-            for rep in 0..mp.repeats {
-                for &ranks in &mp.ranks {
-                    for &threads in &mp.threads {
-                        for (label, mode, protocol, n) in &runs {
-                            let key = [
-                                name.clone(),
-                                mode.to_string(),
-                                "mpi".into(),
-                                label.clone(),
-                                ranks.to_string(),
-                                threads.to_string(),
-                                rep.to_string(),
-                            ];
-                            if csv.is_complete(&key) {
-                                continue;
+        // Plain mpiexec on this host, or each emulated-host link in turn.
+        let links: Vec<Option<&String>> = if mp.netns_links.is_empty() {
+            vec![None]
+        } else {
+            mp.netns_links.iter().map(Some).collect()
+        };
+        let mut links_csv = if mp.netns_links.is_empty() {
+            None
+        } else {
+            Some(ResumableCsv::open(
+                &results.join(format!("{}_links.csv", args.profile)),
+                &LINKS_HEADER,
+                KEY_COLS,
+                1,
+            )?)
+        };
+        for link in links {
+            let backend = link.map_or("mpi".to_string(), |l| format!("netns {l}"));
+            let mut hosts: Option<netns::Hosts> = None;
+            for name in &mp.scenes {
+                let scene_path = root.join(format!("data/scenes/{name}/scene.xml"));
+                let mut runs: Vec<(String, &str, Option<&str>, u32)> = mp
+                    .protocols
+                    .iter()
+                    .map(|p| {
+                        (
+                            format!("mpi-master-worker({p}, {})", mp.job),
+                            "offline",
+                            Some(p.as_str()),
+                            profile.offline_spp,
+                        )
+                    })
+                    .collect();
+                if mp.interactive {
+                    runs.push((
+                        "mpi-static-rows".into(),
+                        "interactive",
+                        None,
+                        profile.interactive_frames,
+                    ));
+                }
+                for rep in 0..mp.repeats {
+                    for &ranks in &mp.ranks {
+                        for &threads in &mp.threads {
+                            for (label, mode, protocol, n) in &runs {
+                                let key = [
+                                    name.clone(),
+                                    mode.to_string(),
+                                    backend.clone(),
+                                    label.clone(),
+                                    ranks.to_string(),
+                                    threads.to_string(),
+                                    rep.to_string(),
+                                ];
+                                if csv.is_complete(&key)
+                                    && links_csv.as_ref().is_none_or(|l| l.is_complete(&key))
+                                {
+                                    continue;
+                                }
+                                if let (Some(l), None) = (link, &hosts) {
+                                    let max = *mp.ranks.iter().max().expect("ranks");
+                                    let h = netns::Hosts::up(&root, max, l, &tmp)?;
+                                    eprintln!(
+                                        "scaling: {max} emulated hosts, link `{l}`, MPI half round trip {:.1} µs",
+                                        h.latency_s * 1e6
+                                    );
+                                    hosts = Some(h);
+                                }
+                                let cli = if protocol.is_some() {
+                                    "mpi-master-worker"
+                                } else {
+                                    "mpi-static-rows"
+                                };
+                                let (m, stats, stderr) = mpi_run(
+                                    mp,
+                                    &scene_path,
+                                    res,
+                                    ranks,
+                                    threads,
+                                    cli,
+                                    *protocol,
+                                    *n,
+                                    &tmp,
+                                    hosts.as_ref(),
+                                )?;
+                                if let (Some(lc), Some(h), Some(p)) =
+                                    (links_csv.as_mut(), &hosts, protocol)
+                                {
+                                    let bw = netns::rate_bytes_per_s(&h.link)?;
+                                    let sim = netns::predict(
+                                        &tmp.join("mpi-stats.json"),
+                                        p,
+                                        &mp.job,
+                                        ranks,
+                                        threads,
+                                        h.latency_s,
+                                        bw,
+                                    )?;
+                                    let c = netns::comm_of(&stats);
+                                    let sim_s = sim.wall_ns * 1e-9;
+                                    let mut r = key.to_vec();
+                                    r.extend([
+                                        h.link.clone(),
+                                        fmt(bw * 8.0),
+                                        format!("{:.4e}", h.latency_s),
+                                        format!("{:.6e}", m.time_s),
+                                        format!("{:.6e}", sim_s),
+                                        fmt(sim_s / m.time_s - 1.0),
+                                        c.messages.to_string(),
+                                        sim.messages.to_string(),
+                                        c.bytes.to_string(),
+                                        sim.bytes.to_string(),
+                                        c.rounds.to_string(),
+                                        netns::veth_bytes(&stderr).to_string(),
+                                        GIT_COMMIT.to_string(),
+                                    ]);
+                                    lc.append(&r)?;
+                                }
+                                if !csv.is_complete(&key) {
+                                    csv.append(&row(&key, &policy_of(label), &m, res))?;
+                                }
                             }
-                            let cli = if protocol.is_some() {
-                                "mpi-master-worker"
-                            } else {
-                                "mpi-static-rows"
-                            };
-                            let m = mpi_run(
-                                mp,
-                                &scene_path,
-                                res,
-                                ranks,
-                                threads,
-                                cli,
-                                *protocol,
-                                *n,
-                                &tmp,
-                            )?;
-                            csv.append(&row(&key, &policy_of(label), &m, res))?;
                         }
                     }
+                    eprintln!(
+                        "{name}: MPI ({backend}) repeat {rep} done ({:.1} s elapsed)",
+                        t0.elapsed().as_secs_f64()
+                    );
                 }
-                eprintln!(
-                    "{name}: MPI repeat {rep} done ({:.1} s elapsed)",
-                    t0.elapsed().as_secs_f64()
-                );
             }
+            drop(hosts);
         }
         let _ = std::fs::remove_dir_all(&tmp);
     }
@@ -511,12 +627,67 @@ fn main() -> Result<()> {
         &traces,
         &figures,
     )?;
+    let links = results.join(format!("{}_links.csv", args.profile));
+    if links.exists() {
+        plot_links(&args.profile, &read_rows(&links)?, &figures)?;
+    }
     eprintln!(
         "wrote {} ({} rows) in {:.1} s",
         csv_path.display(),
         rows.len(),
         t0.elapsed().as_secs_f64()
     );
+    Ok(())
+}
+
+/// Measured against simulated wall time of the emulated-host runs, one series per protocol
+/// and link, with the y = x line and the ±15 % band of issue #14.
+fn plot_links(name: &str, rows: &[BTreeMap<String, String>], figures: &Path) -> Result<()> {
+    let mut c = Chart::new(
+        "emulated hosts: measured vs simulated wall time",
+        "simulated (s)",
+        "measured (s)",
+    )
+    .log_log();
+    c.legend = LegendPosition::UpperLeft;
+    let mut series: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for r in rows {
+        let (Ok(sim), Ok(meas)) = (
+            r["simulated_s"].parse::<f64>(),
+            r["measured_s"].parse::<f64>(),
+        ) else {
+            continue;
+        };
+        lo = lo.min(sim.min(meas));
+        hi = hi.max(sim.max(meas));
+        series
+            .entry(format!(
+                "{}, {}",
+                r["scheduler"].replace("mpi-master-worker", "mw"),
+                r["link"]
+            ))
+            .or_default()
+            .push((sim, meas));
+    }
+    if series.is_empty() {
+        return Ok(());
+    }
+    for (n, pts) in series {
+        c.series.push(Series::new(n, pts));
+    }
+    let (lo, hi) = (lo * 0.8, hi * 1.25);
+    c.series.push(Series::guide(
+        "measured = simulated",
+        vec![(lo, lo), (hi, hi)],
+    ));
+    c.series.push(Series::guide(
+        "±15 %",
+        vec![(lo, lo * 1.15), (hi, hi * 1.15)],
+    ));
+    c.series
+        .push(Series::guide("", vec![(lo, lo * 0.85), (hi, hi * 0.85)]));
+    c.write(&figures.join(figure_stem("scaling", name, "netns_measured_vs_simulated")))?;
     Ok(())
 }
 

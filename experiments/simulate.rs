@@ -115,7 +115,7 @@ fn main() -> Result<()> {
     let policies: Vec<Policy> = p
         .schedulers
         .iter()
-        .map(|s| Policy::by_label(s))
+        .map(|s| Policy::parse_spec(s))
         .collect::<ptlab::Result<_>>()?;
     if p.nodes.first() != Some(&1) {
         bail!("simulate: `nodes` must start at 1 (speedups are against one node)");
@@ -467,24 +467,55 @@ fn run_fit_to_slides(
     let mut table = Vec::new();
     let mut side = Vec::new();
     let mut speeds = BTreeMap::new();
+    if !matches!(policies.first(), Some(Policy::CyclesPhi { .. })) {
+        bail!(
+            "simulate: a fit_to_slides profile's first scheduler is a CyclesPhi one (its fitted \
+             per-node speed is every other scheduler's)"
+        );
+    }
     for mode in MODES {
         let interactive = mode == "interactive";
+        // ptlab's own policies run at the per-node speed fitted for the first (CyclesPhi)
+        // policy of the mode: the same Salomon nodes, so times compare directly.
+        let mut baseline_speed = None;
         for policy in policies {
-            if !matches!(policy, Policy::CyclesPhi { .. }) {
-                bail!(
-                    "simulate: fit_to_slides reproduces CyclesPhi; `{}` is not a CyclesPhi policy",
-                    policy.label()
-                );
+            let cyclesphi = matches!(policy, Policy::CyclesPhi { .. });
+            let (frames_only, offline_only) = (
+                matches!(policy, Policy::StaticRowsGather { .. }),
+                matches!(policy, Policy::MasterWorker { .. }),
+            );
+            if (interactive && offline_only) || (!interactive && frames_only) {
+                continue;
             }
-            let fit = slides::fit(policy, map, interactive)?;
-            speeds.insert(format!("{mode}/{}", policy.label()), fit.speed);
-            let costs = Costs::new(map.clone(), p.width, p.height, fit.speed)?;
+            let fit = if cyclesphi {
+                let f = slides::fit(policy, map, interactive)?;
+                speeds.insert(format!("{mode}/{}", policy.label()), f.speed);
+                baseline_speed.get_or_insert(f.speed);
+                Some(f)
+            } else {
+                None
+            };
+            let speed = fit.as_ref().map_or(
+                baseline_speed.expect("the first policy is CyclesPhi"),
+                |f| f.speed,
+            );
+            let costs = Costs::new(map.clone(), p.width, p.height, speed)?;
             let job = slides::job(interactive);
             let traces = results.join(format!("{profile}_traces"));
             std::fs::create_dir_all(&traces)?;
             let mut t1 = None;
             for &n in &p.nodes {
-                let cluster = Cluster::salomon(n);
+                // `n` rendering nodes: CyclesPhi's clients (its master on a node of its
+                // own); a master–worker master that does not render takes one more node,
+                // as CyclesPhi's does; `mpi-static-rows` renders on every node.
+                let ranks = match policy {
+                    Policy::MasterWorker {
+                        master_renders: false,
+                        ..
+                    } => n + 1,
+                    _ => n,
+                };
+                let cluster = Cluster::salomon(ranks);
                 let record = n == p.trace_nodes;
                 let o = ptlab::sim::simulate(policy, &costs, &job, &cluster, record)?;
                 let t = time_of(&o);
@@ -514,6 +545,9 @@ fn run_fit_to_slides(
                     GIT_COMMIT.into(),
                 ]);
             }
+            let Some(fit) = fit else {
+                continue;
+            };
             let unit = if interactive { 1e3 } else { 1.0 };
             let (es, em, err) = (
                 fit.slides_efficiency(),
@@ -572,8 +606,11 @@ fn run_fit_to_slides(
             "experiment": "simulate",
             "profile": profile,
             "config": p,
-            "calibration": "one per-node speed per mode and scheduler, fitted to the whole \
-                            slides table (minimax relative time error over 1–64 nodes)",
+            "calibration": "one per-node speed per mode and CyclesPhi scheduler, fitted to the \
+                            whole slides table (minimax relative time error over 1–64 nodes); \
+                            every other scheduler runs at the first CyclesPhi one's speed",
+            "nodes": "rendering nodes: CyclesPhi's clients and a master–worker's workers, \
+                      each with a master node of its own; mpi-static-rows renders on every node",
             "fitted_speed": speeds,
             "frame_bytes_per_px": slides::FRAME_BYTES_PER_PX,
             "cost_trace": {

@@ -252,7 +252,10 @@ fn static_rows_gather_models_interleaved_rows() {
     };
     let (inter, contig) = (frame(RowLayout::Interleaved), frame(RowLayout::Contiguous));
     assert!((inter - total / 4.0).abs() < 1e-6, "interleaved {inter}");
-    assert!((contig - 1.5 * total / 4.0).abs() < 1e-6, "contiguous {contig}");
+    assert!(
+        (contig - 1.5 * total / 4.0).abs() < 1e-6,
+        "contiguous {contig}"
+    );
 }
 
 /// Interactive static rows: frame = slowest band + gather of the display bytes through the

@@ -188,7 +188,7 @@ pub fn offline_with(
             let k = ((earliest - r) / idle_round).ceil();
             r += k * idle_round;
             rounds += k as u64;
-            bytes += k as u64 * 4 * small;
+            bytes += k as u64 * 3 * small;
         }
         // This round: collect every finished job, then hand out rows to every client at
         // `end_sample` (finished now, or idle).
@@ -207,7 +207,9 @@ pub fn offline_with(
         if round_bytes > 0 {
             master_busy += d;
         }
-        bytes += 4 * small + round_bytes;
+        // As `CommStats` counts them: three one-word messages per client (two Gatherv
+        // words, the Scatterv word) and the rows' Gatherv (empty or not).
+        bytes += 3 * small + round_bytes;
         rounds += 1;
         let arrival = r + d;
         for (i, cl) in clients.iter_mut().enumerate() {
@@ -348,7 +350,8 @@ pub fn interactive_with(
         busy_ns: busy,
         threads_per_worker: c.threads,
         master_busy_ns: (remote as f64 / net.root_bw * 1e9 + gather_fixed) * frames,
-        messages: 2 * (p as u64 - 1) * frames as u64,
+        // As `CommStats` counts them: each client's Gatherv (the frame Bcast is not).
+        messages: (p as u64 - 1) * frames as u64,
         bytes: remote * frames as u64,
         units,
         ..Default::default()

@@ -222,18 +222,46 @@ impl Policy {
         }
     }
 
-    /// A short label for tables and plot legends.
+    /// A short label for tables and plot legends: the defaults' labels are bare
+    /// (`mpi-mw-async`), other variants append what differs (`mpi-mw-async-rows1-prefetch`,
+    /// `mpi-static-rows-u8`), in the order [`Policy::parse_spec`] reads them.
     pub fn label(&self) -> String {
         match *self {
-            Policy::MasterWorker { protocol, .. } => match protocol {
-                Protocol::BlockingRounds => "mpi-mw-blocking-rounds".into(),
-                Protocol::Async => "mpi-mw-async".into(),
-            },
-            Policy::StaticRowsGather {
-                rows: RowLayout::Contiguous,
-                ..
-            } => "mpi-static-rows-contiguous".into(),
-            Policy::StaticRowsGather { .. } => "mpi-static-rows".into(),
+            Policy::MasterWorker {
+                protocol,
+                shape,
+                prefetch,
+                master_renders,
+            } => {
+                let mut l = match protocol {
+                    Protocol::BlockingRounds => "mpi-mw-blocking-rounds".to_string(),
+                    Protocol::Async => "mpi-mw-async".to_string(),
+                };
+                if shape != JobShape::Rows(4) {
+                    l += &format!("-{}", shape.to_string().replace(':', ""));
+                }
+                if prefetch {
+                    l += "-prefetch";
+                }
+                if master_renders {
+                    l += "-master-renders";
+                }
+                l
+            }
+            Policy::StaticRowsGather { rows, bytes_per_px } => {
+                let mut l = "mpi-static-rows".to_string();
+                if rows == RowLayout::Contiguous {
+                    l += "-contiguous";
+                }
+                match bytes_per_px {
+                    12 => {}
+                    8 => l += "-half4",
+                    6 => l += "-f16",
+                    3 => l += "-u8",
+                    b => l += &format!("-{b}B"),
+                }
+                l
+            }
             Policy::CyclesPhi {
                 rows: RowLayout::Contiguous,
                 ..
@@ -274,6 +302,71 @@ impl Policy {
                     all.iter().map(|p| p.label()).collect::<Vec<_>>().join(", ")
                 ))
             })
+    }
+}
+
+impl Policy {
+    /// A label ([`Policy::by_label`]) followed by the real schedulers' options that the
+    /// model has: `--job rows:N|tile:WxH`, `--prefetch`, `--master-renders`
+    /// (`mpi-master-worker`), `--frame-format f32|half4|f16|u8`, `--rows
+    /// interleaved|contiguous` (`mpi-static-rows`, the bytes per pixel of `wire.rs`).
+    pub fn parse_spec(spec: &str) -> crate::Result<Policy> {
+        let mut words = spec.split_whitespace();
+        let mut p = Policy::by_label(words.next().unwrap_or(""))?;
+        let bad = |w: &str| {
+            crate::Error::Invalid(format!(
+                "scheduler `{spec}`: option `{w}` does not apply (expected --job, --prefetch, \
+                 --master-renders for mpi-mw-*; --frame-format, --rows for mpi-static-rows)"
+            ))
+        };
+        while let Some(w) = words.next() {
+            let mut value = || {
+                words.next().ok_or_else(|| {
+                    crate::Error::Invalid(format!("scheduler `{spec}`: {w} needs a value"))
+                })
+            };
+            match (&mut p, w) {
+                (Policy::MasterWorker { shape, .. }, "--job") => {
+                    let v = value()?;
+                    *shape = if let Some(n) = v.strip_prefix("rows:") {
+                        JobShape::Rows(n.parse().map_err(|_| bad(v))?)
+                    } else if let Some((a, b)) =
+                        v.strip_prefix("tile:").and_then(|t| t.split_once('x'))
+                    {
+                        JobShape::Tile(
+                            a.parse().map_err(|_| bad(v))?,
+                            b.parse().map_err(|_| bad(v))?,
+                        )
+                    } else {
+                        return Err(bad(v));
+                    };
+                }
+                (Policy::MasterWorker { prefetch, .. }, "--prefetch") => *prefetch = true,
+                (Policy::MasterWorker { master_renders, .. }, "--master-renders") => {
+                    *master_renders = true
+                }
+                (Policy::StaticRowsGather { bytes_per_px, .. }, "--frame-format") => {
+                    let v = value()?;
+                    *bytes_per_px = match v {
+                        "f32" => 12,
+                        "half4" => 8,
+                        "f16" => 6,
+                        "u8" => 3,
+                        _ => return Err(bad(v)),
+                    };
+                }
+                (Policy::StaticRowsGather { rows, .. }, "--rows") => {
+                    let v = value()?;
+                    *rows = match v {
+                        "interleaved" => RowLayout::Interleaved,
+                        "contiguous" => RowLayout::Contiguous,
+                        _ => return Err(bad(v)),
+                    };
+                }
+                _ => return Err(bad(w)),
+            }
+        }
+        Ok(p)
     }
 }
 

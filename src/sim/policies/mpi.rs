@@ -144,10 +144,14 @@ pub(super) fn master_worker(
             let renderers: Vec<usize> = (0..p).filter(|&r| r != 0 || master_renders).collect();
             let (mut t, mut next, mut master_busy) = (0.0f64, 0usize, 0.0f64);
             let (mut messages, mut bytes) = (0u64, 0u64);
+            // Messages and bytes as `CommStats` counts them: per worker and round the
+            // Scatter's job word (the one-byte finish Bcast is not counted), and per round
+            // that renders, the gathered size and result (one message, `4 + result`).
             loop {
                 // Scatter of the assignment, Bcast of the finish flag.
                 t += (net.scatter_s(8, p) + net.bcast_s(1, p)) * 1e9;
-                messages += 2 * (p as u64 - 1);
+                messages += p as u64 - 1;
+                bytes += 8 * (p as u64 - 1);
                 if next >= jobs.len() {
                     break;
                 }
@@ -168,8 +172,8 @@ pub(super) fn master_worker(
                     unpack += decode(rect);
                 }
                 let comm = (net.gather_s(4 * (p as u64 - 1), p) + net.gather_s(total, p)) * 1e9;
-                messages += 2 * (p as u64 - 1);
-                bytes += total;
+                messages += p as u64 - 1;
+                bytes += total + 4 * (p as u64 - 1);
                 master_busy += comm + unpack;
                 t += round + comm + unpack;
             }
@@ -251,6 +255,8 @@ fn async_mw(
         }
     }
     let mut pending: VecDeque<(usize, usize)> = VecDeque::new();
+    // When the root's adapter has taken in the last eager result.
+    let mut root_in = 0.0f64;
     // The master starts serving once its hand-out is sent.
     let mut master_idle = false;
     q.push(t, Ev::MasterFree);
@@ -280,13 +286,22 @@ fn async_mw(
             Ev::Rendered(r, j) => {
                 rendering[r] = false;
                 let b = result_bytes(jobs[j]);
-                q.push(t + net.p2p_s(b) * 1e9, Ev::ResultArrives(r, j));
                 messages += 1;
                 bytes += b;
                 if b <= net.eager_limit {
+                    // Eager: the data crosses the sender's link, then the root's adapter,
+                    // which takes one message after another (in send order); the master
+                    // finds it complete.
+                    let arrive =
+                        (t + net.p2p_s(b) * 1e9).max(root_in + b as f64 / net.root_bw * 1e9);
+                    root_in = arrive;
+                    q.push(arrive, Ev::ResultArrives(r, j));
                     q.push(t + o + b as f64 / net.link_bw * 1e9, Ev::Resume(r));
                 } else {
-                    blocked[r] = true; // rendezvous: until the master takes it
+                    // Rendezvous: the request arrives; the data moves when the master
+                    // takes it (its service), and the sender waits until then.
+                    q.push(t + lat, Ev::ResultArrives(r, j));
+                    blocked[r] = true;
                 }
             }
             Ev::Resume(r) => {
@@ -305,10 +320,14 @@ fn async_mw(
             Ev::MasterFree => {
                 if let Some((r, j)) = pending.pop_front() {
                     let b = result_bytes(jobs[j]);
-                    let service = o
-                        + b as f64 / net.root_bw * 1e9
-                        + jobs[j].area() as f64 * c.local.decode_ns_per_px
-                        + o;
+                    // An eager message's bytes came in before it was seen (above).
+                    let transfer = if b <= net.eager_limit {
+                        0.0
+                    } else {
+                        b as f64 / net.root_bw * 1e9
+                    };
+                    let service =
+                        o + transfer + jobs[j].area() as f64 * c.local.decode_ns_per_px + o;
                     master_busy += service;
                     received += 1;
                     end = end.max(t + service);
@@ -391,7 +410,8 @@ pub(super) fn static_rows_frames(
         busy_ns: rec.busy,
         threads_per_worker: c.threads,
         master_busy_ns: gather * frames,
-        messages: (2 * (p as u64 - 1)) * frames as u64,
+        // As `CommStats` counts them: each worker's Gatherv (the frame Bcast is not).
+        messages: (p as u64 - 1) * frames as u64,
         bytes: remote * frames as u64,
         units: rec.units,
         ..Default::default()
