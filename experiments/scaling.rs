@@ -687,7 +687,7 @@ fn plot_links(name: &str, rows: &[BTreeMap<String, String>], figures: &Path) -> 
     ));
     c.series
         .push(Series::guide("", vec![(lo, lo * 0.85), (hi, hi * 0.85)]));
-    c.write(&figures.join(figure_stem("scaling", name, "netns_measured_vs_simulated")))?;
+    c.write(&figures.join(figure_stem("scaling", name, "measured_vs_simulated")))?;
     Ok(())
 }
 

@@ -198,6 +198,12 @@ pub fn section_parts(results: &Path, profiles: &[&str]) -> anyhow::Result<Option
     if let Some(fit) = read(&dir.join("cyclesphi_slides.csv"))? {
         md.push_str(&cyclesphi_section(&fit));
     }
+    if let Some(b) = read(&dir.join("beyond_scaling.csv"))? {
+        md.push_str(&beyond_section(&b, &mut findings));
+    }
+    if let Some(l) = read(&results.join("scaling/netns_links.csv"))? {
+        md.push_str(&netns_section(&l, &mut findings));
+    }
     if !below.is_empty() {
         md.push_str(
             "**Where efficiency first falls below 90 %, and why** (from the simulated root \
@@ -328,5 +334,265 @@ fn cyclesphi_section(rows: &[Row]) -> String {
          support and `mpi-static-rows --rows interleaved` is the default. 128–1024 nodes \
          (`results/simulate/cyclesphi_scaling.csv`) extrapolate the same model.\n\n",
     );
+    md
+}
+
+/// ptlab's own MPI policies beside the faithful CyclesPhi baseline (`simulate --profile
+/// beyond`, issue #14 item 6): times and efficiencies at 1, 64, 256 and 1024 nodes, and the
+/// best policy per mode at 64 nodes against the goals (98 % offline, 90 % interactive).
+fn beyond_section(rows: &[Row], findings: &mut Vec<String>) -> String {
+    let mut md = String::from(
+        "### Beyond CyclesPhi: ptlab's own policies on the slides' benchmark\n\n\
+         `simulate --profile beyond` (`results/simulate/beyond_scaling.csv`): every policy on \
+         the same Salomon nodes at the per-node speed fitted for `cyclesphi` above, `n` \
+         rendering nodes (a master that does not render has a node of its own, as \
+         CyclesPhi's; `mpi-static-rows` renders on every node, the root included). \
+         Efficiency is each policy's own T(1)/(n·T(n)); *vs CyclesPhi* is the time against \
+         `cyclesphi`'s at the same n.\n\n",
+    );
+    let at = |sched: &str, mode: &str, n: &str| {
+        rows.iter()
+            .find(|r| r["scheduler"] == sched && r["mode"] == mode && r["nodes"] == n)
+    };
+    for (mode, unit, scale) in [("offline", "s", 1.0), ("interactive", "ms", 1e3)] {
+        let mut scheds: Vec<&str> = Vec::new();
+        for r in rows.iter().filter(|r| r["mode"] == mode) {
+            if !scheds.contains(&r["scheduler"].as_str()) {
+                scheds.push(&r["scheduler"]);
+            }
+        }
+        md.push_str(&format!(
+            "**{mode}** ({unit}; efficiency in brackets)\n\n| scheduler | 1 | 64 | 256 | 1024 | vs CyclesPhi at 64 | root busy at 64 |\n|---|---|---|---|---|---|---|\n"
+        ));
+        let base64 = at("cyclesphi", mode, "64").map(|r| num(r, "wall_s"));
+        let mut best: Option<(&str, f64, f64)> = None;
+        for s in &scheds {
+            let cell = |n: &str| {
+                at(s, mode, n).map_or("–".to_string(), |r| {
+                    format!(
+                        "{:.2} ({})",
+                        num(r, "wall_s") * scale,
+                        pct(num(r, "efficiency"))
+                    )
+                })
+            };
+            let r64 = at(s, mode, "64");
+            let vs = match (r64, base64) {
+                (Some(r), Some(b)) => format!("{:+.1} %", 100.0 * (num(r, "wall_s") / b - 1.0)),
+                _ => "–".into(),
+            };
+            md.push_str(&format!(
+                "| {s} | {} | {} | {} | {} | {vs} | {} |\n",
+                cell("1"),
+                cell("64"),
+                cell("256"),
+                cell("1024"),
+                r64.map_or("–".into(), |r| pct(num(r, "master_utilisation")))
+            ));
+            if let Some(r) = r64 {
+                let e = num(r, "efficiency");
+                if best.is_none_or(|b| e > b.1) {
+                    best = Some((s, e, num(r, "wall_s")));
+                }
+            }
+        }
+        md.push('\n');
+        if let (Some((s, e, t)), Some(b)) = (best, base64) {
+            let goal = if mode == "offline" { 0.98 } else { 0.90 };
+            findings.push(format!(
+                "Beyond CyclesPhi, {mode}, 64 nodes (simulated): best policy `{s}` at {:.1} % \
+                 efficiency (goal {:.0} %: {}), {:+.1} % time against CyclesPhi's.",
+                100.0 * e,
+                100.0 * goal,
+                if e >= goal { "met" } else { "not met" },
+                100.0 * (t / b - 1.0)
+            ));
+        }
+    }
+    md.push_str(
+        "Why, from the model. *Interactive*: the frame is compute / n plus the gather of \
+         every remote display pixel through the root's one adapter, which does not shrink \
+         with n (the root's adapter is busy for the share in the last column). Compact \
+         frames cut that constant: half4 (8 B/px, CyclesPhi's) ties `cyclesphi` — the same \
+         protocol on one node fewer — while f16 (6 B/px) and 8-bit sRGB `u8` (3 B/px, the \
+         slides' `film_convert_byte`) beat it from 8 and 4 nodes on, by more the more nodes \
+         (below that, within 0.5 %: the root's serial encode); f32 (ptlab's default, \
+         12 B/px) is worse, and contiguous bands lose to interleaved rows by the imbalance \
+         of the image's rows (2–256 nodes). *Offline*: all the time is rendering; the loss at 64 nodes is \
+         the tail of 16–17 row jobs per node, which `async --job rows:1` (with or without \
+         `--prefetch`) shares with CyclesPhi, so efficiency ties (prefetch helps at 64 and \
+         hurts at 256, where a worker sits on a second job in the tail). Coarser jobs \
+         (`rows:4`, `tile:64x64`) lengthen the tail, finer tiles (`tile:32x32`: 64 \
+         16-pixel chunks on 24 threads) lose inside the node. ptlab's master–worker ranks \
+         render a job in 16-pixel chunks (`render_job`) where CyclesPhi's client schedules \
+         pixels one at a time, so at equal efficiency its times are longer (one-node time \
+         in the first column). What would pass 98 % offline — smaller jobs in the tail — and \
+         90 % interactive with half4 — a gather overlapped with the next frame's rendering \
+         — is not built in ptlab, so it is not modelled here; hierarchical gathers are not \
+         built either.\n\n",
+    );
+    md
+}
+
+/// The network model against emulated hosts (`scaling --profile netns`, issue #14 item 4):
+/// per protocol and link, the runs' simulated-vs-measured wall-time errors and whether
+/// the messages and bytes agree.
+fn netns_section(rows: &[Row], findings: &mut Vec<String>) -> String {
+    let mut md = String::from(
+        "### The network model against emulated hosts\n\n\
+         `scaling --profile netns` (`results/scaling/netns_links.csv`, figure \
+         `figures/scaling_netns_measured_vs_simulated.svg`): `cornell-box` at 64², 32 spp, \
+         `--job rows:4`, 2–4 ranks (1–3 single-threaded workers), one rank per emulated host \
+         (`scripts/netns-cluster`, TCP over veths), at each tbf rate; each run is set beside \
+         the simulator given its own job durations (its `--stats` units as the cost map), \
+         α = half the median MPI round trip of 8 bytes between two hosts and β = the rate. \
+         **Latency could not be emulated**: this machine's kernel has no `sch_netem` (nor \
+         fq/cake), so every link has the veths' native latency (the measured α below) and \
+         only the bandwidth was swept. Issue #14's three link points (2 µs / 56 Gbit, 50 µs / \
+         10 Gbit, 200 µs / 1 Gbit) were therefore not measured; the 1 Gbit rate was, at \
+         native latency. Messages and bytes are the workers' payload as `CommStats` counts \
+         it; *veth* is what the hosts' links carried (headers, scene broadcast, start-up).\n\n\
+         *Best of repeats*: per rank count the faster repeat (the experiment's timing \
+         convention: other processes only add time) against its own prediction.\n\n\
+         | protocol | link | α (µs) | runs | time error median | largest abs. error | best of repeats: largest | messages = simulated | bytes = simulated | rounds (measured) | veth ÷ payload |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let mut groups: Vec<(String, String)> = Vec::new();
+    for r in rows {
+        let k = (r["scheduler"].clone(), r["link"].clone());
+        if !groups.contains(&k) {
+            groups.push(k);
+        }
+    }
+    let mut worst: BTreeMap<String, f64> = BTreeMap::new();
+    let mut worst_best: BTreeMap<String, f64> = BTreeMap::new();
+    let (mut round_ms, mut results_bytes, mut cyclesphi_runs) = (Vec::new(), Vec::new(), 0usize);
+    for (sched, link) in &groups {
+        let g: Vec<&Row> = rows
+            .iter()
+            .filter(|r| &r["scheduler"] == sched && &r["link"] == link)
+            .collect();
+        let mut errs: Vec<f64> = g.iter().map(|r| num(r, "time_error")).collect();
+        errs.sort_by(f64::total_cmp);
+        let med = errs.get(errs.len() / 2).copied().unwrap_or(f64::NAN);
+        let max = errs.iter().fold(0.0f64, |a, e| a.max(e.abs()));
+        let proto = sched
+            .trim_start_matches("mpi-master-worker(")
+            .split(',')
+            .next()
+            .unwrap_or(sched)
+            .to_string();
+        // Per rank count, the faster repeat.
+        let mut fastest: BTreeMap<&str, &Row> = BTreeMap::new();
+        for r in &g {
+            let e = fastest.entry(r["ranks"].as_str()).or_insert(r);
+            if num(r, "measured_s") < num(e, "measured_s") {
+                *e = r;
+            }
+        }
+        let best_max = fastest
+            .values()
+            .fold(0.0f64, |a, r| a.max(num(r, "time_error").abs()));
+        let w = worst.entry(proto.clone()).or_default();
+        *w = w.max(max);
+        let wb = worst_best.entry(proto.clone()).or_default();
+        *wb = wb.max(best_max);
+        if proto == "cyclesphi" {
+            for r in &g {
+                let (rounds, workers) = (num(r, "rounds"), num(r, "ranks") - 1.0);
+                round_ms.push(num(r, "measured_s") / rounds * 1e3);
+                // CommStats' rule: 4 messages and 24 bytes per worker and round, plus the
+                // results (the same in every run).
+                if num(r, "messages") == 4.0 * rounds * workers {
+                    results_bytes.push(num(r, "bytes") - 24.0 * rounds * workers);
+                }
+                cyclesphi_runs += 1;
+            }
+        }
+        let same = |a: &str, b: &str| g.iter().filter(|r| r[a] == r[b]).count();
+        let rounds: Vec<&str> = g
+            .iter()
+            .map(|r| {
+                if r["rounds"] == "0" {
+                    "–"
+                } else {
+                    r["rounds"].as_str()
+                }
+            })
+            .collect();
+        let veth: f64 = g
+            .iter()
+            .map(|r| num(r, "veth_bytes") / num(r, "bytes"))
+            .sum::<f64>()
+            / g.len().max(1) as f64;
+        let alpha: f64 = g.iter().map(|r| num(r, "latency_s")).sum::<f64>() / g.len().max(1) as f64;
+        md.push_str(&format!(
+            "| {proto} | {link} | {:.1} | {} | {:+.1} % | {:.1} % | {:.1} % | {}/{} | {}/{} | {} | {:.2} |\n",
+            alpha * 1e6,
+            g.len(),
+            100.0 * med,
+            100.0 * max,
+            100.0 * best_max,
+            same("messages", "simulated_messages"),
+            g.len(),
+            same("bytes", "simulated_bytes"),
+            g.len(),
+            rounds.join(", "),
+            veth
+        ));
+    }
+    md.push('\n');
+    let w = |p: &str| {
+        worst
+            .get(p)
+            .map_or("–".to_string(), |e| format!("{:.1} %", 100.0 * e))
+    };
+    let wb = |p: &str| {
+        worst_best
+            .get(p)
+            .map_or("–".to_string(), |e| format!("{:.1} %", 100.0 * e))
+    };
+    let same_results = results_bytes.windows(2).all(|p| p[0] == p[1]);
+    let (rmin, rmax) = round_ms
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &v| (a.min(v), b.max(v)));
+    md.push_str(&format!(
+        "Largest |time error| per protocol over every run (best of repeats): \
+         blocking-rounds {} ({}), async {} ({}), cyclesphi {} ({}); target 15 % for the \
+         master–worker protocols. `blocking-rounds` and `async`: messages and bytes equal \
+         the simulator's in every run; their timings were taken while the machine was shared \
+         with other jobs (before the lead's benchmark had finished), so their errors include \
+         that noise. `cyclesphi`: its round count depends on timing, so its counts differ \
+         from the simulator's; {} of {cyclesphi_runs} runs follow the rule the simulator \
+         counts by (4 messages and 24 bytes per worker and round, plus the results{}). Its \
+         measured rounds last {rmin:.1}–{rmax:.0} ms where the model's last tens of \
+         microseconds: on 2 shared cores each rank's spinning communication thread waits \
+         for a core (2–4 of them beside 1–3 render threads), so the CPU, not the link, sets \
+         its round time here — which the model (a core per thread) does not have — and the \
+         model under-predicts its wall time.\n\n",
+        w("blocking-rounds"),
+        wb("blocking-rounds"),
+        w("async"),
+        wb("async"),
+        w("cyclesphi"),
+        wb("cyclesphi"),
+        results_bytes.len(),
+        if same_results && !results_bytes.is_empty() {
+            format!(": {:.0} bytes in every run", results_bytes[0])
+        } else {
+            String::new()
+        }
+    ));
+    findings.push(format!(
+        "Network model on emulated hosts (tbf 20 Mbit–1 Gbit, native veth latency; no netem \
+         here): largest wall-time error blocking-rounds {} ({} best of repeats), async {} \
+         ({}) against a 15 % target, cyclesphi {} (CPU-bound rounds on 2 cores); messages \
+         and bytes exact for blocking-rounds and async; latency not emulated.",
+        w("blocking-rounds"),
+        wb("blocking-rounds"),
+        w("async"),
+        wb("async"),
+        w("cyclesphi")
+    ));
     md
 }

@@ -14,10 +14,11 @@
 //! * `mpi-static-rows` (interactive): per frame, Bcast of the frame number, each rank
 //!   (the root included) renders its rows (`--rows interleaved`, the real default: row y on
 //!   rank y mod n; or `contiguous` bands, `static_bands`) at 1 spp with its threads over
-//!   their pixels one at a time, packs display pixels, Gatherv to the root.
+//!   their pixels one at a time, packs display pixels, Gatherv to the root (contributions
+//!   through the root's adapter in the order they are ready, as [`super::cyclesphi`]'s).
 
 use super::super::event::EventQueue;
-use super::super::{Cluster, Costs, Job, Outcome};
+use super::super::{Cluster, Costs, Job, Network, Outcome};
 use super::{JobShape, Protocol, RowLayout};
 use crate::film::Rect;
 use crate::sched::UnitRecord;
@@ -374,8 +375,8 @@ pub(super) fn static_rows_frames(
         record,
     };
     let bcast = net.bcast_s(4, p) * 1e9;
-    let mut frame = 0.0f64;
-    let mut remote = 0u64;
+    let (mut root_ready, mut remote) = (0.0f64, 0u64);
+    let mut ready: Vec<(f64, u64, usize)> = Vec::with_capacity(p);
     let mut px = Vec::new();
     for r in 0..p {
         // The rank's rows (`--rows`), their pixels one at a time on its threads
@@ -392,13 +393,25 @@ pub(super) fn static_rows_frames(
             my_rows.last().map_or(0, |y| y + 1),
         );
         rec.unit(r, Rect::new(0, y0, w, y1), 1, bcast, bcast + d);
-        frame = frame.max(d);
-        if r != 0 {
+        if r == 0 {
+            root_ready = bcast + d;
+        } else {
             remote += px.len() as u64 * bytes_per_px;
+            ready.push((bcast + d, px.len() as u64 * bytes_per_px, r));
         }
     }
-    let gather = net.gather_s(remote, p) * 1e9;
-    let frame_ns = bcast + frame + gather;
+    // Gatherv as in `cyclesphi::interactive_with` (the same MPI call): the root's one
+    // adapter takes the contributions one after another in the order they are ready,
+    // while the slower ranks still render; the root's own rows are not sent.
+    ready.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.2.cmp(&b.2)));
+    let mut t = 0.0f64;
+    for &(at, b, _) in &ready {
+        t = t.max(at) + b as f64 / net.root_bw * 1e9;
+    }
+    let gather_fixed =
+        (Network::tree_depth(p) * net.latency_s + (p as f64 - 1.0) * net.overhead_s) * 1e9;
+    let gather = remote as f64 / net.root_bw * 1e9 + gather_fixed;
+    let frame_ns = t.max(root_ready) + gather_fixed;
     let frames = job.frames.max(1) as f64;
     for b in &mut rec.busy {
         *b *= frames;
