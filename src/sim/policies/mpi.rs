@@ -296,6 +296,8 @@ fn async_mw(
                     let arrive =
                         (t + net.p2p_s(b) * 1e9).max(root_in + b as f64 / net.root_bw * 1e9);
                     root_in = arrive;
+                    // The root's adapter is busy taking it in (its utilisation).
+                    master_busy += b as f64 / net.root_bw * 1e9;
                     q.push(arrive, Ev::ResultArrives(r, j));
                     q.push(t + o + b as f64 / net.link_bw * 1e9, Ev::Resume(r));
                 } else {
