@@ -12,12 +12,14 @@
 //!   results in arrival order, each answered with the next job (or −1); with
 //!   `master_renders` it renders a job whenever no result is waiting.
 //! * `mpi-static-rows` (interactive): per frame, Bcast of the frame number, each rank
-//!   renders its band (`static_bands`) at 1 spp with its threads over rows, packs display
-//!   pixels, Gatherv to the root.
+//!   (the root included) renders its rows (`--rows interleaved`, the real default: row y on
+//!   rank y mod n; or `contiguous` bands, `static_bands`) at 1 spp with its threads over
+//!   their pixels one at a time, packs display pixels, Gatherv to the root (contributions
+//!   through the root's adapter in the order they are ready, as [`super::cyclesphi`]'s).
 
 use super::super::event::EventQueue;
-use super::super::{Cluster, Costs, Job, Outcome};
-use super::{JobShape, Protocol};
+use super::super::{Cluster, Costs, Job, Network, Outcome};
+use super::{JobShape, Protocol, RowLayout};
 use crate::film::Rect;
 use crate::sched::UnitRecord;
 use std::collections::VecDeque;
@@ -143,10 +145,14 @@ pub(super) fn master_worker(
             let renderers: Vec<usize> = (0..p).filter(|&r| r != 0 || master_renders).collect();
             let (mut t, mut next, mut master_busy) = (0.0f64, 0usize, 0.0f64);
             let (mut messages, mut bytes) = (0u64, 0u64);
+            // Messages and bytes as `CommStats` counts them: per worker and round the
+            // Scatter's job word (the one-byte finish Bcast is not counted), and per round
+            // that renders, the gathered size and result (one message, `4 + result`).
             loop {
                 // Scatter of the assignment, Bcast of the finish flag.
                 t += (net.scatter_s(8, p) + net.bcast_s(1, p)) * 1e9;
-                messages += 2 * (p as u64 - 1);
+                messages += p as u64 - 1;
+                bytes += 8 * (p as u64 - 1);
                 if next >= jobs.len() {
                     break;
                 }
@@ -167,8 +173,8 @@ pub(super) fn master_worker(
                     unpack += decode(rect);
                 }
                 let comm = (net.gather_s(4 * (p as u64 - 1), p) + net.gather_s(total, p)) * 1e9;
-                messages += 2 * (p as u64 - 1);
-                bytes += total;
+                messages += p as u64 - 1;
+                bytes += total + 4 * (p as u64 - 1);
                 master_busy += comm + unpack;
                 t += round + comm + unpack;
             }
@@ -250,6 +256,8 @@ fn async_mw(
         }
     }
     let mut pending: VecDeque<(usize, usize)> = VecDeque::new();
+    // When the root's adapter has taken in the last eager result.
+    let mut root_in = 0.0f64;
     // The master starts serving once its hand-out is sent.
     let mut master_idle = false;
     q.push(t, Ev::MasterFree);
@@ -279,13 +287,24 @@ fn async_mw(
             Ev::Rendered(r, j) => {
                 rendering[r] = false;
                 let b = result_bytes(jobs[j]);
-                q.push(t + net.p2p_s(b) * 1e9, Ev::ResultArrives(r, j));
                 messages += 1;
                 bytes += b;
                 if b <= net.eager_limit {
+                    // Eager: the data crosses the sender's link, then the root's adapter,
+                    // which takes one message after another (in send order); the master
+                    // finds it complete.
+                    let arrive =
+                        (t + net.p2p_s(b) * 1e9).max(root_in + b as f64 / net.root_bw * 1e9);
+                    root_in = arrive;
+                    // The root's adapter is busy taking it in (its utilisation).
+                    master_busy += b as f64 / net.root_bw * 1e9;
+                    q.push(arrive, Ev::ResultArrives(r, j));
                     q.push(t + o + b as f64 / net.link_bw * 1e9, Ev::Resume(r));
                 } else {
-                    blocked[r] = true; // rendezvous: until the master takes it
+                    // Rendezvous: the request arrives; the data moves when the master
+                    // takes it (its service), and the sender waits until then.
+                    q.push(t + lat, Ev::ResultArrives(r, j));
+                    blocked[r] = true;
                 }
             }
             Ev::Resume(r) => {
@@ -304,10 +323,14 @@ fn async_mw(
             Ev::MasterFree => {
                 if let Some((r, j)) = pending.pop_front() {
                     let b = result_bytes(jobs[j]);
-                    let service = o
-                        + b as f64 / net.root_bw * 1e9
-                        + jobs[j].area() as f64 * c.local.decode_ns_per_px
-                        + o;
+                    // An eager message's bytes came in before it was seen (above).
+                    let transfer = if b <= net.eager_limit {
+                        0.0
+                    } else {
+                        b as f64 / net.root_bw * 1e9
+                    };
+                    let service =
+                        o + transfer + jobs[j].area() as f64 * c.local.decode_ns_per_px + o;
                     master_busy += service;
                     received += 1;
                     end = end.max(t + service);
@@ -340,6 +363,7 @@ pub(super) fn static_rows_frames(
     job: &Job,
     c: &Cluster,
     bytes_per_px: u64,
+    rows: RowLayout,
     record: bool,
 ) -> Outcome {
     let p = c.nodes;
@@ -353,25 +377,43 @@ pub(super) fn static_rows_frames(
         record,
     };
     let bcast = net.bcast_s(4, p) * 1e9;
-    let mut frame = 0.0f64;
-    let mut remote = 0u64;
+    let (mut root_ready, mut remote) = (0.0f64, 0u64);
+    let mut ready: Vec<(f64, u64, usize)> = Vec::with_capacity(p);
+    let mut px = Vec::new();
     for r in 0..p {
+        // The rank's rows (`--rows`), their pixels one at a time on its threads
+        // (`static_rows::render`: `with_max_len(1)`), then the serial encode.
+        let my_rows = rows.rows(h, r as u32, p as u32);
+        px.clear();
+        for &y in &my_rows {
+            px.extend((0..w).map(|x| costs.rect_ns(Rect::new(x, y, x + 1, y + 1)) * scale));
+        }
+        let d = makespan(px.iter().copied(), c.threads, &mut free)
+            + px.len() as f64 * c.local.encode_ns_per_px;
         let (y0, y1) = (
-            (h as u64 * r as u64 / p as u64) as u32,
-            ((h as u64 * (r as u64 + 1)) / p as u64) as u32,
+            my_rows.first().copied().unwrap_or(0),
+            my_rows.last().map_or(0, |y| y + 1),
         );
-        let band = Rect::new(0, y0, w, y1);
-        let rows = (y0..y1).map(|y| costs.rect_ns(Rect::new(0, y, w, y + 1)) * scale);
-        let d =
-            makespan(rows, c.threads, &mut free) + band.area() as f64 * c.local.encode_ns_per_px;
-        rec.unit(r, band, 1, bcast, bcast + d);
-        frame = frame.max(d);
-        if r != 0 {
-            remote += band.area() * bytes_per_px;
+        rec.unit(r, Rect::new(0, y0, w, y1), 1, bcast, bcast + d);
+        if r == 0 {
+            root_ready = bcast + d;
+        } else {
+            remote += px.len() as u64 * bytes_per_px;
+            ready.push((bcast + d, px.len() as u64 * bytes_per_px, r));
         }
     }
-    let gather = net.gather_s(remote, p) * 1e9;
-    let frame_ns = bcast + frame + gather;
+    // Gatherv as in `cyclesphi::interactive_with` (the same MPI call): the root's one
+    // adapter takes the contributions one after another in the order they are ready,
+    // while the slower ranks still render; the root's own rows are not sent.
+    ready.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.2.cmp(&b.2)));
+    let mut t = 0.0f64;
+    for &(at, b, _) in &ready {
+        t = t.max(at) + b as f64 / net.root_bw * 1e9;
+    }
+    let gather_fixed =
+        (Network::tree_depth(p) * net.latency_s + (p as f64 - 1.0) * net.overhead_s) * 1e9;
+    let gather = remote as f64 / net.root_bw * 1e9 + gather_fixed;
+    let frame_ns = t.max(root_ready) + gather_fixed;
     let frames = job.frames.max(1) as f64;
     for b in &mut rec.busy {
         *b *= frames;
@@ -383,7 +425,8 @@ pub(super) fn static_rows_frames(
         busy_ns: rec.busy,
         threads_per_worker: c.threads,
         master_busy_ns: gather * frames,
-        messages: (2 * (p as u64 - 1)) * frames as u64,
+        // As `CommStats` counts them: each worker's Gatherv (the frame Bcast is not).
+        messages: (p as u64 - 1) * frames as u64,
         bytes: remote * frames as u64,
         units: rec.units,
         ..Default::default()
