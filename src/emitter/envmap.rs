@@ -136,8 +136,7 @@ impl Envmap {
     /// Mitsuba's `direction_to_uv` of a world direction.
     #[inline]
     pub fn direction_to_uv(&self, d: Vec3) -> Vec2 {
-        let v = self.tables.to_local * d;
-        Vec2::new(v.x.atan2(-v.z) * INV_TWO_PI, safe_acos(v.y) * INV_PI)
+        Self::local_to_uv(self.tables.to_local * d)
     }
 
     #[inline]
@@ -169,7 +168,28 @@ impl Envmap {
     /// Mitsuba's `pdf_direction`.
     pub(super) fn pdf(&self, d: Vec3) -> f32 {
         let v = self.tables.to_local * d;
-        let mut uv = Vec2::new(v.x.atan2(-v.z) * INV_TWO_PI, safe_acos(v.y) * INV_PI);
+        self.pdf_local(v, Self::local_to_uv(v))
+    }
+
+    /// [`Envmap::eval`] and [`Envmap::pdf`] of one direction, sharing the frame change and
+    /// the `atan2`/`acos` of its uv (an escaped ray weighed by MIS needs both): the same
+    /// arithmetic as the two calls, so the same bits.
+    #[inline]
+    pub(super) fn eval_pdf(&self, d: Vec3) -> (Rgb, f32) {
+        let v = self.tables.to_local * d;
+        let uv = Self::local_to_uv(v);
+        (self.eval_uv(uv), self.pdf_local(v, uv))
+    }
+
+    /// `direction_to_uv` of a direction already in the emitter's frame.
+    #[inline]
+    fn local_to_uv(v: Vec3) -> Vec2 {
+        Vec2::new(v.x.atan2(-v.z) * INV_TWO_PI, safe_acos(v.y) * INV_PI)
+    }
+
+    /// The pdf of local direction `v`, whose uv is `uv`.
+    #[inline]
+    fn pdf_local(&self, v: Vec3, mut uv: Vec2) -> f32 {
         uv.x -= self.half_texel();
         uv -= uv.floor();
         let inv_sin_theta = 1.0 / (v.x * v.x + v.z * v.z).max(DR_EPSILON * DR_EPSILON).sqrt();

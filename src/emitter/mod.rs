@@ -175,6 +175,15 @@ impl Emitter {
             _ => 0.0,
         }
     }
+    /// `(eval_environment(d), pdf_environment(d))` in one call, bit-identical to the two
+    /// (an envmap computes the direction's uv once for both).
+    #[inline]
+    pub fn eval_pdf_environment(&self, d: Vec3) -> (Rgb, f32) {
+        match self {
+            Emitter::Envmap(e) => e.eval_pdf(d),
+            _ => (self.eval_environment(d), self.pdf_environment(d)),
+        }
+    }
     /// Environment-like emitters (`constant`, `envmap`) are seen by escaping rays.
     pub fn is_environment(&self) -> bool {
         matches!(self, Emitter::Constant { .. } | Emitter::Envmap(_))

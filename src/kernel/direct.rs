@@ -129,7 +129,7 @@ pub fn radiance<S: Sampler + ?Sized, L: RayLog>(
         log.closest(scene, &r, hit2.is_some());
         let (le, em_pdf) = match hit2 {
             None => match scene.environment() {
-                Some((_, env)) => (env.eval_environment(d), env.pdf_environment(d)),
+                Some((_, env)) => env.eval_pdf_environment(d),
                 None => continue,
             },
             Some(h) => match h.emitter {

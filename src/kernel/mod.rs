@@ -11,7 +11,7 @@ pub mod direct;
 pub mod path;
 
 use crate::film::{PixelAccum, Rect};
-use crate::sampler::{SampleKey, Sampler};
+use crate::sampler::{SampleKey, Sampler, SamplerVisitor};
 use crate::scene::{Camera, IntegratorKind, Scene};
 use std::ops::Range;
 
@@ -106,6 +106,64 @@ pub fn render_pixel_with_camera<S: Sampler + ?Sized>(
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn render_pixel_logged<S: Sampler + ?Sized, L: capture::RayLog>(
+    scene: &Scene,
+    sampler: &S,
+    camera: &Camera,
+    pixel: [u32; 2],
+    samples: Range<u32>,
+    acc: &mut PixelAccum,
+    stats: &mut KernelStats,
+    log: &mut L,
+) {
+    match sampler.as_any_sampler() {
+        Some(any) => any.visit(PixelSamples {
+            scene,
+            camera,
+            pixel,
+            samples,
+            acc,
+            stats,
+            log,
+        }),
+        None => render_samples(scene, sampler, camera, pixel, samples, acc, stats, log),
+    }
+}
+
+/// One pixel's sample loop waiting for its sampler type: [`render_pixel_logged`] hands it
+/// to [`crate::sampler::AnySampler::visit`], so that the loop (and the path it traces) is
+/// compiled once per concrete sampler and every draw is a direct, inlinable call — one
+/// match per pixel instead of one per dimension drawn (issue #15's sampler dispatch).
+struct PixelSamples<'a, L> {
+    scene: &'a Scene,
+    camera: &'a Camera,
+    pixel: [u32; 2],
+    samples: Range<u32>,
+    acc: &'a mut PixelAccum,
+    stats: &'a mut KernelStats,
+    log: &'a mut L,
+}
+
+impl<L: capture::RayLog> SamplerVisitor for PixelSamples<'_, L> {
+    type Output = ();
+    #[inline]
+    fn visit<S: Sampler>(self, sampler: &S) {
+        render_samples(
+            self.scene,
+            sampler,
+            self.camera,
+            self.pixel,
+            self.samples,
+            self.acc,
+            self.stats,
+            self.log,
+        );
+    }
+}
+
+/// Samples `samples` of `pixel`, in index order, into `acc`.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn render_samples<S: Sampler + ?Sized, L: capture::RayLog>(
     scene: &Scene,
     sampler: &S,
     camera: &Camera,

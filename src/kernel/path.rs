@@ -74,11 +74,11 @@ fn trace<S: Sampler + ?Sized, L: RayLog, const MIS: bool>(
 
         let Some(si) = hit else {
             if let (true, Some((_, env))) = (visible_emitter, scene.environment()) {
-                let le = env.eval_environment(ray.d);
-                let w = if prev_delta || !MIS {
-                    1.0
+                let (le, w) = if prev_delta || !MIS {
+                    (env.eval_environment(ray.d), 1.0)
                 } else {
-                    mis_power(prev_pdf, env.pdf_environment(ray.d) * sel_pdf)
+                    let (le, pdf) = env.eval_pdf_environment(ray.d);
+                    (le, mis_power(prev_pdf, pdf * sel_pdf))
                 };
                 result += throughput * le * w;
             }

@@ -132,6 +132,15 @@ pub trait Sampler: Send + Sync {
         let [c, d] = self.sample_2d(key, dim + 2);
         [a, b, c, d]
     }
+    /// This sampler as the [`AnySampler`] enum, if it is one (`None` for every concrete
+    /// sampler). The kernel asks once per pixel and, for the enum, runs its sample loop
+    /// monomorphised for the variant ([`AnySampler::visit`]) instead of matching on the
+    /// variant at every one of the path's draws; the values drawn are the same calls, so
+    /// images are bit-identical either way.
+    #[inline]
+    fn as_any_sampler(&self) -> Option<&AnySampler> {
+        None
+    }
     /// Checks that a job with `spp` samples per pixel (indices `0..spp`) and `dims`
     /// dimensions per sample is within this sampler's limits; a clear error otherwise.
     fn validate(&self, spp: u64, dims: u32) -> crate::Result<()> {
@@ -174,9 +183,19 @@ impl<S: Sampler + ?Sized> Sampler for &S {
     fn sample_4d(&self, key: SampleKey, dim: u32) -> [f32; 4] {
         (**self).sample_4d(key, dim)
     }
+    fn as_any_sampler(&self) -> Option<&AnySampler> {
+        (**self).as_any_sampler()
+    }
     fn validate(&self, spp: u64, dims: u32) -> crate::Result<()> {
         (**self).validate(spp, dims)
     }
+}
+
+/// A computation generic over the concrete sampler type, run by [`AnySampler::visit`] with
+/// the variant the enum holds (Rust closures cannot be generic, so this is a trait).
+pub trait SamplerVisitor {
+    type Output;
+    fn visit<S: Sampler>(self, sampler: &S) -> Self::Output;
 }
 
 /// Converts the top 24 bits of a 32-bit integer to a float in `[0, 1)` exactly

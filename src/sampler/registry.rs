@@ -169,6 +169,14 @@ macro_rules! dispatch {
 }
 
 impl AnySampler {
+    /// Runs `v` with the concrete sampler this enum holds: one match, then code
+    /// monomorphised for that sampler (the kernel's per-pixel sample loop, so the path's
+    /// draws inline instead of each matching on the variant).
+    #[inline]
+    pub fn visit<V: super::SamplerVisitor>(&self, v: V) -> V::Output {
+        dispatch!(self, s => v.visit(s))
+    }
+
     /// The full configuration in one line, for provenance and logs.
     pub fn describe(&self) -> String {
         match self {
@@ -205,6 +213,10 @@ impl Sampler for AnySampler {
     #[inline]
     fn sample_4d(&self, key: SampleKey, dim: u32) -> [f32; 4] {
         dispatch!(self, s => s.sample_4d(key, dim))
+    }
+    #[inline]
+    fn as_any_sampler(&self) -> Option<&AnySampler> {
+        Some(self)
     }
     fn validate(&self, spp: u64, dims: u32) -> crate::Result<()> {
         dispatch!(self, s => s.validate(spp, dims))

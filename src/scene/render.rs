@@ -410,11 +410,8 @@ impl Scene {
                 let b2 = (ray.d.dot(tv.cross(e1)) * inv_det).clamp(0.0, 1.0 - b1);
                 let b0 = 1.0 - b1 - b2;
                 let p = p0 * b0 + p1 * b1 + p2 * b2;
-                let mut ng = e1.cross(e2).normalize();
-                // Mitsuba's default tangents, replaced by the uv derivatives when the
-                // triangle has a non-degenerate uv parameterisation (`mesh.cpp`).
-                let cs = Frame::from_normal(ng);
-                let (mut dp_du, mut dp_dv) = (cs.s, cs.t);
+                let face_n = e1.cross(e2).normalize();
+                let mut ng = face_n;
                 let mut ns = if m.normals.is_empty() {
                     ng
                 } else {
@@ -425,19 +422,28 @@ impl Scene {
                     ng = -ng;
                     ns = -ns;
                 }
-                let uv = if m.uvs.is_empty() {
-                    Vec2::new(b1, b2)
+                // The uv derivatives where the triangle has a non-degenerate uv
+                // parameterisation, else Mitsuba's default tangents of the unflipped face
+                // normal (`mesh.cpp`), computed only then.
+                let (uv, uv_tangents) = if m.uvs.is_empty() {
+                    (Vec2::new(b1, b2), None)
                 } else {
                     let (uv0, uv1, uv2) = (m.uvs[i0], m.uvs[i1], m.uvs[i2]);
                     let (duv0, duv1) = (uv1 - uv0, uv2 - uv0);
                     let det = duv0.x * duv1.y - duv0.y * duv1.x;
-                    if det != 0.0 {
+                    let tangents = (det != 0.0).then(|| {
                         let inv_det = 1.0 / det;
-                        dp_du = (e1 * duv1.y - e2 * duv0.y) * inv_det;
-                        dp_dv = (e2 * duv0.x - e1 * duv1.x) * inv_det;
-                    }
-                    uv0 * b0 + uv1 * b1 + uv2 * b2
+                        (
+                            (e1 * duv1.y - e2 * duv0.y) * inv_det,
+                            (e2 * duv0.x - e1 * duv1.x) * inv_det,
+                        )
+                    });
+                    (uv0 * b0 + uv1 * b1 + uv2 * b2, tangents)
                 };
+                let (dp_du, dp_dv) = uv_tangents.unwrap_or_else(|| {
+                    let cs = Frame::from_normal(face_n);
+                    (cs.s, cs.t)
+                });
                 let p = if p.is_finite() { p } else { p_ray };
                 SurfaceHit {
                     t: hit.t,
