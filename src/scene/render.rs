@@ -309,7 +309,7 @@ impl Scene {
             }
             mesh_attr_slots.push(slots.iter().any(Option::is_some).then_some(slots));
         }
-        let accel = Accel::build_with_cylinders(&tris, spheres, cylinders, backend)?;
+        let accel = Accel::build_with_cylinders(tris, spheres, cylinders, backend)?;
         Ok(Scene {
             offset_floor,
             env: envs.first().copied(),
