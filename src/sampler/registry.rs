@@ -2,7 +2,10 @@
 //!
 //! [`AnySampler`] implements [`Sampler`] by `match` rather than `dyn`, so a kernel generic
 //! over `S: Sampler` gets one monomorphised, inlinable copy for all samplers (a virtual call
-//! per dimension would dominate the cost of a Sobol sample).
+//! per dimension would dominate the cost of a Sobol sample). The kernel goes one step
+//! further: it asks [`Sampler::as_any_sampler`] once per pixel and runs the pixel's sample
+//! loop through [`AnySampler::visit`], so the loop is compiled per concrete sampler and no
+//! draw matches on the variant at all.
 
 use super::halton::{self, Halton, HaltonRandomize};
 use super::sobol::{Decorrelation, DimensionMap, Randomize, Sobol, SobolOptions};
