@@ -2,7 +2,10 @@
 //!
 //! [`AnySampler`] implements [`Sampler`] by `match` rather than `dyn`, so a kernel generic
 //! over `S: Sampler` gets one monomorphised, inlinable copy for all samplers (a virtual call
-//! per dimension would dominate the cost of a Sobol sample).
+//! per dimension would dominate the cost of a Sobol sample). The kernel goes one step
+//! further: it asks [`Sampler::as_any_sampler`] once per pixel and runs the pixel's sample
+//! loop through [`AnySampler::visit`], so the loop is compiled per concrete sampler and no
+//! draw matches on the variant at all.
 
 use super::halton::{self, Halton, HaltonRandomize};
 use super::sobol::{Decorrelation, DimensionMap, Randomize, Sobol, SobolOptions};
@@ -169,6 +172,14 @@ macro_rules! dispatch {
 }
 
 impl AnySampler {
+    /// Runs `v` with the concrete sampler this enum holds: one match, then code
+    /// monomorphised for that sampler (the kernel's per-pixel sample loop, so the path's
+    /// draws inline instead of each matching on the variant).
+    #[inline]
+    pub fn visit<V: super::SamplerVisitor>(&self, v: V) -> V::Output {
+        dispatch!(self, s => v.visit(s))
+    }
+
     /// The full configuration in one line, for provenance and logs.
     pub fn describe(&self) -> String {
         match self {
@@ -205,6 +216,10 @@ impl Sampler for AnySampler {
     #[inline]
     fn sample_4d(&self, key: SampleKey, dim: u32) -> [f32; 4] {
         dispatch!(self, s => s.sample_4d(key, dim))
+    }
+    #[inline]
+    fn as_any_sampler(&self) -> Option<&AnySampler> {
+        Some(self)
     }
     fn validate(&self, spp: u64, dims: u32) -> crate::Result<()> {
         dispatch!(self, s => s.validate(spp, dims))
