@@ -84,7 +84,7 @@ fn render_writes_outputs_with_provenance() {
 
 /// `--accel` picks the backend for the render and is recorded in the EXR header
 /// (`ptlab.accel`) and `--stats`; both backends render the Cornell box; an unknown backend
-/// is refused with the choices.
+/// is refused with the choices (`embree` too, in a build without the `embree` feature).
 #[test]
 fn accel_flag_is_used_and_recorded() {
     let d = tmp("accel");
@@ -147,10 +147,19 @@ fn accel_flag_is_used_and_recorded() {
         .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("embree") && err.contains("cwbvh, wide"),
-        "{err}"
-    );
+    if cfg!(feature = "embree") {
+        // Built with Embree the backend is accepted: the failure is the missing scene.
+        assert!(
+            err.contains("x.xml") && !err.contains("cwbvh, wide"),
+            "{err}"
+        );
+    } else {
+        // Without the feature the backend is refused with the choices this build has.
+        assert!(
+            err.contains("embree") && err.contains("cwbvh, wide"),
+            "{err}"
+        );
+    }
     std::fs::remove_dir_all(&d).unwrap();
 }
 
