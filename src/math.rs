@@ -84,3 +84,30 @@ pub const SHADOW_EPSILON: f32 = 10.0 * RAY_EPSILON;
 pub fn ray_offset_scale(p: Vec3, floor: f32) -> f32 {
     RAY_EPSILON * (floor + p.abs().max_element())
 }
+
+/// Mitsuba's `math::solve_quadratic`: the two real roots in increasing order (the linear
+/// case `a = 0` gives one root twice), `None` without a real root. Shared by the analytic
+/// sphere and cylinder intersections.
+#[inline]
+pub fn solve_quadratic(a: f64, b: f64, c: f64) -> Option<(f64, f64)> {
+    if a == 0.0 {
+        if b == 0.0 {
+            return None;
+        }
+        let x = -c / b;
+        return Some((x, x));
+    }
+    let disc = b * b - 4.0 * a * c;
+    if disc < 0.0 {
+        return None;
+    }
+    let sq = disc.sqrt();
+    // Numerically stable form (Numerical Recipes §5.6), as Mitsuba's.
+    let q = if b < 0.0 {
+        -0.5 * (b - sq)
+    } else {
+        -0.5 * (b + sq)
+    };
+    let (x0, x1) = (q / a, c / q);
+    Some(if x0 <= x1 { (x0, x1) } else { (x1, x0) })
+}

@@ -39,7 +39,7 @@ impl CylinderGeom {
         let a = d.x * d.x + d.y * d.y;
         let b = 2.0 * (d.x * o.x + d.y * o.y);
         let c = o.x * o.x + o.y * o.y - r * r;
-        let (near, far) = solve_quadratic(a, b, c)?;
+        let (near, far) = crate::math::solve_quadratic(a, b, c)?;
         // `!(near <= maxt && far >= 0)`, NaN-aware as in Mitsuba.
         if !(near <= maxt && far >= 0.0) || (near < 0.0 && far > maxt) {
             return None;
@@ -58,30 +58,4 @@ impl CylinderGeom {
         // ptlab's rays are open at both ends.
         (t > 0.0 && t < maxt).then_some(t as f32)
     }
-}
-
-/// Mitsuba's `math::solve_quadratic`: the two real roots in increasing order (the linear
-/// case `a = 0` gives one root twice), `None` without a real root.
-#[inline]
-fn solve_quadratic(a: f64, b: f64, c: f64) -> Option<(f64, f64)> {
-    if a == 0.0 {
-        if b == 0.0 {
-            return None;
-        }
-        let x = -c / b;
-        return Some((x, x));
-    }
-    let disc = b * b - 4.0 * a * c;
-    if disc < 0.0 {
-        return None;
-    }
-    let sq = disc.sqrt();
-    // Numerically stable form (Numerical Recipes §5.6), as Mitsuba's.
-    let q = if b < 0.0 {
-        -0.5 * (b - sq)
-    } else {
-        -0.5 * (b + sq)
-    };
-    let (x0, x1) = (q / a, c / q);
-    Some(if x0 <= x1 { (x0, x1) } else { (x1, x0) })
 }

@@ -19,21 +19,7 @@ impl SphereGeom {
         let a = d.length_squared();
         let b = 2.0 * oc.dot(d);
         let c = oc.length_squared() - (self.radius as f64) * (self.radius as f64);
-        let disc = b * b - 4.0 * a * c;
-        if disc < 0.0 {
-            return None;
-        }
-        let sq = disc.sqrt();
-        // Numerically stable quadratic roots (Press et al., Numerical Recipes §5.6).
-        let q = if b < 0.0 {
-            -0.5 * (b - sq)
-        } else {
-            -0.5 * (b + sq)
-        };
-        let (mut t0, mut t1) = (q / a, c / q);
-        if t0 > t1 {
-            std::mem::swap(&mut t0, &mut t1);
-        }
+        let (t0, t1) = crate::math::solve_quadratic(a, b, c)?;
         let tmax = tmax as f64;
         if t0 > 0.0 && t0 < tmax {
             Some(t0 as f32)
