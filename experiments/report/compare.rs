@@ -84,6 +84,32 @@ impl Curves {
             .collect()
     }
 
+    /// Mean over seeds of MSE × spp at each sample count every seed reached. For an
+    /// unbiased estimator of finite variance MSE = σ²/N, so the product is flat; it rises
+    /// at low spp and then settles when rare high-contribution paths are missed by small
+    /// sample counts (a heavy-tailed integrand), and keeps doubling per octave when a bias
+    /// (or the reference's noise floor) dominates, since MSE → bias² + σ²/N.
+    pub fn variance_per_sample(&self, scene: &str, sampler: &str) -> Vec<(u32, f64)> {
+        let Some(seeds) = self.0.get(&(scene.to_string(), sampler.to_string())) else {
+            return Vec::new();
+        };
+        let Some(first) = seeds.values().next() else {
+            return Vec::new();
+        };
+        first
+            .keys()
+            .filter_map(|&spp| {
+                let v: Vec<f64> = seeds
+                    .values()
+                    .filter_map(|c| c.get(&spp).copied())
+                    .collect();
+                (v.len() == seeds.len())
+                    .then(|| spp as f64 * v.iter().sum::<f64>() / v.len() as f64)
+                    .map(|m| (spp, m))
+            })
+            .collect()
+    }
+
     /// `sampler` against `baseline` on `scene`; `slopes` are the rows of
     /// `<profile>_slopes.csv` (per-seed rows have a numeric `seed`).
     pub fn compare(

@@ -69,6 +69,7 @@ pub fn section(results: &Path) -> Result<Option<Section>> {
         c["downsample"],
         c["fit_min_spp"]
     );
+    let fit_min = c["fit_min_spp"].as_u64().unwrap_or(1) as u32;
     let means: Vec<_> = rows.iter().filter(|r| r["seed"] == "mean").collect();
     if let Some(note) = crate::partial_note(&means, &c["replicates"], &profile, "convergence") {
         s.push_str(&note);
@@ -170,19 +171,17 @@ pub fn section(results: &Path) -> Result<Option<Section>> {
                 num(Some(m), 3),
                 num(Some(m - h), 3),
                 num(Some(m + h), 3),
-                if (crate::stats::Interval {
-                    value: m,
-                    lo: m - h,
-                    hi: m + h,
-                })
-                .contains(-1.0)
-                {
+                if contains_minus_one(m, h) {
                     ""
                 } else {
                     "**not** "
                 },
                 num(field(r, "slope_corrected"), 3)
-            )
+            ) + &if contains_minus_one(m, h) {
+                String::new()
+            } else {
+                variance_trend(&curves.variance_per_sample(scene, "independent"), fit_min)
+            }
         });
         if let Some((b, i, spp)) = &best {
             // Samplers whose interval overlaps the best one's are not separated from it.
@@ -253,6 +252,45 @@ pub fn section(results: &Path) -> Result<Option<Section>> {
     Ok(Some(Section::new(&profile, s, findings)))
 }
 
+fn contains_minus_one(slope: f64, half_width: f64) -> bool {
+    crate::stats::Interval {
+        value: slope,
+        lo: slope - half_width,
+        hi: slope + half_width,
+    }
+    .contains(-1.0)
+}
+
+/// Why independent sampling's slope misses −1, read from MSE × spp (see
+/// `Curves::variance_per_sample`): its value at the fit's first sample count and over the
+/// last octave. Settled over the last octave after rising: heavy tails, not a bias; still
+/// doubling: a bias or the reference's noise floor.
+fn variance_trend(v: &[(u32, f64)], fit_min: u32) -> String {
+    let fitted: Vec<&(u32, f64)> = v.iter().filter(|(n, _)| *n >= fit_min).collect();
+    let (Some(&&(n0, a)), Some(&&(n2, c))) = (fitted.first(), fitted.last()) else {
+        return String::new();
+    };
+    let Some(&&(n1, b)) = fitted.iter().rev().nth(1) else {
+        return String::new();
+    };
+    let reading = if c / b > 1.5 {
+        "still rising over the last octave: a bias or the reference's noise floor"
+    } else if c / a > 1.3 {
+        "rising at low spp, then settled: a heavy-tailed integrand (rare bright paths that \
+         small sample counts miss make low-spp MSE an underestimate), not a bias"
+    } else if c / a < 1.0 / 1.3 {
+        "falling with spp: low-spp outliers dominate the fit"
+    } else {
+        "flat within 30 %: the slope's interval is narrow rather than the estimator off"
+    };
+    format!(
+        "; MSE × spp {} at {n0} spp, {} at {n1}, {} at {n2} — {reading}",
+        num(Some(a), 3),
+        num(Some(b), 3),
+        num(Some(c), 3)
+    )
+}
+
 /// The Mitsuba references' provenance, one phrase per scene.
 pub fn reference_line(prov: &serde_json::Value) -> String {
     let Some(refs) = prov["references"].as_object() else {
@@ -274,4 +312,29 @@ pub fn reference_line(prov: &serde_json::Value) -> String {
         })
         .collect::<Vec<_>>()
         .join("; ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::variance_trend;
+
+    /// MSE = b² + σ²/N (a biased estimator): MSE × spp doubles per octave at the top, and
+    /// the reading says bias. MSE = σ²/N with σ² rising from 8 to 14 and then flat (rare
+    /// paths found only past 64 spp): heavy tails, not a bias.
+    #[test]
+    fn variance_trend_tells_bias_from_heavy_tails() {
+        let biased: Vec<(u32, f64)> = (0..11)
+            .map(|k| {
+                let n = 1u32 << k;
+                (n, n as f64 * (0.01 + 1.0 / n as f64))
+            })
+            .collect();
+        assert!(variance_trend(&biased, 4).contains("a bias or the reference"));
+        let heavy: Vec<(u32, f64)> = (0..11)
+            .map(|k| (1u32 << k, if k < 6 { 8.0 + k as f64 } else { 14.0 }))
+            .collect();
+        assert!(variance_trend(&heavy, 4).contains("heavy-tailed"));
+        let flat: Vec<(u32, f64)> = (0..11).map(|k| (1u32 << k, 5.0)).collect();
+        assert!(variance_trend(&flat, 4).contains("flat within"));
+    }
 }
