@@ -22,6 +22,8 @@
 
 use super::{Bsdf, BsdfSample, ShadingPoint};
 use crate::math::{Rgb, Vec3};
+use crate::scene::plugins::Builder;
+use crate::scene::props::{Class, Props};
 use crate::texture::Texture;
 
 #[inline]
@@ -70,4 +72,35 @@ pub fn eval_pdf(w: &Texture, b: &[Bsdf; 2], sp: &ShadingPoint, wi: Vec3, wo: Vec
     let (f0, p0) = b[0].eval_pdf(sp, wi, wo);
     let (f1, p1) = b[1].eval_pdf(sp, wi, wo);
     (f0 * (1.0 - w) + f1 * w, p0 * (1.0 - w) + p1 * w)
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `blendbsdf.cpp`'s parameters: `weight` (float or texture, required — Mitsuba 3.9.1 has
+/// no default) and exactly two nested BSDFs, in document order.
+pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<Bsdf> {
+    let g = b.graph();
+    if !p.has("weight") {
+        return Err(p.err("the parameter \"weight\" (a float or texture in [0, 1]) is required"));
+    }
+    let weight = b.texture_param(p, "weight", 0.5)?;
+    let mut nested = Vec::new();
+    for prop in p.objects() {
+        let c = g.resolve(prop)?.expect("object property");
+        if g.objs[c].class != Class::Bsdf {
+            continue;
+        }
+        p.consume(prop);
+        if nested.len() == 2 {
+            return Err(p.err_at(prop, "a blendbsdf takes exactly two child BSDFs"));
+        }
+        nested.push(b.bsdf(c)?);
+    }
+    let Ok(bsdfs) = <[Bsdf; 2]>::try_from(nested) else {
+        return Err(p.err("two child BSDFs must be specified"));
+    };
+    Ok(Bsdf::Blend {
+        weight,
+        bsdfs: Box::new(bsdfs),
+    })
 }

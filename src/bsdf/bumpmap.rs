@@ -19,6 +19,8 @@
 use super::ShadingPoint;
 use super::perturbed::Perturbed;
 use crate::math::Frame;
+use crate::scene::plugins::Builder;
+use crate::scene::props::{Class, Props};
 use crate::texture::Texture;
 
 /// The bump-mapped frame at `sp`.
@@ -43,4 +45,34 @@ pub fn frame(height: &Texture, scale: f32, sp: &ShadingPoint) -> Perturbed {
         },
         sp,
     )
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `bumpmap.cpp`'s parameters: one nested texture (any name; the height field) and one
+/// nested BSDF, `scale` (default 1).
+pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<super::Bsdf> {
+    let g = b.graph();
+    let mut height = None;
+    for prop in p.objects() {
+        let c = g.resolve(prop)?.expect("object property");
+        if g.objs[c].class != Class::Texture {
+            continue;
+        }
+        p.consume(prop);
+        if height.is_some() {
+            return Err(p.err_at(prop, "only a single texture child object can be specified"));
+        }
+        height = Some(b.texture(c)?);
+    }
+    let nested = super::perturbed::nested_bsdf(b, p)?;
+    let Some(height) = height else {
+        return Err(p.err("exactly one texture child object must be specified"));
+    };
+    let scale = p.float_or("scale", 1.0)? as f32;
+    Ok(super::Bsdf::BumpMap {
+        height,
+        scale,
+        nested: Box::new(nested),
+    })
 }

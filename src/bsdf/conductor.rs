@@ -3,8 +3,11 @@
 //! finite `wo`, `sample` returns the mirror direction with discrete probability 1.
 
 use super::fresnel::fresnel_conductor;
+use super::named_conductors::NAMED_CONDUCTORS;
 use super::{BsdfSample, ShadingPoint};
 use crate::math::{Rgb, Vec3};
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use crate::texture::Texture;
 
 #[inline]
@@ -28,4 +31,54 @@ pub fn sample(
         delta: true,
         eta: 1.0,
     })
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `conductor.cpp`'s parameters: `eta`/`k`/`material` ([`ior_params`]) and
+/// `specular_reflectance` (default 1).
+pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<super::Bsdf> {
+    let (eta, k) = ior_params(b, p)?;
+    Ok(super::Bsdf::Conductor {
+        eta,
+        k,
+        specular_reflectance: b.texture_param(p, "specular_reflectance", 1.0)?,
+    })
+}
+
+/// `eta`, `k` and `material` of `conductor`/`roughconductor` (`conductor.cpp`): the
+/// default material is `none`, a perfect mirror with η = 0, k = 1; explicit `eta`
+/// requires `material` to stay `none`; other names take Mitsuba's RGB values from
+/// [`NAMED_CONDUCTORS`] (every name Mitsuba 3.9.1 ships spectra for, case-sensitive as
+/// its file lookup).
+pub(crate) fn ior_params(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<(Rgb, Rgb)> {
+    let material = p.string("material")?;
+    let name = material.map(|m| m.0).unwrap_or("none");
+    if p.has("eta") || name == "none" {
+        let eta = b.color_param(p, "eta", 0.0)?;
+        let k = b.color_param(p, "k", 1.0)?;
+        if name != "none" {
+            return Err(p.err("should specify either (eta, k) or material, not both"));
+        }
+        Ok((eta, k))
+    } else {
+        let prop = material.expect("named material").1;
+        if p.has("k") {
+            return Err(p.err("should specify either (eta, k) or material, not both"));
+        }
+        match NAMED_CONDUCTORS.iter().find(|(n, _, _)| *n == name) {
+            Some((_, eta, k)) => Ok((Rgb::from_array(*eta), Rgb::from_array(*k))),
+            None => Err(p.err_at(
+                prop,
+                format!(
+                    "unknown conductor material \"{name}\"; valid choices are: none, {}",
+                    NAMED_CONDUCTORS
+                        .iter()
+                        .map(|(n, _, _)| *n)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            )),
+        }
+    }
 }

@@ -13,8 +13,11 @@
 //! every finite `wo`, and there is no smooth lobe, so no emitter sampling happens here.
 
 use super::fresnel::{fresnel_dielectric, reflect_local, refract_local};
+use super::ior::ior_param;
 use super::{BsdfSample, ShadingPoint};
 use crate::math::Vec3;
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use crate::texture::Texture;
 
 /// Reflection when `u_lobe <= R` (Mitsuba's `sample1 <= r_i`), refraction otherwise; the
@@ -48,4 +51,29 @@ pub fn sample(
             eta: eta_it,
         }
     }
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `dielectric.cpp`'s parameters: `int_ior`/`ext_ior` ([`eta_param`]);
+/// `specular_reflectance` and `specular_transmittance` default to 1 (Mitsuba leaves the
+/// texture unset and uses 1).
+pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<super::Bsdf> {
+    Ok(super::Bsdf::Dielectric {
+        eta: eta_param(p)?,
+        specular_reflectance: b.texture_param(p, "specular_reflectance", 1.0)?,
+        specular_transmittance: b.texture_param(p, "specular_transmittance", 1.0)?,
+    })
+}
+
+/// `eta = int_ior / ext_ior` of `dielectric`/`thindielectric` with Mitsuba's defaults
+/// `int_ior` = "bk7" (1.5046) and `ext_ior` = "air" (1.000277) (`dielectric.cpp`,
+/// `thindielectric.cpp` constructors), and their check that both are non-negative.
+pub(crate) fn eta_param(p: &Props<'_>) -> crate::Result<f32> {
+    let int_ior = ior_param(p, "int_ior", "bk7")?;
+    let ext_ior = ior_param(p, "ext_ior", "air")?;
+    if int_ior < 0.0 || ext_ior < 0.0 {
+        return Err(p.err("the interior and exterior indices of refraction must be positive"));
+    }
+    Ok(int_ior / ext_ior)
 }

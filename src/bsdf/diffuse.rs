@@ -3,6 +3,8 @@
 
 use super::{BsdfSample, ShadingPoint};
 use crate::math::{INV_PI, Rgb, Vec3};
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use crate::texture::Texture;
 use crate::warp::{square_to_cosine_hemisphere, square_to_cosine_hemisphere_pdf};
 
@@ -46,4 +48,13 @@ pub fn pdf(wi: Vec3, wo: Vec3) -> f32 {
         return 0.0;
     }
     square_to_cosine_hemisphere_pdf(wo)
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `diffuse.cpp`'s parameters: `reflectance` (float, spectrum or texture; default 0.5).
+pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<super::Bsdf> {
+    Ok(super::Bsdf::Diffuse {
+        reflectance: b.texture_param(p, "reflectance", 0.5)?,
+    })
 }

@@ -3,6 +3,8 @@
 //! between 0 and 20 °C at ≈ 589 nm). The dielectric plugins accept these names wherever a
 //! numeric `int_ior`/`ext_ior` is allowed.
 
+use crate::scene::props::{Props, Value};
+
 /// `(name, IOR)` in Mitsuba's order (its error message lists them in this order).
 pub const IOR_DATA: [(&str, f32); 23] = [
     ("vacuum", 1.0),
@@ -44,6 +46,38 @@ pub fn ior_names() -> String {
         .map(|(n, _)| *n)
         .collect::<Vec<_>>()
         .join(", ")
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// An index of refraction as Mitsuba's `lookup_ior(props, name, default)`
+/// (`include/mitsuba/render/ior.h`): a `<float>`, or a `<string>` naming an entry of
+/// [`IOR_DATA`] (case-insensitive); absent means the named `default`. Returned in f32, as
+/// Mitsuba's `ScalarFloat`.
+pub(crate) fn ior_param(p: &Props<'_>, name: &'static str, default: &str) -> crate::Result<f32> {
+    let Some(prop) = p.get(name) else {
+        return Ok(lookup_ior(default).expect("default IOR names are in the table"));
+    };
+    match &prop.value {
+        Value::Float(v) => Ok(*v as f32),
+        Value::Str(s) => lookup_ior(s).ok_or_else(|| {
+            p.err_at(
+                prop,
+                format!(
+                    "unable to find an IOR value for \"{}\"; valid choices are: {}",
+                    s.to_lowercase(),
+                    ior_names()
+                ),
+            )
+        }),
+        other => Err(p.err_at(
+            prop,
+            format!(
+                "parameter \"{name}\" must be a <float> or a <string> naming a material, but a {} was given",
+                other.type_name()
+            ),
+        )),
+    }
 }
 
 #[cfg(test)]

@@ -17,6 +17,8 @@
 
 use super::{Bsdf, BsdfSample, ShadingPoint};
 use crate::math::{Rgb, Vec3};
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use crate::texture::Texture;
 
 #[inline]
@@ -58,4 +60,21 @@ pub fn eval_pdf(op: &Texture, nested: &Bsdf, sp: &ShadingPoint, wi: Vec3, wo: Ve
     let (v, p) = nested.eval_pdf(sp, wi, wo);
     let o = opacity(op, sp);
     (v * o, p * o)
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `mask.cpp`'s parameters: `opacity` (float or texture, default 0.5) and exactly one
+/// nested BSDF.
+pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<Bsdf> {
+    let opacity = b.texture_param(p, "opacity", 0.5)?;
+    let nested = b.one_nested_bsdf(
+        p,
+        "cannot specify more than one child BSDF",
+        "child BSDF not specified",
+    )?;
+    Ok(Bsdf::Mask {
+        opacity,
+        nested: Box::new(nested),
+    })
 }

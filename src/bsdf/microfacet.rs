@@ -7,6 +7,9 @@
 
 use super::MicrofacetKind;
 use crate::math::{PI, Vec2, Vec3};
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
+use crate::texture::Texture;
 use crate::warp::{erf, erfinv, safe_sqrt, square_to_uniform_disk_concentric};
 
 const INV_SQRT_PI: f32 = 0.564_189_6;
@@ -214,4 +217,68 @@ fn sincos_phi(v: Vec3) -> (f32, f32) {
 #[inline]
 pub fn reflect(wi: Vec3, m: Vec3) -> Vec3 {
     m * (2.0 * wi.dot(m)) - wi
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `distribution`: beckmann|ggx, default beckmann (`MicrofacetDistribution`'s
+/// constructor from properties).
+pub(crate) fn kind_param(p: &Props<'_>) -> crate::Result<MicrofacetKind> {
+    Ok(match p.string("distribution")? {
+        None => MicrofacetKind::Beckmann,
+        Some((d, prop)) => match d.to_ascii_lowercase().as_str() {
+            "beckmann" => MicrofacetKind::Beckmann,
+            "ggx" => MicrofacetKind::Ggx,
+            _ => {
+                return Err(p.err_at(
+                    prop,
+                    format!("invalid distribution \"{d}\", must be \"beckmann\" or \"ggx\""),
+                ));
+            }
+        },
+    })
+}
+
+/// `distribution` (beckmann|ggx, default beckmann), `alpha` (default 0.1) or both
+/// `alpha_u` and `alpha_v`, as plain floats (`roughplastic.cpp` reads them so).
+pub(crate) fn float_params(p: &Props<'_>) -> crate::Result<(MicrofacetKind, f64, f64)> {
+    let distribution = kind_param(p)?;
+    let (alpha_u, alpha_v) = if p.has("alpha_u") || p.has("alpha_v") {
+        if !(p.has("alpha_u") && p.has("alpha_v")) {
+            return Err(p.err("both 'alpha_u' and 'alpha_v' must be specified"));
+        }
+        if p.has("alpha") {
+            return Err(p.err("specify either 'alpha' or 'alpha_u'/'alpha_v'"));
+        }
+        (p.float_or("alpha_u", 0.1)?, p.float_or("alpha_v", 0.1)?)
+    } else {
+        let a = p.float_or("alpha", 0.1)?;
+        (a, a)
+    };
+    Ok((distribution, alpha_u, alpha_v))
+}
+
+/// `distribution` and the roughness of `roughconductor`/`roughdielectric`/`pplastic`:
+/// `alpha` (default 0.1) or both `alpha_u` and `alpha_v`, each a float or a texture
+/// (Mitsuba 3.9.1 reads them with `props.texture<Texture>`; its `eval_1` is the roughness
+/// at the hit).
+pub(crate) fn texture_params(
+    b: &mut Builder<'_>,
+    p: &Props<'_>,
+) -> crate::Result<(MicrofacetKind, Texture, Texture)> {
+    let distribution = kind_param(p)?;
+    if p.has("alpha_u") || p.has("alpha_v") {
+        if !(p.has("alpha_u") && p.has("alpha_v")) {
+            return Err(p.err("both 'alpha_u' and 'alpha_v' must be specified"));
+        }
+        if p.has("alpha") {
+            return Err(p.err("specify either 'alpha' or 'alpha_u'/'alpha_v'"));
+        }
+        let au = b.texture_param(p, "alpha_u", 0.1)?;
+        let av = b.texture_param(p, "alpha_v", 0.1)?;
+        Ok((distribution, au, av))
+    } else {
+        let a = b.texture_param(p, "alpha", 0.1)?;
+        Ok((distribution, a.clone(), a))
+    }
 }

@@ -10,7 +10,8 @@
 //! `mask`, `bumpmap`, `normalmap`, `blendbsdf`, `pplastic`, with the shared `microfacet`, `fresnel`, `ior` and `named_conductors`
 //! definitions); this module keeps
 //! the enum and dispatches with `match` — no trait objects and no allocation, because these
-//! calls are the kernel's hot loop.
+//! calls are the kernel's hot loop. Each module also reads its plugin's Mitsuba parameters
+//! (`from_props`, registered in [`PLUGINS`]), as Mitsuba's one plugin per file.
 
 pub mod blendbsdf;
 pub mod bumpmap;
@@ -33,6 +34,7 @@ pub mod thindielectric;
 pub mod twosided;
 
 use crate::math::{Frame, Rgb, Vec2, Vec3};
+use crate::scene::plugins::registry::{Ctor, Registry};
 use crate::texture::Texture;
 use microfacet::MicrofacetDistribution;
 use plastic::Plastic;
@@ -40,6 +42,30 @@ use roughconductor::RoughConductor;
 use roughdielectric::RoughDielectric;
 use roughplastic::RoughPlastic;
 use serde::{Deserialize, Serialize};
+
+/// Mitsuba's BSDF plugins by name, each constructor beside its implementation (the order
+/// of the unsupported-plugin error's list).
+pub(crate) static PLUGINS: Registry<Ctor<Bsdf>> = Registry {
+    kind: "bsdf",
+    plugins: &[
+        ("diffuse", diffuse::from_props),
+        ("conductor", conductor::from_props),
+        ("roughconductor", roughconductor::from_props),
+        ("dielectric", dielectric::from_props),
+        ("thindielectric", thindielectric::from_props),
+        ("roughdielectric", roughdielectric::from_props),
+        ("twosided", twosided::from_props),
+        ("plastic", plastic::from_props),
+        ("roughplastic", roughplastic::from_props),
+        ("mask", mask::from_props),
+        ("bumpmap", bumpmap::from_props),
+        ("normalmap", normalmap::from_props),
+        ("blendbsdf", blendbsdf::from_props),
+        ("pplastic", pplastic::from_props),
+    ],
+    first: &[],
+    also: &[],
+};
 
 /// What a BSDF needs of the surface besides directions (the parts of Mitsuba's
 /// `SurfaceInteraction3f` that BSDFs read).

@@ -11,6 +11,8 @@
 use super::ShadingPoint;
 use super::perturbed::Perturbed;
 use crate::math::{Frame, Vec3};
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use crate::texture::Texture;
 
 /// The normal-mapped frame at `sp`.
@@ -27,4 +29,19 @@ pub fn frame(normals: &Texture, sp: &ShadingPoint) -> Perturbed {
         },
         sp,
     )
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `normalmap.cpp`'s parameters: the texture `normalmap` (required) and one nested BSDF.
+pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<super::Bsdf> {
+    if !p.has("normalmap") {
+        return Err(p.err("the parameter \"normalmap\" (a texture) is required"));
+    }
+    let normals = b.texture_param(p, "normalmap", 0.0)?;
+    let nested = super::perturbed::nested_bsdf(b, p)?;
+    Ok(super::Bsdf::NormalMap {
+        normals,
+        nested: Box::new(nested),
+    })
 }

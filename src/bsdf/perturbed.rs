@@ -18,6 +18,8 @@
 
 use super::{Bsdf, BsdfSample, ShadingPoint};
 use crate::math::{Frame, Rgb, Vec3};
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 
 /// The perturbed frame at one shading point.
 #[derive(Clone, Copy, Debug)]
@@ -105,4 +107,16 @@ impl Perturbed {
         let (f, pdf) = nested.eval_pdf(&self.nested_sp, self.local.to_local(wi), pwo);
         (f * self.shadowing(wo), pdf)
     }
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// The one nested BSDF of `bumpmap` and `normalmap`: Mitsuba's "Only a single BSDF child
+/// object can be specified" / "Exactly one BSDF child object must be specified".
+pub(crate) fn nested_bsdf(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<Bsdf> {
+    b.one_nested_bsdf(
+        p,
+        "only a single BSDF child object can be specified",
+        "exactly one BSDF child object must be specified",
+    )
 }

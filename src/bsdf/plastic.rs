@@ -14,9 +14,12 @@
 //! (Mitsuba's `m_specular_sampling_weight`). `pdf` and `eval` cover the diffuse lobe only.
 
 use super::fresnel::{fresnel_dielectric, fresnel_diffuse_reflectance, reflect_local};
+use super::ior::ior_param;
 use super::{BsdfSample, ShadingPoint};
 use crate::math::Rgb;
 use crate::math::Vec3;
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use crate::texture::Texture;
 use crate::warp::{square_to_cosine_hemisphere, square_to_cosine_hemisphere_pdf};
 use serde::{Deserialize, Serialize};
@@ -139,4 +142,27 @@ impl Plastic {
         let f_i = fresnel_dielectric(wi.z, self.eta).0;
         square_to_cosine_hemisphere_pdf(wo) * (1.0 - self.prob_specular(f_i))
     }
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `plastic.cpp`'s parameters: `int_ior` default "polypropylene" (1.49), `ext_ior` "air"
+/// (1.000277), both non-negative; `diffuse_reflectance` 0.5; `specular_reflectance` unset
+/// = 1; `nonlinear` false.
+pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<super::Bsdf> {
+    let int_ior = ior_param(p, "int_ior", "polypropylene")?;
+    let ext_ior = ior_param(p, "ext_ior", "air")?;
+    if int_ior < 0.0 || ext_ior < 0.0 {
+        return Err(p.err("the interior and exterior indices of refraction must be positive"));
+    }
+    let eta = int_ior / ext_ior;
+    let diffuse_reflectance = b.texture_param(p, "diffuse_reflectance", 0.5)?;
+    let specular_reflectance = b.texture_param(p, "specular_reflectance", 1.0)?;
+    let nonlinear = p.bool_or("nonlinear", false)?;
+    Ok(super::Bsdf::Plastic(Box::new(Plastic::new(
+        diffuse_reflectance,
+        specular_reflectance,
+        eta,
+        nonlinear,
+    ))))
 }

@@ -14,9 +14,12 @@
 //! `wo` cosine-weighted, and weights by `eval / pdf` of the mixture. Front side only.
 
 use super::fresnel::fresnel_dielectric;
+use super::ior::ior_param;
 use super::microfacet::{MicrofacetDistribution, reflect};
 use super::{BsdfSample, ShadingPoint};
 use crate::math::{INV_PI, Rgb, Vec3};
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use crate::texture::Texture;
 use crate::warp::{square_to_cosine_hemisphere, square_to_cosine_hemisphere_pdf};
 use serde::{Deserialize, Serialize};
@@ -135,4 +138,37 @@ impl PPlastic {
         let pdf = ps * p_spec + (1.0 - ps) * square_to_cosine_hemisphere_pdf(wo);
         (specular + diffuse, pdf)
     }
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `pplastic.cpp`'s parameters: `diffuse_reflectance` 0.5, `specular_reflectance` unset
+/// (= 1), `int_ior` "polypropylene", `ext_ior` "air" (positive and different), the
+/// microfacet parameters of `roughconductor` (beckmann, `alpha` 0.1, textures allowed,
+/// `sample_visible` true).
+pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<super::Bsdf> {
+    let int_ior = ior_param(p, "int_ior", "polypropylene")?;
+    let ext_ior = ior_param(p, "ext_ior", "air")?;
+    if int_ior < 0.0 || ext_ior < 0.0 || int_ior == ext_ior {
+        return Err(
+            p.err("the interior and exterior indices of refraction must be positive and differ")
+        );
+    }
+    let diffuse = b.texture_param(p, "diffuse_reflectance", 0.5)?;
+    let specular = if p.has("specular_reflectance") {
+        Some(b.texture_param(p, "specular_reflectance", 1.0)?)
+    } else {
+        None
+    };
+    let (distribution, alpha_u, alpha_v) = super::microfacet::texture_params(b, p)?;
+    let sample_visible = p.bool_or("sample_visible", true)?;
+    Ok(super::Bsdf::PPlastic(Box::new(PPlastic::new(
+        distribution,
+        alpha_u,
+        alpha_v,
+        sample_visible,
+        int_ior / ext_ior,
+        diffuse,
+        specular,
+    ))))
 }

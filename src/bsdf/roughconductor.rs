@@ -7,6 +7,8 @@ use super::fresnel::fresnel_conductor;
 use super::microfacet::{MicrofacetDistribution, reflect};
 use super::{BsdfSample, ShadingPoint};
 use crate::math::{Rgb, Vec3};
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use crate::texture::Texture;
 
 /// Parameters of one `roughconductor` at a shading point.
@@ -98,4 +100,23 @@ impl RoughConductor<'_> {
         };
         (result, pdf)
     }
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `roughconductor.cpp`'s parameters: those of `conductor` plus `distribution`
+/// (beckmann|ggx, default beckmann), `alpha` 0.1 or `alpha_u` + `alpha_v` (floats or
+/// textures) and `sample_visible` (default true).
+pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<super::Bsdf> {
+    let (eta, k) = super::conductor::ior_params(b, p)?;
+    let (distribution, alpha_u, alpha_v) = super::microfacet::texture_params(b, p)?;
+    Ok(super::Bsdf::RoughConductor {
+        distribution,
+        alpha_u,
+        alpha_v,
+        eta,
+        k,
+        specular_reflectance: b.texture_param(p, "specular_reflectance", 1.0)?,
+        sample_visible: p.bool_or("sample_visible", true)?,
+    })
 }

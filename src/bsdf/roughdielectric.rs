@@ -12,9 +12,12 @@
 //! Both sides scatter; `wi.z < 0` is light from inside (the roles of the media swap).
 
 use super::fresnel::fresnel_dielectric;
+use super::ior::ior_param;
 use super::microfacet::{MicrofacetDistribution, reflect};
 use super::{BsdfSample, ShadingPoint};
 use crate::math::{Rgb, Vec3};
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use crate::texture::Texture;
 
 /// Parameters of one `roughdielectric` at a shading point.
@@ -177,4 +180,29 @@ impl RoughDielectric<'_> {
         let prob = prob * if reflect { f } else { 1.0 - f };
         prob * dwh_dwo.abs()
     }
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `roughdielectric.cpp`'s parameters: IORs as `dielectric` but they must also differ;
+/// microfacet parameters as `roughconductor` (beckmann, alpha 0.1, textures allowed,
+/// sample_visible true); `specular_*` default 1.
+pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<super::Bsdf> {
+    let int_ior = ior_param(p, "int_ior", "bk7")?;
+    let ext_ior = ior_param(p, "ext_ior", "air")?;
+    if int_ior < 0.0 || ext_ior < 0.0 || int_ior == ext_ior {
+        return Err(
+            p.err("the interior and exterior indices of refraction must be positive and differ")
+        );
+    }
+    let (distribution, alpha_u, alpha_v) = super::microfacet::texture_params(b, p)?;
+    Ok(super::Bsdf::RoughDielectric {
+        distribution,
+        alpha_u,
+        alpha_v,
+        eta: int_ior / ext_ior,
+        specular_reflectance: b.texture_param(p, "specular_reflectance", 1.0)?,
+        specular_transmittance: b.texture_param(p, "specular_transmittance", 1.0)?,
+        sample_visible: p.bool_or("sample_visible", true)?,
+    })
 }

@@ -19,10 +19,13 @@
 
 use super::MicrofacetKind;
 use super::fresnel::fresnel_dielectric;
+use super::ior::ior_param;
 use super::microfacet::{MicrofacetDistribution, reflect};
 use super::roughdielectric::refract_m;
 use super::{BsdfSample, ShadingPoint};
 use crate::math::{INV_PI, Rgb, Vec3};
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use crate::texture::Texture;
 use crate::warp::{square_to_cosine_hemisphere, square_to_cosine_hemisphere_pdf};
 use serde::{Deserialize, Serialize};
@@ -279,4 +282,39 @@ impl RoughPlastic {
     pub fn pdf(&self, sp: &ShadingPoint, wi: Vec3, wo: Vec3) -> f32 {
         self.eval_pdf(sp, wi, wo).1
     }
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `roughplastic.cpp`'s parameters: those of `plastic` (the IORs must also differ) plus
+/// the microfacet parameters of `roughconductor` (beckmann, `alpha` 0.1, `sample_visible`
+/// true) as plain floats (Mitsuba reads them so) and, as Mitsuba, no anisotropic
+/// roughness.
+pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<super::Bsdf> {
+    let int_ior = ior_param(p, "int_ior", "polypropylene")?;
+    let ext_ior = ior_param(p, "ext_ior", "air")?;
+    if int_ior < 0.0 || ext_ior < 0.0 || int_ior == ext_ior {
+        return Err(
+            p.err("the interior and exterior indices of refraction must be positive and differ")
+        );
+    }
+    let eta = int_ior / ext_ior;
+    let diffuse_reflectance = b.texture_param(p, "diffuse_reflectance", 0.5)?;
+    let specular_reflectance = b.texture_param(p, "specular_reflectance", 1.0)?;
+    let nonlinear = p.bool_or("nonlinear", false)?;
+    let (distribution, alpha_u, alpha_v) = super::microfacet::float_params(p)?;
+    if alpha_u != alpha_v {
+        return Err(
+            p.err("the roughplastic plugin does not support anisotropic microfacet distributions")
+        );
+    }
+    Ok(super::Bsdf::RoughPlastic(Box::new(RoughPlastic::new(
+        distribution,
+        alpha_u as f32,
+        p.bool_or("sample_visible", true)?,
+        eta,
+        diffuse_reflectance,
+        specular_reflectance,
+        nonlinear,
+    ))))
 }

@@ -11,6 +11,8 @@
 use super::fresnel::{fresnel_dielectric, reflect_local};
 use super::{BsdfSample, ShadingPoint};
 use crate::math::Vec3;
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use crate::texture::Texture;
 
 /// `R'` at `|cos θi|` (both sides behave the same: Mitsuba evaluates `fresnel` at
@@ -49,4 +51,15 @@ pub fn sample(
             eta: 1.0,
         }
     }
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `thindielectric.cpp`'s parameters: the same parameters and defaults as `dielectric`.
+pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<super::Bsdf> {
+    Ok(super::Bsdf::ThinDielectric {
+        eta: super::dielectric::eta_param(p)?,
+        specular_reflectance: b.texture_param(p, "specular_reflectance", 1.0)?,
+        specular_transmittance: b.texture_param(p, "specular_transmittance", 1.0)?,
+    })
 }

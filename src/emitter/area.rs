@@ -21,6 +21,8 @@
 use super::distribution::sample_cdf_reuse;
 use super::{AreaShape, EmitterSample};
 use crate::math::{Frame, PI, Rgb, Vec3};
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use crate::warp::{
     safe_sqrt, square_to_uniform_cone_pdf, square_to_uniform_sphere, square_to_uniform_triangle,
 };
@@ -256,4 +258,22 @@ pub fn pdf_surface(shape: &AreaShape, p: Vec3, n_light: Vec3, d: Vec3, dist: f32
         AreaShape::Cylinder { .. } => dist * dist / (n_light.dot(d).abs() * shape.surface_area()),
     };
     if pdf.is_finite() { pdf } else { 0.0 }
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `area.cpp`'s parameters: `radiance` (default 1), no `to_world` of its own (the shape's
+/// is used). Built by the shape it is nested in, which passes its geometry.
+pub(crate) fn from_props(
+    b: &mut Builder<'_>,
+    p: &Props<'_>,
+    shape: AreaShape,
+) -> crate::Result<super::Emitter> {
+    if p.has("to_world") {
+        return Err(p.err(
+            "found a 'to_world' transformation -- this is not allowed: the area light inherits it from its shape",
+        ));
+    }
+    let radiance = b.color_param(p, "radiance", 1.0)?;
+    Ok(super::Emitter::Area { radiance, shape })
 }

@@ -3,6 +3,8 @@
 
 use super::EmitterSample;
 use crate::math::Rgb;
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use crate::warp::{square_to_uniform_sphere, square_to_uniform_sphere_pdf};
 
 pub fn sample_direction(radiance: Rgb, u: [f32; 2]) -> Option<EmitterSample> {
@@ -15,4 +17,12 @@ pub fn sample_direction(radiance: Rgb, u: [f32; 2]) -> Option<EmitterSample> {
         weight: radiance / pdf,
         delta: false,
     })
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `constant.cpp`'s parameters: `radiance` (default 1).
+pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<super::Emitter> {
+    let radiance = b.color_param(p, "radiance", 1.0)?;
+    Ok(super::Emitter::Constant { radiance })
 }

@@ -6,6 +6,8 @@
 
 use super::EmitterSample;
 use crate::math::{Rgb, Vec3};
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]
@@ -29,4 +31,33 @@ impl Directional {
             delta: true,
         })
     }
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `directional.cpp`'s parameters: `irradiance` (default 1) and either `direction`
+/// (Mitsuba builds `to_world` as `Transform::to_frame(Frame(normalize(d)))`, whose +Z is
+/// `d`) or `to_world` (its +Z); the bounding sphere is fitted by `Scene::build`.
+pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<super::Emitter> {
+    let direction = match p.point("direction")? {
+        Some(d) => {
+            if p.has("to_world") {
+                return Err(p.err(
+                    "only one of the parameters 'direction' and 'to_world' can be specified at the same time",
+                ));
+            }
+            d.as_vec3()
+        }
+        None => Builder::to_world(p)?.transform_vector3(Vec3::Z),
+    };
+    let direction = direction.normalize();
+    if !direction.is_finite() {
+        return Err(p.err("directional: the direction must be a non-zero vector"));
+    }
+    let irradiance = b.color_param(p, "irradiance", 1.0)?;
+    Ok(super::Emitter::Directional(Directional {
+        direction,
+        irradiance,
+        bsphere_radius: 0.0,
+    }))
 }

@@ -19,6 +19,8 @@ use super::distribution::Bilinear2D;
 use super::{EmitterSample, Envmap};
 use crate::error::{Error, Result};
 use crate::math::{INV_PI, INV_TWO_PI, Mat3, Mat4, PI, Rgb, Vec2, Vec3, luminance};
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use crate::warp::safe_acos;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -195,4 +197,32 @@ impl Envmap {
         let inv_sin_theta = 1.0 / (v.x * v.x + v.z * v.z).max(DR_EPSILON * DR_EPSILON).sqrt();
         self.tables.warp.eval([uv.x, uv.y]) * inv_sin_theta * INV_TWO_PI_SQ
     }
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `envmap.cpp`'s parameters: `filename` (required), `scale` (default 1), `to_world`,
+/// `filter_type` only bilinear (Mitsuba's default), no `mis_compensation`. Unknown
+/// parameters are reported before the image is decoded.
+pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<super::Emitter> {
+    let scale = p.float_or("scale", 1.0)? as f32;
+    let to_world = Builder::to_world(p)?;
+    if let Some((f, prop)) = p.string("filter_type")? {
+        if f != "bilinear" {
+            return Err(p.err_at(
+                prop,
+                format!(
+                    "filter_type \"{f}\" is not supported (only \"bilinear\", Mitsuba's default)"
+                ),
+            ));
+        }
+    }
+    if p.bool_or("mis_compensation", false)? {
+        return Err(p.err("mis_compensation is not supported"));
+    }
+    let (path, _) = b.filename(p)?;
+    p.finish(b.graph())?;
+    let env = Envmap::load(&path, scale, to_world)
+        .map_err(|e| p.err(format!("cannot load \"{}\": {e}", path.display())))?;
+    Ok(super::Emitter::Envmap(env))
 }

@@ -3,7 +3,9 @@
 //! One module per emitter (`area`, `point`, `spot`, `projector`, `directional`, `constant`,
 //! `envmap`) plus the sampling
 //! distributions they share (`distribution`); this module keeps the enum and dispatches
-//! with `match` (no trait objects, no allocation in any per-sample method).
+//! with `match` (no trait objects, no allocation in any per-sample method). Each module
+//! also reads its plugin's Mitsuba parameters (`from_props`, registered in [`PLUGINS`];
+//! `area`'s is called by the shape it is nested in).
 
 pub mod area;
 pub mod constant;
@@ -15,8 +17,26 @@ pub mod projector;
 pub mod spot;
 
 use crate::math::{Mat4, Rgb, Vec3};
+use crate::scene::plugins::registry::{Ctor, Registry};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+
+/// Mitsuba's emitter plugins outside shapes by name, each constructor beside its
+/// implementation (the order of the unsupported-plugin error's list, after `area`, which
+/// only a shape builds).
+pub(crate) static PLUGINS: Registry<Ctor<Emitter>> = Registry {
+    kind: "emitter",
+    plugins: &[
+        ("point", point::from_props),
+        ("spot", spot::from_props),
+        ("projector", projector::from_props),
+        ("directional", directional::from_props),
+        ("constant", constant::from_props),
+        ("envmap", envmap::from_props),
+    ],
+    first: &["area (inside a shape)"],
+    also: &[],
+};
 
 /// A direction sampled towards an emitter from a reference point.
 #[derive(Clone, Copy, Debug)]

@@ -15,6 +15,8 @@
 
 use super::EmitterSample;
 use crate::math::{Mat4, Vec2, Vec3};
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use crate::texture::Texture;
 use serde::{Deserialize, Serialize};
 
@@ -87,4 +89,32 @@ impl Projector {
             delta: true,
         })
     }
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `projector.cpp`'s parameters: `irradiance` (a texture or constant, required), `scale`
+/// (default 1), `to_world`, and the field of view as the `perspective` sensor's
+/// (`fov`/`fov_axis`/`focal_length`, [`crate::scene::camera::fov_x_param`]) on an image of
+/// the texture's aspect ratio.
+pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<super::Emitter> {
+    if !p.has("irradiance") {
+        return Err(p.err("projector: the parameter 'irradiance' has not been specified"));
+    }
+    let irradiance = b.texture_param(p, "irradiance", 1.0)?;
+    let scale = p.float_or("scale", 1.0)? as f32;
+    if scale.is_nan() || scale < 0.0 {
+        return Err(p.err(format!("projector: scale = {scale} must be non-negative")));
+    }
+    let to_world = Builder::to_world(p)?;
+    let (w, h) = irradiance.resolution();
+    let fov_x = crate::scene::camera::fov_x_param(p, w as f64 / h as f64)?;
+    if !(fov_x > 0.0 && fov_x < 180.0) {
+        return Err(p.err(format!(
+            "projector: the horizontal field of view ({fov_x}°) must be in the range (0, 180)"
+        )));
+    }
+    Ok(super::Emitter::Projector(Projector::new(
+        to_world, irradiance, fov_x, scale,
+    )))
 }

@@ -10,6 +10,8 @@
 
 use super::EmitterSample;
 use crate::math::{Mat4, Rgb, Vec2, Vec3};
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use crate::texture::Texture;
 use serde::{Deserialize, Serialize};
 
@@ -104,4 +106,44 @@ impl Spot {
             delta: true,
         })
     }
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `spot.cpp`'s parameters: `to_world` (position and +Z axis), `intensity` (default 1),
+/// `cutoff_angle` (default 20°), `beam_width` (default ¾ of the cutoff) and the optional
+/// projected `texture`, which must be spatially varying (as Mitsuba requires).
+pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<super::Emitter> {
+    let texture = if p.has("texture") {
+        let t = b.texture_param(p, "texture", 1.0)?;
+        if !t.is_spatially_varying() {
+            return Err(p.err(
+                "spot: the parameter 'texture' must be spatially varying (e.g. bitmap type)",
+            ));
+        }
+        Some(t)
+    } else {
+        None
+    };
+    let to_world = Builder::to_world(p)?;
+    let intensity = b.color_param(p, "intensity", 1.0)?;
+    let cutoff = p.float_or("cutoff_angle", 20.0)?;
+    let beam = p.float_or("beam_width", cutoff * 3.0 / 4.0)?;
+    if !(cutoff > 0.0 && cutoff <= 180.0) {
+        return Err(p.err(format!(
+            "spot: cutoff_angle = {cutoff} must be in (0, 180] degrees"
+        )));
+    }
+    if !(beam >= 0.0 && beam.is_finite()) {
+        return Err(p.err(format!(
+            "spot: beam_width = {beam} must be a non-negative angle in degrees"
+        )));
+    }
+    // Mitsuba's `falloff_curve` zeroes everything beyond the cutoff first, so a beam
+    // width at or past the cutoff is a hard-edged cone: the same as `beam = cutoff`.
+    let spot = Spot::new(to_world, intensity, cutoff as f32, beam.min(cutoff) as f32);
+    Ok(super::Emitter::Spot(match texture {
+        Some(t) => spot.with_texture(t),
+        None => spot,
+    }))
 }

@@ -21,6 +21,9 @@
 //! `catmullrom` and `lanczos` have negative lobes and are rejected by the loader.
 
 use crate::math::Vec2;
+use crate::scene::plugins::Builder;
+use crate::scene::plugins::registry::{Ctor, Registry};
+use crate::scene::props::Props;
 use serde::{Deserialize, Serialize};
 
 /// A film's reconstruction filter, separable, as Mitsuba's `ReconstructionFilter::eval`.
@@ -242,6 +245,65 @@ impl FilmSampler {
         };
         (-self.radius + self.h * (i as f64 + t)).clamp(lo, hi)
     }
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// Mitsuba's reconstruction filters that filter importance sampling reproduces, by name
+/// (the unsupported-plugin error's list).
+pub(crate) static PLUGINS: Registry<Ctor<Filter>> = Registry {
+    kind: "rfilter",
+    plugins: &[
+        ("box", box_from_props),
+        ("tent", tent_from_props),
+        ("gaussian", gaussian_from_props),
+    ],
+    first: &[],
+    also: &[],
+};
+
+/// Mitsuba's filters with negative lobes: they cannot be sampled with weight 1, so they
+/// are an error of their own rather than an unknown plugin.
+pub(crate) fn refuse_negative_lobes(p: &Props<'_>) -> crate::Result<()> {
+    let ty = p.obj.ty.as_str();
+    if matches!(ty, "mitchell" | "catmullrom" | "lanczos") {
+        return Err(p.obj.loc.err(format!(
+            "rfilter \"{ty}\" has negative lobes, which filter importance sampling (ptlab's \
+             film) cannot reproduce; use box, tent or gaussian"
+        )));
+    }
+    Ok(())
+}
+
+/// A filter width parameter: positive and at most 64 pixels.
+fn positive(p: &Props<'_>, name: &'static str, default: f64) -> crate::Result<f32> {
+    let v = p.float_or(name, default)?;
+    if !(v.is_finite() && v > 0.0 && v <= 64.0) {
+        return Err(p.err(format!(
+            "rfilter \"{}\": {name} = {v} must be positive and at most 64 pixels",
+            p.obj.ty
+        )));
+    }
+    Ok(v as f32)
+}
+
+/// `box.cpp`: no parameters of its own.
+fn box_from_props(_: &mut Builder<'_>, _: &Props<'_>) -> crate::Result<Filter> {
+    Ok(Filter::Box)
+}
+
+/// `tent.cpp`: `radius` 1.
+fn tent_from_props(_: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<Filter> {
+    Ok(Filter::Tent {
+        radius: positive(p, "radius", 1.0)?,
+    })
+}
+
+/// `gaussian.cpp`: `stddev` 0.5 (truncated at 4·stddev).
+fn gaussian_from_props(_: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<Filter> {
+    Ok(Filter::Gaussian {
+        stddev: positive(p, "stddev", 0.5)?,
+    })
 }
 
 #[cfg(test)]

@@ -12,6 +12,11 @@ pub mod nonfinite;
 pub mod png_io;
 
 use crate::math::Rgb;
+use crate::scene::FilmDesc;
+use crate::scene::plugins::Builder;
+use crate::scene::plugins::registry::{Ctor, Registry};
+use crate::scene::props::{Class, Props};
+use filter::Filter;
 use serde::{Deserialize, Serialize};
 
 /// Sums of one pixel's samples.
@@ -270,6 +275,92 @@ pub fn write_atomic(
             Err(e)
         }
     }
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// Mitsuba's film plugins by name (the unsupported-plugin error's list).
+pub(crate) static PLUGINS: Registry<Ctor<FilmDesc>> = Registry {
+    kind: "film",
+    plugins: &[("hdrfilm", hdrfilm_from_props)],
+    first: &[],
+    also: &[],
+};
+
+/// `hdrfilm` (`src/films/hdrfilm.cpp`): `width` 768, `height` 576, `pixel_format`
+/// rgb|rgba, `component_format` and `file_format` (storage only), no crop, no
+/// `sample_border`; one nested rfilter (`Builder::rfilter`), default gaussian as
+/// Mitsuba's.
+fn hdrfilm_from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<FilmDesc> {
+    let g = b.graph();
+    let dim = |name: &'static str, default: i64| -> crate::Result<u32> {
+        let v = p.int_or(name, default)?;
+        if !(1..=65536).contains(&v) {
+            return Err(p.err(format!("{name} = {v} is out of range (1 to 65536)")));
+        }
+        Ok(v as u32)
+    };
+    let width = dim("width", 768)?;
+    let height = dim("height", 576)?;
+    check_memory(width, height).map_err(|e| p.err(e.to_string()))?;
+    if let Some((f, prop)) = p.string("pixel_format")? {
+        if !matches!(f.to_ascii_lowercase().as_str(), "rgb" | "rgba") {
+            return Err(p.err_at(
+                prop,
+                format!("pixel_format \"{f}\" is not supported (rgb or rgba)"),
+            ));
+        }
+    }
+    if let Some((f, prop)) = p.string("component_format")? {
+        if !matches!(
+            f.to_ascii_lowercase().as_str(),
+            "float16" | "float32" | "uint32"
+        ) {
+            return Err(p.err_at(prop, format!("invalid component_format \"{f}\"")));
+        }
+    }
+    if let Some((f, prop)) = p.string("file_format")? {
+        if !matches!(f.to_ascii_lowercase().as_str(), "openexr" | "exr") {
+            return Err(p.err_at(
+                prop,
+                format!("file_format \"{f}\" is not supported (openexr)"),
+            ));
+        }
+    }
+    let crop = [
+        ("crop_offset_x", 0),
+        ("crop_offset_y", 0),
+        ("crop_width", width as i64),
+        ("crop_height", height as i64),
+    ];
+    for (name, full) in crop {
+        if p.int_or(name, full)? != full {
+            return Err(p.err(format!("{name}: crop windows are not supported")));
+        }
+    }
+    if p.bool_or("sample_border", false)? {
+        return Err(p.err("sample_border is not supported"));
+    }
+    let mut filter = None;
+    for prop in p.objects() {
+        let c = g.resolve(prop)?.expect("object property");
+        if g.objs[c].class != Class::RFilter {
+            continue;
+        }
+        p.consume(prop);
+        if filter.is_some() {
+            return Err(p.err_at(prop, "only one <rfilter> per film"));
+        }
+        filter = Some(b.rfilter(c)?);
+    }
+    // `Film::Film` (`src/render/film.cpp`): without a nested rfilter, a `gaussian` with
+    // its defaults.
+    let filter = filter.unwrap_or(Filter::MITSUBA_DEFAULT);
+    Ok(FilmDesc {
+        width,
+        height,
+        filter,
+    })
 }
 
 #[cfg(test)]

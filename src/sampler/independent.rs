@@ -6,6 +6,9 @@
 
 use super::hash::{mix64, pixel_hash};
 use super::{SampleKey, Sampler, u32_to_unit_f32};
+use crate::scene::SceneSamplerParams;
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use rand::{RngExt, SeedableRng, rngs::SmallRng};
 
 /// Mitsuba's `independent` sampler, reproducible per `(pixel, index, dim, seed)`.
@@ -66,6 +69,17 @@ impl Sampler for Independent {
         let h = self.pixel_key(key);
         [0, 1, 2, 3].map(|k| u32_to_unit_f32(Self::bits_with(h, key.index, dim + k)))
     }
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `independent.cpp`'s parameters: those of Mitsuba's `Sampler` base only (`sample_count`,
+/// `seed`: [`super::base_params`]).
+pub(crate) fn from_props(
+    _: &mut Builder<'_>,
+    p: &Props<'_>,
+) -> crate::Result<(u32, SceneSamplerParams)> {
+    super::base_params(p)
 }
 
 #[cfg(test)]

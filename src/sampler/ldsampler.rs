@@ -19,6 +19,9 @@
 use super::hash::{derive32, mix64, pixel_hash};
 use super::stratified::permute;
 use super::{SampleKey, Sampler, u32_to_unit_f32};
+use crate::scene::SceneSamplerParams;
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 
 /// The `ldsampler` sampler.
 #[derive(Clone, Debug)]
@@ -105,6 +108,17 @@ impl Sampler for LdSampler {
             u32_to_unit_f32(sobol_2(i, (scramble >> 32) as u32)),
         ]
     }
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `ldsampler.cpp`'s parameters: those of Mitsuba's `Sampler` base only (`sample_count`,
+/// `seed`: [`super::base_params`]).
+pub(crate) fn from_props(
+    _: &mut Builder<'_>,
+    p: &Props<'_>,
+) -> crate::Result<(u32, SceneSamplerParams)> {
+    super::base_params(p)
 }
 
 #[cfg(test)]

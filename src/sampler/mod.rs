@@ -18,6 +18,9 @@ pub mod sobol;
 pub mod stratified;
 pub mod tools;
 
+use crate::scene::SceneSamplerParams;
+use crate::scene::plugins::registry::{Ctor, Registry};
+use crate::scene::props::Props;
 pub use burley::Burley;
 pub use halton::Halton;
 pub use independent::Independent;
@@ -27,6 +30,42 @@ pub use orthogonal::Orthogonal;
 pub use registry::{AnySampler, SamplerConfig, build, list};
 pub use sobol::Sobol;
 pub use stratified::Stratified;
+
+/// Mitsuba's sampler plugins by name (the unsupported-plugin error's list), each
+/// constructor beside its implementation; they give the scene's sample count and
+/// parameters, and the name selects the ptlab sampler of the same name ([`registry`]).
+pub(crate) static PLUGINS: Registry<Ctor<(u32, SceneSamplerParams)>> = Registry {
+    kind: "sampler",
+    plugins: &[
+        ("independent", independent::from_props),
+        ("stratified", stratified::from_props),
+        ("multijitter", multijitter::from_props),
+        ("orthogonal", orthogonal::from_props),
+        ("ldsampler", ldsampler::from_props),
+    ],
+    first: &[],
+    also: &[],
+};
+
+/// What Mitsuba's `Sampler` base class reads for every sampler (`src/render/sampler.cpp`):
+/// `sample_count` (default 4) and `seed` (default 0, non-negative here).
+pub(crate) fn base_params(p: &Props<'_>) -> crate::Result<(u32, SceneSamplerParams)> {
+    let spp = p.int_or("sample_count", 4)?;
+    if !(1..=u32::MAX as i64).contains(&spp) {
+        return Err(p.err(format!(
+            "sample_count = {spp} is out of range (expected 1 to {})",
+            u32::MAX
+        )));
+    }
+    let mut params = SceneSamplerParams::default();
+    if let Some(seed) = p.int("seed")? {
+        if seed < 0 {
+            return Err(p.err(format!("seed = {seed} must be non-negative")));
+        }
+        params.seed = seed as u64;
+    }
+    Ok((spp as u32, params))
+}
 
 /// What a sampler with a finite structured dimension count does beyond it.
 ///

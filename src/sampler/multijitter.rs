@@ -21,6 +21,9 @@
 use super::hash::{derive32, independent_bits, mix64, pixel_hash};
 use super::stratified::{ONE_MINUS_EPSILON, permute};
 use super::{SampleKey, Sampler};
+use crate::scene::SceneSamplerParams;
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 
 /// The `multijitter` sampler.
 #[derive(Clone, Debug)]
@@ -118,6 +121,19 @@ impl Sampler for Multijitter {
             (v as f32).min(ONE_MINUS_EPSILON),
         ]
     }
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `multijitter.cpp`'s parameters: `sample_count` and `seed` ([`super::base_params`]), `jitter`
+/// (default true).
+pub(crate) fn from_props(
+    _: &mut Builder<'_>,
+    p: &Props<'_>,
+) -> crate::Result<(u32, SceneSamplerParams)> {
+    let (spp, mut params) = super::base_params(p)?;
+    params.jitter = Some(p.bool_or("jitter", true)?);
+    Ok((spp, params))
 }
 
 #[cfg(test)]

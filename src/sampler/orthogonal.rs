@@ -27,6 +27,9 @@
 use super::hash::{derive32, independent_bits, mix64, pixel_hash};
 use super::stratified::{ONE_MINUS_EPSILON, permute};
 use super::{SampleKey, Sampler};
+use crate::scene::SceneSamplerParams;
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 
 /// The `orthogonal` sampler.
 #[derive(Clone, Debug)]
@@ -153,6 +156,24 @@ impl Sampler for Orthogonal {
         let v = (stratum as f64 + (sub_stratum as f64 + j) / sub as f64) / self.p as f64;
         (v as f32).min(ONE_MINUS_EPSILON)
     }
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `orthogonal.cpp`'s parameters: `sample_count` and `seed` ([`super::base_params`]),
+/// `jitter` (default true), `strength` (default 2, 2 to 8).
+pub(crate) fn from_props(
+    _: &mut Builder<'_>,
+    p: &Props<'_>,
+) -> crate::Result<(u32, SceneSamplerParams)> {
+    let (spp, mut params) = super::base_params(p)?;
+    params.jitter = Some(p.bool_or("jitter", true)?);
+    let s = p.int_or("strength", 2)?;
+    if !(2..=8).contains(&s) {
+        return Err(p.err(format!("strength = {s} is out of range (expected 2 to 8)")));
+    }
+    params.strength = Some(s as u32);
+    Ok((spp, params))
 }
 
 #[cfg(test)]

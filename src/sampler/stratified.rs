@@ -15,6 +15,9 @@
 
 use super::hash::{derive32, independent_bits, mix64, pixel_hash};
 use super::{SampleKey, Sampler};
+use crate::scene::SceneSamplerParams;
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 
 /// Kensler's permutation: element `i` of a random permutation of `0..n` selected by `seed`.
 /// `n ≥ 1`, `i < n`.
@@ -156,6 +159,19 @@ impl Sampler for Stratified {
             jitter(s / self.res, self.bits((j >> 32) as u32), self.res),
         ]
     }
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `stratified.cpp`'s parameters: `sample_count` and `seed` ([`super::base_params`]), `jitter`
+/// (default true).
+pub(crate) fn from_props(
+    _: &mut Builder<'_>,
+    p: &Props<'_>,
+) -> crate::Result<(u32, SceneSamplerParams)> {
+    let (spp, mut params) = super::base_params(p)?;
+    params.jitter = Some(p.bool_or("jitter", true)?);
+    Ok((spp, params))
 }
 
 #[cfg(test)]

@@ -5,6 +5,9 @@
 //! image (its `lookat` builds `left = up × dir`), so film x grows towards camera −X.
 
 use crate::math::{Mat4, Ray, Vec2, Vec3};
+use crate::scene::plugins::registry::Registry;
+use crate::scene::props::Props;
+use crate::scene::transform;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]
@@ -199,6 +202,207 @@ impl Camera {
         let t_far = self.far_clip / inv_len;
         Ray::new(o + d * t_near, d, t_far - t_near)
     }
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// Mitsuba's `parse_fov` (`sensor.h`), shared by `perspective`/`thinlens` and
+/// `projector`: `fov` along `fov_axis` (default x) or `focal_length` (default 50mm, a
+/// diagonal fov on 36×24 mm film); the horizontal field of view in degrees for an image
+/// of aspect `width / height`.
+pub(crate) fn fov_x_param(p: &Props, aspect: f64) -> crate::Result<f32> {
+    let f = fov_param(p)?;
+    Ok(fov_x_from_axis(f.fov_deg, f.axis, aspect as f32))
+}
+
+/// The `fov` and its axis as given (a `focal_length` as its diagonal fov), before the
+/// film's aspect turns them into a horizontal fov.
+pub(crate) fn fov_param(p: &Props) -> crate::Result<FovSpec> {
+    if p.has("fov") && p.has("focal_length") {
+        return Err(
+            p.err("specify either a focal length ('focal_length') or a field of view ('fov')")
+        );
+    }
+    let (fov, axis) = match p.float("fov")? {
+        Some(f) => {
+            let axis = match p.string("fov_axis")? {
+                None => FovAxis::X,
+                Some((a, prop)) => FovAxis::parse(&a.to_ascii_lowercase()).ok_or_else(|| {
+                    p.err_at(
+                        prop,
+                        format!("fov_axis \"{a}\" must be one of 'smaller', 'larger', 'diagonal', 'x' or 'y'"),
+                    )
+                })?,
+            };
+            (f, axis)
+        }
+        None => {
+            let f = p.string("focal_length")?;
+            let text = f.map(|f| f.0).unwrap_or("50mm");
+            let num = text.strip_suffix("mm").unwrap_or(text);
+            let mm = super::mitsuba::parse_float(num)
+                .filter(|v| *v > 0.0)
+                .ok_or_else(|| {
+                    p.err(format!(
+                        "could not parse the focal length \"{text}\" (must be of the form <x>mm)"
+                    ))
+                })?;
+            let diag = (36.0f64 * 36.0 + 24.0 * 24.0).sqrt();
+            (
+                2.0 * (diag / (2.0 * mm)).atan().to_degrees(),
+                FovAxis::Diagonal,
+            )
+        }
+    };
+    Ok(FovSpec {
+        fov_deg: fov as f32,
+        axis,
+    })
+}
+
+/// What the graph walk gives a sensor plugin, read before the sensor's own parameters:
+/// its `to_world` and its film's size.
+pub(crate) struct SensorBase {
+    pub to_world: Mat4,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// A sensor plugin's constructor (its parameters need no nested objects).
+pub(crate) type SensorCtor = fn(&Props<'_>, SensorBase) -> crate::Result<Camera>;
+
+/// Mitsuba's sensor plugins by name (the order of the unsupported-plugin error's list).
+pub(crate) static SENSORS: Registry<SensorCtor> = Registry {
+    kind: "sensor",
+    plugins: &[
+        ("perspective", perspective_from_props),
+        ("thinlens", thinlens_from_props),
+        ("orthographic", orthographic_from_props),
+    ],
+    first: &[],
+    also: &[],
+};
+
+/// `perspective` (`src/sensors/perspective.cpp`, `src/render/sensor.cpp`): `fov` with
+/// `fov_axis` (default x) or `focal_length` (default 50mm, a diagonal fov on 36×24 mm
+/// film), `near_clip` 0.01, `far_clip` 10000, `to_world` without scale.
+fn perspective_from_props(p: &Props<'_>, base: SensorBase) -> crate::Result<Camera> {
+    projective_from_props(p, base, false)
+}
+
+/// `thinlens` (`src/sensors/thinlens.cpp`): the parameters of `perspective` plus
+/// `aperture_radius` and `focus_distance` ([`thin_lens_param`]).
+fn thinlens_from_props(p: &Props<'_>, base: SensorBase) -> crate::Result<Camera> {
+    projective_from_props(p, base, true)
+}
+
+fn projective_from_props(p: &Props<'_>, base: SensorBase, thin: bool) -> crate::Result<Camera> {
+    let SensorBase {
+        to_world,
+        width,
+        height,
+    } = base;
+    if transform::has_scale(&to_world) {
+        return Err(p.err("scale factors in the camera-to-world transformation are not allowed"));
+    }
+    let aspect = width as f64 / height as f64;
+    let fov_spec = fov_param(p)?;
+    let fov_x = fov_x_from_axis(fov_spec.fov_deg, fov_spec.axis, aspect as f32);
+    if !(fov_x > 0.0 && fov_x < 180.0) {
+        return Err(p.err(format!(
+            "the horizontal field of view ({fov_x}°) must be in the range (0, 180)"
+        )));
+    }
+    let near_clip = p.float_or("near_clip", 1e-2)? as f32;
+    let far_clip = p.float_or("far_clip", 1e4)? as f32;
+    if near_clip.is_nan() || near_clip <= 0.0 {
+        return Err(p.err("the 'near_clip' parameter must be greater than zero"));
+    }
+    if near_clip >= far_clip {
+        return Err(p.err("the 'near_clip' parameter must be smaller than 'far_clip'"));
+    }
+    // `ProjectiveCamera` reads `focus_distance` (default `far_clip`) for every projective
+    // camera; only `thinlens` uses it. Shutter times only matter for motion.
+    let focus_distance = p.float_or("focus_distance", far_clip as f64)? as f32;
+    let lens = if thin {
+        Some(thin_lens_param(p, focus_distance)?)
+    } else {
+        None
+    };
+    p.float("shutter_open")?;
+    p.float("shutter_close")?;
+    for name in ["principal_point_offset_x", "principal_point_offset_y"] {
+        if p.float(name)?.unwrap_or(0.0) != 0.0 {
+            return Err(p.err(format!("{name} is not supported (only 0)")));
+        }
+    }
+    Ok(Camera {
+        to_world,
+        fov_x_deg: fov_x,
+        near_clip,
+        far_clip,
+        width,
+        height,
+        lens,
+        orthographic: false,
+        fov_spec: Some(fov_spec),
+    })
+}
+
+/// `thinlens` (`src/sensors/thinlens.cpp`): `aperture_radius` is required (Mitsuba's
+/// `props.get` without default) and 0 becomes `dr::Epsilon<float>` (2⁻²⁴), as there.
+fn thin_lens_param(p: &Props<'_>, focus_distance: f32) -> crate::Result<ThinLens> {
+    let Some(r) = p.float("aperture_radius")? else {
+        return Err(p.err("thinlens: the parameter \"aperture_radius\" is required"));
+    };
+    if !(r.is_finite() && r >= 0.0) {
+        return Err(p.err(format!(
+            "thinlens: aperture_radius = {r} must be finite and non-negative"
+        )));
+    }
+    if !(focus_distance.is_finite() && focus_distance > 0.0) {
+        return Err(p.err(format!(
+            "thinlens: focus_distance = {focus_distance} must be positive"
+        )));
+    }
+    let aperture_radius = if r == 0.0 {
+        f32::EPSILON / 2.0
+    } else {
+        r as f32
+    };
+    Ok(ThinLens {
+        aperture_radius,
+        focus_distance,
+    })
+}
+
+/// `orthographic` (`src/sensors/orthographic.cpp`): `to_world` (scale allowed: it sets
+/// the visible extent, the camera space seeing `x ∈ [−1, 1]`), `near_clip` 0.01,
+/// `far_clip` 10000; no field of view.
+fn orthographic_from_props(p: &Props<'_>, base: SensorBase) -> crate::Result<Camera> {
+    let near_clip = p.float_or("near_clip", 1e-2)? as f32;
+    let far_clip = p.float_or("far_clip", 1e4)? as f32;
+    if near_clip.is_nan() || near_clip <= 0.0 {
+        return Err(p.err("the 'near_clip' parameter must be greater than zero"));
+    }
+    if near_clip >= far_clip {
+        return Err(p.err("the 'near_clip' parameter must be smaller than 'far_clip'"));
+    }
+    // `ProjectiveCamera` reads it for every projective camera; only `thinlens` uses it.
+    p.float("focus_distance")?;
+    p.float("shutter_open")?;
+    p.float("shutter_close")?;
+    Ok(Camera {
+        to_world: base.to_world,
+        fov_x_deg: 0.0,
+        near_clip,
+        far_clip,
+        width: base.width,
+        height: base.height,
+        lens: None,
+        orthographic: true,
+        fov_spec: None,
+    })
 }
 
 #[cfg(test)]

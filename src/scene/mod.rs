@@ -7,7 +7,7 @@ pub mod camera;
 pub mod domains;
 pub mod mitsuba;
 pub mod obj;
-mod plugins;
+pub(crate) mod plugins;
 pub mod ply;
 pub mod props;
 pub mod render;

@@ -10,8 +10,11 @@
 //! `surf`, …) is an error rather than silently missing.
 
 use super::Mesh;
+use super::shapes::Geometry;
 use crate::error::Error;
 use crate::math::{Vec2, Vec3};
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -170,6 +173,18 @@ fn corner(w: &str, nv: usize, nt: usize, nn: usize) -> Result<(u32, u32, u32), S
         return Err(format!("face corner \"{w}\" has more than three indices"));
     }
     Ok((v, t, n))
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `obj.cpp`'s parameters (besides `filename`, read by the graph walk with the file):
+/// `face_normals` false, `flip_tex_coords` true.
+pub(crate) fn from_props(_: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<Geometry> {
+    Ok(Geometry::File {
+        obj: true,
+        face_normals: p.bool_or("face_normals", false)?,
+        flip_tex: p.bool_or("flip_tex_coords", true)?,
+    })
 }
 
 #[cfg(test)]

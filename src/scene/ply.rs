@@ -20,9 +20,12 @@
 //! The reader checks every count in the header against the bytes left in the file before
 //! allocating anything, so a corrupt header is an error, not an out-of-memory abort.
 
+use super::shapes::Geometry;
 use super::{Mesh, MeshAttribute};
 use crate::error::Error;
 use crate::math::{Vec2, Vec3};
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use std::path::Path;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -697,6 +700,18 @@ fn read_faces(r: &mut Reader, el: &Element, mesh: &mut Mesh) -> crate::Result<()
     }
     mesh.attributes.extend(attrs);
     Ok(())
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `ply.cpp`'s parameters (besides `filename`, read by the graph walk with the file):
+/// `face_normals` false; PLY uvs are not flipped.
+pub(crate) fn from_props(_: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<Geometry> {
+    Ok(Geometry::File {
+        obj: false,
+        face_normals: p.bool_or("face_normals", false)?,
+        flip_tex: false,
+    })
 }
 
 #[cfg(test)]

@@ -13,7 +13,10 @@
 //! decompresses, so a lying header ends in a "truncated" error, not a huge allocation.
 
 use super::Mesh;
+use super::shapes::Geometry;
 use crate::math::{Vec2, Vec3};
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use flate2::read::ZlibDecoder;
 use std::io::Read;
 use std::path::Path;
@@ -355,4 +358,19 @@ pub fn write(meshes: &[WriteMesh], version: u16) -> Vec<u8> {
     }
     out.extend_from_slice(&(meshes.len() as u32).to_le_bytes());
     out
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `serialized.cpp`'s parameters (besides `filename`, read by the graph walk with the
+/// file): `shape_index` 0, `face_normals` false.
+pub(crate) fn from_props(_: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<Geometry> {
+    Ok(Geometry::Serialized {
+        face_normals: p.bool_or("face_normals", false)?,
+        shape_index: {
+            let i = p.int_or("shape_index", 0)?;
+            u32::try_from(i)
+                .map_err(|_| p.err(format!("shape_index = {i} must be non-negative")))?
+        },
+    })
 }

@@ -5,6 +5,9 @@
 use super::Mesh;
 use super::transform;
 use crate::math::{Mat3, Mat4, Vec2, Vec3};
+use crate::scene::plugins::Builder;
+use crate::scene::plugins::registry::{Ctor, Registry};
+use crate::scene::props::Props;
 
 /// Segments of the disk's polygon. With the area-preserving radius of [`disk`] the polygon
 /// deviates from the unit circle by at most ±5·10⁻⁵ radially.
@@ -348,6 +351,91 @@ pub fn cylinder(
         origin.extend(1.0),
     );
     Ok((rigid, r, l))
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// What a shape plugin's own parameters describe; the graph walk adds what Mitsuba's
+/// `Shape`/`Mesh` base classes read for every shape (`to_world`, `flip_normals`, the
+/// nested BSDF and area emitter) and reads a file plugin's `filename`.
+pub(crate) enum Geometry {
+    /// `obj` or `ply`.
+    File {
+        obj: bool,
+        face_normals: bool,
+        flip_tex: bool,
+    },
+    Serialized {
+        face_normals: bool,
+        shape_index: u32,
+    },
+    Rectangle,
+    Disk,
+    Cube {
+        face_normals: bool,
+    },
+    Sphere {
+        center: Vec3,
+        radius: f32,
+    },
+    Cylinder {
+        p0: Vec3,
+        p1: Vec3,
+        radius: f32,
+    },
+}
+
+/// Mitsuba's shape plugins by name, each constructor beside its implementation (the
+/// order of the unsupported-plugin error's list; `shapegroup` and `instance` are the
+/// graph walk's own).
+pub(crate) static PLUGINS: Registry<Ctor<Geometry>> = Registry {
+    kind: "shape",
+    plugins: &[
+        ("obj", super::obj::from_props),
+        ("ply", super::ply::from_props),
+        ("serialized", super::serialized::from_props),
+        ("rectangle", rectangle_from_props),
+        ("cube", cube_from_props),
+        ("disk", disk_from_props),
+        ("sphere", sphere_from_props),
+        ("cylinder", cylinder_from_props),
+    ],
+    first: &[],
+    also: &["shapegroup", "instance"],
+};
+
+/// `rectangle.cpp`: no parameters of its own.
+fn rectangle_from_props(_: &mut Builder<'_>, _: &Props<'_>) -> crate::Result<Geometry> {
+    Ok(Geometry::Rectangle)
+}
+
+/// `disk.cpp`: no parameters of its own.
+fn disk_from_props(_: &mut Builder<'_>, _: &Props<'_>) -> crate::Result<Geometry> {
+    Ok(Geometry::Disk)
+}
+
+/// `cube.cpp`: `face_normals` false.
+fn cube_from_props(_: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<Geometry> {
+    Ok(Geometry::Cube {
+        face_normals: p.bool_or("face_normals", false)?,
+    })
+}
+
+/// `sphere.cpp`: `center` (0, 0, 0), `radius` 1.
+fn sphere_from_props(_: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<Geometry> {
+    Ok(Geometry::Sphere {
+        center: p.point("center")?.unwrap_or_default().as_vec3(),
+        radius: p.float_or("radius", 1.0)? as f32,
+    })
+}
+
+/// `cylinder.cpp`: `p0` (0, 0, 0), `p1` (0, 0, 1), `radius` 1.
+fn cylinder_from_props(_: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<Geometry> {
+    Ok(Geometry::Cylinder {
+        p0: p.point("p0")?.unwrap_or_default().as_vec3(),
+        p1: p.point("p1")?.map_or(Vec3::Z, |v| v.as_vec3()),
+        radius: p.float_or("radius", 1.0)? as f32,
+    })
 }
 
 #[cfg(test)]

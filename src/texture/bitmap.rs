@@ -18,6 +18,8 @@
 use super::{BitmapOptions, TexFilter, WrapMode};
 use crate::error::{Error, Result};
 use crate::math::{Rgb, Vec2, Vec3};
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 use crate::texture::Bitmap;
 use std::path::Path;
 
@@ -444,6 +446,49 @@ pub fn eval_1_grad(b: &Bitmap, uv: Vec2) -> Vec2 {
 /// Largest channel over all texels.
 pub fn max_value(b: &Bitmap) -> f32 {
     b.pixels.iter().fold(0.0f32, |m, p| m.max(p.max_element()))
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `bitmap.cpp`'s parameters: `filename` (required), `raw` false, `filter_type`
+/// bilinear|nearest, `wrap_mode` repeat|mirror|clamp, `to_uv`. Unknown parameters are
+/// reported before the image is decoded.
+pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<super::Texture> {
+    let raw = p.bool_or("raw", false)?;
+    let filter = match p.string("filter_type")? {
+        None => TexFilter::Bilinear,
+        Some(("bilinear", _)) => TexFilter::Bilinear,
+        Some(("nearest", _)) => TexFilter::Nearest,
+        Some((f, prop)) => {
+            return Err(p.err_at(
+                prop,
+                format!("invalid filter_type \"{f}\", must be \"bilinear\" or \"nearest\""),
+            ));
+        }
+    };
+    let wrap = match p.string("wrap_mode")? {
+        None => WrapMode::Repeat,
+        Some(("repeat", _)) => WrapMode::Repeat,
+        Some(("mirror", _)) => WrapMode::Mirror,
+        Some(("clamp", _)) => WrapMode::Clamp,
+        Some((w, prop)) => {
+            return Err(p.err_at(
+                prop,
+                format!("invalid wrap_mode \"{w}\", must be \"repeat\", \"mirror\" or \"clamp\""),
+            ));
+        }
+    };
+    let to_uv = super::to_uv_param(p)?;
+    let (path, _) = b.filename(p)?;
+    p.finish(b.graph())?;
+    let options = BitmapOptions {
+        raw,
+        filter,
+        wrap,
+        to_uv,
+    };
+    super::Texture::load_bitmap(&path, options)
+        .map_err(|e| p.err(format!("cannot load \"{}\": {e}", path.display())))
 }
 
 #[cfg(test)]

@@ -4,6 +4,8 @@
 //! as the lower half).
 
 use crate::math::{Mat3, Rgb, Vec2};
+use crate::scene::plugins::Builder;
+use crate::scene::props::Props;
 
 #[inline]
 pub fn eval(color0: Rgb, color1: Rgb, to_uv: &Mat3, uv: Vec2) -> Rgb {
@@ -24,4 +26,16 @@ pub fn eval(color0: Rgb, color1: Rgb, to_uv: &Mat3, uv: Vec2) -> Rgb {
 #[inline]
 pub fn eval_1_colors(color0: Rgb, color1: Rgb, to_uv: &Mat3, uv: Vec2) -> Rgb {
     eval(color1, color0, to_uv, uv)
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// `checkerboard.cpp`'s parameters: `color0` 0.4, `color1` 0.2 (constant colours here),
+/// `to_uv`.
+pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<super::Texture> {
+    Ok(super::Texture::Checkerboard {
+        color0: b.color_param(p, "color0", 0.4)?,
+        color1: b.color_param(p, "color1", 0.2)?,
+        to_uv: super::to_uv_param(p)?,
+    })
 }

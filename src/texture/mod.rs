@@ -2,14 +2,40 @@
 //!
 //! `bitmap` and `checkerboard` live in their own modules; this one keeps the enum and
 //! dispatches with `match` (no trait objects, no allocation: `eval` is in the hot loop).
+//! Each plugin's module reads its Mitsuba parameters (`from_props`, registered in
+//! [`PLUGINS`]; `mesh_attribute`'s module holds only that).
 
 pub mod bitmap;
 pub mod checkerboard;
 pub mod image_formats;
+pub mod mesh_attribute;
 
 use crate::math::{Mat3, Rgb, Vec2};
+use crate::scene::plugins::registry::{Ctor, Registry};
+use crate::scene::props::Props;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+
+/// Mitsuba's texture plugins by name, each constructor beside its implementation (the
+/// order of the unsupported-plugin error's list).
+pub(crate) static PLUGINS: Registry<Ctor<Texture>> = Registry {
+    kind: "texture",
+    plugins: &[
+        ("bitmap", bitmap::from_props),
+        ("checkerboard", checkerboard::from_props),
+        ("mesh_attribute", mesh_attribute::from_props),
+    ],
+    first: &[],
+    also: &[],
+};
+
+/// `to_uv` of `bitmap` and `checkerboard` (Mitsuba's `Texture` base reads it): the uv
+/// transform, identity by default.
+pub(crate) fn to_uv_param(p: &Props<'_>) -> crate::Result<Mat3> {
+    Ok(crate::scene::transform::to_uv(
+        &p.transform("to_uv")?.unwrap_or(glam::DMat4::IDENTITY),
+    ))
+}
 
 /// How many distinct mesh attributes (`vertex_*`/`face_*` names) the `mesh_attribute`
 /// textures of one scene may read: the hit carries one interpolated value per slot, so
