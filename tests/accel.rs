@@ -81,7 +81,9 @@ struct Tally {
 }
 
 /// Compares two backends on `rays` (the closest hit as the render sees it,
-/// [`Accel::closest_traversal`]); panics on the same triangle at different distance bits,
+/// [`Accel::closest_traversal`]); panics on the same triangle at different distance or
+/// barycentric bits (the surface reconstruction reuses the backend's barycentrics, so the
+/// same triangle must give the same surface point in every backend),
 /// on different triangles more than 1e-6 relative apart, on occlusion ≠ "a closest hit
 /// exists", or on more than `max_edge` rays where one hits and the other not.
 fn compare(a: &Accel, b: &Accel, rays: &[TraversalRay], max_edge: usize, what: &str) -> Tally {
@@ -101,13 +103,18 @@ fn compare(a: &Accel, b: &Accel, rays: &[TraversalRay], max_edge: usize, what: &
             b.backend()
         );
         match (x, y) {
-            (Some((tx, px)), Some((ty, py))) => {
+            (Some((tx, px, bx)), Some((ty, py, by))) => {
                 t.hits += 1;
                 if px == py {
                     assert_eq!(
                         tx.to_bits(),
                         ty.to_bits(),
                         "{what}: same triangle, t {tx} vs {ty}"
+                    );
+                    assert_eq!(
+                        bx.map(f32::to_bits),
+                        by.map(f32::to_bits),
+                        "{what}: same triangle, barycentrics {bx:?} vs {by:?}"
                     );
                 } else {
                     t.other_prim += 1;
@@ -185,6 +192,60 @@ fn wide_matches_brute_force() {
         hits += usize::from(got.is_some());
     }
     assert!(hits > 1000, "{hits}");
+}
+
+/// The barycentrics every backend's closest hit carries (which the surface reconstruction
+/// reuses instead of intersecting again) are the hit point's: `(1 − b1 − b2)·p0 + b1·p1 +
+/// b2·p2` is `o + t·d` of the ray, on the triangle reported, within rounding — at unit
+/// scale and for a soup 1e-5 across (where the BVH works in a power-of-two-scaled copy).
+#[test]
+fn closest_hits_carry_the_hit_points_barycentrics() {
+    use ptlab::accel::Prim;
+    use ptlab::math::Ray;
+    for size in [1.0f32, 1e-5] {
+        let mut rng = SmallRng::seed_from_u64(23);
+        let tris: Vec<[Vec3; 3]> = soup(&mut rng, 3000)
+            .into_iter()
+            .map(|t| t.map(|p| p * size))
+            .collect();
+        for backend in Backend::available() {
+            let a = Accel::build(&tris, Vec::new(), backend).unwrap();
+            let (mut hits, mut tight) = (0, 0);
+            for r in rays(&mut rng, Vec3::ZERO, Vec3::splat(size), 4000) {
+                let ray = Ray::new(r.o, r.d, r.tmax);
+                let Some(h) = a.intersect(&ray) else {
+                    continue;
+                };
+                let Prim::Triangle(i) = h.prim else {
+                    panic!("only triangles")
+                };
+                let [p0, p1, p2] = tris[i as usize];
+                let [b1, b2] = h.bary;
+                assert!(
+                    b1 >= 0.0 && b2 >= 0.0 && b1 + b2 <= 1.0 + 1e-6,
+                    "{backend}: barycentrics {:?} outside the triangle",
+                    h.bary
+                );
+                let p = p0 * (1.0 - b1 - b2) + p1 * b1 + p2 * b2;
+                let err = (p - ray.at(h.t)).length();
+                let scale = size + r.o.abs().max_element() + h.t;
+                assert!(
+                    err <= 1e-3 * scale,
+                    "{backend} at size {size}: barycentric point off the ray by {err}, {r:?}"
+                );
+                // Tight against the triangle's own size, but for grazing rays (whose `t`
+                // carries the rounding): swapped or mis-scaled barycentrics miss this.
+                let extent = (p1 - p0).length().max((p2 - p0).length());
+                tight += usize::from(err <= 1e-3 * extent + 1e-6 * scale);
+                hits += 1;
+            }
+            assert!(hits > 1000, "{backend}: {hits} hits");
+            assert!(
+                tight * 100 >= hits * 99,
+                "{backend} at size {size}: {tight} of {hits} hits tight"
+            );
+        }
+    }
 }
 
 fn scene_triangles(rel: &str) -> Option<Vec<[Vec3; 3]>> {
@@ -363,7 +424,8 @@ fn embree_agrees_with_wide() {
         // edges), at most 1 in 1 000 hits, and those within 1e-3 of it.
         let (mut near, mut loose) = (0usize, 0usize);
         for r in &rs {
-            if let (Some((tr, pr)), Some((tt, pt))) = (e.closest_raw(r), e.closest_traversal(r)) {
+            if let (Some((tr, pr)), Some((tt, pt, _))) = (e.closest_raw(r), e.closest_traversal(r))
+            {
                 assert_eq!(pr, pt);
                 let scale = tt.abs() + r.o.abs().max_element();
                 assert!(
@@ -406,7 +468,13 @@ fn embree_builds_are_deterministic() {
         for r in rays(&mut rng, lo, hi, 20_000) {
             let bits = |x: Option<(f32, u32)>| x.map(|(t, p)| (t.to_bits(), p));
             assert_eq!(bits(a.closest_raw(&r)), bits(b.closest_raw(&r)), "{r:?}");
-            assert_eq!(bits(a.closest_traversal(&r)), bits(b.closest_traversal(&r)));
+            let bits3 = |x: Option<(f32, u32, [f32; 2])>| {
+                x.map(|(t, p, b)| (t.to_bits(), p, b.map(f32::to_bits)))
+            };
+            assert_eq!(
+                bits3(a.closest_traversal(&r)),
+                bits3(b.closest_traversal(&r))
+            );
             assert_eq!(a.occluded_raw(&r), b.occluded_raw(&r), "{r:?}");
         }
     }

@@ -2,6 +2,7 @@
 //! Traversal on GPUs Through Compressed Wide BVHs") with its `RtTriangle` test, the
 //! triangles reordered into leaf order so no index lookup sits in the inner loop.
 
+use super::wide::triangle::Tri;
 use glam::Vec3A;
 use obvhs::{
     BvhBuildParams, cwbvh::CwBvh, ray::RayHit, rt_triangle::RtTriangle, triangle::Triangle,
@@ -35,16 +36,30 @@ impl CwbvhAccel {
         obvhs::ray::Ray::new(Vec3A::from(o), Vec3A::from(d), 0.0, tmax)
     }
 
-    /// Closest hit with `0 ≤ t < tmax`: `(t, leaf-order triangle index)`.
+    /// Closest hit with `0 ≤ t < tmax`: `(t, leaf-order triangle index, barycentrics)`.
+    /// obvhs' traversal callback reports a distance only, so the barycentrics of the one
+    /// triangle found are computed after it, from the leaf-order triangle just tested and
+    /// with the shared test's arithmetic ([`Tri::barycentrics`]): the bits `wide` reports.
     #[inline]
-    pub fn closest(&self, o: [f32; 3], d: [f32; 3], tmax: f32) -> Option<(f32, u32)> {
+    pub fn closest(&self, o: [f32; 3], d: [f32; 3], tmax: f32) -> Option<(f32, u32, [f32; 2])> {
         let mut hit = RayHit::none();
         let tris = &self.tris;
-        self.bvh
+        if !self
+            .bvh
             .ray_traverse(Self::ray(o, d, tmax), &mut hit, |r, id| {
                 tris[id].intersect(r)
             })
-            .then_some((hit.t, hit.primitive_id))
+        {
+            return None;
+        }
+        let rt = &tris[hit.primitive_id as usize];
+        let tri = Tri {
+            v0: rt.v0.to_array(),
+            e1: rt.e1.to_array(),
+            e2: rt.e2.to_array(),
+            ng: rt.ng.to_array(),
+        };
+        Some((hit.t, hit.primitive_id, tri.barycentrics(o, d)))
     }
 
     /// Whether any triangle is hit with `0 ≤ t < tmax`.

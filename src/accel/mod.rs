@@ -254,6 +254,10 @@ pub enum Prim {
 pub struct Hit {
     pub t: f32,
     pub prim: Prim,
+    /// For a triangle, the barycentrics `(b1, b2)` of the hit (weights of its second and
+    /// third vertex) as the backend's triangle test computed them, so the surface
+    /// reconstruction does not intersect the triangle a second time; `[0, 0]` otherwise.
+    pub bary: [f32; 2],
 }
 
 /// A ray as the BVH traverses it (the BVH's scaled space, `tmin` 0): what ray capture
@@ -409,9 +413,9 @@ impl Accel {
             }
     }
 
-    /// The backend's closest hit in BVH space: `(t, leaf-order index)`.
+    /// The backend's closest hit in BVH space: `(t, leaf-order index, barycentrics)`.
     #[inline(always)]
-    fn tri_closest(&self, o: Vec3, d: Vec3, tmax: f32) -> Option<(f32, u32)> {
+    fn tri_closest(&self, o: Vec3, d: Vec3, tmax: f32) -> Option<(f32, u32, [f32; 2])> {
         match &self.tris {
             Tris::None => None,
             Tris::Cwbvh(b) => b.closest(o.into(), d.into(), tmax),
@@ -442,6 +446,7 @@ impl Accel {
             best = Some(Hit {
                 t,
                 prim: Prim::Sphere(i),
+                bary: [0.0; 2],
             });
         }
         if !self.cylinders.prims.is_empty()
@@ -451,12 +456,17 @@ impl Accel {
             best = Some(Hit {
                 t,
                 prim: Prim::Cylinder(i),
+                bary: [0.0; 2],
             });
         }
-        if let Some((t, id)) = self.tri_closest(ray.o * self.scale, ray.d, tmax * self.scale) {
+        if let Some((t, id, bary)) = self.tri_closest(ray.o * self.scale, ray.d, tmax * self.scale)
+        {
+            // Barycentrics are invariant under the power-of-two scale (exactly so: every
+            // term of the test scales by a power of two).
             best = Some(Hit {
                 t: t / self.scale,
                 prim: Prim::Triangle(self.tri_ids[id as usize]),
+                bary,
             });
         }
         best
@@ -494,18 +504,18 @@ impl Accel {
             // Embree's traversal and triangle test alone, without the re-measured distance.
             #[cfg(feature = "embree")]
             Tris::Embree(e) => e.closest_embree(r.o.into(), r.d.into(), r.tmax),
-            _ => self.tri_closest(r.o, r.d, r.tmax),
+            _ => self.tri_closest(r.o, r.d, r.tmax).map(|(t, id, _)| (t, id)),
         };
         hit.map(|(t, id)| (t, self.tri_ids[id as usize]))
     }
 
     /// The closest triangle hit in BVH space as [`Accel::intersect`] sees it (for `embree`,
     /// with the distance re-measured by the shared triangle test; for the others the same
-    /// as [`Accel::closest_raw`]): `(t, global triangle index)`.
+    /// as [`Accel::closest_raw`]): `(t, global triangle index, barycentrics)`.
     #[inline]
-    pub fn closest_traversal(&self, r: &TraversalRay) -> Option<(f32, u32)> {
+    pub fn closest_traversal(&self, r: &TraversalRay) -> Option<(f32, u32, [f32; 2])> {
         self.tri_closest(r.o, r.d, r.tmax)
-            .map(|(t, id)| (t, self.tri_ids[id as usize]))
+            .map(|(t, id, b)| (t, self.tri_ids[id as usize], b))
     }
 
     /// The backend's occlusion traversal alone.

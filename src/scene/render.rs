@@ -402,12 +402,11 @@ impl Scene {
                 let [i0, i1, i2] = m.indices[local].map(|i| i as usize);
                 let (p0, p1, p2) = (m.positions[i0], m.positions[i1], m.positions[i2]);
                 let (e1, e2) = (p1 - p0, p2 - p0);
-                // Barycentrics of the hit point (Möller–Trumbore on the exact triangle).
-                let pv = ray.d.cross(e2);
-                let inv_det = 1.0 / e1.dot(pv);
-                let tv = ray.o - p0;
-                let b1 = (tv.dot(pv) * inv_det).clamp(0.0, 1.0);
-                let b2 = (ray.d.dot(tv.cross(e1)) * inv_det).clamp(0.0, 1.0 - b1);
+                // Barycentrics of the hit point: the backend's triangle test computed them
+                // on this triangle (the BVH's copy, scaled by a power of two, which leaves
+                // them unchanged), so they are reused rather than intersecting again.
+                let b1 = hit.bary[0].clamp(0.0, 1.0);
+                let b2 = hit.bary[1].clamp(0.0, 1.0 - b1);
                 let b0 = 1.0 - b1 - b2;
                 let p = p0 * b0 + p1 * b1 + p2 * b2;
                 let face_n = e1.cross(e2).normalize();

@@ -213,15 +213,20 @@ impl EmbreeAccel {
         (rh.hit.geomID != ffi::RTC_INVALID_GEOMETRY_ID).then_some((rh.ray.tfar, rh.hit.primID))
     }
 
-    /// Closest hit: the triangle Embree finds, its distance re-measured with ptlab's
-    /// shared triangle arithmetic (module doc); Embree's own `t` where that test calls the
-    /// ray a miss (a grazing hit Embree's robust test keeps).
+    /// Closest hit: the triangle Embree finds, its distance and barycentrics re-measured
+    /// with ptlab's shared triangle arithmetic (module doc), so that they have the bits
+    /// `wide` reports for that triangle; where that test calls the ray a miss (a grazing
+    /// hit Embree's robust test keeps), Embree's own `t` and the shared formula's
+    /// barycentrics of the plane crossing.
     #[inline]
-    pub fn closest(&self, o: [f32; 3], d: [f32; 3], tmax: f32) -> Option<(f32, u32)> {
+    pub fn closest(&self, o: [f32; 3], d: [f32; 3], tmax: f32) -> Option<(f32, u32, [f32; 2])> {
         let (t, id) = self.closest_embree(o, d, tmax)?;
         let v = &self.vertices[9 * id as usize..9 * id as usize + 9];
         let tri = Tri::new([v[0], v[1], v[2]], [v[3], v[4], v[5]], [v[6], v[7], v[8]]);
-        Some((tri.intersect(o, d, f32::INFINITY).unwrap_or(t), id))
+        Some(match tri.hit(o, d, f32::INFINITY) {
+            Some((t, uv)) => (t, id, uv),
+            None => (t, id, tri.barycentrics(o, d)),
+        })
     }
 
     /// Whether any triangle is hit with `0 ≤ t ≤ tmax`.

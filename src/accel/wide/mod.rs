@@ -91,9 +91,10 @@ impl WideBvh {
         self.nodes.len() * size_of::<Node8>() + self.tris.len() * size_of::<Tri4>()
     }
 
-    /// Closest hit with `0 ≤ t < tmax`: `(t, leaf-order triangle index)`.
+    /// Closest hit with `0 ≤ t < tmax`: `(t, leaf-order triangle index, barycentrics)`
+    /// (see [`Tri::hit`](triangle::Tri::hit) for the barycentrics).
     #[inline]
-    pub fn closest(&self, o: [f32; 3], d: [f32; 3], tmax: f32) -> Option<(f32, u32)> {
+    pub fn closest(&self, o: [f32; 3], d: [f32; 3], tmax: f32) -> Option<(f32, u32, [f32; 2])> {
         let need = stack_len(self.depth);
         if need <= INLINE_STACK {
             let mut stack = [const { MaybeUninit::<Entry>::uninit() }; INLINE_STACK];
@@ -111,7 +112,7 @@ impl WideBvh {
         d: [f32; 3],
         tmax: f32,
         stack: &mut [MaybeUninit<Entry>],
-    ) -> Option<(f32, u32)> {
+    ) -> Option<(f32, u32, [f32; 2])> {
         let (n, t) = (&self.nodes[..], &self.tris[..]);
         // SAFETY: `path` is supported (checked when set); the stack holds `stack_len`.
         unsafe {
@@ -171,7 +172,7 @@ unsafe fn closest_avx2(
     d: [f32; 3],
     tmax: f32,
     stack: &mut [MaybeUninit<Entry>],
-) -> Option<(f32, u32)> {
+) -> Option<(f32, u32, [f32; 2])> {
     // SAFETY: forwarded.
     unsafe { traverse::closest::<simd::Avx2>(n, t, o, d, tmax, stack) }
 }

@@ -53,7 +53,8 @@ pub fn stack_len(depth: u32) -> usize {
     (WIDTH - 1) * depth as usize + 1
 }
 
-/// Closest hit with `t < tmax`: `(t, 4 · packet + lane)`.
+/// Closest hit with `t < tmax`: `(t, 4 · packet + lane, barycentrics)` — the barycentrics
+/// are the leaf test's own ([`Tri4::hits`]), kept for the surface reconstruction.
 ///
 /// # Safety
 /// `T`'s instructions must be supported; `stack.len() ≥ stack_len(depth of nodes)`;
@@ -66,10 +67,11 @@ pub(super) unsafe fn closest<T: NodeTest>(
     d: [f32; 3],
     tmax: f32,
     stack: &mut [MaybeUninit<Entry>],
-) -> Option<(f32, u32)> {
+) -> Option<(f32, u32, [f32; 2])> {
     let ray = BoxRay::new(o, d);
     let mut tmax = tmax;
     let mut best = u32::MAX;
+    let mut best_uv = [0.0f32; 2];
     let mut sp = 0usize;
     let mut cur = 0u32;
     let mut tnear = [0.0f32; WIDTH];
@@ -121,22 +123,24 @@ pub(super) unsafe fn closest<T: NodeTest>(
             let (leaf, count) = leaf_range(cur);
             // SAFETY: leaf words of one build number its packets.
             let p = unsafe { tris.get_unchecked(leaf as usize) };
-            let (mut m, ts) = p.intersect(o, d, tmax, count);
+            let l = p.hits(o, d, tmax, count);
+            let mut m = l.mask;
             // In lane order with a strict `<`: the first of equal distances wins, as in a
             // triangle-by-triangle loop.
             while m != 0 {
                 let lane = m.trailing_zeros();
                 m &= m - 1;
-                if ts[lane as usize] < tmax {
-                    tmax = ts[lane as usize];
+                if l.t[lane as usize] < tmax {
+                    tmax = l.t[lane as usize];
                     best = 4 * leaf + lane;
+                    best_uv = [l.u[lane as usize], l.v[lane as usize]];
                 }
             }
         }
         // Pop the next entry that can still hold a closer hit.
         loop {
             if sp == 0 {
-                return (best != u32::MAX).then_some((tmax, best));
+                return (best != u32::MAX).then_some((tmax, best, best_uv));
             }
             sp -= 1;
             // SAFETY: entries below `sp` were written.

@@ -55,6 +55,16 @@ impl Tri {
     /// (`det = 0`) misses.
     #[inline(always)]
     pub fn intersect(&self, o: [f32; 3], d: [f32; 3], tmax: f32) -> Option<f32> {
+        self.hit(o, d, tmax).map(|(t, _)| t)
+    }
+
+    /// [`Tri::intersect`] with the hit's barycentrics `(u, v)`: the weights of `v1` and
+    /// `v2` (the hit point is `(1 − u − v)·v0 + u·v1 + v·v2`, Möller–Trumbore's `u`, `v`
+    /// and Embree's convention), which the surface reconstruction reuses instead of
+    /// intersecting the triangle again. The arithmetic is the test's own, so they come
+    /// with no extra cost and in the same bits from every backend that finds the triangle.
+    #[inline(always)]
+    pub fn hit(&self, o: [f32; 3], d: [f32; 3], tmax: f32) -> Option<(f32, [f32; 2])> {
         let c = sub(self.v0, o);
         let r = cross(d, c);
         let inv_det = 1.0 / dot(self.ng, d);
@@ -65,11 +75,30 @@ impl Tri {
         if inv_det != 0.0 && signs & 0x8000_0000 == 0 {
             let t = dot(self.ng, c) * inv_det;
             if t >= 0.0 && t <= tmax {
-                return Some(t);
+                return Some((t, [u, v]));
             }
         }
         None
     }
+
+    /// The barycentrics `(u, v)` of the ray's crossing of the triangle's plane, as
+    /// [`Tri::hit`] computes them (for a backend whose own test does not report them).
+    #[inline(always)]
+    pub fn barycentrics(&self, o: [f32; 3], d: [f32; 3]) -> [f32; 2] {
+        let r = cross(d, sub(self.v0, o));
+        let inv_det = 1.0 / dot(self.ng, d);
+        [dot(r, self.e2) * inv_det, dot(r, self.e1) * inv_det]
+    }
+}
+
+/// What [`Tri4::hits`] reports of a packet: the mask of lanes hit and, per lane, the
+/// distance and barycentrics `(u, v)` (meaningful only in hit lanes).
+#[derive(Clone, Copy, Debug)]
+pub struct Lanes {
+    pub mask: u32,
+    pub t: [f32; 4],
+    pub u: [f32; 4],
+    pub v: [f32; 4],
 }
 
 /// Up to four triangles of one leaf as structure-of-arrays, tested together: one SSE
@@ -117,14 +146,22 @@ impl Tri4 {
     /// `0 ≤ t ≤ tmax`, and each lane's `t` — bit-identical to the scalar test.
     #[inline(always)]
     pub fn intersect(&self, o: [f32; 3], d: [f32; 3], tmax: f32, count: u32) -> (u32, [f32; 4]) {
+        let l = self.hits(o, d, tmax, count);
+        (l.mask, l.t)
+    }
+
+    /// [`Tri4::intersect`] with every lane's barycentrics (closest-hit traversal keeps the
+    /// nearest hit's, for the surface reconstruction).
+    #[inline(always)]
+    pub fn hits(&self, o: [f32; 3], d: [f32; 3], tmax: f32, count: u32) -> Lanes {
         #[cfg(target_arch = "x86_64")]
         {
             // SAFETY: SSE2 is part of x86-64.
-            unsafe { self.intersect_sse2(o, d, tmax, count) }
+            unsafe { self.hits_sse2(o, d, tmax, count) }
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
-            self.intersect_scalar(o, d, tmax, count)
+            self.hits_scalar(o, d, tmax, count)
         }
     }
 
@@ -137,26 +174,31 @@ impl Tri4 {
         tmax: f32,
         count: u32,
     ) -> (u32, [f32; 4]) {
-        let mut mask = 0;
-        let mut ts = [0.0; 4];
-        for (lane, out) in ts.iter_mut().enumerate().take(count as usize) {
-            if let Some(t) = self.get(lane).intersect(o, d, tmax) {
-                mask |= 1 << lane;
-                *out = t;
+        let l = self.hits_scalar(o, d, tmax, count);
+        (l.mask, l.t)
+    }
+
+    /// [`Tri4::hits`] lane by lane with [`Tri::hit`].
+    #[inline(always)]
+    pub fn hits_scalar(&self, o: [f32; 3], d: [f32; 3], tmax: f32, count: u32) -> Lanes {
+        let mut l = Lanes {
+            mask: 0,
+            t: [0.0; 4],
+            u: [0.0; 4],
+            v: [0.0; 4],
+        };
+        for lane in 0..count as usize {
+            if let Some((t, [u, v])) = self.get(lane).hit(o, d, tmax) {
+                l.mask |= 1 << lane;
+                (l.t[lane], l.u[lane], l.v[lane]) = (t, u, v);
             }
         }
-        (mask, ts)
+        l
     }
 
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
-    unsafe fn intersect_sse2(
-        &self,
-        o: [f32; 3],
-        d: [f32; 3],
-        tmax: f32,
-        count: u32,
-    ) -> (u32, [f32; 4]) {
+    unsafe fn hits_sse2(&self, o: [f32; 3], d: [f32; 3], tmax: f32, count: u32) -> Lanes {
         use std::arch::x86_64::*;
         // SAFETY: aligned 4-float rows of `self`; SSE2 is baseline on x86-64.
         unsafe {
@@ -198,10 +240,16 @@ impl Tri4 {
                 _mm_cmpge_ps(t, _mm_setzero_ps()),
                 _mm_cmple_ps(t, _mm_set1_ps(tmax)),
             )) as u32;
-            let mut ts = [0.0f32; 4];
-            _mm_storeu_ps(ts.as_mut_ptr(), t);
-            let lanes = (1u32 << count) - 1;
-            (nonzero & !signs & in_range & lanes, ts)
+            let mut l = Lanes {
+                mask: nonzero & !signs & in_range & ((1u32 << count) - 1),
+                t: [0.0; 4],
+                u: [0.0; 4],
+                v: [0.0; 4],
+            };
+            _mm_storeu_ps(l.t.as_mut_ptr(), t);
+            _mm_storeu_ps(l.u.as_mut_ptr(), u);
+            _mm_storeu_ps(l.v.as_mut_ptr(), v);
+            l
         }
     }
 }
@@ -271,6 +319,12 @@ mod tests {
             if inside && !grazing {
                 let t = tri.intersect(o, d, 10.0).expect("interior point is hit");
                 assert!((t - len).abs() <= 1e-4 * len.max(1.0), "{t} vs {len}");
+                // The barycentrics are the weights of `b` and `c` the point was made with.
+                let (_, [u, w]) = tri.hit(o, d, 10.0).unwrap();
+                assert!(
+                    (u - b1).abs() <= 1e-3 && (w - b2).abs() <= 1e-3,
+                    "({u}, {w}) vs ({b1}, {b2})"
+                );
                 assert!(
                     tri.intersect(o, d, len * 0.99).is_none(),
                     "tmax bounds the hit"
@@ -298,10 +352,19 @@ mod tests {
             let tmax = rng.random_range(0.0f32..3.0);
             let (m, ts) = p.intersect(o, d, tmax, count);
             let (m0, ts0) = p.intersect_scalar(o, d, tmax, count);
+            let (l, l0) = (p.hits(o, d, tmax, count), p.hits_scalar(o, d, tmax, count));
             assert_eq!(m, m0);
+            assert_eq!((l.mask, l0.mask), (m0, m0));
             for lane in 0..4 {
                 if m0 & (1 << lane) != 0 {
                     assert_eq!(ts[lane].to_bits(), ts0[lane].to_bits());
+                    let bits = |l: &Lanes| [l.t[lane], l.u[lane], l.v[lane]].map(f32::to_bits);
+                    assert_eq!(bits(&l), bits(&l0), "lane {lane}: t, u, v");
+                    let uv = p.get(lane).barycentrics(o, d);
+                    assert_eq!(
+                        uv.map(f32::to_bits),
+                        [l.u[lane], l.v[lane]].map(f32::to_bits)
+                    );
                 }
             }
             hits += m0.count_ones();
