@@ -4,9 +4,11 @@
 //! The bilinear one reproduces the *density* of Mitsuba's `Hierarchical2D` warp used by
 //! `envmap` (a function on `[0,1]²` that bilinearly interpolates the input grid, with the
 //! grid's vertices on the domain's corners and edges), so that MIS weights and variance
-//! match Mitsuba's; the mapping from the unit square is the marginal–conditional inversion
-//! of Mitsuba's `Marginal2D` (continuous variant) rather than Hierarchical2D's MIP-map
-//! descent, so individual samples differ while the density is the same.
+//! match Mitsuba's; the mapping from the unit square is a guided two-level discrete choice
+//! of a cell and Mitsuba's in-cell `square_to_bilinear`, rather than Hierarchical2D's
+//! MIP-map descent (one scattered read per level), so individual samples differ while the
+//! density is the same (issue #15: the marginal–conditional inversion this replaced spent
+//! 11 % of large-mesh's render in its binary searches).
 
 use serde::{Deserialize, Serialize};
 
@@ -24,18 +26,86 @@ pub fn sample_cdf_reuse(cdf: &[f32], u: f32) -> (usize, f32) {
     (i, r.clamp(0.0, 1.0 - f32::EPSILON / 2.0))
 }
 
+/// Where in a normalised CDF a variate falls, found by a guide table (the "cutpoint"
+/// method, Chen & Asau 1974; pbrt-v3's `Distribution1D` is the unguided form): `guide[k]`
+/// is the first index whose `cdf` exceeds `k / G`, so a variate `u ∈ [k/G, (k+1)/G)` lies
+/// in `guide[k] ..= guide[k+1]` and is found by a binary search of that short range
+/// instead of the whole CDF. The answer is [`sample_cdf_reuse`]'s exactly (a fix-up step
+/// makes it so even where `k/G` rounds), only reached with one or two cache lines instead
+/// of `log₂ n` scattered ones.
+#[inline]
+fn guided_search(cdf: &[f32], guide: &[u32], u: f32) -> usize {
+    let n = cdf.len();
+    let g = guide.len() - 1;
+    let k = ((u * g as f32) as usize).min(g - 1);
+    let (lo, hi) = (guide[k] as usize, (guide[k + 1] as usize).min(n - 1));
+    let mut i = lo + cdf[lo..hi].partition_point(|&c| c <= u);
+    // Rounding of `k / G` against `u` can put the answer one bucket off: step to it.
+    while i > 0 && u < cdf[i - 1] {
+        i -= 1;
+    }
+    while i < n - 1 && cdf[i] <= u {
+        i += 1;
+    }
+    i
+}
+
+/// Normalised running sums of `mass` (accumulated in f64, last entry exactly 1; all zero
+/// when nothing has mass) and their guide table of `buckets + 1` entries.
+fn cdf_and_guide(mass: &[f64], buckets: usize) -> (Vec<f32>, Vec<u32>) {
+    let total: f64 = mass.iter().sum();
+    let mut acc = 0.0f64;
+    let mut cdf: Vec<f32> = mass
+        .iter()
+        .map(|&m| {
+            acc += m;
+            if total > 0.0 {
+                (acc / total) as f32
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    if total > 0.0
+        && let Some(last) = cdf.last_mut()
+    {
+        *last = 1.0;
+    }
+    let guide = (0..=buckets)
+        .map(|k| {
+            let at = k as f32 / buckets as f32;
+            cdf.partition_point(|&c| c <= at).min(cdf.len() - 1) as u32
+        })
+        .collect();
+    (cdf, guide)
+}
+
 /// Piecewise-bilinear density on `[0, 1]²` through `nx × ny` non-negative vertex values.
+///
+/// The density is Mitsuba's `Hierarchical2D` one (see the module note); the *mapping* from
+/// the unit square is a two-level discrete choice followed by Mitsuba's in-cell
+/// `warp::square_to_bilinear`: `u₁` picks a row strip of cells by its mass, `u₀` a cell of
+/// that strip by its mass (both through guided CDFs, [`guided_search`], re-using the
+/// variates), and the re-used variates place the point inside the cell with the cell's own
+/// bilinear density. Strip × cell × in-cell density is the bilinear function divided by its
+/// integral, so [`Self::eval`] is the density of [`Self::sample`]. The mapping is monotone
+/// in each variate (a strip, then a cell, is an interval of the variate), so stratified and
+/// low-discrepancy points stay stratified over the map, as with the marginal–conditional
+/// inversion this replaces; it reads the guide, CDF and vertex entries of one strip (a few
+/// cache lines) where that inversion binary-searched two rows of running integrals.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Bilinear2D {
     nx: usize,
     ny: usize,
-    /// Vertex values, row-major (`v` rows of `nx` values).
+    /// Vertex values, row-major (`ny` rows of `nx` values).
     f: Vec<f32>,
-    /// Per row, the running integral of the row's piecewise-linear function at each vertex
-    /// (`nx` entries per row, first 0), in units where a cell is `1/(nx−1)` wide.
-    row_cdf: Vec<f32>,
-    /// Running integral over v of the row totals (`ny` entries, first 0).
-    marg_cdf: Vec<f32>,
+    /// Normalised CDF over the `ny − 1` strips of cells (strip `j` between rows `j`, `j+1`).
+    strip_cdf: Vec<f32>,
+    strip_guide: Vec<u32>,
+    /// Per strip, the normalised CDF over its `nx − 1` cells (`(nx − 1)(ny − 1)` entries).
+    cell_cdf: Vec<f32>,
+    /// Per strip, the guide table of its cell CDF ([`Self::cell_buckets`] + 1 entries).
+    cell_guide: Vec<u32>,
     /// Integral of the bilinear function over `[0, 1]²` (zero: nothing to sample).
     norm: f32,
 }
@@ -52,6 +122,19 @@ fn invert_linear(f0: f32, f1: f32, r: f32) -> f32 {
     t.clamp(0.0, 1.0)
 }
 
+/// Mitsuba's `warp::square_to_bilinear` (`include/mitsuba/core/warp.h`): a point of the unit
+/// square with the density bilinear through corner values `v00, v10, v01, v11` (x then y),
+/// by inverting the marginal in y and then the conditional in x, each linear.
+#[inline]
+fn square_to_bilinear(v00: f32, v10: f32, v01: f32, v11: f32, u: [f32; 2]) -> [f32; 2] {
+    let (r0, r1) = (v00 + v10, v01 + v11);
+    let y = invert_linear(r0, r1, u[1] * 0.5 * (r0 + r1));
+    let c0 = v00 + (v01 - v00) * y;
+    let c1 = v10 + (v11 - v10) * y;
+    let x = invert_linear(c0, c1, u[0] * 0.5 * (c0 + c1));
+    [x, y]
+}
+
 impl Bilinear2D {
     /// Builds from `nx × ny` (both ≥ 2) non-negative vertex values, row-major.
     pub fn new(nx: usize, ny: usize, f: Vec<f32>) -> Bilinear2D {
@@ -59,37 +142,45 @@ impl Bilinear2D {
             nx >= 2 && ny >= 2 && f.len() == nx * ny,
             "Bilinear2D needs a grid of at least 2×2"
         );
-        let du = 1.0 / (nx - 1) as f64;
-        let dv = 1.0 / (ny - 1) as f64;
-        let mut row_cdf = vec![0.0f32; nx * ny];
-        let mut totals = vec![0.0f64; ny];
-        for y in 0..ny {
-            let mut acc = 0.0f64;
-            for x in 0..nx - 1 {
-                acc += 0.5 * (f[y * nx + x] as f64 + f[y * nx + x + 1] as f64) * du;
-                row_cdf[y * nx + x + 1] = acc as f32;
+        // Negative (or NaN) values are no density: clamped once, so that the cell masses
+        // sampled and the density evaluated are of the same function (`sin θ` of the last
+        // row is −8.7e−8 in f32, which made it negative there).
+        let f: Vec<f32> = f.into_iter().map(|x| x.max(0.0)).collect();
+        let (cx, cy) = (nx - 1, ny - 1);
+        let at = |x: usize, y: usize| f[y * nx + x] as f64;
+        let buckets = Self::cell_buckets(cx);
+        let mut strip_mass = Vec::with_capacity(cy);
+        let mut cell_cdf = Vec::with_capacity(cx * cy);
+        let mut cell_guide = Vec::with_capacity((buckets + 1) * cy);
+        let mut cells = vec![0.0f64; cx];
+        for y in 0..cy {
+            for (x, m) in cells.iter_mut().enumerate() {
+                *m = at(x, y) + at(x + 1, y) + at(x, y + 1) + at(x + 1, y + 1);
             }
-            totals[y] = acc;
+            strip_mass.push(cells.iter().sum::<f64>());
+            let (cdf, guide) = cdf_and_guide(&cells, buckets);
+            cell_cdf.extend(cdf);
+            cell_guide.extend(guide);
         }
-        let mut marg_cdf = vec![0.0f32; ny];
-        let mut acc = 0.0f64;
-        for y in 0..ny - 1 {
-            acc += 0.5 * (totals[y] + totals[y + 1]) * dv;
-            marg_cdf[y + 1] = acc as f32;
-        }
+        let (strip_cdf, strip_guide) = cdf_and_guide(&strip_mass, Self::cell_buckets(cy));
+        // Each cell integrates to the mean of its corners times its area 1/(cx·cy).
+        let norm = strip_mass.iter().sum::<f64>() / (4 * cx * cy) as f64;
         Bilinear2D {
             nx,
             ny,
             f,
-            row_cdf,
-            marg_cdf,
-            norm: acc as f32,
+            strip_cdf,
+            strip_guide,
+            cell_cdf,
+            cell_guide,
+            norm: norm as f32,
         }
     }
 
-    #[inline]
-    fn row_total(&self, y: usize) -> f32 {
-        self.row_cdf[y * self.nx + self.nx - 1]
+    /// Guide buckets of a CDF over `n` entries: one per four entries, so a bucket's range
+    /// is about one cache line of the CDF.
+    fn cell_buckets(n: usize) -> usize {
+        n.div_ceil(4)
     }
 
     /// Normalised density at `p ∈ [0, 1]²`.
@@ -117,39 +208,30 @@ impl Bilinear2D {
         if self.norm.is_nan() || self.norm <= 0.0 {
             return None;
         }
-        let du = 1.0 / (self.nx - 1) as f32;
-        let dv = 1.0 / (self.ny - 1) as f32;
-        // Marginal in v: piecewise linear through the row totals.
-        let target = u[1] * self.norm;
-        let j = (self.marg_cdf.partition_point(|&c| c <= target).max(1) - 1).min(self.ny - 2);
-        let (r0, r1) = (self.row_total(j), self.row_total(j + 1));
-        let t = invert_linear(r0, r1, (target - self.marg_cdf[j]) / dv);
-        // Conditional in u: the row functions blended linearly with weight t.
-        let blend = |x: usize| {
-            let c0 = self.row_cdf[j * self.nx + x];
-            let c1 = self.row_cdf[(j + 1) * self.nx + x];
-            c0 + (c1 - c0) * t
+        let (cx, cy) = (self.nx - 1, self.ny - 1);
+        let reuse = |cdf: &[f32], i: usize, u: f32| {
+            let lo = if i == 0 { 0.0 } else { cdf[i - 1] };
+            let width = cdf[i] - lo;
+            let r = if width > 0.0 { (u - lo) / width } else { 0.0 };
+            r.clamp(0.0, 1.0 - f32::EPSILON / 2.0)
         };
-        let total = blend(self.nx - 1);
-        let target = u[0] * total;
-        // First vertex whose blended cdf exceeds the target (binary search, no allocation).
-        let (mut lo, mut hi) = (0usize, self.nx - 1);
-        while lo < hi {
-            let mid = (lo + hi) / 2;
-            if blend(mid) <= target {
-                lo = mid + 1
-            } else {
-                hi = mid
-            }
-        }
-        let i = (lo.max(1) - 1).min(self.nx - 2);
+        let j = guided_search(&self.strip_cdf, &self.strip_guide, u[1]);
+        let ry = reuse(&self.strip_cdf, j, u[1]);
+        let b = Self::cell_buckets(cx) + 1;
+        let cdf = &self.cell_cdf[j * cx..(j + 1) * cx];
+        let i = guided_search(cdf, &self.cell_guide[j * b..(j + 1) * b], u[0]);
+        let rx = reuse(cdf, i, u[0]);
         let at = |x: usize, y: usize| self.f[y * self.nx + x];
-        let h0 = at(i, j) + (at(i, j + 1) - at(i, j)) * t;
-        let h1 = at(i + 1, j) + (at(i + 1, j + 1) - at(i + 1, j)) * t;
-        let s = invert_linear(h0, h1, (target - blend(i)) / du);
+        let [s, t] = square_to_bilinear(
+            at(i, j),
+            at(i + 1, j),
+            at(i, j + 1),
+            at(i + 1, j + 1),
+            [rx, ry],
+        );
         let p = [
-            ((i as f32 + s) * du).min(1.0),
-            ((j as f32 + t) * dv).min(1.0),
+            ((i as f32 + s) / cx as f32).min(1.0),
+            ((j as f32 + t) / cy as f32).min(1.0),
         ];
         let pdf = self.eval(p);
         if pdf > 0.0 { Some((p, pdf)) } else { None }
@@ -172,6 +254,45 @@ mod tests {
         assert_eq!(i, 2);
         assert!(r.abs() < 1e-6);
         assert_eq!(sample_cdf_reuse(&cdf, 0.999_999).0, 2);
+    }
+
+    /// The guided search returns [`sample_cdf_reuse`]'s index for every variate, on CDFs
+    /// with empty intervals, one dominant interval and uniform steps (so that the guide's
+    /// buckets hold from zero to many entries), at bucket edges and in between.
+    #[test]
+    fn guided_search_equals_the_plain_search() {
+        let masses: Vec<Vec<f64>> = vec![
+            vec![1.0; 37],
+            (0..100)
+                .map(|i| if i % 3 == 0 { 0.0 } else { i as f64 })
+                .collect(),
+            (0..64).map(|i| if i == 40 { 1e6 } else { 1e-3 }).collect(),
+            vec![0.0, 0.0, 5.0, 0.0],
+            vec![2.0],
+        ];
+        for m in masses {
+            for buckets in [1, 3, m.len().div_ceil(4), m.len() * 2] {
+                let (cdf, guide) = cdf_and_guide(&m, buckets);
+                let n = 4000;
+                let edges = (0..=buckets).map(|k| k as f32 / buckets as f32);
+                let grid = (0..n).map(|a| a as f32 / n as f32);
+                let near = cdf
+                    .iter()
+                    .flat_map(|&c| [c, f32::from_bits(c.to_bits().saturating_sub(1)), c + 1e-7]);
+                for u in edges
+                    .chain(grid)
+                    .chain(near)
+                    .filter(|&u| (0.0..1.0).contains(&u))
+                {
+                    assert_eq!(
+                        guided_search(&cdf, &guide, u),
+                        sample_cdf_reuse(&cdf, u).0,
+                        "u = {u}, {} entries, {buckets} buckets",
+                        m.len()
+                    );
+                }
+            }
+        }
     }
 
     /// The density integrates to one, and the sampler's CDF matches the integral of the
