@@ -60,7 +60,10 @@ fn quad() -> (Vec<Vec3>, Vec<[u32; 3]>) {
 #[test]
 fn triangle_area_cdf() {
     let (p, i) = quad();
-    let AreaShape::Triangles { tris, cdf, area } = AreaShape::triangles(&p, &i) else {
+    let AreaShape::Triangles {
+        tris, cdf, area, ..
+    } = AreaShape::triangles(&p, &i)
+    else {
         panic!()
     };
     let a0 = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length();

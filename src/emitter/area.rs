@@ -59,8 +59,13 @@ impl AreaShape {
         {
             *last = 1.0;
         }
+        let normals = tris
+            .iter()
+            .map(|[p0, p1, p2]| (*p1 - *p0).cross(*p2 - *p0).normalize())
+            .collect();
         AreaShape::Triangles {
             tris,
+            normals,
             cdf,
             area: acc as f32,
         }
@@ -135,7 +140,12 @@ pub fn sample_direction(
     u: [f32; 2],
 ) -> Option<EmitterSample> {
     match shape {
-        AreaShape::Triangles { tris, cdf, area } => {
+        AreaShape::Triangles {
+            tris,
+            normals,
+            cdf,
+            area,
+        } => {
             if tris.is_empty() || area.is_nan() || *area <= 0.0 {
                 return None;
             }
@@ -144,7 +154,7 @@ pub fn sample_direction(
             let (e0, e1) = (p1 - p0, p2 - p0);
             let b = square_to_uniform_triangle([u[0], u1]);
             let p_light = p0 + e0 * b.x + e1 * b.y;
-            let n = e0.cross(e1).normalize();
+            let n = normals[i];
             let area = *area;
             finish(
                 p,

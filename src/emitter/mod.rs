@@ -40,6 +40,10 @@ pub enum AreaShape {
     /// Triangles with an area-weighted discrete distribution (Mitsuba's mesh sampling).
     Triangles {
         tris: Vec<[Vec3; 3]>,
+        /// Unit face normals `normalize((p1 − p0) × (p2 − p0))`, one per triangle: computed
+        /// once at build instead of on every light sample (the same expression, so the
+        /// same bits).
+        normals: Vec<Vec3>,
         /// Normalised cumulative areas, `cdf.last() == 1`.
         cdf: Vec<f32>,
         area: f32,
