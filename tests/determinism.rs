@@ -28,34 +28,19 @@ const THREADS: [usize; 4] = [1, 2, 3, 8];
 /// importance sampling, thin lens, spot/directional lights, instances) through the XML
 /// loader; `features` once more under Mitsuba's `direct` integrator (2 emitter and 3 BSDF
 /// samples per camera ray), so every integrator is held to the contract.
-fn scenes() -> Vec<(&'static str, Scene)> {
-    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenes");
-    let defines = [("res".to_string(), "24".to_string())];
-    let load = |name: &str| {
-        let xml = data.join(name).join("scene.xml");
-        common::build_scene(
-            ptlab::scene::load(&xml, &defines).unwrap_or_else(|e| panic!("{name}: {e}")),
-        )
-        .unwrap()
-    };
-    vec![
-        ("box", common::build_scene(box_scene(40, 30)).unwrap()),
+fn scenes() -> Vec<(String, Scene)> {
+    let mut out = vec![
         (
-            "spheres",
+            "box".to_string(),
+            common::build_scene(box_scene(40, 30)).unwrap(),
+        ),
+        (
+            "spheres".to_string(),
             common::build_scene(spheres_scene(37, 29)).unwrap(),
         ),
-        ("cornell-box", load("cornell-box")),
-        ("features", load("features")),
-        ("features-direct", {
-            let xml = data.join("features").join("scene.xml");
-            let mut d = ptlab::scene::load(&xml, &defines).unwrap();
-            d.integrator.kind = ptlab::scene::IntegratorKind::Direct {
-                emitter_samples: 2,
-                bsdf_samples: 3,
-            };
-            Scene::build(d).unwrap()
-        }),
-    ]
+    ];
+    out.extend(common::data_scenes(&["cornell-box", "features"], 24));
+    out
 }
 
 /// Every sampler in `sampler::registry` at its defaults (independent with two seeds), plus
@@ -224,7 +209,7 @@ fn split_sample_ranges_across_schedulers_accumulate_identically() {
     for (scene_name, scene) in scenes() {
         let sampler = Independent::new(9);
         let reference = reference(&scene, &sampler, 4);
-        assert_has_content(&reference, 4, scene_name);
+        assert_has_content(&reference, 4, &scene_name);
         let want = reference.hash();
         let mut film = Film::new(scene.desc.film.width, scene.desc.film.height);
         for (k, range) in [0..1u32, 1..3, 3..4].into_iter().enumerate() {

@@ -74,29 +74,16 @@ fn allocations_in(f: impl FnOnce()) -> u64 {
 /// feature scene's textures, instances and every light type, glossy and dielectric
 /// materials), plus `features` under the `direct` integrator.
 fn scenes() -> Vec<(String, Scene)> {
-    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenes");
-    let defines = [("res".to_string(), "12".to_string())];
-    let mut out = Vec::new();
-    for name in [
-        "cornell-box",
-        "features",
-        "hdri-studio",
-        "glossy-plates",
-        "materials",
-    ] {
-        let xml = data.join(name).join("scene.xml");
-        let desc = ptlab::scene::load(&xml, &defines).unwrap_or_else(|e| panic!("{name}: {e}"));
-        if name == "features" {
-            let mut d = desc.clone();
-            d.integrator.kind = ptlab::scene::IntegratorKind::Direct {
-                emitter_samples: 2,
-                bsdf_samples: 3,
-            };
-            out.push(("features-direct".into(), common::build_scene(d).unwrap()));
-        }
-        out.push((name.into(), common::build_scene(desc).unwrap()));
-    }
-    out
+    common::data_scenes(
+        &[
+            "cornell-box",
+            "features",
+            "hdri-studio",
+            "glossy-plates",
+            "materials",
+        ],
+        12,
+    )
 }
 
 fn film_of<S: Sampler + ?Sized>(scene: &Scene, sampler: &S, spp: u32) -> Film {

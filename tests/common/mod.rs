@@ -51,6 +51,34 @@ pub fn build_scene(desc: ptlab::scene::SceneDesc) -> ptlab::Result<Scene> {
     Scene::build_with(desc, test_backend())
 }
 
+/// The project's data scenes `names` (`data/scenes/NAME/scene.xml`, loaded with `res` as
+/// the resolution) built with the [`test_backend`]; `features` is followed by
+/// `features-direct`, the same scene under Mitsuba's `direct` integrator (2 emitter and 3
+/// BSDF samples per camera ray), so a suite over these scenes holds every integrator. The
+/// kernel hot-path and determinism suites share it.
+pub fn data_scenes(names: &[&str], res: u32) -> Vec<(String, Scene)> {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenes");
+    let defines = [("res".to_string(), res.to_string())];
+    let mut out = Vec::new();
+    for &name in names {
+        let xml = data.join(name).join("scene.xml");
+        let desc = scene::load(&xml, &defines).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let direct = (name == "features").then(|| {
+            let mut d = desc.clone();
+            d.integrator.kind = scene::IntegratorKind::Direct {
+                emitter_samples: 2,
+                bsdf_samples: 3,
+            };
+            d
+        });
+        out.push((name.to_string(), build_scene(desc).unwrap()));
+        if let Some(d) = direct {
+            out.push(("features-direct".to_string(), build_scene(d).unwrap()));
+        }
+    }
+    out
+}
+
 pub fn render<S: Sampler>(scene: &Scene, sampler: &S, spp: u32, threads: usize) -> Film {
     let mut film = Film::new(scene.desc.film.width, scene.desc.film.height);
     let job = RenderJob {
