@@ -105,13 +105,7 @@ fn main() -> Result<()> {
     let mpi_note = match (&profile.mpi, cfg!(feature = "mpi")) {
         (None, _) => "no MPI part in this profile".to_string(),
         (Some(_), false) => "skipped: built without feature `mpi`".into(),
-        (Some(mp), true) => match std::process::Command::new(&mp.mpiexec)
-            .arg("--version")
-            .output()
-        {
-            Ok(o) if o.status.success() => format!("run with {}", mp.mpiexec),
-            _ => format!("skipped: `{}` not found (scripts/setup-mpi)", mp.mpiexec),
-        },
+        (Some(mp), true) => mpi_note(&mp.mpiexec),
     };
     eprintln!("interactive: MPI {mpi_note}");
     let machine = Machine::detect();
@@ -260,42 +254,29 @@ fn mpi_frames(
     let tmp = std::env::temp_dir().join(format!("ptlab-interactive-{}", std::process::id()));
     std::fs::create_dir_all(&tmp)?;
     let stats = tmp.join("stats.json");
-    let ptlab = std::env::current_exe()?.with_file_name("ptlab");
-    let mut c = std::process::Command::new(&mp.mpiexec);
-    c.arg("-n")
-        .arg(ranks.to_string())
-        .arg(&ptlab)
-        .arg("render")
-        .arg(scene)
-        .args([
-            "--res",
-            &format!("{res}x{res}"),
-            "--spp",
-            &frames.to_string(),
-        ])
-        .args(["--threads", &threads.to_string()])
-        .args([
-            "--scheduler",
-            "mpi-static-rows",
-            "--frame-format",
-            &mp.frame_format,
-        ])
-        .args(["--quiet", "--stats"])
-        .arg(&stats)
-        .arg("-o")
-        .arg(tmp.join("out.exr"));
-    let out = c
-        .output()
-        .with_context(|| format!("launching {}", mp.mpiexec))?;
-    if !out.status.success() {
-        bail!(
-            "{:?} failed ({}): {}",
-            c,
-            out.status,
-            String::from_utf8_lossy(&out.stderr)
-        );
-    }
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats)?)?;
+    let args: Vec<String> = [
+        "--res",
+        &format!("{res}x{res}"),
+        "--spp",
+        &frames.to_string(),
+        "--threads",
+        &threads.to_string(),
+        "--scheduler",
+        "mpi-static-rows",
+        "--frame-format",
+        &mp.frame_format,
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let (v, _) = mpi_render(
+        std::process::Command::new(&mp.mpiexec),
+        ranks,
+        scene,
+        &args,
+        &stats,
+        &tmp.join("out.exr"),
+    )?;
     let secs: Vec<f64> = serde_json::from_value(v["interactive"]["frame_seconds"].clone())
         .context("MPI stats: no interactive.frame_seconds")?;
     let _ = std::fs::remove_dir_all(&tmp);

@@ -96,6 +96,17 @@ pub struct MpiProfile {
     /// host, and is set beside the simulator's prediction (`scaling_netns.rs`).
     #[serde(default)]
     pub netns_links: Vec<String>,
+    /// Scheduler variants as `ptlab render` takes them (`mpi-static-rows --frame-format
+    /// u8`), each run on `max(ranks)` emulated hosts at every link and set beside the
+    /// simulator's prediction for the same setup (`<profile>_beyond.csv`,
+    /// `scaling_netns::beyond`). The first must be an offline master–worker variant
+    /// whose master does not render: its per-pixel costs are the interactive variants'.
+    #[serde(default)]
+    pub netns_beyond: Vec<String>,
+    /// Claims to check among the `netns_beyond` variants: `[baseline, policy]` pairs
+    /// (`<profile>_beyond_claims.csv`: measured and simulated baseline ÷ policy time).
+    #[serde(default)]
+    pub netns_claims: Vec<[String; 2]>,
 }
 
 fn yes() -> bool {
@@ -130,7 +141,7 @@ const KEY_COLS: usize = 7;
 /// `<profile>_links.csv` (netns profiles): each emulated-host run beside the simulator's
 /// prediction for its link (`scaling_netns.rs`); messages and bytes as `CommStats` count
 /// them, summed over the workers; `veth_bytes`: every host's veth, as sent on the wire.
-const LINKS_HEADER: [&str; 20] = [
+const LINKS_HEADER: [&str; 21] = [
     "scene",
     "mode",
     "backend",
@@ -150,6 +161,7 @@ const LINKS_HEADER: [&str; 20] = [
     "simulated_bytes",
     "rounds",
     "veth_bytes",
+    "loadavg",
     "git_commit",
 ];
 
@@ -258,54 +270,39 @@ fn mpi_run(
     res: u32,
     ranks: u32,
     threads: usize,
-    scheduler: &str,
-    protocol: Option<&str>,
+    scheduler_args: &[String],
     spp: u32,
     tmp: &Path,
     launcher: Option<&netns::Hosts>,
 ) -> Result<(Measured, serde_json::Value, String)> {
-    let ptlab = std::env::current_exe()?.with_file_name("ptlab");
     let stats = tmp.join("mpi-stats.json");
-    let exr = tmp.join("mpi.exr");
-    let mut c = match launcher {
+    let launch = match launcher {
         Some(h) => h.launcher(ranks),
         None => std::process::Command::new(&mp.mpiexec),
     };
-    c.arg("-n")
-        .arg(ranks.to_string())
-        .arg(&ptlab)
-        .arg("render")
-        .arg(scene_path)
-        .args(["--res", &format!("{res}x{res}"), "--spp", &spp.to_string()])
-        .args(["--threads", &threads.to_string(), "--scheduler", scheduler])
-        .args(["--job", &mp.job, "--quiet", "--stats"])
-        .arg(&stats)
-        .arg("-o")
-        .arg(&exr);
-    if let Some(p) = protocol {
-        c.args(["--protocol", p]);
-    }
-    let out = c
-        .output()
-        .with_context(|| format!("launching {}", mp.mpiexec))?;
-    if !out.status.success() {
-        bail!(
-            "{:?} failed ({}): {}",
-            c,
-            out.status,
-            String::from_utf8_lossy(&out.stderr)
-        );
-    }
-    let v: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(&stats).with_context(|| format!("reading {}", stats.display()))?,
+    let mut args: Vec<String> = vec![
+        "--res".into(),
+        format!("{res}x{res}"),
+        "--spp".into(),
+        spp.to_string(),
+        "--threads".into(),
+        threads.to_string(),
+    ];
+    args.extend(scheduler_args.iter().cloned());
+    let (v, stderr) = mpi_render(
+        launch,
+        ranks,
+        scene_path,
+        &args,
+        &stats,
+        &tmp.join("mpi.exr"),
     )?;
     let hash = v["provenance"]["film_hash"]
         .as_str()
         .and_then(|h| u64::from_str_radix(h, 16).ok())
         .context("MPI stats: no provenance.film_hash")?;
     let samples = (res as u64).pow(2) * spp as u64;
-    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
-    let measured = if scheduler == "mpi-static-rows" {
+    let measured = if scheduler_args.iter().any(|a| a == "mpi-static-rows") {
         let secs: Vec<f64> = serde_json::from_value(v["interactive"]["frame_seconds"].clone())
             .context("MPI stats: no interactive.frame_seconds")?;
         let p50 = v["latency"]["p50"]
@@ -377,24 +374,7 @@ fn main() -> Result<()> {
         (Some(_), false) => {
             "skipped: built without feature `mpi` (cargo build --release --features mpi)".into()
         }
-        (Some(mp), true) => match std::process::Command::new(&mp.mpiexec)
-            .arg("--version")
-            .output()
-        {
-            Ok(o) if o.status.success() => format!(
-                "run with {} ({})",
-                mp.mpiexec,
-                String::from_utf8_lossy(&o.stdout)
-                    .lines()
-                    .find(|l| l.contains("Version"))
-                    .unwrap_or("")
-                    .trim()
-            ),
-            _ => format!(
-                "skipped: `{}` not found (scripts/setup-mpi installs it)",
-                mp.mpiexec
-            ),
-        },
+        (Some(mp), true) => common::mpi_note(&mp.mpiexec),
     };
     let run_mpi = mpi_note.starts_with("run");
     eprintln!("scaling: MPI {mpi_note}");
@@ -471,12 +451,16 @@ fn main() -> Result<()> {
         let tmp = std::env::temp_dir().join(format!("ptlab-scaling-{}", std::process::id()));
         std::fs::create_dir_all(&tmp)?;
         // Plain mpiexec on this host, or each emulated-host link in turn.
-        let links: Vec<Option<&String>> = if mp.netns_links.is_empty() {
+        // (A profile of `netns_beyond` variants only has no protocol sweep.)
+        let sweep = !mp.protocols.is_empty() || mp.interactive;
+        let links: Vec<Option<&String>> = if !sweep {
+            vec![]
+        } else if mp.netns_links.is_empty() {
             vec![None]
         } else {
             mp.netns_links.iter().map(Some).collect()
         };
-        let mut links_csv = if mp.netns_links.is_empty() {
+        let mut links_csv = if mp.netns_links.is_empty() || !sweep {
             None
         } else {
             Some(ResumableCsv::open(
@@ -543,14 +527,20 @@ fn main() -> Result<()> {
                                 } else {
                                     "mpi-static-rows"
                                 };
+                                let mut sched: Vec<String> = ["--scheduler", cli, "--job", &mp.job]
+                                    .iter()
+                                    .map(|s| s.to_string())
+                                    .collect();
+                                if let Some(p) = protocol {
+                                    sched.extend(["--protocol".to_string(), p.to_string()]);
+                                }
                                 let (m, stats, stderr) = mpi_run(
                                     mp,
                                     &scene_path,
                                     res,
                                     ranks,
                                     threads,
-                                    cli,
-                                    *protocol,
+                                    &sched,
                                     *n,
                                     &tmp,
                                     hosts.as_ref(),
@@ -584,6 +574,7 @@ fn main() -> Result<()> {
                                         sim.bytes.to_string(),
                                         c.rounds.to_string(),
                                         netns::veth_bytes(&stderr).to_string(),
+                                        loadavg(),
                                         GIT_COMMIT.to_string(),
                                     ]);
                                     lc.append(&r)?;
@@ -602,9 +593,25 @@ fn main() -> Result<()> {
             }
             drop(hosts);
         }
+        if !mp.netns_beyond.is_empty() {
+            netns::beyond(
+                &root,
+                mp,
+                res,
+                profile.offline_spp,
+                profile.interactive_frames,
+                &results.join(format!("{}_beyond.csv", args.profile)),
+                &tmp,
+            )?;
+        }
         let _ = std::fs::remove_dir_all(&tmp);
     }
 
+    if !csv_path.exists() {
+        // A profile of `netns_beyond` variants only: its results are `<profile>_beyond.csv`.
+        eprintln!("scaling: no sweep runs in profile `{}`", args.profile);
+        return Ok(());
+    }
     let rows = csv.read_all()?;
     check_determinism(&rows)?;
     let summary = summarize(&rows, machine.cores)?;

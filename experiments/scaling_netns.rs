@@ -7,10 +7,18 @@
 //! as the cost map, so the ranks' rendering speed on the shared cores is measured, not
 //! modelled: the link is the variable), the protocol and job shape, and the link: α = half
 //! the median MPI round trip of an 8-byte message between two hosts
-//! (`scripts/netns-pingpong.c`, measured after every `up`), β = the tbf rate (bits / 8; the
-//! TCP/IP and UCX headers on the wire are not modelled). The kernel of this machine has no
-//! `sch_netem`, so no latency can be added: every link is the veths' native latency at a
-//! shaped rate.
+//! (`scripts/netns-pingpong.c`, measured after every `up`: the simulator is given the
+//! measured α, not the `--link`'s nominal delay), β = the tbf rate (bits / 8; the TCP/IP
+//! and UCX headers on the wire are not modelled) for every link out of a host; the root's
+//! ingress (which bounds gathers) is `(ranks − 1)·β`, because only each host's egress is
+//! shaped and the bridge is not, so the workers' contributions arrive side by side. A
+//! link's `delay D` is netem's where the kernel has sch_netem and `scripts/netns-relay.c`'s
+//! where it has not (this machine): either way α is what the ping-pong measures.
+//!
+//! The `beyond` part ([`beyond`], profile `netns-beyond`; issue #14, item 6) measures the
+//! simulator's claims for ptlab's own policies against CyclesPhi's at small scale: each
+//! variant (as `ptlab render` takes it) on the same emulated hosts and link, beside the
+//! simulator's prediction for the same setup (`<profile>_beyond.csv`).
 //!
 //! Messages and bytes are counted as `sched::mpi::CommStats` counts them — payload of the
 //! messages every worker sent or received (the one-byte finish broadcasts of
@@ -218,14 +226,7 @@ pub fn predict(
         "async" => (mw(Protocol::Async), ranks as usize),
         _ => bail!("netns: no simulator model for protocol `{protocol}`"),
     };
-    let network = Network {
-        latency_s,
-        link_bw: bytes_per_s,
-        root_bw: bytes_per_s,
-        // α is a measured end-to-end time, the endpoints' overheads included.
-        overhead_s: 0.0,
-        eager_limit: 64 * 1024,
-    };
+    let network = emulated_network(latency_s, bytes_per_s, ranks);
     let cluster = Cluster {
         nodes,
         threads,
@@ -244,6 +245,325 @@ pub fn predict(
         &cluster,
         false,
     )?)
+}
+
+/// The α–β network of `ranks` emulated hosts (module docs): α measured, β the shaped
+/// rate of every host's egress, the root's ingress the sum of the workers' links.
+fn emulated_network(latency_s: f64, bytes_per_s: f64, ranks: u32) -> Network {
+    Network {
+        latency_s,
+        link_bw: bytes_per_s,
+        root_bw: bytes_per_s * (ranks.max(2) - 1) as f64,
+        // α is a measured end-to-end time, the endpoints' overheads included.
+        overhead_s: 0.0,
+        eager_limit: 64 * 1024,
+    }
+}
+
+/// The simulator's model of an MPI scheduler variant as `ptlab render` takes it
+/// (`mpi-master-worker --protocol async --job rows:1 --prefetch`, `mpi-static-rows
+/// --frame-format u8`) on `ranks` hosts, and the nodes it is simulated on: CyclesPhi's
+/// master is a node of its own, so `nodes` counts its clients; the other policies count
+/// every rank (their master's share is part of their model).
+pub fn sim_policy(variant: &str, ranks: u32) -> Result<(Policy, usize)> {
+    let words: Vec<&str> = variant.split_whitespace().collect();
+    match words.first().copied() {
+        Some("mpi-master-worker") => {
+            let mut protocol = None;
+            let mut rest = Vec::new();
+            let mut k = 1;
+            while k < words.len() {
+                if words[k] == "--protocol" {
+                    protocol = words.get(k + 1).copied();
+                    k += 2;
+                } else {
+                    rest.push(words[k]);
+                    k += 1;
+                }
+            }
+            let protocol = protocol
+                .with_context(|| format!("netns variant `{variant}`: needs --protocol P"))?;
+            if protocol == "cyclesphi" {
+                let shape = match rest.as_slice() {
+                    [] => JobShape::Rows(1),
+                    ["--job", j] => parse_job(j)?,
+                    _ => bail!(
+                        "netns variant `{variant}`: the cyclesphi model takes only --job \
+                         (its master is a node of its own and never renders)"
+                    ),
+                };
+                let rows = ptlab::sim::RowLayout::Interleaved;
+                return Ok((Policy::CyclesPhi { shape, rows }, ranks as usize - 1));
+            }
+            let spec = format!("mpi-mw-{protocol} {}", rest.join(" "));
+            Ok((Policy::parse_spec(&spec)?, ranks as usize))
+        }
+        Some("mpi-static-rows") => Ok((Policy::parse_spec(variant)?, ranks as usize)),
+        _ => bail!("netns variant `{variant}`: expected mpi-master-worker … or mpi-static-rows …"),
+    }
+}
+
+/// Columns of `<profile>_beyond.csv`: one row per measured run of a `netns_beyond`
+/// variant, beside the simulator's prediction for the same hosts and link. `measured_s` is
+/// the run's wall time (offline) or its median frame latency (interactive), and
+/// `simulated_s` the same quantity simulated.
+pub const BEYOND_HEADER: [&str; 18] = [
+    "scene",
+    "mode",
+    "backend",
+    "scheduler",
+    "ranks",
+    "threads",
+    "repeat",
+    "link",
+    "rate_bit_per_s",
+    "latency_s",
+    "measured_s",
+    "simulated_s",
+    "time_error",
+    "result_bytes_per_px",
+    "veth_bytes",
+    "film_hash",
+    "loadavg",
+    "git_commit",
+];
+
+/// Issue #14, item 6 at small scale: every `netns_beyond` variant on `max(ranks)`
+/// emulated hosts (one thread each) at every link, `mp.repeats` times, measured beside
+/// the simulator (module docs). The simulator gets, per run:
+/// * offline variants: the run's own job durations as the cost map (as [`predict`]), the
+///   measured α and the shaped β;
+/// * interactive variants (`mpi-static-rows`): the per-sample pixel costs of the first
+///   variant's run on the same link and repeat (an offline master–worker run whose
+///   master does not render: its `ranks − 1` render threads fit the 2 cores, so its job
+///   durations are the cores' full speed), and the emulated machine's real CPU budget:
+///   `ranks` rendering ranks on the machine's cores (`cores_per_host` = cores,
+///   `ranks_per_host` = ranks: a frame's rows render at cores / ranks of a core each
+///   where ranks exceed cores) — a machine fact, not a fitted number.
+///
+/// `spp` offline samples and `frames` 1-spp frames: with `frames == spp` every run's film
+/// hash must be the same (the determinism contract across variants, checked here).
+pub fn beyond(
+    root: &Path,
+    mp: &super::MpiProfile,
+    res: u32,
+    spp: u32,
+    frames: u32,
+    out: &Path,
+    tmp: &Path,
+) -> Result<()> {
+    use super::common::{ResumableCsv, fmt, loadavg};
+    let ranks = *mp.ranks.iter().max().context("netns_beyond needs ranks")?;
+    let threads = 1;
+    let first = mp.netns_beyond.first().expect("netns_beyond is not empty");
+    match sim_policy(first, ranks)? {
+        (
+            Policy::MasterWorker {
+                master_renders: false,
+                ..
+            },
+            _,
+        ) => {}
+        _ => bail!(
+            "netns_beyond: the first variant (`{first}`) must be an offline master–worker \
+             variant whose master does not render (its costs are the interactive variants')"
+        ),
+    }
+    let mut csv = ResumableCsv::open(out, &BEYOND_HEADER, 7, 1)?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get()) as f64;
+    for link in &mp.netns_links {
+        let mut hosts: Option<Hosts> = None;
+        for name in &mp.scenes {
+            let scene_path = root.join(format!("data/scenes/{name}/scene.xml"));
+            for rep in 0..mp.repeats {
+                let cost_stats = tmp.join(format!("beyond-costs-{rep}.json"));
+                for variant in &mp.netns_beyond {
+                    let (policy, nodes) = sim_policy(variant, ranks)?;
+                    let interactive = matches!(policy, Policy::StaticRowsGather { .. });
+                    let mode = if interactive {
+                        "interactive"
+                    } else {
+                        "offline"
+                    };
+                    let key = [
+                        name.clone(),
+                        mode.to_string(),
+                        format!("netns {link}"),
+                        variant.clone(),
+                        ranks.to_string(),
+                        threads.to_string(),
+                        rep.to_string(),
+                    ];
+                    if csv.is_complete(&key) {
+                        continue;
+                    }
+                    if hosts.is_none() {
+                        let h = Hosts::up(root, ranks, link, tmp)?;
+                        eprintln!(
+                            "scaling (beyond): {ranks} emulated hosts, link `{link}`, MPI half round trip {:.1} µs",
+                            h.latency_s * 1e6
+                        );
+                        hosts = Some(h);
+                    }
+                    let h = hosts.as_ref().expect("hosts are up");
+                    let mut sched = vec!["--scheduler".to_string()];
+                    sched.extend(variant.split_whitespace().map(String::from));
+                    let n = if interactive { frames } else { spp };
+                    if interactive {
+                        sched.extend(["--frames".to_string(), frames.to_string()]);
+                    }
+                    let (m, _, stderr) = super::mpi_run(
+                        mp,
+                        &scene_path,
+                        res,
+                        ranks,
+                        threads,
+                        &sched,
+                        n,
+                        tmp,
+                        Some(h),
+                    )?;
+                    let stats = tmp.join("mpi-stats.json");
+                    if variant == first {
+                        std::fs::copy(&stats, &cost_stats)?;
+                    }
+                    let bw = rate_bytes_per_s(&h.link)?;
+                    let source = if interactive { &cost_stats } else { &stats };
+                    if !source.exists() {
+                        bail!(
+                            "netns_beyond: the costs of `{first}` (repeat {rep}, link `{link}`) \
+                             are gone; move {} away and run the profile afresh",
+                            out.display()
+                        );
+                    }
+                    let t = Trace::load(source)?;
+                    let map = CostMap::from_units(t.width, t.height, t.spp, &t.units)
+                        .with_context(|| format!("cost map from {}", source.display()))?;
+                    let costs = Costs::new(map, t.width, t.height, 1.0)?;
+                    let (job, cores_per_host, ranks_per_host) = match policy {
+                        Policy::StaticRowsGather { bytes_per_px, .. } => {
+                            (Job::frame(bytes_per_px), cores, ranks as usize)
+                        }
+                        _ => (Job::offline(spp), f64::INFINITY, 1),
+                    };
+                    let cluster = Cluster {
+                        nodes,
+                        threads,
+                        cores_per_host,
+                        ranks_per_host,
+                        process_cores: f64::INFINITY,
+                        background: 0.0,
+                        network: emulated_network(h.latency_s, bw, ranks),
+                        local: LocalCosts::default(),
+                    };
+                    let sim = ptlab::sim::simulate(&policy, &costs, &job, &cluster, false)?;
+                    let sim_s = if interactive {
+                        sim.frame_ns
+                    } else {
+                        sim.wall_ns
+                    } * 1e-9;
+                    let mut r = key.to_vec();
+                    r.extend([
+                        link.clone(),
+                        fmt(bw * 8.0),
+                        format!("{:.4e}", h.latency_s),
+                        format!("{:.6e}", m.time_s),
+                        format!("{:.6e}", sim_s),
+                        fmt(sim_s / m.time_s - 1.0),
+                        job.result_bytes_per_px.to_string(),
+                        veth_bytes(&stderr).to_string(),
+                        format!("{:016x}", m.film_hash),
+                        loadavg(),
+                        ptlab::provenance::GIT_COMMIT.to_string(),
+                    ]);
+                    csv.append(&r)?;
+                }
+            }
+        }
+        drop(hosts);
+    }
+    let rows = super::common::read_rows(out)?;
+    write_claims(mp, &rows, &out.with_file_name(claims_name(out)))?;
+    if frames == spp {
+        let hashes: std::collections::BTreeSet<&str> =
+            rows.iter().map(|r| r["film_hash"].as_str()).collect();
+        if hashes.len() > 1 {
+            bail!(
+                "{}: the variants' film hashes differ ({hashes:?}): every variant renders \
+                 the same {spp} samples per pixel and must give the same image",
+                out.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+fn claims_name(out: &Path) -> String {
+    let stem = out
+        .file_stem()
+        .map_or("beyond".into(), |s| s.to_string_lossy().into_owned());
+    format!("{stem}_claims.csv")
+}
+
+/// `<profile>_beyond_claims.csv`: per link and `[baseline, policy]` claim, the median over
+/// repeats of the measured and of the simulated time of each, and baseline ÷ policy
+/// (> 1: the policy is faster), so that a claim reads off one row.
+fn write_claims(
+    mp: &super::MpiProfile,
+    rows: &[std::collections::BTreeMap<String, String>],
+    path: &Path,
+) -> Result<()> {
+    use super::common::{fmt, min_med_max, write_csv};
+    let median = |link: &str, variant: &str, col: &str| -> Result<f64> {
+        let v: Vec<f64> = rows
+            .iter()
+            .filter(|r| r["link"] == link && r["scheduler"] == variant)
+            .map(|r| r[col].parse::<f64>())
+            .collect::<Result<_, _>>()?;
+        if v.is_empty() {
+            bail!("netns_claims: no runs of `{variant}` on link `{link}`");
+        }
+        Ok(min_med_max(v).1)
+    };
+    let mut out = Vec::new();
+    for link in &mp.netns_links {
+        for [base, policy] in &mp.netns_claims {
+            let (bm, pm) = (
+                median(link, base, "measured_s")?,
+                median(link, policy, "measured_s")?,
+            );
+            let (bs, ps) = (
+                median(link, base, "simulated_s")?,
+                median(link, policy, "simulated_s")?,
+            );
+            out.push(vec![
+                link.clone(),
+                base.clone(),
+                policy.clone(),
+                fmt(bm),
+                fmt(pm),
+                fmt(bm / pm),
+                fmt(bs),
+                fmt(ps),
+                fmt(bs / ps),
+            ]);
+        }
+    }
+    write_csv(
+        path,
+        &[
+            "link",
+            "baseline",
+            "policy",
+            "measured_baseline_s",
+            "measured_policy_s",
+            "measured_ratio",
+            "simulated_baseline_s",
+            "simulated_policy_s",
+            "simulated_ratio",
+        ],
+        &out,
+    )
 }
 
 fn parse_job(job: &str) -> Result<JobShape> {

@@ -43,7 +43,7 @@ fn film_hash(exr: &std::path::Path) -> String {
     h.1.clone()
 }
 
-fn common(c: &mut Command, out: &PathBuf) {
+fn common(c: &mut Command, out: &Path) {
     c.args([
         "render",
         SCENE,
@@ -57,6 +57,14 @@ fn common(c: &mut Command, out: &PathBuf) {
         "-o",
     ])
     .arg(out);
+}
+
+/// `launcher` (mpiexec, or the emulated hosts' `netns-cluster run --`) starting `n` ranks of
+/// a `common` render to `out`: the launch every bit-identity test shares.
+fn mpi_render(mut launcher: Command, n: u32, out: &Path) -> Command {
+    launcher.args(["-n", &n.to_string(), env!("CARGO_BIN_EXE_ptlab")]);
+    common(&mut launcher, out);
+    launcher
 }
 
 fn reference_hash(d: &std::path::Path) -> String {
@@ -91,9 +99,7 @@ fn master_worker_is_bit_identical_to_single_process() {
     ];
     for (i, (n, proto, job, extra)) in cases.iter().enumerate() {
         let out = d.join(format!("mw{i}.exr"));
-        let mut c = Command::new(mpiexec());
-        c.args(["-n", &n.to_string(), env!("CARGO_BIN_EXE_ptlab")]);
-        common(&mut c, &out);
+        let mut c = mpi_render(Command::new(mpiexec()), *n, &out);
         c.args(["--scheduler", "mpi-master-worker", "--protocol", proto]);
         if !job.is_empty() {
             c.args(["--job", job]);
@@ -141,9 +147,7 @@ fn interactive_static_rows_equal_offline() {
     ] {
         let out = d.join(format!("ia{n}-{fmt}-{rows}.exr"));
         let stats = d.join(format!("ia{n}-{fmt}-{rows}.json"));
-        let mut c = Command::new(mpiexec());
-        c.args(["-n", &n.to_string(), env!("CARGO_BIN_EXE_ptlab")]);
-        common(&mut c, &out);
+        let mut c = mpi_render(Command::new(mpiexec()), n, &out);
         c.args([
             "--scheduler",
             "mpi-static-rows",
@@ -258,6 +262,19 @@ fn fault_job(c: &mut Command, out: &std::path::Path, spp: u32, protocol: &str) {
         .arg(out);
 }
 
+/// The film hash of the fault-test job rendered uninterrupted in one process (2048 spp,
+/// 32x32), which every resumed fault job must equal.
+fn fault_job_reference_hash(d: &Path) -> String {
+    let single = d.join("single.exr");
+    let mut c = Command::new(env!("CARGO_BIN_EXE_ptlab"));
+    c.args([
+        "render", SCENE, "--spp", "2048", "--res", "32x32", "--quiet", "-o",
+    ])
+    .arg(&single);
+    run(&mut c);
+    film_hash(&single)
+}
+
 /// Property (issue #10, MPI faults): a worker SIGKILLed mid-job ends the whole job within
 /// 10 s with a non-zero exit and no output image; the output names the killed rank (the
 /// start-up table's `rank N = pid P`, and `rank N (pid P on HOST)` from the rank's
@@ -367,14 +384,7 @@ fn killed_worker_case(
     run(c.arg("--resume").arg(&ckpt).arg("--master-renders"));
     assert!(!ckpt.exists(), "the completed job's checkpoint is removed");
 
-    let single = d.join("single.exr");
-    let mut c = Command::new(env!("CARGO_BIN_EXE_ptlab"));
-    c.args([
-        "render", SCENE, "--spp", "2048", "--res", "32x32", "--quiet", "-o",
-    ])
-    .arg(&single);
-    run(&mut c);
-    assert_eq!(film_hash(&out), film_hash(&single));
+    assert_eq!(film_hash(&out), fault_job_reference_hash(&d));
     text
 }
 
@@ -392,6 +402,11 @@ impl EmulatedHosts {
     /// `n` hosts whose links are shaped to 10 Gbit/s, or `None` (with the reason printed)
     /// where emulated hosts cannot be made: not root, or no `ip`.
     fn up(n: usize, tag: &str) -> Option<EmulatedHosts> {
+        Self::up_with(n, tag, "rate 10gbit")
+    }
+
+    /// As [`EmulatedHosts::up`] with the links `--link link`.
+    fn up_with(n: usize, tag: &str, link: &str) -> Option<EmulatedHosts> {
         // SAFETY: geteuid has no preconditions.
         if unsafe { libc::geteuid() } != 0 {
             eprintln!("skipped: emulated hosts need root (scripts/netns-cluster)");
@@ -404,12 +419,8 @@ impl EmulatedHosts {
         let prefix = format!("pt{}{tag}", std::process::id());
         let h = EmulatedHosts { prefix };
         let mut c = Command::new(Self::script());
-        c.env("PTLAB_NETNS_PREFIX", &h.prefix).args([
-            "up",
-            &n.to_string(),
-            "--link",
-            "rate 10gbit",
-        ]);
+        c.env("PTLAB_NETNS_PREFIX", &h.prefix)
+            .args(["up", &n.to_string(), "--link", link]);
         run(&mut c);
         Some(h)
     }
@@ -538,9 +549,7 @@ fn bit_identical_across_emulated_hosts() {
     ];
     for (name, extra) in cases {
         let out = d.join(format!("{name}.exr"));
-        let mut c = hosts.launcher();
-        c.args(["-n", "3", env!("CARGO_BIN_EXE_ptlab")]);
-        common(&mut c, &out);
+        let mut c = mpi_render(hosts.launcher(), 3, &out);
         c.args(*extra);
         let o = run(&mut c);
         assert_eq!(film_hash(&out), want, "{name} across 3 emulated hosts");
@@ -659,12 +668,70 @@ fn worker_link_down_across_emulated_hosts() {
     let o = run(c.arg("--resume").arg(&ckpt).arg("--master-renders"));
     let sent = hosts.sent(&String::from_utf8_lossy(&o.stderr));
     assert_eq!(sent.len(), 3, "byte counters of all three hosts");
-    let single = d.join("single.exr");
-    let mut c = Command::new(env!("CARGO_BIN_EXE_ptlab"));
-    c.args([
-        "render", SCENE, "--spp", "2048", "--res", "32x32", "--quiet", "-o",
-    ])
-    .arg(&single);
-    run(&mut c);
-    assert_eq!(film_hash(&out), film_hash(&single));
+    assert_eq!(film_hash(&out), fault_job_reference_hash(&d));
+}
+
+/// Property (issue #14, latency on emulated hosts): `--link "delay 200us rate 1gbit"`
+/// (netem where the kernel has it, scripts/netns-relay.c otherwise, as `status` says)
+/// adds at least the requested delay to every host's egress: the median MPI ping-pong
+/// round trip between two hosts (scripts/netns-pingpong.c) is at least 2 × 200 µs, and
+/// above the unshaped veths' by at least that much; `down` leaves no relay running.
+#[test]
+fn delay_link_adds_at_least_its_delay() {
+    let pingpong = dir().join("netns-pingpong");
+    let built = Command::new("mpicc.mpich")
+        .args(["-O2", "-o"])
+        .arg(&pingpong)
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/netns-pingpong.c"))
+        .output();
+    if !built.as_ref().is_ok_and(|o| o.status.success()) {
+        eprintln!("skipped: mpicc.mpich could not build scripts/netns-pingpong.c: {built:?}");
+        return;
+    }
+    let half_rtt = |hosts: &EmulatedHosts| -> f64 {
+        let mut c = hosts.launcher();
+        c.args(["-n", "2"]).arg(&pingpong);
+        let o = run(&mut c);
+        let text = String::from_utf8_lossy(&o.stdout);
+        text.lines()
+            .find_map(|l| l.strip_prefix("half_rtt_s "))
+            .and_then(|v| v.trim().parse().ok())
+            .unwrap_or_else(|| panic!("no half_rtt_s in {text}"))
+    };
+    let Some(plain) = EmulatedHosts::up(2, "p") else {
+        return;
+    };
+    let base = half_rtt(&plain);
+    drop(plain);
+    let delay = 200e-6;
+    let hosts = EmulatedHosts::up_with(2, "d", "delay 200us rate 1gbit").unwrap();
+    let status = Command::new(EmulatedHosts::script())
+        .env("PTLAB_NETNS_PREFIX", &hosts.prefix)
+        .arg("status")
+        .output()
+        .unwrap();
+    let status = String::from_utf8_lossy(&status.stdout).to_string();
+    assert!(
+        status.contains("emulated by: ") && (status.contains("netem") || status.contains("relay")),
+        "{status}"
+    );
+    let delayed = half_rtt(&hosts);
+    assert!(
+        delayed >= delay && delayed - base >= 0.95 * delay,
+        "round trip {:.1} µs over `delay 200us` (unshaped {:.1} µs): less than 2 × 200 µs added",
+        2e6 * delayed,
+        2e6 * base
+    );
+    let prefix = hosts.prefix.clone();
+    drop(hosts);
+    // No relay of this cluster outlives `down`.
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let comm = std::fs::read_to_string(e.path().join("comm")).unwrap_or_default();
+        let cmd = std::fs::read(e.path().join("cmdline")).unwrap_or_default();
+        assert!(
+            !(comm.trim() == "netns-relay" && String::from_utf8_lossy(&cmd).contains(&prefix)),
+            "a relay of {prefix} is still running after down: pid {:?}",
+            e.file_name()
+        );
+    }
 }

@@ -865,6 +865,68 @@ pub fn guard_profile<T: serde::Serialize>(json_path: &Path, profile: &T) -> Resu
     Ok(())
 }
 
+/// `mpiexec`'s note for an experiment's provenance: `run with MPIEXEC (VERSION)` when it
+/// answers `--version`, otherwise why the MPI part is skipped (it starts with `skipped`).
+pub fn mpi_note(mpiexec: &str) -> String {
+    match std::process::Command::new(mpiexec)
+        .arg("--version")
+        .output()
+    {
+        Ok(o) if o.status.success() => format!(
+            "run with {mpiexec} ({})",
+            String::from_utf8_lossy(&o.stdout)
+                .lines()
+                .find(|l| l.contains("Version"))
+                .unwrap_or("")
+                .trim()
+        ),
+        _ => format!("skipped: `{mpiexec}` not found (scripts/setup-mpi installs it)"),
+    }
+}
+
+/// One MPI render: `launcher` (an `mpiexec`, or `scripts/netns-cluster run --`) starting
+/// `ranks` ranks of `ptlab render SCENE ARGS… --quiet --stats STATS -o OUT`, with `ptlab`
+/// beside the running experiment binary. Fails with the command and its stderr when the
+/// job fails; returns the parsed `--stats` file and the job's stderr (netns-cluster's byte
+/// counters are there).
+pub fn mpi_render(
+    mut launcher: std::process::Command,
+    ranks: u32,
+    scene: &Path,
+    args: &[String],
+    stats: &Path,
+    out: &Path,
+) -> Result<(serde_json::Value, String)> {
+    let ptlab = std::env::current_exe()?.with_file_name("ptlab");
+    let c = launcher
+        .arg("-n")
+        .arg(ranks.to_string())
+        .arg(&ptlab)
+        .arg("render")
+        .arg(scene)
+        .args(args)
+        .args(["--quiet", "--stats"])
+        .arg(stats)
+        .arg("-o")
+        .arg(out);
+    let o = c
+        .output()
+        .with_context(|| format!("launching {:?}", c.get_program()))?;
+    if !o.status.success() {
+        bail!(
+            "{:?} failed ({}): {}",
+            c,
+            o.status,
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    let v = serde_json::from_str(
+        &std::fs::read_to_string(stats).with_context(|| format!("reading {}", stats.display()))?,
+    )
+    .with_context(|| format!("parsing {}", stats.display()))?;
+    Ok((v, String::from_utf8_lossy(&o.stderr).into_owned()))
+}
+
 /// The 1-, 5- and 15-minute load averages (`/proc/loadavg`), recorded with timing
 /// results because other processes on a shared machine depress measured efficiency.
 pub fn loadavg() -> String {
