@@ -446,11 +446,13 @@ fn netns_section(rows: &[Row], findings: &mut Vec<String>) -> String {
          (`scripts/netns-cluster`, TCP over veths), at each tbf rate; each run is set beside \
          the simulator given its own job durations (its `--stats` units as the cost map), \
          α = half the median MPI round trip of 8 bytes between two hosts and β = the rate. \
-         **Latency could not be emulated**: this machine's kernel has no `sch_netem` (nor \
-         fq/cake), so every link has the veths' native latency (the measured α below) and \
-         only the bandwidth was swept. Issue #14's three link points (2 µs / 56 Gbit, 50 µs / \
-         10 Gbit, 200 µs / 1 Gbit) were therefore not measured; the 1 Gbit rate was, at \
-         native latency. Messages and bytes are the workers' payload as `CommStats` counts \
+         Links: tbf rates at the veths' native latency, and issue #14's latency points — \
+         FDR-like (the lowest latency this machine gives: the veths' at a 56 Gbit tbf, for \
+         InfiniBand's 2 µs), 50 µs / 10 Gbit and 200 µs / 1 Gbit. This machine's kernel has \
+         no `sch_netem`, so the delays are `scripts/netns-relay.c`'s (a relay between two \
+         TAPs holding what each host sends); the simulator is given the α the ping-pong \
+         measures (the α column), not the nominal delay. Runs at load ≈ 8–11 (the \
+         `loadavg` column of the CSV). Messages and bytes are the workers' payload as `CommStats` counts \
          it; *veth* is what the hosts' links carried (headers, scene broadcast, start-up).\n\n\
          *Best of repeats*: per rank count the faster repeat (the experiment's timing \
          convention: other processes only add time) against its own prediction.\n\n\
@@ -584,10 +586,11 @@ fn netns_section(rows: &[Row], findings: &mut Vec<String>) -> String {
         }
     ));
     findings.push(format!(
-        "Network model on emulated hosts (tbf 20 Mbit–1 Gbit, native veth latency; no netem \
-         here): largest wall-time error blocking-rounds {} ({} best of repeats), async {} \
-         ({}) against a 15 % target, cyclesphi {} (CPU-bound rounds on 2 cores); messages \
-         and bytes exact for blocking-rounds and async; latency not emulated.",
+        "Network model on emulated hosts (tbf 20 Mbit–56 Gbit at the veths' latency, and \
+         50 µs / 10 Gbit, 200 µs / 1 Gbit through scripts/netns-relay.c, α measured): \
+         largest wall-time error blocking-rounds {} ({} best of repeats), async {} ({}) \
+         against a 15 % target, cyclesphi {} (CPU-bound rounds on 2 cores); messages and \
+         bytes exact for blocking-rounds and async.",
         w("blocking-rounds"),
         wb("blocking-rounds"),
         w("async"),
