@@ -592,4 +592,57 @@ mod tests {
                    netns-cluster: ptscal-h1 (10.213.14.2) sent 23 bytes, received 9 bytes over its veth";
         assert_eq!(veth_bytes(err), 123);
     }
+
+    /// The beyond variants map onto the simulator's models as `ptlab render` means them:
+    /// CyclesPhi's master is a node of its own (2 clients on 3 hosts), the other policies
+    /// count every rank; options carry over (prefetch, job shape, frame bytes).
+    #[test]
+    fn variants_map_onto_the_simulator() {
+        let (p, n) = sim_policy("mpi-master-worker --protocol cyclesphi --job rows:1", 3).unwrap();
+        assert!(
+            matches!(
+                p,
+                Policy::CyclesPhi {
+                    shape: JobShape::Rows(1),
+                    ..
+                }
+            ),
+            "{p:?}"
+        );
+        assert_eq!(n, 2);
+        let (p, n) = sim_policy(
+            "mpi-master-worker --protocol async --job rows:1 --prefetch",
+            3,
+        )
+        .unwrap();
+        assert!(
+            matches!(
+                p,
+                Policy::MasterWorker {
+                    shape: JobShape::Rows(1),
+                    protocol: Protocol::Async,
+                    prefetch: true,
+                    master_renders: false
+                }
+            ),
+            "{p:?}"
+        );
+        assert_eq!(n, 3);
+        let (p, _) = sim_policy("mpi-static-rows --frame-format u8", 3).unwrap();
+        assert!(
+            matches!(
+                p,
+                Policy::StaticRowsGather {
+                    bytes_per_px: 3,
+                    ..
+                }
+            ),
+            "{p:?}"
+        );
+        assert!(sim_policy("mpi-master-worker --job rows:1", 3).is_err());
+        assert!(sim_policy("mpi-master-worker --protocol cyclesphi --prefetch", 3).is_err());
+        assert!(sim_policy("dynamic-rows", 3).is_err());
+        // Gathers enter the root through every worker's link side by side.
+        assert_eq!(emulated_network(1e-5, 1e6, 3).root_bw, 2e6);
+    }
 }
