@@ -34,6 +34,12 @@ and every file it reads) changed since its reference was made, or a reference is
 
 The variant is llvm_ad_rgb (needs Debian's libllvm19, see scripts/setup-mitsuba), falling
 back to scalar_rgb with a warning. RGB variants only: ptlab is an RGB renderer.
+
+Multichannel mode: a scene whose integrator has AOV channels (Mitsuba's `aov`, e.g.
+`integrator_aov.xml`) keeps every channel of the film's bitmap in both EXRs, named as
+Mitsuba names them (`R, G, B, image.R, ..., image.A, nn.X, ..., depth.y.T`); the JSON
+gains `channels` (Mitsuba's order) and `channel_means`. Every other scene stays RGB. The
+render/accumulate loop is `scripts/mitsuba_passes.py`, shared with `references.py`.
 """
 import argparse
 import hashlib
@@ -42,8 +48,9 @@ import os
 import shutil
 import sys
 import tempfile
-import time
 import xml.etree.ElementTree as ET
+
+import mitsuba_passes
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 REFS = os.path.join(ROOT, "data", "references", "mitsuba-docs")
@@ -201,34 +208,19 @@ def check(suite, names):
 def render(suite, tmp, scene, spp, pass_spp, variant, long_side, refs=REFS, seed0=0):
     import mitsuba as mi
     import drjit as dr
-    import numpy as np
 
     passes = max(2, spp // pass_spp)
     xml = os.path.join(tmp, "docs", "scenes", scene)
-    t0 = time.time()
-    cpu0 = time.process_time()
     scene_obj = mi.load_file(xml)
     film = scene_obj.sensors()[0].film()
     rfilter = str(film.rfilter()).replace("\n", " ")
-    s = None
-    for i in range(passes):
-        img = np.array(mi.render(scene_obj, seed=seed0 + i, spp=pass_spp), dtype=np.float64)[..., :3]
-        if s is None:
-            s, s2 = np.zeros_like(img), np.zeros_like(img)
-        s += img
-        s2 += img * img
-        print(f"  {scene}: pass {i + 1}/{passes}", end="\r", flush=True)
-    wall = time.time() - t0
-    mean = s / passes
-    var = np.maximum(s2 / passes - mean * mean, 0.0) * passes / (passes - 1)
-    stderr = np.sqrt(var / passes)
+    multichannel = mitsuba_passes.is_multichannel(scene_obj)
+    mean, stderr, names, wall, cpu = mitsuba_passes.accumulate(
+        scene_obj, passes, pass_spp, seed0, scene, multichannel)
     os.makedirs(refs, exist_ok=True)
     name = stem(scene)
     for suffix, data in (("", mean), ("_stderr", stderr)):
-        out = os.path.join(refs, f"{name}{suffix}.exr")
-        tmp_out = out + ".tmp.exr"
-        mi.Bitmap(data.astype(np.float32), mi.Bitmap.PixelFormat.RGB).write(tmp_out)
-        os.replace(tmp_out, out)
+        mitsuba_passes.write_exr(os.path.join(refs, f"{name}{suffix}.exr"), data, names)
     prov = {
         "name": name,
         "scene_xml": os.path.join("mitsuba-data", "docs", "scenes", scene),
@@ -248,10 +240,13 @@ def render(suite, tmp, scene, spp, pass_spp, variant, long_side, refs=REFS, seed
         "seeds": f"{seed0}..{seed0 + passes - 1} (one per pass, mi.render(seed=i))",
         "rfilter": rfilter,
         "wall_s": round(wall, 2),
-        "process_cpu_s": round(time.process_time() - cpu0, 2),
-        "mean_rgb": [float(x) for x in mean.reshape(-1, 3).mean(axis=0)],
+        "process_cpu_s": round(cpu, 2),
+        "mean_rgb": [float(x) for x in mean[..., :3].reshape(-1, 3).mean(axis=0)],
         "cpu_count": os.cpu_count(),
     }
+    if multichannel:
+        prov["channels"] = names
+        prov["channel_means"] = mitsuba_passes.mean_per_channel(mean, names)
     tmp_js = os.path.join(refs, name + ".json.tmp")
     with open(tmp_js, "w") as fh:
         json.dump(prov, fh, indent=1)

@@ -21,8 +21,9 @@ import hashlib
 import json
 import os
 import sys
-import time
 import xml.etree.ElementTree as ET
+
+import mitsuba_passes
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCENES = os.path.join(ROOT, "data", "scenes")
@@ -82,7 +83,6 @@ def check(names):
 def render(name, spp, pass_spp, res, max_depth, variant):
     import mitsuba as mi
     import drjit as dr
-    import numpy as np
 
     xml = os.path.join(SCENES, name, "scene.xml")
     passes = max(1, spp // pass_spp)
@@ -93,26 +93,10 @@ def render(name, spp, pass_spp, res, max_depth, variant):
     # standard error still comes from the spread of independent passes.
     if not any(k in rfilter for k in ("Box", "Tent", "Gaussian")):
         sys.exit(f"{name}: film's rfilter is {rfilter}; ptlab reproduces box, tent and gaussian only")
-    t0 = time.time()
-    cpu0 = time.process_time()
-    s = None
-    for i in range(passes):
-        img = np.array(mi.render(scene, seed=i, spp=pass_spp), dtype=np.float64)[..., :3]
-        if s is None:
-            s, s2 = np.zeros_like(img), np.zeros_like(img)
-        s += img
-        s2 += img * img
-        print(f"  {name}: pass {i + 1}/{passes}", end="\r", flush=True)
-    wall = time.time() - t0
-    mean = s / passes
-    var = np.maximum(s2 / passes - mean * mean, 0.0) * passes / max(passes - 1, 1)
-    stderr = np.sqrt(var / passes)
+    mean, stderr, names, wall, cpu = mitsuba_passes.accumulate(scene, passes, pass_spp, 0, name)
     os.makedirs(REFS, exist_ok=True)
     for suffix, data in (("", mean), ("_stderr", stderr)):
-        out = os.path.join(REFS, f"{name}{suffix}.exr")
-        tmp = out + ".tmp.exr"
-        mi.Bitmap(data.astype(np.float32), mi.Bitmap.PixelFormat.RGB).write(tmp)
-        os.replace(tmp, out)
+        mitsuba_passes.write_exr(os.path.join(REFS, f"{name}{suffix}.exr"), data, names)
     integ = scene.integrator()
     prov = {
         "name": name,
@@ -132,7 +116,7 @@ def render(name, spp, pass_spp, res, max_depth, variant):
         "seeds": f"0..{passes - 1} (one per pass, mi.render(seed=i))",
         "rfilter": rfilter,
         "wall_s": round(wall, 2),
-        "process_cpu_s": round(time.process_time() - cpu0, 2),
+        "process_cpu_s": round(cpu, 2),
         "mean_rgb": [float(x) for x in mean.reshape(-1, 3).mean(axis=0)],
         "cpu_count": os.cpu_count(),
     }
