@@ -7,8 +7,12 @@ pub mod mpi_render;
 pub mod render;
 
 use anyhow::{Context, Result};
+use ptlab::film::channels::ChannelFilm;
 use ptlab::film::{Film, exr_io, png_io};
+use ptlab::kernel::aov::AovDesc;
 use ptlab::provenance::RenderProvenance;
+use ptlab::sampler::AnySampler;
+use ptlab::scene::Scene;
 use std::path::Path;
 
 /// `-D name=value` pairs.
@@ -43,19 +47,48 @@ pub fn parse_res(s: &str) -> Result<(u32, u32), String> {
     Ok((w, h))
 }
 
+/// The `aov` integrator's AOV pass over samples `0..spp` ([`ptlab::kernel::aov::render_aovs`]),
+/// paired with its description; `None` for the other integrators.
+pub fn aov_pass(
+    scene: &Scene,
+    sampler: &AnySampler,
+    spp: u32,
+    threads: usize,
+) -> Result<Option<(AovDesc, ChannelFilm)>> {
+    let film = ptlab::kernel::aov::render_aovs(scene, sampler, 0..spp, threads)?;
+    Ok(scene.integrator().aov.clone().zip(film))
+}
+
 /// Writes the EXR (f32 + provenance), and the optional standard-error EXR and PNG preview.
+/// With the `aov` integrator's channels (`aov`), both EXRs hold every channel under
+/// Mitsuba's names ([`ptlab::kernel::aov::assemble`]: `R, G, B`, `<inner>.R … .A`, the
+/// AOVs); the PNG stays the RGB image.
 pub fn write_images(
     output: &Path,
     stderr_out: Option<&Path>,
     png: Option<&Path>,
     film: &Film,
     prov: &RenderProvenance,
+    aov: Option<&(AovDesc, ChannelFilm)>,
 ) -> Result<()> {
     let attrs = prov.attributes();
     let rgb = film.to_rgb();
-    exr_io::write_rgb(output, film.width, film.height, &rgb, &attrs)?;
+    let write = |path: &Path, rgb: &[[f32; 3]], stderr: bool| -> Result<()> {
+        match aov {
+            Some((desc, aovs)) => {
+                let (names, values) = ptlab::kernel::aov::assemble(desc, rgb, aovs, stderr);
+                let channels: Vec<(String, Vec<f32>)> = names.into_iter().zip(values).collect();
+                let mut attrs = attrs.clone();
+                attrs.push(("ptlab.channels".into(), desc.channel_names().join(",")));
+                exr_io::write_channels(path, film.width, film.height, &channels, &attrs)?;
+            }
+            None => exr_io::write_rgb(path, film.width, film.height, rgb, &attrs)?,
+        }
+        Ok(())
+    };
+    write(output, &rgb, false)?;
     if let Some(p) = stderr_out {
-        exr_io::write_rgb(p, film.width, film.height, &film.to_stderr_rgb(), &attrs)?;
+        write(p, &film.to_stderr_rgb(), true)?;
     }
     if let Some(p) = png {
         png_io::write_preview(p, film.width, film.height, &rgb, 1.0)?;

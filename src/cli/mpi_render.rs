@@ -2,7 +2,7 @@
 //! scene, all ranks render, rank 0 writes the outputs.
 
 use super::render::{RenderArgs, default_checkpoint};
-use super::{parse_defines, write_images, write_stats};
+use super::{aov_pass, parse_defines, write_images, write_stats};
 use anyhow::Result;
 use ptlab::provenance::RenderProvenance;
 use ptlab::scene::{self, Scene};
@@ -79,12 +79,17 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
         prov.nonfinite = nonfinite;
         prov.film_hash = format!("{:016x}", film.hash());
         args.check_nonfinite(film).unwrap_or_else(|e| fail(e));
+        // The `aov` integrator's AOV pass runs on rank 0 alone: one ray per sample, a
+        // small fraction of the render.
+        let aov =
+            aov_pass(&scene, &sampler, prov.spp_completed, threads).unwrap_or_else(|e| fail(e));
         write_images(
             &args.output,
             args.stderr_out.as_deref(),
             args.png.as_deref(),
             film,
             prov,
+            aov.as_ref(),
         )
         .unwrap_or_else(|e| fail(e));
     };

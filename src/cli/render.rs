@@ -1,7 +1,7 @@
 //! `ptlab render`: load, build, render with the chosen sampler and scheduler, write the EXR
 //! with provenance.
 
-use super::{parse_defines, parse_res, write_images, write_stats};
+use super::{aov_pass, parse_defines, parse_res, write_images, write_stats};
 use anyhow::{Result, bail};
 use ptlab::checkpoint::{Checkpoint, JobIdentity, PassPlan, render_passes};
 use ptlab::film::Film;
@@ -391,12 +391,14 @@ pub fn render(args: RenderArgs) -> Result<()> {
             args, &scheduler, &scene, &sampler, film, prov, &bar, tris, load_s,
         );
     }
+    let aov = aov_pass(&scene, &sampler, prov.spp_completed, threads)?;
     write_images(
         &args.output,
         args.stderr_out.as_deref(),
         args.png.as_deref(),
         &film,
         &prov,
+        aov.as_ref(),
     )?;
     if !args.quiet {
         eprintln!(
@@ -566,12 +568,14 @@ fn render_offline(
             &prov,
         )?;
     }
+    let aov = aov_pass(scene, sampler, prov.spp_completed, threads)?;
     write_images(
         &args.output,
         args.stderr_out.as_deref(),
         args.png.as_deref(),
         &film,
         &prov,
+        aov.as_ref(),
     )?;
     if report.cancelled {
         Checkpoint::write_parts(&ckpt_path, &identity, report.spp_completed, &film)?;

@@ -6,6 +6,7 @@
 //! time in index order, so an image built progressively (interactive frames, resumed
 //! checkpoints) is bit-identical to one built in a single pass.
 
+pub mod channels;
 pub mod exr_io;
 pub mod filter;
 pub mod nonfinite;

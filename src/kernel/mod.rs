@@ -5,6 +5,7 @@
 //! one at a time in index order into its own accumulator, so the result depends only on the
 //! job, never on who rendered what when.
 
+pub mod aov;
 pub mod capture;
 pub mod dims;
 pub mod direct;
@@ -115,8 +116,9 @@ pub(crate) fn render_pixel_logged<S: Sampler + ?Sized, L: capture::RayLog>(
     stats: &mut KernelStats,
     log: &mut L,
 ) {
-    match sampler.as_any_sampler() {
-        Some(any) => any.visit(PixelSamples {
+    with_concrete_sampler(
+        sampler,
+        PixelSamples {
             scene,
             camera,
             pixel,
@@ -124,15 +126,43 @@ pub(crate) fn render_pixel_logged<S: Sampler + ?Sized, L: capture::RayLog>(
             acc,
             stats,
             log,
-        }),
-        None => render_samples(scene, sampler, camera, pixel, samples, acc, stats, log),
+        },
+    );
+}
+
+/// Work over one pixel's samples that wants its sampler's concrete type: see
+/// [`with_concrete_sampler`].
+pub(crate) trait SampledJob {
+    type Output;
+    fn run<S: Sampler + ?Sized>(self, sampler: &S) -> Self::Output;
+}
+
+/// Runs `job` with the concrete sampler behind `sampler` where it is a
+/// [`crate::sampler::AnySampler`] (through [`crate::sampler::AnySampler::visit`]), else
+/// with `sampler` itself — so that the pixel loop (and the path it traces) is compiled
+/// once per concrete sampler and every draw is a direct, inlinable call: one match per
+/// pixel instead of one per dimension drawn (issue #15's sampler dispatch). The one place
+/// that dispatch happens, for the RGB pixel loop and the `aov` pass alike.
+#[inline]
+pub(crate) fn with_concrete_sampler<S: Sampler + ?Sized, J: SampledJob>(
+    sampler: &S,
+    job: J,
+) -> J::Output {
+    struct Visit<J>(J);
+    impl<J: SampledJob> SamplerVisitor for Visit<J> {
+        type Output = J::Output;
+        #[inline]
+        fn visit<S: Sampler>(self, sampler: &S) -> J::Output {
+            self.0.run(sampler)
+        }
+    }
+    match sampler.as_any_sampler() {
+        Some(any) => any.visit(Visit(job)),
+        None => job.run(sampler),
     }
 }
 
-/// One pixel's sample loop waiting for its sampler type: [`render_pixel_logged`] hands it
-/// to [`crate::sampler::AnySampler::visit`], so that the loop (and the path it traces) is
-/// compiled once per concrete sampler and every draw is a direct, inlinable call — one
-/// match per pixel instead of one per dimension drawn (issue #15's sampler dispatch).
+/// One pixel's samples, in index order, into its accumulator.
 struct PixelSamples<'a, L> {
     scene: &'a Scene,
     camera: &'a Camera,
@@ -143,58 +173,60 @@ struct PixelSamples<'a, L> {
     log: &'a mut L,
 }
 
-impl<L: capture::RayLog> SamplerVisitor for PixelSamples<'_, L> {
+impl<L: capture::RayLog> SampledJob for PixelSamples<'_, L> {
     type Output = ();
     #[inline]
-    fn visit<S: Sampler>(self, sampler: &S) {
-        render_samples(
-            self.scene,
-            sampler,
-            self.camera,
-            self.pixel,
-            self.samples,
-            self.acc,
-            self.stats,
-            self.log,
-        );
+    fn run<S: Sampler + ?Sized>(self, sampler: &S) {
+        let PixelSamples {
+            scene,
+            camera,
+            pixel,
+            samples,
+            acc,
+            stats,
+            log,
+        } = self;
+        for index in samples {
+            let key = SampleKey { pixel, index };
+            let ray = camera_ray(scene, sampler, camera, key);
+            let l = radiance(scene, sampler, key, ray, stats, log);
+            stats.samples += 1;
+            if !l.is_finite() {
+                stats.nonfinite += 1;
+            }
+            acc.add(l);
+        }
     }
 }
 
-/// Samples `samples` of `pixel`, in index order, into `acc`.
+/// The camera ray of sample `key`: the film position drawn from the reconstruction filter
+/// (dimensions [`dims::FILM`]) and, for a camera with a lens, the lens position
+/// ([`dims::LENS`]). Every integrator's pass starts here, so sample `i` of a pixel is the
+/// same ray in all of them.
 #[inline]
-#[allow(clippy::too_many_arguments)]
-fn render_samples<S: Sampler + ?Sized, L: capture::RayLog>(
+pub(crate) fn camera_ray<S: Sampler + ?Sized>(
     scene: &Scene,
     sampler: &S,
     camera: &Camera,
-    pixel: [u32; 2],
-    samples: Range<u32>,
-    acc: &mut PixelAccum,
-    stats: &mut KernelStats,
-    log: &mut L,
-) {
-    let film_sampler = scene.film_sampler();
-    for index in samples {
-        let key = SampleKey { pixel, index };
-        let u = sampler.sample_2d(key, dims::FILM);
-        let film = film_sampler.position(pixel, u, camera.width, camera.height);
-        let lens = if camera.has_lens() {
-            sampler.sample_2d(key, dims::LENS)
-        } else {
-            [0.5; 2]
-        };
-        let ray = camera.generate_ray(film, lens);
-        let l = radiance(scene, sampler, key, ray, stats, log);
-        stats.samples += 1;
-        if !l.is_finite() {
-            stats.nonfinite += 1;
-        }
-        acc.add(l);
-    }
+    key: SampleKey,
+) -> crate::math::Ray {
+    let u = sampler.sample_2d(key, dims::FILM);
+    let film = scene
+        .film_sampler()
+        .position(key.pixel, u, camera.width, camera.height);
+    let lens = if camera.has_lens() {
+        sampler.sample_2d(key, dims::LENS)
+    } else {
+        [0.5; 2]
+    };
+    camera.generate_ray(film, lens)
 }
 
-/// The scene's integrator for one camera ray (the seam between the pixel loop and the
-/// estimators: `path` and `direct` share the scene, sampler and dimension contract).
+/// The scene's integrator for one camera ray: the seam between the pixel loop and the
+/// estimators. `path` and `direct` share the scene, sampler and dimension contract; `aov`
+/// ([`aov`]) wraps one of them — its radiance is the nested integrator's (the scene's
+/// `kind`), and its AOV channels come from a second pass over the same camera rays
+/// ([`aov::render_aovs`]).
 #[inline]
 fn radiance<S: Sampler + ?Sized, L: capture::RayLog>(
     scene: &Scene,

@@ -47,6 +47,7 @@ pub fn empty_scene(width: u32, height: u32, cam: Mat4, fov_x: f32, max_depth: i3
             rr_depth: 5,
             hide_emitters: false,
             disable_mis: false,
+            aov: None,
         },
         spp: 16,
         sampler: "independent".into(),

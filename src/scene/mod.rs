@@ -44,8 +44,8 @@ pub enum IntegratorKind {
     },
 }
 
-/// Mitsuba's integrator parameters (`src/integrators/path.cpp`, `direct.cpp`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+/// Mitsuba's integrator parameters (`src/integrators/path.cpp`, `direct.cpp`, `aov.cpp`).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct IntegratorDesc {
     /// The estimator (`path` unless the scene says otherwise).
     #[serde(default)]
@@ -62,6 +62,11 @@ pub struct IntegratorDesc {
     #[doc(hidden)]
     #[serde(default)]
     pub disable_mis: bool,
+    /// Mitsuba's `aov` around the integrator above (`kind` and the rest are then the
+    /// nested integrator's): its AOV list and the nested integrator's name
+    /// ([`crate::kernel::aov`]).
+    #[serde(default)]
+    pub aov: Option<crate::kernel::aov::AovDesc>,
 }
 
 impl Default for IntegratorDesc {
@@ -72,6 +77,7 @@ impl Default for IntegratorDesc {
             rr_depth: 5,
             hide_emitters: false,
             disable_mis: false,
+            aov: None,
         }
     }
 }

@@ -12,7 +12,7 @@
 //! `plugins/sensors.rs`) `orthographic`, with film `hdrfilm`, rfilters `box tent gaussian`
 //! and samplers `independent stratified multijitter orthogonal ldsampler` (nested or a
 //! top-level `<sampler id>` used by `<ref>`; the default of `ptlab render` unless
-//! `--sampler` is given); integrators `path` and (in `plugins/integrators.rs`) `direct`.
+//! `--sampler` is given); integrators `path` and (in `plugins/integrators.rs`) `direct` and `aov`.
 
 use super::camera::{self, Camera, FovAxis, ThinLens};
 use super::mitsuba::hash_chunk;
@@ -109,7 +109,7 @@ pub(crate) fn build(g: &Graph, search: Vec<PathBuf>, hash: &mut Fnv1a) -> crate:
                         .loc
                         .err("only one <integrator> can be specified per scene"));
                 }
-                b.integrator = Some(b.integrator(idx)?);
+                b.integrator = Some(b.integrator(idx)?); // plugins/integrators.rs
             }
             // Mitsuba adds surface emitters through their shape only; a top-level `area`
             // emitter that no shape references has no effect there either.
@@ -1718,38 +1718,5 @@ impl Builder<'_> {
         }
         p.finish(self.g)?;
         Ok((ty.to_string(), spp as u32, params))
-    }
-
-    /// `path` (`src/integrators/path.cpp`): `max_depth` −1 (or ≥ 0), `rr_depth` 5 (> 0),
-    /// `hide_emitters` false.
-    fn integrator(&mut self, idx: usize) -> crate::Result<IntegratorDesc> {
-        let obj = &self.g.objs[idx];
-        let p = Props::new(obj);
-        if obj.ty == "direct" {
-            let d = self.direct_integrator(&p)?;
-            p.finish(self.g)?;
-            return Ok(d);
-        }
-        if obj.ty != "path" {
-            return Err(unsupported(&p, "integrator", "path, direct"));
-        }
-        let d = IntegratorDesc::default();
-        let max_depth = p.int_or("max_depth", d.max_depth as i64)?;
-        let rr_depth = p.int_or("rr_depth", d.rr_depth as i64)?;
-        let hide_emitters = p.bool_or("hide_emitters", d.hide_emitters)?;
-        if max_depth < -1 || max_depth > i32::MAX as i64 {
-            return Err(p.err("\"max_depth\" must be set to -1 (infinite) or a value >= 0"));
-        }
-        if rr_depth <= 0 || rr_depth > i32::MAX as i64 {
-            return Err(p.err("\"rr_depth\" must be set to a value greater than zero"));
-        }
-        p.finish(self.g)?;
-        Ok(IntegratorDesc {
-            kind: Default::default(),
-            max_depth: max_depth as i32,
-            rr_depth: rr_depth as i32,
-            hide_emitters,
-            disable_mis: false,
-        })
     }
 }

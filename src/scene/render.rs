@@ -386,6 +386,26 @@ impl Scene {
         self.accel.occluded(ray)
     }
 
+    /// The shape and primitive the closest hit along `ray` lies on, for the `aov`
+    /// integrator's `shape_index` / `prim_index`: shapes numbered meshes first, then
+    /// spheres, then cylinders (each in load order); the primitive is the triangle's index
+    /// within its mesh (0 for the analytic shapes, as Mitsuba's).
+    pub fn shape_and_primitive(&self, ray: &Ray) -> Option<[u32; 2]> {
+        let hit = self.accel.intersect(ray)?;
+        let (meshes, spheres) = (
+            self.desc.meshes.len() as u32,
+            self.desc.spheres.len() as u32,
+        );
+        Some(match hit.prim {
+            Prim::Triangle(g) => {
+                let mi = self.tri_mesh[g as usize];
+                [mi, g - self.mesh_first_tri[mi as usize]]
+            }
+            Prim::Sphere(i) => [meshes + i, 0],
+            Prim::Cylinder(i) => [meshes + spheres + i, 0],
+        })
+    }
+
     /// Closest surface hit, with Mitsuba's surface-interaction conventions: geometric normal
     /// from the triangle winding `(p1 − p0) × (p2 − p0)`, shading normal interpolated from
     /// vertex normals, uv interpolated (or the barycentrics `(b1, b2)` without uvs);
