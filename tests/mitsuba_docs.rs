@@ -8,37 +8,21 @@
 //! it waits for — and then fail with exactly that plugin named. A listed scene that starts
 //! loading fails the test too, so the list stays true as plugins land.
 
-use std::path::PathBuf;
+mod common;
 
 /// In-scope scenes that do not load yet, and the text their error must contain (the
-/// plugin ptlab does not support yet).
-const WAITING: &[(&str, &str)] = &[(
-    "integrator_aov.xml",
-    "unsupported integrator plugin \"aov\"",
-)];
-
-fn suite() -> Option<PathBuf> {
-    let root = PathBuf::from(std::env::var_os("PTLAB_EXTERNAL_SCENES")?).join("mitsuba-data");
-    root.join("MANIFEST.tsv").is_file().then_some(root)
-}
+/// plugin ptlab does not support yet). Empty since the `aov` integrator landed.
+const WAITING: &[(&str, &str)] = &[];
 
 #[test]
 fn in_scope_documentation_scenes_load_or_wait_for_a_named_plugin() {
-    let Some(root) = suite() else {
+    let Some(root) = common::mitsuba_docs_suite() else {
         eprintln!(
             "PTLAB_EXTERNAL_SCENES/mitsuba-data not present: skipping the documentation suite"
         );
         return;
     };
-    let manifest = std::fs::read_to_string(root.join("MANIFEST.tsv")).unwrap();
-    let mut in_scope = Vec::new();
-    for line in manifest.lines().skip(1) {
-        let cols: Vec<&str> = line.split('\t').collect();
-        assert!(cols.len() >= 3, "MANIFEST.tsv: bad line {line:?}");
-        if cols[2] == "yes" {
-            in_scope.push(cols[0].to_string());
-        }
-    }
+    let in_scope = common::mitsuba_docs_in_scope(&root);
     for (w, _) in WAITING {
         assert!(
             in_scope.iter().any(|s| s == w),

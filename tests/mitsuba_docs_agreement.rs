@@ -26,17 +26,21 @@
 //! true. Scenes that do not load are the business of `tests/mitsuba_docs.rs` (its `WAITING`
 //! list); here they are reported and skipped, so they are compared as soon as they load.
 //!
+//! The `aov` scene's reference is multichannel (every channel of Mitsuba's film, by name);
+//! besides its RGB, each channel group (`<inner>.RGB`, `<inner>.A`, each AOV) is compared
+//! by the same criteria, with a floor on the standard error for near-deterministic
+//! channels ([`compare_aovs`]), and gets its own row `scene[group]` in the table and CSV.
+//!
 //! The test prints the table (scene, mean difference, worst block z) and writes it to
 //! `reports/results/mitsuba-docs/agreement.csv` (deterministic: same build ⇒ same file).
 
 mod common;
 
-use ptlab::film::{Film, exr_io};
+use ptlab::film::exr_io;
 use ptlab::metrics::{Comparison, Inputs, compare};
 use ptlab::sampler::Independent;
-use ptlab::sched::{DynamicRows, NoProgress, RenderJob, Scheduler};
 use rayon::prelude::*;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Samples per pixel ptlab renders a scene with, unless [`SPP_OVERRIDES`] says otherwise.
 const SPP: u32 = 256;
@@ -63,25 +67,6 @@ const SPP_OVERRIDES: &[(&str, u32)] = &[];
 const DISAGREES: &[(&str, &str)] = &[];
 
 const REFS: &str = "data/references/mitsuba-docs";
-
-fn suite() -> Option<PathBuf> {
-    let root = PathBuf::from(std::env::var_os("PTLAB_EXTERNAL_SCENES")?).join("mitsuba-data");
-    root.join("MANIFEST.tsv").is_file().then_some(root)
-}
-
-fn in_scope(root: &Path) -> Vec<String> {
-    let manifest = std::fs::read_to_string(root.join("MANIFEST.tsv")).unwrap();
-    manifest
-        .lines()
-        .enumerate()
-        .skip(1)
-        .filter_map(|(i, line)| {
-            let cols: Vec<&str> = line.split('\t').collect();
-            assert!(cols.len() >= 3, "MANIFEST.tsv:{}: bad line {line:?}", i + 1);
-            (cols[2] == "yes").then(|| cols[0].to_string())
-        })
-        .collect()
-}
 
 fn stem(scene: &str) -> &str {
     scene.strip_suffix(".xml").unwrap_or(scene)
@@ -145,6 +130,8 @@ enum Outcome {
         width: u32,
         height: u32,
         c: Comparison,
+        /// The `aov` integrator's channel groups ([`compare_aovs`]).
+        aov: Option<Vec<(String, Comparison)>>,
     },
 }
 
@@ -164,19 +151,7 @@ fn render_scene(root: &Path, scene: &str, spp: u32) -> Outcome {
     desc.apply_render_overrides(Some((w, h)), None);
     let scene_built = common::build_scene(desc).unwrap();
     let sampler = Independent::new(12345);
-    let mut film = Film::new(w, h);
-    let job = RenderJob {
-        scene: &scene_built,
-        sampler: &sampler,
-        samples: 0..spp,
-        threads: 1,
-        progress: &NoProgress,
-        camera: None,
-        pool: None,
-        cancel: None,
-        finish: None,
-    };
-    DynamicRows::default().render(&job, &mut film).unwrap();
+    let film = common::render(&scene_built, &sampler, spp, 1);
     assert_eq!(film.dropped(), 0, "{scene}: non-finite samples");
     let test = film.to_rgb();
     let test_se = film.to_stderr_rgb();
@@ -189,12 +164,108 @@ fn render_scene(root: &Path, scene: &str, spp: u32) -> Outcome {
         ref_stderr: Some(&ref_se.pixels),
     })
     .unwrap();
+    let aov = ptlab::kernel::aov::render_aovs(&scene_built, &sampler, 0..spp, 1)
+        .unwrap()
+        .map(|aovs| {
+            let desc = scene_built.integrator().aov.as_ref().unwrap();
+            compare_aovs(&refs, scene, desc, &test, &test_se, &aovs)
+        });
     Outcome::Compared {
         spp,
         width: w,
         height: h,
         c,
+        aov,
     }
+}
+
+/// Compares one group of up to three channels (row-major values each) by
+/// [`ptlab::metrics::compare`], padding to three by repeating the last channel, with the
+/// standard-error floor explained at [`compare_aovs`] added to the test's.
+fn compare_group(
+    w: u32,
+    h: u32,
+    test: &[Vec<f32>],
+    test_se: &[Vec<f32>],
+    reference: &[Vec<f32>],
+    ref_se: &[Vec<f32>],
+) -> Comparison {
+    let triplets = |chans: &[Vec<f32>]| -> Vec<[f32; 3]> {
+        (0..(w * h) as usize)
+            .map(|p| std::array::from_fn(|k| chans[k.min(chans.len() - 1)][p]))
+            .collect()
+    };
+    let floored: Vec<Vec<f32>> = test_se
+        .iter()
+        .zip(reference)
+        .map(|(se, r)| {
+            let floor = 1e-4 * r.iter().fold(0f32, |m, v| m.max(v.abs()));
+            se.iter().map(|s| s.hypot(floor)).collect()
+        })
+        .collect();
+    compare(&Inputs {
+        width: w,
+        height: h,
+        test: &triplets(test),
+        reference: &triplets(reference),
+        test_stderr: Some(&triplets(&floored)),
+        ref_stderr: Some(&triplets(ref_se)),
+    })
+    .unwrap()
+}
+
+/// The `aov` integrator's channel groups compared with Mitsuba's multichannel reference:
+/// (group, comparison) for `R,G,B`'s copy `<inner>.R,G,B`, `<inner>.A` and each AOV, every
+/// group by [`verdict`]. Groups of one or two channels are padded to three by repeating
+/// their last channel (the criteria are per channel, so the repeat changes nothing).
+///
+/// The test's per-pixel standard error gets a floor, in quadrature, of 1e-4 × the channel's
+/// largest |value| in the reference: positions, normals and depths are near-deterministic
+/// (a pixel inside a flat surface has a normal of standard error 0 in both renderers), so
+/// without it two float32 renderings of the same hit point, which differ by a few ulp, would
+/// be "infinitely many σ" apart. 1e-4 is ~100× float32 rounding at the channel's scale and far
+/// below a real error (a tenth of a pixel's camera shift moves depth here by ~1e-2).
+fn compare_aovs(
+    refs: &Path,
+    scene: &str,
+    desc: &ptlab::kernel::aov::AovDesc,
+    rgb: &[[f32; 3]],
+    rgb_se: &[[f32; 3]],
+    aovs: &ptlab::film::channels::ChannelFilm,
+) -> Vec<(String, Comparison)> {
+    let reference = exr_io::read_channels(&refs.join(format!("{}.exr", stem(scene)))).unwrap();
+    let ref_se = exr_io::read_channels(&refs.join(format!("{}_stderr.exr", stem(scene)))).unwrap();
+    let (names, test) = ptlab::kernel::aov::assemble(desc, rgb, aovs, false);
+    let (_, test_se) = ptlab::kernel::aov::assemble(desc, rgb_se, aovs, true);
+    let (w, h) = (aovs.width, aovs.height);
+    // Groups of channel indices into `names`, after the leading R, G, B (compared above).
+    let mut groups: Vec<(String, Vec<usize>)> = vec![
+        (format!("{}.RGB", desc.inner), vec![3, 4, 5]),
+        (format!("{}.A", desc.inner), vec![6]),
+    ];
+    let mut next = 7;
+    for a in &desc.aovs {
+        let n = a.ty.suffixes().len();
+        groups.push((a.name.clone(), (next..next + n).collect()));
+        next += n;
+    }
+    assert_eq!(next, names.len());
+    let get = |img: &exr_io::ChannelImage, name: &str| -> Vec<f32> {
+        img.channel(name)
+            .unwrap_or_else(|| panic!("{scene}: the reference has no channel {name}"))
+            .to_vec()
+    };
+    groups
+        .into_iter()
+        .map(|(group, idx)| {
+            let r: Vec<Vec<f32>> = idx.iter().map(|&i| get(&reference, &names[i])).collect();
+            let rs: Vec<Vec<f32>> = idx.iter().map(|&i| get(&ref_se, &names[i])).collect();
+            let t: Vec<Vec<f32>> = idx.iter().map(|&i| test[i].clone()).collect();
+            let ts: Vec<Vec<f32>> = idx.iter().map(|&i| test_se[i].clone()).collect();
+            let c = compare_group(w, h, &t, &ts, &r, &rs);
+            (group, c)
+        })
+        .collect()
 }
 
 /// Writes `text` to `path` through a temporary file and a rename.
@@ -207,13 +278,13 @@ fn write_atomic(path: &Path, text: &str) {
 
 #[test]
 fn documentation_scenes_agree_with_mitsuba() {
-    let Some(root) = suite() else {
+    let Some(root) = common::mitsuba_docs_suite() else {
         eprintln!(
             "PTLAB_EXTERNAL_SCENES/mitsuba-data not present: skipping the documentation suite"
         );
         return;
     };
-    let scenes = in_scope(&root);
+    let scenes = common::mitsuba_docs_in_scope(&root);
     let listed = DISAGREES.iter().map(|(s, _)| *s);
     for s in listed.chain(SPP_OVERRIDES.iter().map(|(s, _)| *s)) {
         assert!(
@@ -265,6 +336,7 @@ fn documentation_scenes_agree_with_mitsuba() {
                 width,
                 height,
                 c,
+                aov,
             } => {
                 let v = verdict(c);
                 let (rel, z) = mean_summary(c);
@@ -305,6 +377,33 @@ fn documentation_scenes_agree_with_mitsuba() {
                     "{scene:<46} {status:>10} {rel:>+9.3} {z:>8.2} {:>7.2}  {note}\n",
                     c.block_z_max
                 );
+                // The `aov` integrator's other channel groups, one row each
+                // (`scene[group]`), by the same criteria.
+                for (group, c) in aov.iter().flatten() {
+                    let v = verdict(c);
+                    let (rel, z) = mean_summary(c);
+                    let label = format!("{scene}[{group}]");
+                    let (status, note) = match &v {
+                        Ok(()) => ("agrees", String::new()),
+                        Err(why) => {
+                            problems.push(format!("{label}: {why}"));
+                            ("FLAGGED", why.clone())
+                        }
+                    };
+                    csv += &format!(
+                        "{label},{status},{width},{height},{spp},{:.6},{:.6},{:.6},{rel:.4},{z:.3},{:.4},{:.3},{}\n",
+                        c.mean_ref[0],
+                        c.mean_ref[1],
+                        c.mean_ref[2],
+                        c.block_frac_gt4,
+                        c.block_z_max,
+                        note.replace(['\n', ','], " ")
+                    );
+                    table += &format!(
+                        "{label:<46} {status:>10} {rel:>+9.3} {z:>8.2} {:>7.2}  {note}\n",
+                        c.block_z_max
+                    );
+                }
             }
         }
     }
@@ -365,6 +464,62 @@ fn calibration_renders_agree() {
         );
         if let Err(why) = verdict(&c) {
             flagged.push(format!("{name}: {why}"));
+        }
+        // A multichannel (`aov`) reference: every other channel too, in groups of up to
+        // three sharing a prefix (`nn.X, nn.Y, nn.Z`), by the same criteria and floor.
+        let chans = |dir: &Path, suffix: &str| {
+            exr_io::read_channels(&dir.join(format!("{name}{suffix}.exr"))).unwrap()
+        };
+        let reference = chans(&refs, "");
+        if reference.channels.len() > 3 {
+            let (ref_se, cal, cal_se) = (
+                chans(&refs, "_stderr"),
+                chans(&refs.join("calibration"), ""),
+                chans(&refs.join("calibration"), "_stderr"),
+            );
+            let mut groups: Vec<(String, Vec<String>)> = Vec::new();
+            for (ch, _) in &reference.channels {
+                if ["R", "G", "B"].contains(&ch.as_str()) {
+                    continue;
+                }
+                let prefix = ch
+                    .rsplit_once('.')
+                    .map_or(ch.as_str(), |(p, _)| p)
+                    .to_string();
+                match groups.last_mut() {
+                    Some((p, g)) if *p == prefix && g.len() < 3 => g.push(ch.clone()),
+                    _ => groups.push((prefix, vec![ch.clone()])),
+                }
+            }
+            for (prefix, group) in groups {
+                let take = |img: &exr_io::ChannelImage| -> Vec<Vec<f32>> {
+                    group
+                        .iter()
+                        .map(|ch| {
+                            img.channel(ch)
+                                .unwrap_or_else(|| panic!("{name}: no channel {ch}"))
+                                .to_vec()
+                        })
+                        .collect()
+                };
+                let c = compare_group(
+                    reference.width,
+                    reference.height,
+                    &take(&cal),
+                    &take(&cal_se),
+                    &take(&reference),
+                    &take(&ref_se),
+                );
+                let (rel, z) = mean_summary(&c);
+                eprintln!(
+                    "calibration {name}[{}]: Δmean {rel:+.3} % ({z:.2}σ), block z max {:.2}",
+                    group.join(","),
+                    c.block_z_max
+                );
+                if let Err(why) = verdict(&c) {
+                    flagged.push(format!("{name}[{prefix}]: {why}"));
+                }
+            }
         }
     }
     assert!(

@@ -51,6 +51,30 @@ pub fn build_scene(desc: ptlab::scene::SceneDesc) -> ptlab::Result<Scene> {
     Scene::build_with(desc, test_backend())
 }
 
+/// Mitsuba's documentation scene suite (mitsuba-renderer/mitsuba-data) at
+/// `$PTLAB_EXTERNAL_SCENES/mitsuba-data`, when it is there with its `MANIFEST.tsv`.
+pub fn mitsuba_docs_suite() -> Option<std::path::PathBuf> {
+    let root =
+        std::path::PathBuf::from(std::env::var_os("PTLAB_EXTERNAL_SCENES")?).join("mitsuba-data");
+    root.join("MANIFEST.tsv").is_file().then_some(root)
+}
+
+/// The suite's in-scope scenes (`MANIFEST.tsv` rows whose third column is `yes`), in the
+/// manifest's order.
+pub fn mitsuba_docs_in_scope(root: &Path) -> Vec<String> {
+    let manifest = std::fs::read_to_string(root.join("MANIFEST.tsv")).unwrap();
+    manifest
+        .lines()
+        .enumerate()
+        .skip(1)
+        .filter_map(|(i, line)| {
+            let cols: Vec<&str> = line.split('\t').collect();
+            assert!(cols.len() >= 3, "MANIFEST.tsv:{}: bad line {line:?}", i + 1);
+            (cols[2] == "yes").then(|| cols[0].to_string())
+        })
+        .collect()
+}
+
 pub fn render<S: Sampler>(scene: &Scene, sampler: &S, spp: u32, threads: usize) -> Film {
     let mut film = Film::new(scene.desc.film.width, scene.desc.film.height);
     let job = RenderJob {
@@ -80,7 +104,6 @@ pub fn render_and_compare(
 
 /// [`render_and_compare`] with the loaded scene description changed by `edit` first (e.g.
 /// the test-only integrator switches).
-#[allow(dead_code)]
 pub fn render_and_compare_with(
     scene_xml: &Path,
     reference: &Path,
