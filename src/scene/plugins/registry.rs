@@ -154,7 +154,7 @@ mod tests {
     }
 
     /// `docs/mitsuba.md`'s table of supported plugins lists exactly each registry's names,
-    /// in order (the integrator row is not a registry of this module and is not checked).
+    /// in order (the integrator row is held to `plugins::integrators`'s list by its own test).
     #[test]
     fn docs_plugin_table_matches_the_registries() {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/mitsuba.md");
