@@ -23,6 +23,9 @@ import os
 import sys
 import xml.etree.ElementTree as ET
 
+# The shared pass loop sits beside this script; importers that load it by path (the
+# references notebook) do not put scripts/ on sys.path, so add it here.
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import mitsuba_passes
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
