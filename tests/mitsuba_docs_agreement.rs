@@ -107,6 +107,34 @@ fn verdict(c: &Comparison) -> Result<(), String> {
     }
 }
 
+/// One row of `agreement.csv` and of the printed table: `label` (a scene, or
+/// `scene[group]` for an aov channel group), its status and note, and the comparison's
+/// means and block statistics.
+fn push_row(
+    csv: &mut String,
+    table: &mut String,
+    label: &str,
+    status: &str,
+    (width, height, spp): (u32, u32, u32),
+    c: &Comparison,
+    note: &str,
+) {
+    let (rel, z) = mean_summary(c);
+    *csv += &format!(
+        "{label},{status},{width},{height},{spp},{:.6},{:.6},{:.6},{rel:.4},{z:.3},{:.4},{:.3},{}\n",
+        c.mean_ref[0],
+        c.mean_ref[1],
+        c.mean_ref[2],
+        c.block_frac_gt4,
+        c.block_z_max,
+        note.replace(['\n', ','], " ")
+    );
+    *table += &format!(
+        "{label:<46} {status:>10} {rel:>+9.3} {z:>8.2} {:>7.2}  {note}\n",
+        c.block_z_max
+    );
+}
+
 /// Largest relative channel mean difference (signed, %) and the largest |z| of a channel mean.
 fn mean_summary(c: &Comparison) -> (f64, f64) {
     let (mut rel, mut z) = (0.0f64, 0.0f64);
@@ -339,7 +367,7 @@ fn documentation_scenes_agree_with_mitsuba() {
                 aov,
             } => {
                 let v = verdict(c);
-                let (rel, z) = mean_summary(c);
+                let (rel, _) = mean_summary(c);
                 let status = match (&v, listed) {
                     (Ok(()), None) => {
                         agree += 1;
@@ -364,24 +392,19 @@ fn documentation_scenes_agree_with_mitsuba() {
                     (Err(why), None) => why.clone(),
                     _ => String::new(),
                 };
-                csv += &format!(
-                    "{scene},{status},{width},{height},{spp},{:.6},{:.6},{:.6},{rel:.4},{z:.3},{:.4},{:.3},{}\n",
-                    c.mean_ref[0],
-                    c.mean_ref[1],
-                    c.mean_ref[2],
-                    c.block_frac_gt4,
-                    c.block_z_max,
-                    note.replace(['\n', ','], " ")
-                );
-                table += &format!(
-                    "{scene:<46} {status:>10} {rel:>+9.3} {z:>8.2} {:>7.2}  {note}\n",
-                    c.block_z_max
+                push_row(
+                    &mut csv,
+                    &mut table,
+                    scene,
+                    status,
+                    (*width, *height, *spp),
+                    c,
+                    &note,
                 );
                 // The `aov` integrator's other channel groups, one row each
                 // (`scene[group]`), by the same criteria.
                 for (group, c) in aov.iter().flatten() {
                     let v = verdict(c);
-                    let (rel, z) = mean_summary(c);
                     let label = format!("{scene}[{group}]");
                     let (status, note) = match &v {
                         Ok(()) => ("agrees", String::new()),
@@ -390,18 +413,14 @@ fn documentation_scenes_agree_with_mitsuba() {
                             ("FLAGGED", why.clone())
                         }
                     };
-                    csv += &format!(
-                        "{label},{status},{width},{height},{spp},{:.6},{:.6},{:.6},{rel:.4},{z:.3},{:.4},{:.3},{}\n",
-                        c.mean_ref[0],
-                        c.mean_ref[1],
-                        c.mean_ref[2],
-                        c.block_frac_gt4,
-                        c.block_z_max,
-                        note.replace(['\n', ','], " ")
-                    );
-                    table += &format!(
-                        "{label:<46} {status:>10} {rel:>+9.3} {z:>8.2} {:>7.2}  {note}\n",
-                        c.block_z_max
+                    push_row(
+                        &mut csv,
+                        &mut table,
+                        &label,
+                        status,
+                        (*width, *height, *spp),
+                        c,
+                        &note,
                     );
                 }
             }

@@ -15,6 +15,34 @@ pub struct RgbImage {
     pub attributes: Vec<(String, String)>,
 }
 
+/// The layer header of a ptlab EXR: software name, and every `(key, value)` as a text
+/// attribute (non-ASCII characters of values become `?`; a non-ASCII key is an error).
+fn layer_attributes(attributes: &[(String, String)]) -> Result<LayerAttributes> {
+    let mut attrs = LayerAttributes::named("");
+    attrs.software_name = Some(Text::from("ptlab"));
+    for (k, v) in attributes {
+        let key = Text::new_or_none(k)
+            .ok_or_else(|| Error::Invalid(format!("EXR attribute name `{k}` is not ASCII")))?;
+        let value = Text::new_or_none(v.replace(|c: char| !c.is_ascii(), "?"))
+            .unwrap_or_else(|| Text::from("?"));
+        attrs.other.insert(key, AttributeValue::Text(value));
+    }
+    Ok(attrs)
+}
+
+/// A missing file is an I/O "not found" error naming it, before the EXR reader's own
+/// less specific message.
+fn must_exist(path: &Path) -> Result<()> {
+    if path.exists() {
+        Ok(())
+    } else {
+        Err(Error::io(
+            path,
+            std::io::Error::from(std::io::ErrorKind::NotFound),
+        ))
+    }
+}
+
 /// Writes f32 RGB with ZIP compression, atomically (temporary file, then rename); every
 /// `(key, value)` becomes a text attribute of the layer header.
 pub fn write_rgb(
@@ -32,15 +60,7 @@ pub fn write_rgb(
         )));
     }
     let w = width as usize;
-    let mut attrs = LayerAttributes::named("");
-    attrs.software_name = Some(Text::from("ptlab"));
-    for (k, v) in attributes {
-        let key = Text::new_or_none(k)
-            .ok_or_else(|| Error::Invalid(format!("EXR attribute name `{k}` is not ASCII")))?;
-        let value = Text::new_or_none(v.replace(|c: char| !c.is_ascii(), "?"))
-            .unwrap_or_else(|| Text::from("?"));
-        attrs.other.insert(key, AttributeValue::Text(value));
-    }
+    let attrs = layer_attributes(attributes)?;
     let channels = SpecificChannels::rgb(|pos: Vec2<usize>| {
         let p = pixels[pos.y() * w + pos.x()];
         (p[0], p[1], p[2])
@@ -62,12 +82,7 @@ pub fn write_rgb(
 
 /// Reads the first RGB(A) layer (alpha ignored) as f32, with its text attributes.
 pub fn read_rgb(path: &Path) -> Result<RgbImage> {
-    if !path.exists() {
-        return Err(Error::io(
-            path,
-            std::io::Error::from(std::io::ErrorKind::NotFound),
-        ));
-    }
+    must_exist(path)?;
     let image = read_first_rgba_layer_from_file(
         path,
         |res, _| (res.width(), vec![[0f32; 3]; res.width() * res.height()]),
@@ -138,15 +153,7 @@ pub fn write_channels(
             .ok_or_else(|| Error::Invalid(format!("EXR channel name `{name}` is not ASCII")))?;
         list.push(AnyChannel::new(text, FlatSamples::F32(values.clone())));
     }
-    let mut attrs = LayerAttributes::named("");
-    attrs.software_name = Some(Text::from("ptlab"));
-    for (k, v) in attributes {
-        let key = Text::new_or_none(k)
-            .ok_or_else(|| Error::Invalid(format!("EXR attribute name `{k}` is not ASCII")))?;
-        let value = Text::new_or_none(v.replace(|c: char| !c.is_ascii(), "?"))
-            .unwrap_or_else(|| Text::from("?"));
-        attrs.other.insert(key, AttributeValue::Text(value));
-    }
+    let attrs = layer_attributes(attributes)?;
     let layer = Layer::new(
         (width as usize, height as usize),
         attrs,
@@ -164,12 +171,7 @@ pub fn write_channels(
 
 /// Reads every channel of the first layer as f32, with its text attributes.
 pub fn read_channels(path: &Path) -> Result<ChannelImage> {
-    if !path.exists() {
-        return Err(Error::io(
-            path,
-            std::io::Error::from(std::io::ErrorKind::NotFound),
-        ));
-    }
+    must_exist(path)?;
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
