@@ -117,6 +117,11 @@ struct Profile {
     runs: u32,
     /// Mitsuba variants to compare with.
     variants: Vec<String>,
+    /// ptlab acceleration backends measured besides the default (`--accel NAME`, issue #15):
+    /// each renders as `ptlab-<NAME>` in the same alternation, so its ratios to every peer
+    /// and to default `ptlab` come from back-to-back renders like the others'.
+    #[serde(default)]
+    accels: Vec<String>,
     /// Target ratio of ptlab's samples per CPU-second to each peer's (issue #9), keyed by
     /// Mitsuba variant (or `cycles`).
     #[serde(default)]
@@ -128,6 +133,13 @@ struct Profile {
 }
 
 impl Profile {
+    /// ptlab's renderer names: the default backend (`ptlab`), then one per extra backend.
+    fn ours(&self) -> Vec<String> {
+        std::iter::once("ptlab".to_string())
+            .chain(self.accels.iter().map(|a| format!("ptlab-{a}")))
+            .collect()
+    }
+
     /// The peers' renderer names, in the order they alternate after ptlab.
     fn peers(&self) -> Vec<String> {
         let mut v: Vec<String> = self
@@ -259,7 +271,7 @@ fn main() -> Result<()> {
     // Timings from different sessions are not comparable side by side: start afresh.
     let _ = std::fs::remove_file(&csv_path);
     let mut csv = ResumableCsv::open(&csv_path, &HEADER, 3, 1)?;
-    let mut renderers = vec!["ptlab".to_string()];
+    let mut renderers = profile.ours();
     renderers.extend(profile.peers());
     let mut agreement = Vec::new();
     for s in &profile.scenes {
@@ -458,7 +470,7 @@ fn mitsuba_versions(ctx: &Ctx) -> serde_json::Value {
         .unwrap_or(serde_json::Value::Null)
 }
 
-/// Runs one render of `renderer` (`ptlab` or `mitsuba-<variant>`) and reads back its own
+/// Runs one render of `renderer` (`ptlab`, `ptlab-<accel>` or `mitsuba-<variant>`) and reads back its own
 /// measurement of the render call. `exr` keeps the image; `sampler` is ptlab's
 /// (`ptlab:<name>[:<randomize>]`).
 #[allow(clippy::too_many_arguments)]
@@ -477,10 +489,13 @@ fn measure(
         .map(Path::to_path_buf)
         .unwrap_or_else(|| ctx.tmp.join("peer.exr"));
     let start = Instant::now();
-    if renderer == "ptlab" {
+    if renderer == "ptlab" || renderer.starts_with("ptlab-") {
         let stats = ctx.tmp.join("stats.json");
         let mut c = Command::new(&ctx.ptlab);
         c.arg("render").arg(scene);
+        if let Some(accel) = renderer.strip_prefix("ptlab-") {
+            c.args(["--accel", accel]);
+        }
         for (k, v) in defines {
             c.arg("-D").arg(format!("{k}={v}"));
         }
@@ -642,41 +657,55 @@ fn ratios(rows: &[BTreeMap<String, String>], p: &Profile) -> Vec<Vec<String>> {
                 .map(|r| (r["run"].clone(), r))
                 .collect()
         };
-        let ours = of("ptlab");
-        for peer_name in p.peers() {
-            let v = target_key(&peer_name);
-            let peer = of(&peer_name);
-            for metric in ["samples_per_cpu_s", "samples_per_wall_s"] {
-                let rs: Vec<f64> = ours
-                    .iter()
-                    .filter_map(|(run, a)| peer.get(run).map(|b| num(a, metric) / num(b, metric)))
-                    .collect();
-                let n = rs.iter().filter(|x| x.is_finite()).count();
-                let (lo, med, hi) = min_med_max(rs);
-                let target = p.targets.get(v).copied().unwrap_or(f64::NAN);
-                let ours_med = min_med_max(ours.values().map(|r| num(r, metric)).collect()).1;
-                let peer_med = min_med_max(peer.values().map(|r| num(r, metric)).collect()).1;
-                out.push(vec![
-                    s.name.clone(),
-                    peer_name.clone(),
-                    metric.to_string(),
-                    n.to_string(),
-                    fmt(ours_med),
-                    fmt(peer_med),
-                    fmt(lo),
-                    fmt(med),
-                    fmt(hi),
-                    if metric == "samples_per_cpu_s" {
-                        fmt(target)
+        for ours_name in p.ours() {
+            let ours = of(&ours_name);
+            // A second backend is also set against the default one, run by run.
+            let mut peers = p.peers();
+            if ours_name != "ptlab" {
+                peers.push("ptlab".into());
+            }
+            for peer_name in peers {
+                let v = target_key(&peer_name);
+                let peer = of(&peer_name);
+                for metric in ["samples_per_cpu_s", "samples_per_wall_s"] {
+                    let rs: Vec<f64> = ours
+                        .iter()
+                        .filter_map(|(run, a)| {
+                            peer.get(run).map(|b| num(a, metric) / num(b, metric))
+                        })
+                        .collect();
+                    let n = rs.iter().filter(|x| x.is_finite()).count();
+                    let (lo, med, hi) = min_med_max(rs);
+                    let target = if peer_name == "ptlab" {
+                        f64::NAN
                     } else {
-                        String::new()
-                    },
-                    if metric == "samples_per_cpu_s" && target.is_finite() && n > 0 {
-                        (med >= target).to_string()
-                    } else {
-                        String::new()
-                    },
-                ]);
+                        p.targets.get(v).copied().unwrap_or(f64::NAN)
+                    };
+                    let ours_med = min_med_max(ours.values().map(|r| num(r, metric)).collect()).1;
+                    let peer_med = min_med_max(peer.values().map(|r| num(r, metric)).collect()).1;
+                    out.push(vec![
+                        s.name.clone(),
+                        peer_name.clone(),
+                        metric.to_string(),
+                        n.to_string(),
+                        fmt(ours_med),
+                        fmt(peer_med),
+                        fmt(lo),
+                        fmt(med),
+                        fmt(hi),
+                        if metric == "samples_per_cpu_s" {
+                            fmt(target)
+                        } else {
+                            String::new()
+                        },
+                        if metric == "samples_per_cpu_s" && target.is_finite() && n > 0 {
+                            (med >= target).to_string()
+                        } else {
+                            String::new()
+                        },
+                        ours_name.clone(),
+                    ]);
+                }
             }
         }
     }

@@ -56,18 +56,21 @@ fn f(r: &BTreeMap<String, String>, k: &str) -> f64 {
 fn check(out: &Path, stdout: &str, expect_mitsuba: Option<bool>) {
     let res = out.join("results/peers");
     let rows = read(&res.join("tiny.csv"));
-    // tiny: 1 scene × 2 runs × (ptlab + scalar_rgb), alternating within a run.
+    // tiny: 1 scene × 2 runs × (ptlab, ptlab with `--accel cwbvh`, scalar_rgb), alternating
+    // within a run.
     let order: Vec<(String, String)> = rows
         .iter()
         .map(|r| (r["run"].clone(), r["renderer"].clone()))
         .collect();
     let want: Vec<(String, String)> = ["0", "1"]
         .iter()
-        .flat_map(|run| ["ptlab", "mitsuba-scalar_rgb"].map(|r| (run.to_string(), r.to_string())))
+        .flat_map(|run| {
+            ["ptlab", "ptlab-cwbvh", "mitsuba-scalar_rgb"].map(|r| (run.to_string(), r.to_string()))
+        })
         .collect();
     assert_eq!(order, want);
     for r in &rows {
-        if r["renderer"] == "ptlab" {
+        if r["renderer"].starts_with("ptlab") {
             assert_eq!(r["status"], "ok", "{r:?}");
             assert_eq!(r["samples"], (16 * 16 * 2).to_string());
             assert!(
@@ -91,17 +94,42 @@ fn check(out: &Path, stdout: &str, expect_mitsuba: Option<bool>) {
             }
         }
     }
-    // Ratios: ptlab over the peer within each run, min ≤ median ≤ max.
+    // Ratios: ptlab over the peer within each run, min ≤ median ≤ max; rows for the default
+    // backend and `ptlab-cwbvh` against scalar_rgb, and `ptlab-cwbvh` against `ptlab`.
     let ratios = read(&res.join("tiny_ratios.csv"));
     let cpu: Vec<_> = ratios
         .iter()
         .filter(|r| r["metric"] == "samples_per_cpu_s")
         .collect();
-    assert_eq!(cpu.len(), 1);
+    let pairs: Vec<(&str, &str)> = cpu
+        .iter()
+        .map(|r| (r["ours"].as_str(), r["peer"].as_str()))
+        .collect();
+    assert_eq!(
+        pairs,
+        [
+            ("ptlab", "mitsuba-scalar_rgb"),
+            ("ptlab-cwbvh", "mitsuba-scalar_rgb"),
+            ("ptlab-cwbvh", "ptlab")
+        ]
+    );
+    let backends = cpu[2];
+    assert_eq!(backends["runs"], "2");
+    let per_run = |who: &str, run: &str| {
+        rows.iter()
+            .find(|x| x["run"] == run && x["renderer"] == who)
+            .map(|x| f(x, "samples_per_cpu_s"))
+            .unwrap()
+    };
+    let q: Vec<f64> = ["0", "1"]
+        .iter()
+        .map(|run| per_run("ptlab-cwbvh", run) / per_run("ptlab", run))
+        .collect();
+    assert!((f(backends, "ratio_min") / q[0].min(q[1]) - 1.0).abs() < 1e-5);
     let r = cpu[0];
     let peer_ok: Vec<_> = rows
         .iter()
-        .filter(|r| r["renderer"] != "ptlab" && r["status"] == "ok")
+        .filter(|r| r["renderer"] == "mitsuba-scalar_rgb" && r["status"] == "ok")
         .collect();
     assert_eq!(r["runs"], peer_ok.len().to_string());
     if peer_ok.len() == 2 {
@@ -139,7 +167,7 @@ fn check(out: &Path, stdout: &str, expect_mitsuba: Option<bool>) {
     assert!(f(&tte[0], "cpu_s") > 0.0, "{:?}", tte[0]);
     // The report section carries the table.
     assert!(
-        stdout.contains("| cornell-box | mitsuba-scalar_rgb |"),
+        stdout.contains("| cornell-box | ptlab | mitsuba-scalar_rgb |"),
         "{stdout}"
     );
     let md = std::fs::read_to_string(res.join("tiny.md")).unwrap();

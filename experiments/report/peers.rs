@@ -13,7 +13,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 /// Columns of `<profile>_ratios.csv` (written by `experiments/peers.rs`).
-pub const RATIO_HEADER: [&str; 11] = [
+pub const RATIO_HEADER: [&str; 12] = [
     "scene",
     "peer",
     "metric",
@@ -25,6 +25,9 @@ pub const RATIO_HEADER: [&str; 11] = [
     "ratio_max",
     "target",
     "meets_target",
+    // Which ptlab: `ptlab` (the default backend) or `ptlab-<accel>`; files written before
+    // the column existed are all `ptlab`.
+    "ours",
 ];
 
 /// Columns of `<profile>_agreement.csv` (peer image vs ptlab's of the same run).
@@ -101,9 +104,9 @@ pub fn section_for(results: &Path, profile: &str) -> Result<Option<String>> {
     }
     writeln!(
         s,
-        "| scene | peer | ptlab M samples/CPU-s | peer M samples/CPU-s | ratio min | median | max | target | met |"
+        "| scene | ptlab (backend) | peer | ptlab M samples/CPU-s | peer M samples/CPU-s | ratio min | median | max | target | met |"
     )?;
-    writeln!(s, "|---|---|---|---|---|---|---|---|---|")?;
+    writeln!(s, "|---|---|---|---|---|---|---|---|---|---|")?;
     for r in crate::common::read_rows(&ratios)?
         .iter()
         .filter(|r| r["metric"] == "samples_per_cpu_s")
@@ -116,8 +119,9 @@ pub fn section_for(results: &Path, profile: &str) -> Result<Option<String>> {
         };
         writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             r["scene"],
+            r.get("ours").map_or("ptlab", String::as_str),
             r["peer"],
             m("ptlab_median"),
             m("peer_median"),
