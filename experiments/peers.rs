@@ -159,7 +159,7 @@ fn target_key(peer: &str) -> &str {
     peer.strip_prefix("mitsuba-").unwrap_or(peer)
 }
 
-const HEADER: [&str; 17] = [
+const HEADER: [&str; 18] = [
     "scene",
     "run",
     "renderer",
@@ -177,6 +177,7 @@ const HEADER: [&str; 17] = [
     "samples_per_wall_s",
     "peak_rss_mib",
     "process_wall_s",
+    "accel",
 ];
 
 const ERROR_HEADER: [&str; 9] = [
@@ -201,6 +202,9 @@ struct Measured {
     render_cpu_s: f64,
     peak_rss_bytes: u64,
     process_wall_s: f64,
+    /// ptlab's acceleration backend and the SIMD path it ran (`wide (avx2)`, from its
+    /// provenance); empty for the peers.
+    accel: String,
 }
 
 /// A renderer that could not run, and why (recorded, not fatal).
@@ -538,6 +542,7 @@ fn measure(
             render_cpu_s: f(&res["render_cpu_s"]),
             peak_rss_bytes: res["peak_rss_bytes"].as_u64().unwrap_or(0),
             process_wall_s,
+            accel: prov["accel"].as_str().unwrap_or("").to_string(),
         })
     } else {
         let (mut c, script) = if renderer == "cycles" {
@@ -599,6 +604,7 @@ fn measure(
             render_cpu_s: f(&v["render_cpu_s"]),
             peak_rss_bytes: v["peak_rss_bytes"].as_u64().unwrap_or(0),
             process_wall_s,
+            accel: String::new(),
         })
     }
 }
@@ -629,6 +635,7 @@ fn row(
                 fmt(m.samples as f64 / m.render_wall_s),
                 format!("{:.1}", m.peak_rss_bytes as f64 / (1u64 << 20) as f64),
                 fmt(m.process_wall_s),
+                m.accel,
             ]);
         }
         Err(Skip(reason)) => {

@@ -170,6 +170,11 @@ fn check(out: &Path, stdout: &str, expect_mitsuba: Option<bool>) {
         stdout.contains("| cornell-box | ptlab | mitsuba-scalar_rgb |"),
         "{stdout}"
     );
+    // Each ptlab renderer's backend and SIMD path are named (`wide (avx2)` or the fallback).
+    assert!(
+        stdout.contains("`ptlab` = wide (") && stdout.contains("`ptlab-cwbvh` = cwbvh"),
+        "{stdout}"
+    );
     let md = std::fs::read_to_string(res.join("tiny.md")).unwrap();
     assert_eq!(md, stdout);
 }

@@ -96,6 +96,26 @@ pub fn section_for(results: &Path, profile: &str) -> Result<Option<String>> {
             prov["loadavg_end"].as_str().unwrap_or("?"),
         )?;
     }
+    // Which backend and SIMD path each ptlab renderer ran (issue #15 asks every figure to
+    // say), from the runs' own provenance; files from before the column have none.
+    let runs = dir.join(format!("{profile}.csv"));
+    if runs.is_file() {
+        let mut seen = std::collections::BTreeMap::new();
+        for r in crate::common::read_rows(&runs)? {
+            if let Some(a) = r.get("accel").filter(|a| !a.is_empty()) {
+                seen.entry(r["renderer"].clone())
+                    .or_insert_with(|| a.clone());
+            }
+        }
+        if !seen.is_empty() {
+            let list: Vec<String> = seen.iter().map(|(k, v)| format!("`{k}` = {v}")).collect();
+            writeln!(
+                s,
+                "ptlab's acceleration backends (SIMD path): {}.\n",
+                list.join(", ")
+            )?;
+        }
+    }
     if let Some(r) = prov["mitsuba_skipped"].as_str() {
         writeln!(s, "**Mitsuba peers skipped:** {r}\n")?;
     }
