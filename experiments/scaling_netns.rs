@@ -6,14 +6,16 @@
 //! What the simulator is given, per run: the run's own job durations (its `--stats` units
 //! as the cost map, so the ranks' rendering speed on the shared cores is measured, not
 //! modelled: the link is the variable), the protocol and job shape, and the link: α = half
-//! the median MPI round trip of an 8-byte message between two hosts
+//! the 10th-percentile MPI round trip of an 8-byte message between two hosts
 //! (`scripts/netns-pingpong.c`, measured after every `up`: the simulator is given the
-//! measured α, not the `--link`'s nominal delay), β = the tbf rate (bits / 8; the TCP/IP
+//! measured α, not the `--link`'s nominal delay; a low quantile because the busy-polling
+//! ranks' waits for a core are the CPU's, not the link's), β = the tbf rate (bits / 8; the TCP/IP
 //! and UCX headers on the wire are not modelled) for every link out of a host; the root's
 //! ingress (which bounds gathers) is `(ranks − 1)·β`, because only each host's egress is
 //! shaped and the bridge is not, so the workers' contributions arrive side by side. A
 //! link's `delay D` is netem's where the kernel has sch_netem and `scripts/netns-relay.c`'s
-//! where it has not (this machine): either way α is what the ping-pong measures.
+//! where it has not (this machine; the relay runs SCHED_FIFO, so that frames do not wait
+//! for a core behind the ranks — docs/mpi.md): either way α is what the ping-pong measures.
 //!
 //! The `beyond` part ([`beyond`], profile `netns-beyond`; issue #14, item 6) measures the
 //! simulator's claims for ptlab's own policies against CyclesPhi's at small scale: each
@@ -39,7 +41,7 @@ pub const PREFIX: &str = "ptscal";
 pub struct Hosts {
     script: PathBuf,
     pub link: String,
-    /// α: half the MPI round trip of 8 bytes, s.
+    /// α: half the 10th-percentile MPI round trip of 8 bytes, s.
     pub latency_s: f64,
 }
 
@@ -86,7 +88,8 @@ impl Hosts {
         c
     }
 
-    /// Half the median round trip of an 8-byte MPI message between hosts 0 and 1.
+    /// Half the 10th-percentile round trip of an 8-byte MPI message between hosts 0 and 1
+    /// (`scripts/netns-pingpong.c`).
     fn ping(&self, root: &Path, tmp: &Path) -> Result<f64> {
         let exe = tmp.join("netns-pingpong");
         if !exe.exists() {

@@ -17,9 +17,18 @@
  * uses them): TCP hands the relay up to 64 KiB segments instead of 1514-byte frames, so one
  * read and one write move a whole segment and the relay keeps up with 10 Gbit/s links; the
  * header is passed through unchanged. Timers are precise to the kernel's hrtimers
- * (timer slack set to 1 ns); the wake-up latency of a shared machine adds to D, which is
- * why netns-cluster's users measure the delay (scripts/netns-pingpong.c) instead of
- * trusting the nominal one.                                                              */
+ * (timer slack set to 1 ns).
+ *
+ * The relay runs SCHED_FIFO (real-time priority RELAY_PRIO, when the caller may set it;
+ * otherwise it warns and runs as an ordinary process): it is the wire, and a wire does not
+ * wait for a CPU behind the hosts' own processes. As an ordinary process on 2 shared cores
+ * it did: MPI ranks busy-poll (MPICH ch4:ucx) and render threads run flat out, so every
+ * frame waited for the relay's turn on a core — up to several of the kernel's 4 ms ticks
+ * (HZ = 250) per message, against a configured D of 50–200 µs — and blocking-rounds runs
+ * on `delay 200us rate 1gbit` lost 74–95 ms per 15 rounds between jobs where α–β predicts
+ * ≈ 19 ms (docs/mpi.md, "Why the delayed links were slow"). The wake-up latency of a shared
+ * machine still adds to D, which is why netns-cluster's users measure the delay
+ * (scripts/netns-pingpong.c) instead of trusting the nominal one.                        */
 #define _GNU_SOURCE
 #include <errno.h>
 #include <fcntl.h>
@@ -37,7 +46,7 @@
 #include <time.h>
 #include <unistd.h>
 
-enum { QUEUE = 8192, FRAME = 65536 + 64 };
+enum { QUEUE = 8192, FRAME = 65536 + 64, RELAY_PRIO = 50 };
 
 static void die(const char *what) {
     fprintf(stderr, "netns-relay: %s: %s\n", what, strerror(errno));
@@ -87,6 +96,13 @@ int main(int argc, char **argv) {
     int host = tap_in(argv[2], argv[3]);
     int ctl = tap_in(argv[4], argv[5]); /* stays in the ctl namespace from here on */
     prctl(PR_SET_TIMERSLACK, 1UL);
+    /* Real-time before the fork, so the relay (the child) inherits it; a refusal (no
+     * CAP_SYS_NICE, or an RT budget of 0 in a cgroup) is said here, while stderr is open. */
+    struct sched_param sp = {.sched_priority = RELAY_PRIO};
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) < 0)
+        fprintf(stderr, "netns-relay: warning: SCHED_FIFO refused (%s); the relay competes "
+                        "with the hosts' processes for a CPU and adds their wait to the delay\n",
+                strerror(errno));
     pid_t pid = fork();
     if (pid < 0) die("fork");
     if (pid > 0) {
