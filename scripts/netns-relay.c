@@ -25,8 +25,8 @@
  * it did: MPI ranks busy-poll (MPICH ch4:ucx) and render threads run flat out, so every
  * frame waited for the relay's turn on a core — up to several of the kernel's 4 ms ticks
  * (HZ = 250) per message, against a configured D of 50–200 µs — and blocking-rounds runs
- * on `delay 200us rate 1gbit` lost 74–95 ms per 15 rounds between jobs where α–β predicts
- * ≈ 19 ms (docs/mpi.md, "Why the delayed links were slow"). The wake-up latency of a shared
+ * on `delay 200us rate 1gbit` lost 50–140 ms per 15 rounds between jobs where α–β predicts
+ * ≈ 16 ms (docs/mpi.md, "Why the delayed links were slow"). The wake-up latency of a shared
  * machine still adds to D, which is why netns-cluster's users measure the delay
  * (scripts/netns-pingpong.c) instead of trusting the nominal one.                        */
 #define _GNU_SOURCE

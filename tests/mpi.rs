@@ -675,7 +675,10 @@ fn worker_link_down_across_emulated_hosts() {
 /// (netem where the kernel has it, scripts/netns-relay.c otherwise, as `status` says)
 /// adds at least the requested delay to every host's egress: the median MPI ping-pong
 /// round trip between two hosts (scripts/netns-pingpong.c) is at least 2 × 200 µs, and
-/// above the unshaped veths' by at least that much; `down` leaves no relay running.
+/// above the unshaped veths' by at least that much; where the relay emulates the delay it
+/// runs SCHED_FIFO (the wire must not wait for a core behind the busy-polling ranks: as an
+/// ordinary process it added whole scheduler ticks per message, docs/mpi.md); `down`
+/// leaves no relay running.
 #[test]
 fn delay_link_adds_at_least_its_delay() {
     let pingpong = dir().join("netns-pingpong");
@@ -715,6 +718,30 @@ fn delay_link_adds_at_least_its_delay() {
         status.contains("emulated by: ") && (status.contains("netem") || status.contains("relay")),
         "{status}"
     );
+    if status.contains("relay") {
+        let state = Path::new("/run/ptlab-netns").join(&hosts.prefix);
+        let mut relays = 0;
+        for e in std::fs::read_dir(&state).unwrap().flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if !(name.starts_with("relay.h") && name.ends_with(".pid")) {
+                continue;
+            }
+            let pid = std::fs::read_to_string(e.path()).unwrap();
+            let stat = std::fs::read_to_string(format!("/proc/{}/stat", pid.trim())).unwrap();
+            // proc(5): field 41 is the scheduling policy; the fields after the command's
+            // closing parenthesis start at field 3.
+            let after = &stat[stat.rfind(')').unwrap() + 2..];
+            let policy: u32 = after.split(' ').nth(41 - 3).unwrap().parse().unwrap();
+            assert_eq!(
+                policy,
+                1,
+                "relay {name} (pid {}) is not SCHED_FIFO (policy {policy})",
+                pid.trim()
+            );
+            relays += 1;
+        }
+        assert_eq!(relays, 2, "one relay per host in {}", state.display());
+    }
     let delayed = half_rtt(&hosts);
     assert!(
         delayed >= delay && delayed - base >= 0.95 * delay,

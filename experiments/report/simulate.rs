@@ -438,26 +438,38 @@ fn beyond_section(rows: &[Row], findings: &mut Vec<String>) -> String {
 /// per protocol and link, the runs' simulated-vs-measured wall-time errors and whether
 /// the messages and bytes agree.
 fn netns_section(rows: &[Row], findings: &mut Vec<String>) -> String {
-    let mut md = String::from(
+    let loads: Vec<f64> = rows
+        .iter()
+        .filter_map(|r| r["loadavg"].split_whitespace().next()?.parse().ok())
+        .collect();
+    let load = format!(
+        "{:.1}–{:.1}",
+        loads.iter().cloned().fold(f64::INFINITY, f64::min),
+        loads.iter().cloned().fold(0.0, f64::max)
+    );
+    let mut md = format!(
         "### The network model against emulated hosts\n\n\
          `scaling --profile netns` (`results/scaling/netns_links.csv`, figure \
          `figures/scaling_netns_measured_vs_simulated.svg`): `cornell-box` at 64², 32 spp, \
          `--job rows:4`, 2–4 ranks (1–3 single-threaded workers), one rank per emulated host \
          (`scripts/netns-cluster`, TCP over veths), at each tbf rate; each run is set beside \
          the simulator given its own job durations (its `--stats` units as the cost map), \
-         α = half the median MPI round trip of 8 bytes between two hosts and β = the rate. \
+         α = half the 10th-percentile MPI round trip of 8 bytes between two hosts \
+         (`scripts/netns-pingpong.c`; the median under load measures the CPU scheduler, not \
+         the link: docs/mpi.md) and β = the rate. \
          Links: tbf rates at the veths' native latency, and issue #14's latency points — \
          FDR-like (the lowest latency this machine gives: the veths' at a 56 Gbit tbf, for \
          InfiniBand's 2 µs), 50 µs / 10 Gbit and 200 µs / 1 Gbit. This machine's kernel has \
          no `sch_netem`, so the delays are `scripts/netns-relay.c`'s (a relay between two \
-         TAPs holding what each host sends); the simulator is given the α the ping-pong \
-         measures (the α column), not the nominal delay. Runs at load ≈ 8–11 (the \
-         `loadavg` column of the CSV). Messages and bytes are the workers' payload as `CommStats` counts \
+         TAPs holding what each host sends, running SCHED_FIFO so that frames do not wait \
+         for a core behind the ranks); the simulator is given the α the ping-pong \
+         measures (the α column), not the nominal delay. Runs at load {load} (the \
+         `loadavg` column of the CSV: other engineers' builds on the same 2 cores). Messages and bytes are the workers' payload as `CommStats` counts \
          it; *veth* is what the hosts' links carried (headers, scene broadcast, start-up).\n\n\
          *Best of repeats*: per rank count the faster repeat (the experiment's timing \
          convention: other processes only add time) against its own prediction.\n\n\
          | protocol | link | α (µs) | runs | time error median | largest abs. error | best of repeats: largest | messages = simulated | bytes = simulated | rounds (measured) | veth ÷ payload |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|\n",
+         |---|---|---|---|---|---|---|---|---|---|---|\n"
     );
     let mut groups: Vec<(String, String)> = Vec::new();
     for r in rows {
@@ -554,6 +566,18 @@ fn netns_section(rows: &[Row], findings: &mut Vec<String>) -> String {
             .get(p)
             .map_or("–".to_string(), |e| format!("{:.1} %", 100.0 * e))
     };
+    // Median time error of a protocol's runs that pass `keep`.
+    let med_of = |proto: &str, keep: &dyn Fn(&Row) -> bool| -> String {
+        let mut e: Vec<f64> = rows
+            .iter()
+            .filter(|r| r["scheduler"].starts_with(&format!("mpi-master-worker({proto},")))
+            .filter(|r| keep(r))
+            .map(|r| num(r, "time_error"))
+            .collect();
+        e.sort_by(f64::total_cmp);
+        e.get(e.len() / 2)
+            .map_or("–".into(), |m| format!("{:+.1} %", 100.0 * m))
+    };
     let same_results = results_bytes.windows(2).all(|p| p[0] == p[1]);
     let (rmin, rmax) = round_ms
         .iter()
@@ -563,27 +587,49 @@ fn netns_section(rows: &[Row], findings: &mut Vec<String>) -> String {
          blocking-rounds {} ({}), async {} ({}), cyclesphi {} ({}); target 15 % for the \
          master–worker protocols. `blocking-rounds` and `async`: messages and bytes equal \
          the simulator's in every run; their timings were taken while the machine was shared \
-         with other jobs (before the lead's benchmark had finished), so their errors include \
-         that noise. `cyclesphi`: its round count depends on timing, so its counts differ \
+         with other jobs, so their errors include that noise. Median error over the tbf-only \
+         links against the delayed ones: blocking-rounds {} / {}, async {} / {}. The delayed \
+         links used to be the worse ones (−19 % and −25 % for blocking-rounds against −3…−10 % \
+         on tbf links, earlier run): the relay, an ordinary process, waited for a core \
+         behind the busy-polling ranks and render threads, so a frame's delay was the \
+         configured one plus the scheduler's ticks (4 ms at HZ = 250; between-job gaps of \
+         blocking-rounds on `delay 200us rate 1gbit`, 2 ranks, 15 gaps: 50–140 ms with an \
+         ordinary relay against 17–41 ms with a real-time one, 3 alternated pairs, where \
+         α–β predicts ≈ 16 ms; docs/mpi.md has these and the ruled-out candidates: TCP slow \
+         start after idle, Nagle, rendezvous, start-up). What is left on every link is the \
+         CPU: 2–4 ranks (a busy-polling master and 1–3 render threads) and the load on 2 \
+         cores, which the model (a core per rank) does not have. \
+         `cyclesphi`: its round count depends on timing, so its counts differ \
          from the simulator's; {} of {cyclesphi_runs} runs follow the rule the simulator \
          counts by (4 messages and 24 bytes per worker and round, plus the results{}). Its \
          measured rounds last {rmin:.1}–{rmax:.0} ms where the model's last tens of \
          microseconds: on 2 shared cores each rank's spinning communication thread waits \
          for a core (2–4 of them beside 1–3 render threads), so the CPU, not the link, sets \
          its round time here — which the model (a core per thread) does not have — and the \
-         model under-predicts its wall time.\n\n",
+         model under-predicts its wall time. Its validation is therefore read at 2 ranks only \
+         (one client: the master's and the client's communication threads beside one render \
+         thread, 3 busy threads on 2 cores, the least oversubscribed setup this machine \
+         has): median error {} at 2 ranks against {} at 3–4 ranks (5 and 7 busy threads); \
+         the simulator is not given the core count (a round that waits for a core share of \
+         the scheduler's rotation is not modelled).\n\n",
         w("blocking-rounds"),
         wb("blocking-rounds"),
         w("async"),
         wb("async"),
         w("cyclesphi"),
         wb("cyclesphi"),
+        med_of("blocking-rounds", &|r| !r["link"].contains("delay")),
+        med_of("blocking-rounds", &|r| r["link"].contains("delay")),
+        med_of("async", &|r| !r["link"].contains("delay")),
+        med_of("async", &|r| r["link"].contains("delay")),
         results_bytes.len(),
         if same_results && !results_bytes.is_empty() {
             format!(": {:.0} bytes in every run", results_bytes[0])
         } else {
             String::new()
-        }
+        },
+        med_of("cyclesphi", &|r| r["ranks"] == "2"),
+        med_of("cyclesphi", &|r| r["ranks"] != "2"),
     ));
     findings.push(format!(
         "Network model on emulated hosts (tbf 20 Mbit–56 Gbit at the veths' latency, and \
