@@ -96,6 +96,15 @@ fn master_worker_is_bit_identical_to_single_process() {
         (2, "async", "rows:2", &[]),
         (3, "async", "tile:8x8", &["--prefetch"]),
         (4, "async", "rows:1", &["--prefetch", "--master-renders"]),
+        // ptlab's guided jobs (rows, then partial rows down to MIN pixels): the list
+        // depends on the rendering ranks, never the image.
+        (1, "async", "guided", &[]),
+        (2, "async", "guided:3", &["--prefetch"]),
+        (3, "async", "guided:4", &[]),
+        (4, "async", "guided:3", &["--prefetch"]),
+        (3, "async", "guided:2", &["--master-renders"]),
+        (4, "cyclesphi", "guided:5", &[]),
+        (3, "blocking-rounds", "guided:3", &[]),
     ];
     for (i, (n, proto, job, extra)) in cases.iter().enumerate() {
         let out = d.join(format!("mw{i}.exr"));
@@ -121,6 +130,25 @@ fn master_worker_is_bit_identical_to_single_process() {
         }
         if *proto != "async" {
             assert!(s["run"]["rounds"].as_u64().unwrap() >= 1, "{s}");
+        }
+        if let Some(min) = job.strip_prefix("guided:") {
+            // Resolved for the rendering ranks; more jobs than rows once the tail splits
+            // rows (with more than one worker), none shorter than MIN.
+            let workers = n - 1 + u32::from(*n == 1 || extra.contains(&"--master-renders"));
+            let name = s["run"]["scheduler"].as_str().unwrap();
+            assert!(
+                name.contains(&format!("job=guided:{min} ({workers} workers)")),
+                "{name}"
+            );
+            let units = s["run"]["units"].as_array().unwrap();
+            let min: u64 = min.parse().unwrap();
+            for u in units {
+                let w = u["rect"]["x1"].as_u64().unwrap() - u["rect"]["x0"].as_u64().unwrap();
+                assert!(w >= min, "{u}");
+            }
+            if workers > 1 {
+                assert!(units.len() > 14, "{} jobs", units.len());
+            }
         }
         assert_eq!(
             film_hash(&out),
@@ -248,6 +276,11 @@ fn rank_pids(marker: &str, rank: u32) -> Vec<u32> {
 /// The fault-test job: 32x32 at `spp` spp in 32 one-row jobs (a few seconds on two
 /// oversubscribed cores, so the kill comes with most jobs left), checkpoints every 0.2 s.
 fn fault_job(c: &mut Command, out: &std::path::Path, spp: u32, protocol: &str) {
+    fault_job_shaped(c, out, spp, protocol, "rows:1");
+}
+
+/// `fault_job` with `--job JOB`.
+fn fault_job_shaped(c: &mut Command, out: &Path, spp: u32, protocol: &str, job: &str) {
     c.args([env!("CARGO_BIN_EXE_ptlab"), "render", SCENE])
         .args([
             "--spp",
@@ -258,7 +291,7 @@ fn fault_job(c: &mut Command, out: &std::path::Path, spp: u32, protocol: &str) {
             "1",
         ])
         .args(["--scheduler", "mpi-master-worker", "--protocol", protocol])
-        .args(["--job", "rows:1", "--checkpoint-every", "0.2", "-o"])
+        .args(["--job", job, "--checkpoint-every", "0.2", "-o"])
         .arg(out);
 }
 
@@ -287,6 +320,15 @@ fn killed_async_worker_leaves_a_resumable_checkpoint() {
     killed_worker_case("async", "cyclesphi", "local", &|| Command::new(mpiexec()));
 }
 
+/// As above with ptlab's guided jobs (`--job guided:8`): the checkpoint records the list
+/// made for the killed run's 2 workers, and a resume on 4 rendering ranks (which would
+/// make another list) renders the missing jobs of that list, bit-identically.
+#[test]
+fn killed_guided_worker_resumes_on_another_rank_count() {
+    let launcher = || Command::new(mpiexec());
+    killed_worker_shaped("async", "async", "guided:8", 4, "local", &launcher);
+}
+
 /// As above with the worker killed under CyclesPhi's protocol (its render thread mid-job,
 /// its communication thread in the collective loop), resumed under `blocking-rounds`.
 #[test]
@@ -303,15 +345,32 @@ fn killed_worker_case(
     tag: &str,
     launcher: &dyn Fn() -> Command,
 ) -> String {
+    killed_worker_shaped(kill_protocol, resume_protocol, "rows:1", 2, tag, launcher)
+}
+
+/// `killed_worker_case` with `--job JOB`, resumed on `resume_ranks` ranks (the master
+/// rendering too).
+fn killed_worker_shaped(
+    kill_protocol: &str,
+    resume_protocol: &str,
+    job: &str,
+    resume_ranks: u32,
+    tag: &str,
+    launcher: &dyn Fn() -> Command,
+) -> String {
+    use ptlab::sched::mpi::JobShape;
     use ptlab::sched::mpi::job_checkpoint::JobsCheckpoint;
-    let d = dir().join(format!("fault-{kill_protocol}-{tag}"));
+    let d = dir().join(format!(
+        "fault-{kill_protocol}-{}-{tag}",
+        job.replace(':', "")
+    ));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     let out = d.join("killed.exr");
     let ckpt = d.join("killed.exr.ckpt");
     let mut c = launcher();
     c.args(["-n", "3"]);
-    fault_job(&mut c, &out, 2048, kill_protocol);
+    fault_job_shaped(&mut c, &out, 2048, kill_protocol, job);
     let child = c
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
@@ -359,17 +418,20 @@ fn killed_worker_case(
     );
 
     let ck = JobsCheckpoint::read(&ckpt).unwrap();
-    assert_eq!(ck.jobs, 32);
+    let want_shape = job.parse::<JobShape>().unwrap().resolve(2, 1);
+    assert_eq!(ck.shape, want_shape, "the killed run's 2 workers, 1 thread");
+    let n_jobs = ptlab::sched::mpi::jobs::split(32, 32, want_shape).len() as u32;
+    assert_eq!(ck.jobs, n_jobs);
     assert!(
-        !ck.completed.is_empty() && ck.completed.len() < 32,
-        "checkpoint holds {} of 32 jobs",
+        !ck.completed.is_empty() && (ck.completed.len() as u32) < n_jobs,
+        "checkpoint holds {} of {n_jobs} jobs",
         ck.completed.len()
     );
 
     // Another job's command is refused before it renders anything.
     let mut c = launcher();
     c.args(["-n", "2"]);
-    fault_job(&mut c, &d.join("other.exr"), 1024, kill_protocol);
+    fault_job_shaped(&mut c, &d.join("other.exr"), 1024, kill_protocol, job);
     let o = c.arg("--resume").arg(&ckpt).output().unwrap();
     let msg = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
@@ -379,8 +441,8 @@ fn killed_worker_case(
     );
 
     let mut c = launcher();
-    c.args(["-n", "2"]);
-    fault_job(&mut c, &out, 2048, resume_protocol);
+    c.args(["-n", &resume_ranks.to_string()]);
+    fault_job_shaped(&mut c, &out, 2048, resume_protocol, job);
     run(c.arg("--resume").arg(&ckpt).arg("--master-renders"));
     assert!(!ckpt.exists(), "the completed job's checkpoint is removed");
 

@@ -118,7 +118,7 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
                 }
                 prov.scheduler = format!(
                     "mpi-master-worker(job={}, protocol={}, prefetch={}, master_renders={})",
-                    opts.shape,
+                    out.shape,
                     opts.protocol.name(),
                     opts.prefetch,
                     opts.master_renders

@@ -116,8 +116,10 @@ pub struct RenderArgs {
 /// with `--features mpi`).
 #[derive(clap::Args, Clone, Debug)]
 pub struct MpiArgs {
-    /// MPI job shape: `rows:N` or `tile:WxH` (default: `rows:1` for `cyclesphi`, CyclesPhi's
-    /// one-row jobs; `rows:4` for the other protocols).
+    /// MPI job shape: `rows:N`, `tile:WxH` or `guided[:MIN]` (ptlab's tail-aware list:
+    /// one-row jobs, then partial rows shrinking to MIN pixels, default threads × 16, as
+    /// OpenMP's schedule(guided)) (default: `rows:1` for `cyclesphi`, CyclesPhi's one-row
+    /// jobs; `rows:4` for the other protocols).
     #[arg(long)]
     pub job: Option<String>,
     /// Master–worker protocol: `cyclesphi` (CyclesPhi's continuous Gatherv/Scatterv loop on

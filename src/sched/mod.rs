@@ -26,6 +26,7 @@
 pub mod balanced_rows;
 pub mod dynamic_pixels;
 pub mod dynamic_rows;
+pub mod guided;
 pub mod interactive;
 #[cfg(feature = "mpi")]
 pub mod mpi;

@@ -112,7 +112,9 @@ impl JobsCheckpoint {
         Ok(ck)
     }
 
-    /// Refuses a checkpoint of another job, naming every field that differs.
+    /// Refuses a checkpoint of another job, naming every field that differs. A guided
+    /// `shape` (`--job guided[:MIN]`) resumes a guided checkpoint of the same MIN made for
+    /// any rank count ([`JobShape::resumes`]).
     pub fn check_job(
         &self,
         command: &JobIdentity,
@@ -120,7 +122,7 @@ impl JobsCheckpoint {
         path: &Path,
     ) -> crate::Result<()> {
         let mut diff = self.identity.differences(command);
-        if self.shape != shape {
+        if !shape.resumes(self.shape) {
             diff.push(format!(
                 "job shape: checkpoint {}, this command {shape}",
                 self.shape

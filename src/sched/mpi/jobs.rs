@@ -2,17 +2,61 @@
 
 use crate::film::Rect;
 
-/// `--job rows:N` or `--job tile:WxH`.
+/// `--job rows:N`, `--job tile:WxH` or `--job guided[:MIN]`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum JobShape {
     Rows(u32),
     Tile(u32, u32),
+    /// ptlab's tail-aware job list ([`crate::sched::guided`]): OpenMP guided sizes over
+    /// the scanline pixels, at most one row, at least `min` pixels, for `workers`
+    /// rendering ranks. 0 in either field: not resolved yet (`--job guided` leaves both,
+    /// `guided:MIN` the workers); [`JobShape::resolve`] fills them at the start of a
+    /// render, and a checkpoint records the resolved shape.
+    Guided {
+        min: u32,
+        workers: u32,
+    },
+}
+
+impl JobShape {
+    /// The shape with a guided list's open parameters filled: MIN from the rank's
+    /// `threads` ([`crate::sched::guided::default_min`]), the workers from the rendering
+    /// ranks. Other shapes are returned as they are.
+    pub fn resolve(self, workers: u32, threads: usize) -> JobShape {
+        match self {
+            JobShape::Guided { min, workers: w } => JobShape::Guided {
+                min: if min == 0 {
+                    crate::sched::guided::default_min(threads)
+                } else {
+                    min
+                },
+                workers: if w == 0 { workers.max(1) } else { w },
+            },
+            s => s,
+        }
+    }
+
+    /// Whether a checkpoint whose jobs have shape `saved` (resolved) can be resumed by a
+    /// command asking for `self`: the same shape, or for a guided list the same MIN where
+    /// the command gives one. The workers are the checkpoint's (its job ids refer to its
+    /// list), whatever the resuming rank count.
+    pub fn resumes(self, saved: JobShape) -> bool {
+        match (self, saved) {
+            (JobShape::Guided { min, workers }, JobShape::Guided { min: m, workers: w }) => {
+                (min == 0 || min == m) && (workers == 0 || workers == w)
+            }
+            (a, b) => a == b,
+        }
+    }
 }
 
 impl std::str::FromStr for JobShape {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        let bad = || format!("expected `rows:N` or `tile:WxH`, got `{s}`");
+        let bad = || format!("expected `rows:N`, `tile:WxH` or `guided[:MIN]`, got `{s}`");
+        if s == "guided" {
+            return Ok(JobShape::Guided { min: 0, workers: 0 });
+        }
         let (kind, v) = s.split_once(':').ok_or_else(bad)?;
         match kind {
             "rows" => {
@@ -31,6 +75,13 @@ impl std::str::FromStr for JobShape {
                 }
                 Ok(JobShape::Tile(w, h))
             }
+            "guided" => {
+                let min: u32 = v.parse().map_err(|_| bad())?;
+                if min == 0 {
+                    return Err("guided:MIN needs MIN ≥ 1 (pixels)".into());
+                }
+                Ok(JobShape::Guided { min, workers: 0 })
+            }
             _ => Err(bad()),
         }
     }
@@ -41,15 +92,22 @@ impl std::fmt::Display for JobShape {
         match self {
             JobShape::Rows(n) => write!(f, "rows:{n}"),
             JobShape::Tile(w, h) => write!(f, "tile:{w}x{h}"),
+            JobShape::Guided { min: 0, .. } => write!(f, "guided"),
+            JobShape::Guided { min, workers: 0 } => write!(f, "guided:{min}"),
+            JobShape::Guided { min, workers } => write!(f, "guided:{min} ({workers} workers)"),
         }
     }
 }
 
-/// The jobs covering a `width × height` image, in scanline order.
+/// The jobs covering a `width × height` image, in scanline order. A guided shape must be
+/// resolved ([`JobShape::resolve`]; an open field counts as 1).
 pub fn split(width: u32, height: u32, shape: JobShape) -> Vec<Rect> {
     let (tw, th) = match shape {
         JobShape::Rows(n) => (width, n),
         JobShape::Tile(w, h) => (w, h),
+        JobShape::Guided { min, workers } => {
+            return crate::sched::guided::jobs(width, height, workers, min);
+        }
     };
     let mut out = Vec::new();
     for y in (0..height).step_by(th as usize) {
@@ -98,5 +156,22 @@ mod tests {
         assert_eq!(bands.iter().map(|b| b.height()).sum::<u32>(), 7);
         assert_eq!("tile:16x8".parse::<JobShape>(), Ok(JobShape::Tile(16, 8)));
         assert!("rows:0".parse::<JobShape>().is_err());
+        // Guided: parsed open, resolved from the ranks and threads, resumable by a command
+        // with the same MIN (or none) on any rank count.
+        let g: JobShape = "guided".parse().unwrap();
+        let r = g.resolve(3, 2);
+        assert_eq!(
+            r,
+            JobShape::Guided {
+                min: 32,
+                workers: 3
+            }
+        );
+        assert!(g.resumes(r) && "guided:32".parse::<JobShape>().unwrap().resumes(r));
+        assert!(!"guided:16".parse::<JobShape>().unwrap().resumes(r));
+        assert!(!JobShape::Rows(1).resumes(r) && !g.resumes(JobShape::Rows(1)));
+        assert!("guided:0".parse::<JobShape>().is_err());
+        let jobs = split(30, 17, r);
+        assert_eq!(jobs.iter().map(|j| j.area()).sum::<u64>(), 30 * 17);
     }
 }

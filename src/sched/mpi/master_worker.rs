@@ -143,6 +143,8 @@ pub struct Outcome {
     pub wrote_checkpoint: bool,
     /// Collective rounds of `cyclesphi` / `blocking-rounds` (0 for `async`).
     pub rounds: u64,
+    /// The job shape rendered (a guided list's MIN and workers filled).
+    pub shape: JobShape,
 }
 
 /// The master's poll interval while it waits for results. Sleeping (rather than spinning
@@ -155,7 +157,7 @@ const TAG_RESULT: i32 = 12;
 const HEADER: usize = 7;
 
 /// Pixels per rayon task of `blocking-rounds` and `async` jobs.
-const CHUNK_PX: usize = 16;
+const CHUNK_PX: usize = crate::sched::guided::RANK_CHUNK_PX as usize;
 
 /// Renders one job with all of this rank's threads, in `chunk`-pixel tasks (1 for
 /// `cyclesphi`: the slides' `schedule(dynamic, 1)` over the job's pixels).
@@ -453,9 +455,10 @@ pub fn render<S: Sampler + ?Sized>(
 ) -> crate::Result<Option<Outcome>> {
     let cam = scene.camera();
     let (w, h) = (cam.width, cam.height);
-    let job_list = jobs::split(w, h, opts.shape);
-    let pool = crate::sched::thread_pool(opts.threads)?;
     let master_renders = opts.master_renders || mpi.size == 1;
+    let shape = resolve_shape(mpi, opts, master_renders, checkpointing.as_ref());
+    let job_list = jobs::split(w, h, shape);
+    let pool = crate::sched::thread_pool(opts.threads)?;
     let mut comm = CommStats {
         rank: mpi.rank,
         ..Default::default()
@@ -468,7 +471,7 @@ pub fn render<S: Sampler + ?Sized>(
     mpi.world.barrier();
     let t0 = Instant::now();
     let mut collector =
-        (mpi.rank == 0).then(|| Collector::new(job_list.clone(), opts.shape, w, h, checkpointing));
+        (mpi.rank == 0).then(|| Collector::new(job_list.clone(), shape, w, h, checkpointing));
     let resumed_jobs = collector.as_ref().map_or(0, |c| c.received);
     let watcher = collector.as_ref().map(|c| {
         let every_rank_needed = opts.protocol != Protocol::Async;
@@ -520,8 +523,43 @@ pub fn render<S: Sampler + ?Sized>(
             resumed_jobs,
             wrote_checkpoint: c.saver.is_some_and(|s| s.wrote),
             rounds: n_rounds,
+            shape,
         }
     }))
+}
+
+/// The job shape of this render on every rank: `opts.shape` with a guided list's open
+/// parameters filled by rank 0 and broadcast (collective when the shape is guided, which
+/// every rank knows from the same command line). Rank 0 takes them from the checkpoint it
+/// resumes, so that the resumed job ids mean the same pixels whatever the rank count now;
+/// otherwise MIN comes from its threads and the workers are the rendering ranks.
+fn resolve_shape(
+    mpi: &Mpi,
+    opts: &Options,
+    master_renders: bool,
+    checkpointing: Option<&Checkpointing>,
+) -> JobShape {
+    if !matches!(opts.shape, JobShape::Guided { .. }) {
+        return opts.shape;
+    }
+    let mut words = [0u32; 2];
+    if mpi.rank == 0 {
+        let saved = checkpointing
+            .and_then(|c| c.resume.as_ref())
+            .map(|r| r.shape)
+            .filter(|s| matches!(s, JobShape::Guided { .. }));
+        let workers = (mpi.size as u32 - 1 + u32::from(master_renders)).max(1);
+        if let Some(JobShape::Guided { min, workers }) =
+            saved.or(Some(opts.shape.resolve(workers, opts.threads)))
+        {
+            words = [min, workers];
+        }
+    }
+    mpi.world.process_at_rank(0).broadcast_into(&mut words[..]);
+    JobShape::Guided {
+        min: words[0],
+        workers: words[1],
+    }
 }
 
 /// `blocking-rounds`: every round renders every renderer's job, then gathers them all.

@@ -10,20 +10,46 @@ use super::{Cluster, Costs, Job, Outcome};
 use crate::sched::{Assign, TileOrder, TileSize};
 use serde::{Deserialize, Serialize};
 
-/// `--job rows:N | tile:WxH` of `mpi-master-worker` (`sched::mpi::jobs`, which is only
-/// built with the `mpi` feature; the simulator needs no MPI).
+/// `--job rows:N | tile:WxH | guided[:MIN]` of `mpi-master-worker` (`sched::mpi::jobs`,
+/// which is only built with the `mpi` feature; the simulator needs no MPI).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum JobShape {
     Rows(u32),
     Tile(u32, u32),
+    /// ptlab's tail-aware list ([`crate::sched::guided`]); 0: resolved per run (MIN from
+    /// the node's threads, the workers from the rendering ranks), as the real scheduler.
+    Guided {
+        min: u32,
+        workers: u32,
+    },
 }
 
 impl JobShape {
-    /// The jobs of a `width × height` image in scanline order (as `sched::mpi::jobs::split`).
+    /// A guided shape's open parameters filled for `workers` rendering ranks of `threads`
+    /// threads (`sched::mpi::jobs::JobShape::resolve`); other shapes as they are.
+    pub fn resolve(self, workers: u32, threads: usize) -> JobShape {
+        match self {
+            JobShape::Guided { min, workers: w } => JobShape::Guided {
+                min: if min == 0 {
+                    crate::sched::guided::default_min(threads)
+                } else {
+                    min
+                },
+                workers: if w == 0 { workers.max(1) } else { w },
+            },
+            s => s,
+        }
+    }
+
+    /// The jobs of a `width × height` image in scanline order (as `sched::mpi::jobs::split`;
+    /// a guided shape resolved first, an open field counting as 1).
     pub fn split(self, width: u32, height: u32) -> Vec<crate::film::Rect> {
         let (tw, th) = match self {
             JobShape::Rows(n) => (width, n.max(1)),
             JobShape::Tile(w, h) => (w.max(1), h.max(1)),
+            JobShape::Guided { min, workers } => {
+                return crate::sched::guided::jobs(width, height, workers, min);
+            }
         };
         let mut out = Vec::new();
         for y in (0..height).step_by(th as usize) {
@@ -45,6 +71,8 @@ impl std::fmt::Display for JobShape {
         match self {
             JobShape::Rows(n) => write!(f, "rows:{n}"),
             JobShape::Tile(w, h) => write!(f, "tile:{w}x{h}"),
+            JobShape::Guided { min: 0, .. } => write!(f, "guided"),
+            JobShape::Guided { min, .. } => write!(f, "guided:{min}"),
         }
     }
 }
@@ -307,7 +335,7 @@ impl Policy {
 
 impl Policy {
     /// A label ([`Policy::by_label`]) followed by the real schedulers' options that the
-    /// model has: `--job rows:N|tile:WxH`, `--prefetch`, `--master-renders`
+    /// model has: `--job rows:N|tile:WxH|guided[:MIN]`, `--prefetch`, `--master-renders`
     /// (`mpi-master-worker`), `--frame-format f32|half4|f16|u8`, `--rows
     /// interleaved|contiguous` (`mpi-static-rows`, the bytes per pixel of `wire.rs`).
     pub fn parse_spec(spec: &str) -> crate::Result<Policy> {
@@ -330,6 +358,14 @@ impl Policy {
                     let v = value()?;
                     *shape = if let Some(n) = v.strip_prefix("rows:") {
                         JobShape::Rows(n.parse().map_err(|_| bad(v))?)
+                    } else if v == "guided" {
+                        JobShape::Guided { min: 0, workers: 0 }
+                    } else if let Some(m) = v.strip_prefix("guided:") {
+                        let min: u32 = m.parse().map_err(|_| bad(v))?;
+                        if min == 0 {
+                            return Err(bad(v));
+                        }
+                        JobShape::Guided { min, workers: 0 }
                     } else if let Some((a, b)) =
                         v.strip_prefix("tile:").and_then(|t| t.split_once('x'))
                     {

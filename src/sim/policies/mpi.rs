@@ -25,7 +25,7 @@ use crate::sched::UnitRecord;
 use std::collections::VecDeque;
 
 /// Pixels per rayon task inside a rank (`render_job`).
-const CHUNK_PX: u64 = 16;
+const CHUNK_PX: u64 = crate::sched::guided::RANK_CHUNK_PX as u64;
 /// Result header words (`master_worker::HEADER`) and f64 words per pixel (`wire.rs`).
 const HEADER_WORDS: u64 = 7;
 const WORDS_PER_PIXEL: u64 = 8;
@@ -119,8 +119,13 @@ pub(super) fn master_worker(
 ) -> Outcome {
     let p = c.nodes;
     let spp = job.spp();
-    let jobs = opts.shape.split(costs.width, costs.height);
     let master_renders = opts.master_renders || p == 1;
+    // A guided list is made for the rendering ranks (`master_worker::resolve_shape`).
+    let workers = if master_renders { p } else { p - 1 };
+    let jobs = opts
+        .shape
+        .resolve(workers as u32, c.threads)
+        .split(costs.width, costs.height);
     let mut free = Vec::with_capacity(c.threads);
     // Ranks of one host that render (an idle master only waits).
     let renderers = if master_renders {
