@@ -200,6 +200,13 @@ pub fn section_parts(results: &Path, profiles: &[&str]) -> anyhow::Result<Option
     }
     if let Some(b) = read(&dir.join("beyond_scaling.csv"))? {
         md.push_str(&beyond_section(&b, &mut findings));
+        let scaling = results.join("scaling");
+        if let (Some(m), Some(c)) = (
+            read(&scaling.join("netns-beyond_beyond.csv"))?,
+            read(&scaling.join("netns-beyond_beyond_claims.csv"))?,
+        ) {
+            md.push_str(&beyond_measured(&b, &m, &c, &mut findings));
+        }
     }
     if let Some(l) = read(&results.join("scaling/netns_links.csv"))? {
         md.push_str(&netns_section(&l, &mut findings));
@@ -370,9 +377,9 @@ fn beyond_section(rows: &[Row], findings: &mut Vec<String>) -> String {
             let cell = |n: &str| {
                 at(s, mode, n).map_or("–".to_string(), |r| {
                     format!(
-                        "{:.2} ({})",
+                        "{:.2} ({:.1} %)",
                         num(r, "wall_s") * scale,
-                        pct(num(r, "efficiency"))
+                        100.0 * num(r, "efficiency")
                     )
                 })
             };
@@ -418,18 +425,218 @@ fn beyond_section(rows: &[Row], findings: &mut Vec<String>) -> String {
          slides' `film_convert_byte`) beat it from 8 and 4 nodes on, by more the more nodes \
          (below that, within 0.5 %: the root's serial encode); f32 (ptlab's default, \
          12 B/px) is worse, and contiguous bands lose to interleaved rows by the imbalance \
-         of the image's rows (2–256 nodes). *Offline*: all the time is rendering; the loss at 64 nodes is \
-         the tail of 16–17 row jobs per node, which `async --job rows:1` (with or without \
-         `--prefetch`) shares with CyclesPhi, so efficiency ties (prefetch helps at 64 and \
-         hurts at 256, where a worker sits on a second job in the tail). Coarser jobs \
-         (`rows:4`, `tile:64x64`) lengthen the tail, finer tiles (`tile:32x32`: 64 \
-         16-pixel chunks on 24 threads) lose inside the node. ptlab's master–worker ranks \
-         render a job in 16-pixel chunks (`render_job`) where CyclesPhi's client schedules \
-         pixels one at a time, so at equal efficiency its times are longer (one-node time \
-         in the first column). What would pass 98 % offline — smaller jobs in the tail — and \
-         90 % interactive with half4 — a gather overlapped with the next frame's rendering \
-         — is not built in ptlab, so it is not modelled here; hierarchical gathers are not \
-         built either.\n\n",
+         of the image's rows (2–256 nodes). *Offline*: all the time is rendering; with \
+         one-row jobs (`cyclesphi`, `async --job rows:1`) the loss at 64 nodes is the tail \
+         of 16–17 row jobs per node: the model's `async rows:1` loses 2.9 % of 64·T(64) as \
+         ranks idle after their last job and nothing elsewhere (prefetch helps at 64 and \
+         hurts at 256, where a worker sits on a second job in the tail). `--job guided` \
+         (ptlab's own, `sched::guided`: OpenMP `schedule(guided)` sizes — ⌈unassigned \
+         pixels ÷ rendering ranks⌉ — capped at one row and at least MIN = 24 threads × 16 \
+         px = 384 px) keeps one-row jobs until fewer than one row per rank is left, then \
+         hands out partial rows shrinking to 384 px (1185 jobs at 64 nodes, 2785 at 1024). \
+         At 64 nodes it cuts the ranks' end idle from 2.9 % to 0.9 % but renders the small \
+         jobs 1.25 % less efficiently inside the rank (a 384-px job is one 16-px task per \
+         thread, so a rank waits for its slowest task): 97.9 %, 0.1 points short of the \
+         98 % goal, and the best offline policy from 64 to 1024 nodes. The in-rank share \
+         points at MIN: with two tasks per thread (`guided:768`) the model gives 98.3 % at \
+         64 nodes; the default stays at the stated rule (one task per thread), not at the \
+         value that passes. With `--prefetch` guided loses its gain (97.1 %): a worker's \
+         reserve job is taken from the list before the tail reaches it. Coarser jobs \
+         (`rows:4`, `tile:64x64`) lengthen the tail, finer tiles (`tile:32x32`: 64 16-pixel \
+         chunks on 24 threads) lose inside the node. ptlab's master–worker ranks render a \
+         job in 16-pixel chunks (`render_job`) where CyclesPhi's client schedules pixels \
+         one at a time, so at equal efficiency its times are longer (one-node time in the \
+         first column). Not built, so not modelled: a gather overlapped with the next \
+         frame's rendering (what would pass 90 % interactive with half4) and hierarchical \
+         gathers.\n\n",
+    );
+    md
+}
+
+/// The simulator label of a `netns_beyond` variant as `ptlab render` takes it
+/// (`mpi-master-worker --protocol async --job rows:1 --prefetch` →
+/// `mpi-mw-async-rows1-prefetch`), to find its row in `beyond_scaling.csv`.
+fn beyond_label(variant: &str) -> Option<String> {
+    let words: Vec<&str> = variant.split_whitespace().collect();
+    match words.first().copied()? {
+        "mpi-master-worker" => {
+            let k = words.iter().position(|w| *w == "--protocol")?;
+            let protocol = *words.get(k + 1)?;
+            let rest: Vec<&str> = words[1..]
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| *i + 1 != k && *i + 1 != k + 1)
+                .map(|(_, w)| *w)
+                .collect();
+            if protocol == "cyclesphi" {
+                return (rest.is_empty() || rest == ["--job", "rows:1"])
+                    .then(|| "cyclesphi".into());
+            }
+            let spec = format!("mpi-mw-{protocol} {}", rest.join(" "));
+            ptlab::sim::Policy::parse_spec(&spec)
+                .ok()
+                .map(|p| p.label())
+        }
+        "mpi-static-rows" => ptlab::sim::Policy::parse_spec(variant)
+            .ok()
+            .map(|p| p.label()),
+        _ => None,
+    }
+}
+
+/// Issue #14 item 6's claims measured at small scale (`scaling --profile netns-beyond`:
+/// 3 emulated hosts, `results/scaling/netns-beyond_beyond.csv`) beside the simulator's
+/// number for the same claim at 64–1024 Salomon nodes (`beyond_scaling.csv`): per claim
+/// and link, baseline ÷ policy time (> 1: the policy is faster), the median over repeats
+/// with the range of the per-repeat ratios, and the simulator's ratio for the same hosts.
+/// The claims are those of `netns-beyond_beyond_claims.csv` (the profile's `netns_claims`).
+fn beyond_measured(
+    sim: &[Row],
+    runs: &[Row],
+    claim_rows: &[Row],
+    findings: &mut Vec<String>,
+) -> String {
+    // The claims the experiment checks (`netns_claims`), in its order.
+    let mut claims: Vec<(String, String)> = Vec::new();
+    for r in claim_rows {
+        let c = (r["baseline"].clone(), r["policy"].clone());
+        if !claims.contains(&c) {
+            claims.push(c);
+        }
+    }
+    let mut links: Vec<String> = Vec::new();
+    for r in runs {
+        if !links.contains(&r["link"]) {
+            links.push(r["link"].clone());
+        }
+    }
+    let mut md = String::from(
+        "**Measured at small scale** (`scaling --profile netns-beyond`, \
+         `results/scaling/netns-beyond_beyond.csv`): `cornell-box` at 96², 3 emulated hosts \
+         (`scripts/netns-cluster`: a master that does not render and 2 single-threaded \
+         workers; `mpi-static-rows` renders on all 3), offline 16 spp, interactive the \
+         median of 16 one-spp frames, on three links; each run beside the simulator given \
+         the same hosts (α measured, β the rate). *Ratio* is baseline time ÷ policy time \
+         (> 1: the policy is faster), per repeat (repeat i's baseline ÷ repeat i's policy): \
+         the median over repeats, with the smallest and largest in brackets. \
+         The simulated ratios at 64, 256 and 1024 nodes are the Salomon tables' above.\n\n\
+         | claim: baseline → policy | simulated ratio, 64 / 256 / 1024 nodes | link | α measured (µs) | repeats | measured ratio | simulated ratio, same hosts |\n\
+         |---|---|---|---|---|---|---|\n",
+    );
+    let median = |v: &mut Vec<f64>| -> f64 {
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        if n == 0 {
+            f64::NAN
+        } else if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            0.5 * (v[n / 2 - 1] + v[n / 2])
+        }
+    };
+    for (base, policy) in &claims {
+        let (Some(bl), Some(pl)) = (beyond_label(base), beyond_label(policy)) else {
+            continue;
+        };
+        let mode = if bl.starts_with("mpi-static-rows") {
+            "interactive"
+        } else {
+            "offline"
+        };
+        let at = |label: &str, n: &str| {
+            sim.iter()
+                .find(|r| r["scheduler"] == label && r["mode"] == mode && r["nodes"] == n)
+                .map(|r| num(r, "wall_s"))
+        };
+        let simulated: Vec<String> = ["64", "256", "1024"]
+            .iter()
+            .map(|n| match (at(&bl, n), at(&pl, n)) {
+                (Some(b), Some(p)) => format!("{:.2}×", b / p),
+                _ => "–".into(),
+            })
+            .collect();
+        let mut first = true;
+        for link in &links {
+            let of = |variant: &str| -> Vec<&Row> {
+                let mut v: Vec<&Row> = runs
+                    .iter()
+                    .filter(|r| &r["link"] == link && r["scheduler"] == variant)
+                    .collect();
+                v.sort_by_key(|r| r["repeat"].parse::<u32>().unwrap_or(0));
+                v
+            };
+            let (rb, rp) = (of(base), of(policy));
+            if rb.is_empty() || rp.is_empty() {
+                continue;
+            }
+            // Repeat i's baseline ÷ repeat i's policy (measured and simulated).
+            let paired = |col: &str| -> Vec<f64> {
+                rb.iter()
+                    .filter_map(|b| {
+                        rp.iter()
+                            .find(|p| p["repeat"] == b["repeat"])
+                            .map(|p| num(b, col) / num(p, col))
+                    })
+                    .collect()
+            };
+            let mut ratios = paired("measured_s");
+            let measured = median(&mut ratios);
+            let simulated_here = median(&mut paired("simulated_s"));
+            let alpha = 1e6 * num(rb[0], "latency_s");
+            let n = ratios.len();
+            let lo = ratios.iter().cloned().fold(f64::INFINITY, f64::min);
+            let hi = ratios.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            md.push_str(&format!(
+                "| {} | {} | {link} | {alpha:.0} | {n} | {measured:.2}× [{lo:.2}, {hi:.2}] | {simulated_here:.2}× |\n",
+                if first {
+                    format!("`{bl}` → `{pl}`")
+                } else {
+                    String::new()
+                },
+                if first {
+                    simulated.join(" / ")
+                } else {
+                    String::new()
+                },
+            ));
+            if first {
+                findings.push(format!(
+                    "Beyond CyclesPhi, `{bl}` → `{pl}` ({mode}), time ratio baseline ÷ \
+                     policy: simulated {} at 64 / 256 / 1024 Salomon nodes; measured on 3 \
+                     emulated hosts ({link}) {measured:.2}× [{lo:.2}, {hi:.2}] over {n} repeats \
+                     (simulated there {simulated_here:.2}×).",
+                    simulated.join(" / ")
+                ));
+            }
+            first = false;
+        }
+    }
+    md.push_str(
+        "\nEvery run renders the same 16 samples per pixel and its film hash is the same (the \
+         experiment checks it). *Guided at small scale*: for 2 workers and 96-pixel rows \
+         `--job guided` (MIN 16 px) makes 98 jobs to `rows:1`'s 96 — only the last row \
+         splits — so here it gains nothing and costs at most two extra round trips (the \
+         last claim's ratios are that and the repeats' noise); the 64-node tail it is for does not \
+         exist at 2 workers, and its measured gain over CyclesPhi's protocol is async's. At \
+         64 and 256 Salomon nodes its *time* is 12 % above CyclesPhi's although its \
+         efficiency is higher: ptlab's ranks render a job in 16-pixel tasks, CyclesPhi's \
+         client pixel by pixel (548.6 s against 486.8 s on one node). *The α column* is the \
+         measured MPI half round trip the simulator is given: the delays are \
+         `scripts/netns-relay.c`'s relays, which run at the experiment's `nice 19`, so on a \
+         loaded machine a delayed link's α can be far above its nominal delay (2.9–8 ms \
+         at load ≈ 8 on 2026-12-18, against 86–230 µs in quieter runs); the same-host \
+         ratios follow the slow link (each of CyclesPhi's rounds of four collectives pays \
+         it). *Why the simulator \
+         ties half4 and u8 at 200 µs / 1 Gbit* (not a bug): a worker's frame contribution \
+         is 24.5 KB (half4) or 9.2 KB (u8), 0.20 or 0.07 ms through the root's 2 Gbit/s of \
+         ingress, and the model's frame ends at the later of the last contribution's \
+         arrival and the root's own rows (`static_rows_frames`: rank 0 renders a third of \
+         the rows too); when the root's rows finish last the bytes are hidden and the \
+         formats tie, and they can differ by at most 0.12 ms in a 9–14 ms frame. The \
+         measured gain is a per-message cost over UCX's TCP transport that grows with the \
+         message (≈ 18 ms more per frame for half4's 24.5 KB contributions at load ≈ 8–9 on \
+         2026-12-17; the formats are alike over shared memory), which the α–β network \
+         model (`sim/network.rs`) does not contain.\n\n",
     );
     md
 }
