@@ -427,3 +427,45 @@ fn cyclesphi_reproduces_the_slides_tables() {
     let fit = slides::fit(&contiguous, &map, true).unwrap();
     assert!(fit.max_abs_error() > 0.12, "{fit:?}");
 }
+
+/// Property (issue #14 item 6): on the slides' benchmark at 64 Salomon rendering nodes,
+/// `async --job guided` (one-row jobs, then partial rows down to 24 × 16 px) leaves the
+/// ranks less idle after their last job than `async --job rows:1` and so has the higher
+/// efficiency T(1)/(64·T(64)); its list is made for the 64 workers (more jobs than rows,
+/// none below MIN) and with one worker it is `rows:1`'s.
+#[test]
+fn guided_jobs_shorten_the_offline_tail() {
+    let map = large_mesh_map();
+    let costs = Costs::new(map, 1920, 1080, 1.0).unwrap();
+    let job = ptlab::sim::slides::job(false);
+    let run = |spec: &str, ranks: usize| {
+        let p = Policy::parse_spec(spec).unwrap();
+        ptlab::sim::simulate(&p, &costs, &job, &Cluster::salomon(ranks), true).unwrap()
+    };
+    let mut eff = Vec::new();
+    let mut tail = Vec::new();
+    for spec in ["mpi-mw-async --job rows:1", "mpi-mw-async --job guided"] {
+        let t1 = run(spec, 2);
+        assert_eq!(
+            t1.work_units, 1080,
+            "{spec}: one worker renders one-row jobs"
+        );
+        let o = run(spec, 65);
+        let mut last = vec![0f64; 65];
+        for u in &o.units {
+            last[u.worker as usize] = last[u.worker as usize].max(u.end_ns as f64);
+            assert!(
+                u.rect.area() >= 384 || u.rect.width() == 1920,
+                "{spec}: {:?}",
+                u.rect
+            );
+        }
+        tail.push(last[1..].iter().map(|l| o.wall_ns - l).sum::<f64>() / (64.0 * o.wall_ns));
+        eff.push(t1.wall_ns / (64.0 * o.wall_ns));
+        if spec.ends_with("guided") {
+            assert!(o.work_units > 1080, "{} jobs", o.work_units);
+        }
+    }
+    assert!(tail[1] < 0.5 * tail[0], "end idle: rows:1 {tail:?} guided");
+    assert!(eff[1] > eff[0], "efficiency rows:1, guided: {eff:?}");
+}

@@ -632,7 +632,7 @@ fn beyond_measured(
          ingress, and the model's frame ends at the later of the last contribution's \
          arrival and the root's own rows (`static_rows_frames`: rank 0 renders a third of \
          the rows too); when the root's rows finish last the bytes are hidden and the \
-         formats tie, and they can differ by at most 0.12 ms in a 9–14 ms frame. The \
+         formats tie, and they can differ by at most 0.12 ms in a frame of 9 ms or more. The \
          measured gain is a per-message cost over UCX's TCP transport that grows with the \
          message (≈ 18 ms more per frame for half4's 24.5 KB contributions at load ≈ 8–9 on \
          2026-12-17; the formats are alike over shared memory), which the α–β network \
