@@ -20,6 +20,11 @@
 //!   its next job; with `prefetch` every worker holds one job in reserve, hiding the
 //!   round-trip latency behind rendering.
 //!
+//! Every protocol renders the same job list (`--job`, [`jobs::split`]): fixed rows or
+//! tiles, or ptlab's tail-aware `guided[:MIN]` ([`crate::sched::guided`]: one-row jobs, then
+//! partial rows shrinking to MIN pixels), whose open parameters rank 0 fills and broadcasts
+//! (`resolve_shape`) so that every rank, and a resumed checkpoint, has the same list.
+//!
 //! Rank 0 keeps the image. With `master_renders` it renders jobs too (in `async` between
 //! serving requests; in `cyclesphi` on its own render thread), which matters at small
 //! rank counts. CyclesPhi's master (Blender on node 0) does not render.

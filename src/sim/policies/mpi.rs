@@ -5,6 +5,9 @@
 //! threads, plus `job_ns` and the packing of the result. Result messages are
 //! `(7 + 8·pixels)` f64 words (`wire.rs`); a job message is one i64.
 //!
+//! The job list is the real one (`JobShape::split`); `--job guided` is resolved for the
+//! rendering ranks and the rank's threads as `master_worker::resolve_shape` does.
+//!
 //! * `blocking-rounds` (ptlab's variant; not CyclesPhi's, which is [`super::cyclesphi`]): per round, Scatter of the job indices, Bcast of the finish flag,
 //!   every renderer renders its job, Gather of the sizes, Gatherv of the results, and the
 //!   master unpacks them — so a round lasts as long as its slowest job.
