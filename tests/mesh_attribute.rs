@@ -64,7 +64,7 @@ fn reflectance(s: &Scene, x: f32, y: f32) -> Vec3 {
         .expect("hits the quad");
     let sp = h.shading_point();
     // A diffuse BSDF's value at normal incidence is reflectance / π.
-    s.bsdf(h.bsdf).eval(&sp, Vec3::Z, Vec3::Z) * std::f32::consts::PI
+    s.bsdf(h.bsdf).eval(sp, Vec3::Z, Vec3::Z) * std::f32::consts::PI
 }
 
 #[test]

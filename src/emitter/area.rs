@@ -18,7 +18,7 @@
 //!   `sample_position` returns the object-space normal `(cos φ, sin φ, 0)` untransformed,
 //!   which differs from it once `to_world` rotates the axis; ptlab uses the surface's own).
 
-use super::distribution::sample_cdf_reuse;
+use super::distribution::{guide_table, sample_cdf_reuse, sample_cdf_reuse_guided};
 use super::{AreaShape, EmitterSample};
 use crate::math::{Frame, PI, Rgb, Vec3};
 use crate::scene::plugins::Builder;
@@ -65,10 +65,17 @@ impl AreaShape {
             .iter()
             .map(|[p0, p1, p2]| (*p1 - *p0).cross(*p2 - *p0).normalize())
             .collect();
+        // Below 32 triangles a binary search is as short as the guided one.
+        let guide = if cdf.len() < 32 {
+            Vec::new()
+        } else {
+            guide_table(&cdf, cdf.len().div_ceil(4))
+        };
         AreaShape::Triangles {
             tris,
             normals,
             cdf,
+            guide,
             area: acc as f32,
         }
     }
@@ -88,26 +95,30 @@ fn triangle_area(t: &[Vec3; 3]) -> f32 {
     0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length()
 }
 
-/// Direction sample towards `p_light` with normal `n_light` and solid-angle `pdf`, or
-/// `None` when it faces away or degenerates.
+/// Direction sample towards `p_light` with normal `n_light`, or `None` when it faces away
+/// or degenerates. `pdf(cos, dist²)` is the solid-angle pdf given `|cos θ_light|` and the
+/// squared distance. One square root and two divisions (`1 / dist` and the pdf); the
+/// weight `radiance / pdf` is taken as `radiance · (1 / pdf)`.
 #[inline]
 fn finish(
     p: Vec3,
     p_light: Vec3,
     n_light: Vec3,
-    pdf: impl Fn(Vec3, f32) -> f32,
+    pdf: impl Fn(f32, f32) -> f32,
     radiance: Rgb,
 ) -> Option<EmitterSample> {
     let v = p_light - p;
-    let dist = v.length();
+    let dist2 = v.length_squared();
+    let dist = dist2.sqrt();
     if dist.is_nan() || dist <= 0.0 {
         return None;
     }
-    let d = v / dist;
-    if d.dot(n_light) >= 0.0 {
+    let d = v * (1.0 / dist);
+    let cos = d.dot(n_light);
+    if cos >= 0.0 {
         return None;
     }
-    let pdf = pdf(d, dist);
+    let pdf = pdf(-cos, dist2);
     if !(pdf > 0.0 && pdf.is_finite()) {
         return None;
     }
@@ -115,7 +126,7 @@ fn finish(
         d,
         dist,
         pdf,
-        weight: radiance / pdf,
+        weight: radiance * (1.0 / pdf),
         delta: false,
     })
 }
@@ -135,6 +146,7 @@ fn sphere_cone_cos_max(p: Vec3, center: Vec3, radius: f32) -> f32 {
     safe_sqrt(1.0 - sin_theta_max * sin_theta_max)
 }
 
+#[inline]
 pub fn sample_direction(
     radiance: Rgb,
     shape: &AreaShape,
@@ -146,23 +158,28 @@ pub fn sample_direction(
             tris,
             normals,
             cdf,
+            guide,
             area,
         } => {
             if tris.is_empty() || area.is_nan() || *area <= 0.0 {
                 return None;
             }
-            let (i, u1) = sample_cdf_reuse(cdf, u[1]);
+            // A guide pays off only on a long CDF; a few triangles are searched directly.
+            let (i, u1) = if guide.is_empty() {
+                sample_cdf_reuse(cdf, u[1])
+            } else {
+                sample_cdf_reuse_guided(cdf, guide, u[1])
+            };
             let [p0, p1, p2] = tris[i];
             let (e0, e1) = (p1 - p0, p2 - p0);
             let b = square_to_uniform_triangle([u[0], u1]);
             let p_light = p0 + e0 * b.x + e1 * b.y;
-            let n = normals[i];
             let area = *area;
             finish(
                 p,
                 p_light,
-                n,
-                |d, dist| dist * dist / (n.dot(d).abs() * area),
+                normals[i],
+                |cos, dist2| dist2 / (cos * area),
                 radiance,
             )
         }
@@ -201,13 +218,7 @@ pub fn sample_direction(
                 let n = square_to_uniform_sphere(u);
                 let p_light = n * radius + center;
                 let inv_area = 1.0 / shape.surface_area();
-                finish(
-                    p,
-                    p_light,
-                    n,
-                    |d, dist| inv_area * dist * dist / d.dot(n).abs(),
-                    radiance,
-                )
+                finish(p, p_light, n, |cos, dist2| inv_area * dist2 / cos, radiance)
             }
         }
         &AreaShape::Cylinder {
@@ -218,13 +229,7 @@ pub fn sample_direction(
         } => {
             let (p_light, n) = cylinder_point(&to_world, radius, length, flip_normals, u);
             let area = shape.surface_area();
-            finish(
-                p,
-                p_light,
-                n,
-                |d, dist| dist * dist / (n.dot(d).abs() * area),
-                radiance,
-            )
+            finish(p, p_light, n, |cos, dist2| dist2 / (cos * area), radiance)
         }
     }
 }

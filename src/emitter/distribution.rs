@@ -71,13 +71,30 @@ fn cdf_and_guide(mass: &[f64], buckets: usize) -> (Vec<f32>, Vec<u32>) {
     {
         *last = 1.0;
     }
-    let guide = (0..=buckets)
+    let guide = guide_table(&cdf, buckets);
+    (cdf, guide)
+}
+
+/// The guide table of `buckets + 1` entries of a normalised CDF ([`guided_search`]).
+pub(crate) fn guide_table(cdf: &[f32], buckets: usize) -> Vec<u32> {
+    (0..=buckets)
         .map(|k| {
             let at = k as f32 / buckets as f32;
             cdf.partition_point(|&c| c <= at).min(cdf.len() - 1) as u32
         })
-        .collect();
-    (cdf, guide)
+        .collect()
+}
+
+/// [`sample_cdf_reuse`] through the CDF's guide table ([`guide_table`], [`guided_search`]):
+/// the same index and re-used variate, bit for bit, found in O(1) expected reads instead
+/// of a binary search of the whole CDF.
+#[inline]
+pub(crate) fn sample_cdf_reuse_guided(cdf: &[f32], guide: &[u32], u: f32) -> (usize, f32) {
+    let i = guided_search(cdf, guide, u);
+    let lo = if i == 0 { 0.0 } else { cdf[i - 1] };
+    let width = cdf[i] - lo;
+    let r = if width > 0.0 { (u - lo) / width } else { 0.0 };
+    (i, r.clamp(0.0, 1.0 - f32::EPSILON / 2.0))
 }
 
 /// Piecewise-bilinear density on `[0, 1]²` through `nx × ny` non-negative vertex values.
@@ -202,13 +219,41 @@ impl Bilinear2D {
         (v0 * (1.0 - ty) + v1 * ty) / self.norm
     }
 
+    /// The density's value at each grid vertex (row-major, the function over its
+    /// integral; all zero when there is nothing to sample): bilinear interpolation of these
+    /// is [`Self::eval`], which lets a caller keep them beside its own per-vertex data and
+    /// blend both in one lookup (`envmap`).
+    pub fn vertex_densities(&self) -> Vec<f32> {
+        let ok = self.norm > 0.0 && self.norm.is_finite();
+        self.f
+            .iter()
+            .map(|&v| if ok { v / self.norm } else { 0.0 })
+            .collect()
+    }
+
     /// Maps a uniform `u ∈ [0,1)²` to a point with density [`Self::eval`]; returns the point
     /// and its density, or `None` for an all-zero function.
     pub fn sample(&self, u: [f32; 2]) -> Option<([f32; 2], f32)> {
+        let (i, j, [s, t]) = self.sample_cell(u)?;
+        let (cx, cy) = (self.nx - 1, self.ny - 1);
+        let p = [
+            ((i as f32 + s) / cx as f32).min(1.0),
+            ((j as f32 + t) / cy as f32).min(1.0),
+        ];
+        let pdf = self.eval(p);
+        if pdf > 0.0 { Some((p, pdf)) } else { None }
+    }
+
+    /// [`Self::sample`]'s choice before it is mapped to `[0, 1]²`: the cell `(i, j)` (cell
+    /// `i` of strip `j`, between vertices `i, i + 1` and rows `j, j + 1`) and the position
+    /// `(s, t) ∈ [0, 1]²` inside it; the point is `((i + s) / (nx − 1), (j + t) / (ny − 1))`.
+    /// `None` for an all-zero function.
+    #[inline]
+    pub fn sample_cell(&self, u: [f32; 2]) -> Option<(usize, usize, [f32; 2])> {
         if self.norm.is_nan() || self.norm <= 0.0 {
             return None;
         }
-        let (cx, cy) = (self.nx - 1, self.ny - 1);
+        let cx = self.nx - 1;
         let reuse = |cdf: &[f32], i: usize, u: f32| {
             let lo = if i == 0 { 0.0 } else { cdf[i - 1] };
             let width = cdf[i] - lo;
@@ -221,20 +266,10 @@ impl Bilinear2D {
         let cdf = &self.cell_cdf[j * cx..(j + 1) * cx];
         let i = guided_search(cdf, &self.cell_guide[j * b..(j + 1) * b], u[0]);
         let rx = reuse(cdf, i, u[0]);
-        let at = |x: usize, y: usize| self.f[y * self.nx + x];
-        let [s, t] = square_to_bilinear(
-            at(i, j),
-            at(i + 1, j),
-            at(i, j + 1),
-            at(i + 1, j + 1),
-            [rx, ry],
-        );
-        let p = [
-            ((i as f32 + s) / cx as f32).min(1.0),
-            ((j as f32 + t) / cy as f32).min(1.0),
-        ];
-        let pdf = self.eval(p);
-        if pdf > 0.0 { Some((p, pdf)) } else { None }
+        let row0 = &self.f[j * self.nx + i..j * self.nx + i + 2];
+        let row1 = &self.f[(j + 1) * self.nx + i..(j + 1) * self.nx + i + 2];
+        let st = square_to_bilinear(row0[0], row0[1], row1[0], row1[1], [rx, ry]);
+        Some((i, j, st))
     }
 }
 
@@ -284,6 +319,14 @@ mod tests {
                     .chain(near)
                     .filter(|&u| (0.0..1.0).contains(&u))
                 {
+                    let (i, r) = sample_cdf_reuse_guided(&cdf, &guide, u);
+                    let (j, q) = sample_cdf_reuse(&cdf, u);
+                    assert_eq!(
+                        (i, r.to_bits()),
+                        (j, q.to_bits()),
+                        "reuse: u = {u}, {} entries, {buckets} buckets",
+                        m.len()
+                    );
                     assert_eq!(
                         guided_search(&cdf, &guide, u),
                         sample_cdf_reuse(&cdf, u).0,

@@ -14,6 +14,15 @@
 //!   point is shifted by `+½/W` in u, and the solid-angle pdf is
 //!   `pdf_uv / (2π² sin θ)`. We sample the identical density with [`Bilinear2D`] (see
 //!   there for how the mapping differs).
+//!
+//! The colour grid and the density grid are the same `(W + 1) × H` vertices and Mitsuba
+//! looks both up with the same cell and weights (`eval_spectrum`'s `u', v'` are the warp's
+//! `pdf` coordinates), so ptlab stores them interleaved — RGB and the normalised density
+//! per vertex in one `Vec4` — and one cell lookup, one bilinear blend of four lanes, gives
+//! an escaped ray's radiance and MIS pdf together. A sample takes both from the cell the
+//! warp chose, at the in-cell position it placed the point, instead of mapping the point
+//! back to uv and searching the grid again (issue #15: eval, pdf and their lookups were
+//! ≈ 24 % of `bunny_envmap`'s render).
 
 use super::distribution::Bilinear2D;
 use super::{EmitterSample, Envmap};
@@ -22,6 +31,7 @@ use crate::math::{INV_PI, INV_TWO_PI, Mat3, Mat4, PI, Rgb, Vec2, Vec3, luminance
 use crate::scene::plugins::Builder;
 use crate::scene::props::Props;
 use crate::warp::safe_acos;
+use glam::Vec4;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -32,8 +42,11 @@ const INV_TWO_PI_SQ: f32 = 1.0 / (2.0 * PI * PI);
 /// What an [`Envmap`] precomputes.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Tables {
-    /// Linear RGB texels with Mitsuba's extra periodic column: `(width + 1) × height`.
-    data: Vec<Rgb>,
+    /// Per vertex of the padded `(width + 1) × height` grid (Mitsuba's extra periodic
+    /// column included): the linear RGB texel in `xyz` and the sampling density's vertex
+    /// value (`luminance · sin θ` over its integral, [`Bilinear2D::vertex_densities`]) in
+    /// `w`, so that one 16-byte load per corner serves both lookups.
+    texels: Vec<Vec4>,
     /// Sampling density over the padded grid (luminance · sin θ, piecewise bilinear).
     warp: Bilinear2D,
     /// Linear parts of `to_world⁻¹` and `to_world` (directions only).
@@ -92,14 +105,20 @@ impl Envmap {
                 weights.push(luminance(data[y * nx + x]).max(0.0) * sin_theta);
             }
         }
+        let warp = Bilinear2D::new(nx, h, weights);
+        let texels = data
+            .iter()
+            .zip(warp.vertex_densities())
+            .map(|(c, pdf)| c.extend(pdf))
+            .collect();
         Envmap {
             width,
             height,
             scale,
             to_world,
             tables: Box::new(Tables {
-                data,
-                warp: Bilinear2D::new(nx, h, weights),
+                texels,
+                warp,
                 to_local: Mat3::from_mat4(to_world.inverse()),
                 to_world3: Mat3::from_mat4(to_world),
             }),
@@ -114,25 +133,37 @@ impl Envmap {
     /// Mitsuba's `eval_spectrum` (RGB branch): bilinear lookup in the padded grid, × scale.
     #[inline]
     pub fn eval_uv(&self, uv: Vec2) -> Rgb {
-        let nx = self.width as usize + 1;
+        let (i, w) = self.cell(uv);
+        self.blend(i, w).truncate() * self.scale
+    }
+
+    /// The grid cell of `uv` and the position in it, as `eval_spectrum` finds them (and the
+    /// warp's `eval`, on the same grid): `u' = frac(u − ½/W) · W`, `v' = frac(v) · (H − 1)`,
+    /// cell `min(⌊·⌋, (W − 1, H − 2))`; returns the index of the cell's first vertex.
+    #[inline]
+    fn cell(&self, uv: Vec2) -> (usize, Vec2) {
         let mut u = uv.x - self.half_texel();
         let mut v = uv.y;
         u -= u.floor();
         v -= v.floor();
         u *= self.width as f32;
         v *= (self.height - 1) as f32;
-        let px = (u as u32).min(self.width - 1) as usize;
-        let py = (v as u32).min(self.height - 2) as usize;
-        let w1 = Vec2::new(u - px as f32, v - py as f32);
-        let w0 = Vec2::ONE - w1;
-        let i = py * nx + px;
-        let v00 = self.tables.data[i];
-        let v10 = self.tables.data[i + 1];
-        let v01 = self.tables.data[i + nx];
-        let v11 = self.tables.data[i + nx + 1];
-        let v0 = v00 * w0.x + v10 * w1.x;
-        let v1 = v01 * w0.x + v11 * w1.x;
-        (v0 * w0.y + v1 * w1.y) * self.scale
+        let px = (u as u32).min(self.width - 1);
+        let py = (v as u32).min(self.height - 2);
+        let i = py as usize * (self.width as usize + 1) + px as usize;
+        (i, Vec2::new(u - px as f32, v - py as f32))
+    }
+
+    /// Bilinear blend of the four vertices of the cell starting at vertex `i`, at in-cell
+    /// position `w`: RGB (unscaled) in `xyz`, the density `pdf_uv` in `w`.
+    #[inline]
+    fn blend(&self, i: usize, w: Vec2) -> Vec4 {
+        let nx = self.width as usize + 1;
+        let t = &self.tables.texels;
+        let (r0, r1) = (&t[i..i + 2], &t[i + nx..i + nx + 2]);
+        let v0 = r0[0] * (1.0 - w.x) + r0[1] * w.x;
+        let v1 = r1[0] * (1.0 - w.x) + r1[1] * w.x;
+        v0 * (1.0 - w.y) + v1 * w.y
     }
 
     /// Mitsuba's `direction_to_uv` of a world direction.
@@ -146,15 +177,25 @@ impl Envmap {
         self.eval_uv(self.direction_to_uv(d))
     }
 
+    /// Mitsuba's `sample_direction`: a point of the warp's density, shifted by `½/W` in u,
+    /// mapped to a direction; radiance and pdf are blended in the cell the warp chose, at
+    /// the point's position in it (the cell and weights `eval_spectrum` and `pdf_direction`
+    /// find again from the direction, up to rounding).
+    #[inline]
     pub(super) fn sample(&self, u: [f32; 2]) -> Option<EmitterSample> {
-        let (p, pdf) = self.tables.warp.sample(u)?;
-        let uv = Vec2::new(p[0] + self.half_texel(), p[1]);
+        let (i, j, st) = self.tables.warp.sample_cell(u)?;
+        let (cx, cy) = (self.width as f32, (self.height - 1) as f32);
+        let uv = Vec2::new(
+            ((i as f32 + st[0]) / cx).min(1.0) + self.half_texel(),
+            ((j as f32 + st[1]) / cy).min(1.0),
+        );
         let (sin_theta, cos_theta) = (uv.y * PI).sin_cos();
         let (sin_phi, cos_phi) = (uv.x * 2.0 * PI).sin_cos();
         let inv_sin_theta = 1.0 / sin_theta.max(DR_EPSILON);
         let local = Vec3::new(sin_phi * sin_theta, cos_theta, -cos_phi * sin_theta);
         let d = (self.tables.to_world3 * local).normalize();
-        let pdf = pdf * inv_sin_theta * INV_TWO_PI_SQ;
+        let c = self.blend(j * (self.width as usize + 1) + i, Vec2::from(st));
+        let pdf = c.w * inv_sin_theta * INV_TWO_PI_SQ;
         if !(pdf > 0.0 && pdf.is_finite()) {
             return None;
         }
@@ -162,40 +203,36 @@ impl Envmap {
             d,
             dist: f32::INFINITY,
             pdf,
-            weight: self.eval_uv(uv) / pdf,
+            weight: c.truncate() * (self.scale / pdf),
             delta: false,
         })
     }
 
     /// Mitsuba's `pdf_direction`.
     pub(super) fn pdf(&self, d: Vec3) -> f32 {
-        let v = self.tables.to_local * d;
-        self.pdf_local(v, Self::local_to_uv(v))
+        self.eval_pdf(d).1
     }
 
-    /// [`Envmap::eval`] and [`Envmap::pdf`] of one direction, sharing the frame change and
-    /// the `atan2`/`acos` of its uv (an escaped ray weighed by MIS needs both): the same
-    /// arithmetic as the two calls, so the same bits.
+    /// [`Envmap::eval`] and [`Envmap::pdf`] of one direction: one frame change, one
+    /// `atan2`/`acos` for the uv, one cell lookup and one four-lane blend for both (an
+    /// escaped ray weighed by MIS needs both).
     #[inline]
     pub(super) fn eval_pdf(&self, d: Vec3) -> (Rgb, f32) {
         let v = self.tables.to_local * d;
-        let uv = Self::local_to_uv(v);
-        (self.eval_uv(uv), self.pdf_local(v, uv))
+        let (i, w) = self.cell(Self::local_to_uv(v));
+        let c = self.blend(i, w);
+        // `sin θ` of the direction itself, `√(x² + z²)`, rather than `sin(acos(y))`.
+        let inv_sin_theta = 1.0 / (v.x * v.x + v.z * v.z).max(DR_EPSILON * DR_EPSILON).sqrt();
+        (
+            c.truncate() * self.scale,
+            c.w * inv_sin_theta * INV_TWO_PI_SQ,
+        )
     }
 
     /// `direction_to_uv` of a direction already in the emitter's frame.
     #[inline]
     fn local_to_uv(v: Vec3) -> Vec2 {
         Vec2::new(v.x.atan2(-v.z) * INV_TWO_PI, safe_acos(v.y) * INV_PI)
-    }
-
-    /// The pdf of local direction `v`, whose uv is `uv`.
-    #[inline]
-    fn pdf_local(&self, v: Vec3, mut uv: Vec2) -> f32 {
-        uv.x -= self.half_texel();
-        uv -= uv.floor();
-        let inv_sin_theta = 1.0 / (v.x * v.x + v.z * v.z).max(DR_EPSILON * DR_EPSILON).sqrt();
-        self.tables.warp.eval([uv.x, uv.y]) * inv_sin_theta * INV_TWO_PI_SQ
     }
 }
 

@@ -66,6 +66,10 @@ pub enum AreaShape {
         normals: Vec<Vec3>,
         /// Normalised cumulative areas, `cdf.last() == 1`.
         cdf: Vec<f32>,
+        /// Guide table of `cdf` (one bucket per four triangles), so that choosing a
+        /// triangle costs O(1) expected reads on a large emitting mesh; empty below 32
+        /// triangles, where the plain binary search is shorter.
+        guide: Vec<u32>,
         area: f32,
     },
     Sphere {
@@ -151,6 +155,7 @@ impl Emitter {
     /// Samples a direction towards the emitter from `p` (a point on a surface); `None`
     /// where Mitsuba's sample has zero weight (back-facing light point, empty shape, black
     /// environment).
+    #[inline]
     pub fn sample_direction(&self, p: Vec3, u: [f32; 2]) -> Option<EmitterSample> {
         match self {
             Emitter::Area { radiance, shape } => area::sample_direction(*radiance, shape, p, u),

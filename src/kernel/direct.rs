@@ -76,7 +76,7 @@ pub fn radiance<S: Sampler + ?Sized, L: RayLog>(
     let wi = si.frame.to_local(-ray.d);
 
     // Emitter sampling (only where the BSDF has a smooth lobe, Mitsuba's `Smooth` flag).
-    if n_lights > 0 && bsdf.has_smooth() {
+    if n_lights > 0 && scene.bsdf_has_smooth(si.bsdf) {
         for i in 0..emitter_samples {
             let base = dims::direct_emitter_base(i);
             let u_sel = sampler.sample_1d(key, base + dims::DIRECT_SELECT);
@@ -90,7 +90,7 @@ pub fn radiance<S: Sampler + ?Sized, L: RayLog>(
                 continue;
             }
             let wo = si.frame.to_local(es.d);
-            let (f, bsdf_pdf) = bsdf.eval_pdf(&sp, wi, wo);
+            let (f, bsdf_pdf) = bsdf.eval_pdf(sp, wi, wo);
             if f == Rgb::ZERO {
                 continue;
             }
@@ -116,7 +116,7 @@ pub fn radiance<S: Sampler + ?Sized, L: RayLog>(
         let base = dims::direct_bsdf_base(emitter_samples, j);
         let u_lobe = sampler.sample_1d(key, base + dims::DIRECT_LOBE);
         let u_dir = sampler.sample_2d(key, base + dims::DIRECT_BSDF_2D);
-        let Some(bs) = bsdf.sample(&sp, wi, u_lobe, u_dir) else {
+        let Some(bs) = bsdf.sample(sp, wi, u_lobe, u_dir) else {
             continue;
         };
         if bs.weight == Rgb::ZERO {

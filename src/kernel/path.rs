@@ -72,7 +72,8 @@ fn trace<S: Sampler + ?Sized, L: RayLog, const MIS: bool>(
         log.closest(scene, &ray, hit.is_some());
         let visible_emitter = !(depth == 0 && integ.hide_emitters);
 
-        let Some(si) = hit else {
+        // Borrowed, not moved out of the `Option`: the hit record is large.
+        let Some(si) = hit.as_ref() else {
             if let (true, Some((_, env))) = (visible_emitter, scene.environment()) {
                 let (le, w) = if prev_delta || !MIS {
                     (env.eval_environment(ray.d), 1.0)
@@ -109,7 +110,7 @@ fn trace<S: Sampler + ?Sized, L: RayLog, const MIS: bool>(
         let base = dims::bounce_base(depth);
 
         // Emitter sampling.
-        if n_lights > 0 && bsdf.has_smooth() {
+        if n_lights > 0 && scene.bsdf_has_smooth(si.bsdf) {
             let u_sel = sampler.sample_1d(key, base + dims::LIGHT_SELECT);
             let u_light = sampler.sample_2d(key, base + dims::LIGHT_2D);
             let li = ((u_sel * n_lights as f32) as u32).min(n_lights - 1);
@@ -118,7 +119,7 @@ fn trace<S: Sampler + ?Sized, L: RayLog, const MIS: bool>(
                 && es.weight != Rgb::ZERO
             {
                 let wo = si.frame.to_local(es.d);
-                let (f, bsdf_pdf) = bsdf.eval_pdf(&sp, wi, wo);
+                let (f, bsdf_pdf) = bsdf.eval_pdf(sp, wi, wo);
                 if f != Rgb::ZERO {
                     stats.shadow_rays += 1;
                     let shadow = si.spawn_shadow_ray(es.d, es.dist);
@@ -139,7 +140,7 @@ fn trace<S: Sampler + ?Sized, L: RayLog, const MIS: bool>(
         // BSDF sampling.
         let u_lobe = sampler.sample_1d(key, base + dims::BSDF_LOBE);
         let u_dir = sampler.sample_2d(key, base + dims::BSDF_2D);
-        let Some(bs) = bsdf.sample(&sp, wi, u_lobe, u_dir) else {
+        let Some(bs) = bsdf.sample(sp, wi, u_lobe, u_dir) else {
             break;
         };
         let d: Vec3 = si.frame.to_world(bs.wo);

@@ -10,43 +10,44 @@ use crate::{Error, Result};
 use std::time::Duration;
 
 /// Everything the kernel needs about a surface point (Mitsuba's `SurfaceInteraction3f`).
+///
+/// What the BSDF reads (uv, shading frame, `ng`, `dp_du`/`dp_dv`, mesh attributes) is kept
+/// as one [`ShadingPoint`](crate::bsdf::ShadingPoint) inside the hit, reached through
+/// `Deref` (`hit.frame`, `hit.uv`, …) and handed to BSDFs by reference: the path loop
+/// used to copy those 128 bytes into a fresh `ShadingPoint` at every vertex (issue #15).
 #[derive(Clone, Copy, Debug)]
 pub struct SurfaceHit {
     pub t: f32,
     pub p: Vec3,
-    /// Geometric normal (flipped with `flip_normals`), used to offset spawned rays.
-    pub ng: Vec3,
-    /// Shading frame as Mitsuba's `SurfaceInteraction::initialize_sh_frame`: `n` the
-    /// interpolated vertex normal (or `ng`), `s` the tangent `dp_du` made orthogonal to `n`
-    /// (Gram–Schmidt), `t = n × s`. Anisotropic BSDFs are oriented by it.
-    pub frame: Frame,
-    pub uv: Vec2,
-    /// Position derivatives with respect to uv (world space, not normalised), as Mitsuba's
-    /// `si.dp_du`/`si.dp_dv`: from the triangle's uvs, or when it has none (or they are
-    /// degenerate) Mitsuba's `coordinate_system` of the unflipped face normal; analytic
-    /// for spheres. `bumpmap` perturbs them.
-    pub dp_du: Vec3,
-    pub dp_dv: Vec3,
-    /// Mesh-attribute values at the hit, per slot of `SceneDesc::attribute_names`.
-    pub attrs: crate::texture::AttributeValues,
+    /// The BSDF's view of the point (`sp.ng`, the geometric normal flipped with
+    /// `flip_normals`, also offsets spawned rays). Its `frame` is the shading frame as Mitsuba's
+    /// `SurfaceInteraction::initialize_sh_frame`: `n` the interpolated vertex normal (or
+    /// `ng`), `s` the tangent `dp_du` made orthogonal to `n` (Gram–Schmidt), `t = n × s`;
+    /// anisotropic BSDFs are oriented by it. `dp_du`/`dp_dv` are the position derivatives
+    /// with respect to uv (world space, not normalised), as Mitsuba's `si.dp_du`/`si.dp_dv`:
+    /// from the triangle's uvs, or when it has none (or they are degenerate) Mitsuba's
+    /// `coordinate_system` of the unflipped face normal; analytic for spheres. `attrs` are
+    /// the mesh-attribute values at the hit, per slot of `SceneDesc::attribute_names`.
+    pub sp: crate::bsdf::ShadingPoint,
     pub bsdf: u32,
     pub emitter: Option<u32>,
     /// Distance spawned rays start off the surface ([`ray_offset_scale`] at `p`).
     pub offset: f32,
 }
 
+impl std::ops::Deref for SurfaceHit {
+    type Target = crate::bsdf::ShadingPoint;
+    #[inline]
+    fn deref(&self) -> &crate::bsdf::ShadingPoint {
+        &self.sp
+    }
+}
+
 impl SurfaceHit {
     /// What the BSDF sees of this hit.
     #[inline]
-    pub fn shading_point(&self) -> crate::bsdf::ShadingPoint {
-        crate::bsdf::ShadingPoint {
-            uv: self.uv,
-            frame: self.frame,
-            ng: self.ng,
-            dp_du: self.dp_du,
-            dp_dv: self.dp_dv,
-            attrs: self.attrs,
-        }
+    pub fn shading_point(&self) -> &crate::bsdf::ShadingPoint {
+        &self.sp
     }
 
     /// A ray leaving the surface along unit `d`, offset off the surface on `d`'s side of
@@ -179,6 +180,10 @@ pub struct Scene {
     film_sampler: FilmSampler,
     /// `floor` of [`ray_offset_scale`]: `min(1, largest extent of the geometry's bounds)`.
     offset_floor: f32,
+    /// [`Bsdf::has_smooth`] per BSDF, computed once: the path loop asks at every vertex,
+    /// and for nested BSDFs (`twosided`, `blendbsdf`, `mask`, …) the answer is a recursive
+    /// walk behind a call.
+    bsdf_smooth: Vec<bool>,
 }
 
 impl Scene {
@@ -311,6 +316,7 @@ impl Scene {
         }
         let accel = Accel::build_with_cylinders(tris, spheres, cylinders, backend)?;
         Ok(Scene {
+            bsdf_smooth: desc.bsdfs.iter().map(Bsdf::has_smooth).collect(),
             offset_floor,
             env: envs.first().copied(),
             film_sampler: FilmSampler::new(desc.film.filter),
@@ -357,6 +363,11 @@ impl Scene {
     }
     pub fn bsdf(&self, i: u32) -> &Bsdf {
         &self.desc.bsdfs[i as usize]
+    }
+    /// `self.bsdf(i).has_smooth()`, from the table built with the scene.
+    #[inline]
+    pub fn bsdf_has_smooth(&self, i: u32) -> bool {
+        self.bsdf_smooth[i as usize]
     }
     pub fn emitters(&self) -> &[Emitter] {
         &self.desc.emitters
@@ -459,21 +470,41 @@ impl Scene {
                     });
                     (uv0 * b0 + uv1 * b1 + uv2 * b2, tangents)
                 };
-                let (dp_du, dp_dv) = uv_tangents.unwrap_or_else(|| {
-                    let cs = Frame::from_normal(face_n);
-                    (cs.s, cs.t)
-                });
+                // Without uv tangents, `dp_du` is the face normal's `coordinate_system`
+                // tangent, already a unit vector orthogonal to the face normal: where the
+                // shading normal is that face normal (no vertex normals), Mitsuba's
+                // Gram–Schmidt leaves it as it is (up to rounding), so the frame is taken
+                // directly, `t = n × s` as `initialize_sh_frame` (negated with the normal
+                // under `flip_normals`).
+                let (dp_du, dp_dv, frame) = match uv_tangents {
+                    Some((du, dv)) => (du, dv, shading_frame(ns, du)),
+                    None => {
+                        let cs = Frame::from_normal(face_n);
+                        let frame = if m.normals.is_empty() {
+                            Frame {
+                                s: cs.s,
+                                t: ns.cross(cs.s),
+                                n: ns,
+                            }
+                        } else {
+                            shading_frame(ns, cs.s)
+                        };
+                        (cs.s, cs.t, frame)
+                    }
+                };
                 let p = if p.is_finite() { p } else { p_ray };
                 SurfaceHit {
                     t: hit.t,
                     p,
                     offset: ray_offset_scale(p, self.offset_floor),
-                    ng,
-                    frame: shading_frame(ns, dp_du),
-                    uv,
-                    dp_du,
-                    dp_dv,
-                    attrs: self.mesh_attributes(mi, local, [i0, i1, i2], [b0, b1, b2]),
+                    sp: crate::bsdf::ShadingPoint {
+                        uv,
+                        frame,
+                        ng,
+                        dp_du,
+                        dp_dv,
+                        attrs: self.mesh_attributes(mi, local, [i0, i1, i2], [b0, b1, b2]),
+                    },
                     bsdf: m.bsdf,
                     emitter: m.emitter,
                 }
@@ -512,12 +543,14 @@ impl Scene {
                     t: hit.t,
                     p,
                     offset: ray_offset_scale(p, self.offset_floor),
-                    ng: n,
-                    frame: shading_frame(n, dp_du),
-                    uv: Vec2::new(u, v),
-                    dp_du,
-                    dp_dv,
-                    attrs: crate::texture::NO_ATTRIBUTES,
+                    sp: crate::bsdf::ShadingPoint {
+                        uv: Vec2::new(u, v),
+                        frame: shading_frame(n, dp_du),
+                        ng: n,
+                        dp_du,
+                        dp_dv,
+                        attrs: crate::texture::NO_ATTRIBUTES,
+                    },
                     bsdf: s.bsdf,
                     emitter: s.emitter,
                 }
@@ -529,12 +562,14 @@ impl Scene {
                     t: hit.t,
                     p,
                     offset: ray_offset_scale(p, self.offset_floor),
-                    ng,
-                    frame: shading_frame(ng, dp_du),
-                    uv,
-                    dp_du,
-                    dp_dv,
-                    attrs: crate::texture::NO_ATTRIBUTES,
+                    sp: crate::bsdf::ShadingPoint {
+                        uv,
+                        frame: shading_frame(ng, dp_du),
+                        ng,
+                        dp_du,
+                        dp_dv,
+                        attrs: crate::texture::NO_ATTRIBUTES,
+                    },
                     bsdf: c.bsdf,
                     emitter: c.emitter,
                 }
