@@ -7,28 +7,60 @@
 //! its two children until it has eight or only leaves remain. Opening the largest box
 //! first minimises the expected number of node visits under the SAH's uniform-ray model.
 //! Leaves keep obvhs' SAH-collapsed triangle runs (at most [`MAX_LEAF_TRIS`]); a leaf
-//! word numbers the leaf, whose triangles become one [`super::triangle::Tri4`] packet.
+//! word holds the leaf's first [`super::triangle::Tri4`] packet and its triangle count
+//! (its triangles fill `⌈count / 4⌉` consecutive packets). Inputs over [`CHUNK_TRIS`]
+//! are split into parts first, which bounds the build's memory ([`build`]).
 
-use super::node::{LEAF_BIT, MAX_FIRST, MAX_LEAF, Node8, WIDTH, leaf};
+use super::node::{LEAF_BIT, MAX_FIRST, MAX_LEAF, Node8, WIDTH, leaf, leaf_range};
 use obvhs::{BvhBuildParams, bvh2::Bvh2, triangle::Triangle};
 use std::time::Duration;
 
-/// Leaf size cap handed to obvhs' SAH leaf collapser: one leaf is one four-lane
-/// triangle packet ([`super::triangle::Tri4`]).
-pub const MAX_LEAF_TRIS: u32 = 4;
+/// Leaf size cap handed to obvhs' SAH leaf collapser: a leaf is one or two four-lane
+/// triangle packets ([`super::triangle::Tri4`]), consecutive in memory.
+pub const MAX_LEAF_TRIS: u32 = 8;
+
+/// obvhs' `collapse_traversal_cost` (cost of a node visit in units of one primitive
+/// test) for its SAH leaf collapser: 5 rather than its `medium_build` 3, because a leaf
+/// here is tested four triangles per instruction, so a triangle costs less than obvhs'
+/// one-at-a-time model assumes and larger leaves pay. Measured on the captured
+/// `large-mesh` and `bunny_envmap` rays (CPU-s, alternated with cwbvh): leaves of ≤ 8 at
+/// cost 5 traced 3.3–3.4 M rays/CPU-s against 3.0–3.1 for ≤ 4 at cost 3 on large-mesh,
+/// and the BVH took 60 MB instead of 76.
+pub const COLLAPSE_TRAVERSAL_COST: f32 = 5.0;
 
 /// The collapsed tree: nodes (root at 0), the leaves their leaf words number (each a run
 /// `first .. first + count` of `order`), and `order`: for position `i`, the input index
 /// of the triangle there.
 pub struct Collapsed {
     pub nodes: Vec<Node8>,
+    /// Per leaf, in packet order: its run `(first, count)` of `order`. Leaf `k` starts
+    /// at packet `Σ_{j<k} ⌈count_j / 4⌉`, the index its leaf word holds.
     pub leaves: Vec<(u32, u32)>,
+    /// Four-lane packets the leaves fill.
+    pub packets: u32,
     pub order: Vec<u32>,
     /// Levels of nodes on the longest root-to-leaf path (1 for a root holding leaves only).
     pub depth: u32,
 }
 
+/// Largest triangle count built as one obvhs binary BVH. Larger inputs are cut into
+/// eight parts first (see [`build`]), so the binary build's temporaries — 2n of obvhs'
+/// 48-byte `Bvh2Node`s plus two n-node PLOC buffers, about 200 bytes per triangle, the
+/// peak of the whole render on a large mesh — scale with a part, not with the scene.
+pub const CHUNK_TRIS: usize = 1 << 18;
+
 /// Builds over non-empty `tris`; `Err` names the limit a scene exceeds.
+///
+/// Up to [`CHUNK_TRIS`] triangles: obvhs' PLOC binary BVH collapsed into 8-wide nodes.
+/// Beyond: the triangles are split into eight parts by three levels of object-median
+/// splits along the longest axis of the centroids' bounds (the top of a median-split
+/// BVH, pbrt-v4's `SplitMethod::Middle`/`EqualCounts` family; the parts are disjoint
+/// sets of triangles, so the tree stays exact), each part is built recursively, and a
+/// root node holds the eight part roots. This bounds the peak memory of the build by a
+/// part's binary BVH (issue #15: ≤ 250 MiB per million triangles for the whole render)
+/// at the cost of one median-split level at the top of the tree. The split key is the
+/// centroid coordinate with the input index as tie-break, a total order, so the parts —
+/// and the tree — are a function of the input alone.
 pub fn build(tris: &[Triangle]) -> Result<Collapsed, String> {
     if tris.len() > MAX_FIRST as usize + 1 {
         return Err(format!(
@@ -37,12 +69,119 @@ pub fn build(tris: &[Triangle]) -> Result<Collapsed, String> {
             MAX_FIRST as u64 + 1
         ));
     }
+    if tris.len() <= CHUNK_TRIS {
+        return Ok(collapse(&build_bvh2(tris)));
+    }
+    let mut ids: Vec<u32> = (0..tris.len() as u32).collect();
+    let mut out = Collapsed {
+        nodes: Vec::new(),
+        leaves: Vec::new(),
+        packets: 0,
+        order: Vec::with_capacity(tris.len()),
+        depth: 0,
+    };
+    build_split(tris, &mut ids, &mut out);
+    Ok(out)
+}
+
+/// obvhs' binary BVH over `tris` (PLOC, medium quality, leaves of at most
+/// [`MAX_LEAF_TRIS`]).
+fn build_bvh2(tris: &[Triangle]) -> Bvh2 {
     let params = BvhBuildParams {
         max_prims_per_leaf: MAX_LEAF_TRIS,
+        collapse_traversal_cost: COLLAPSE_TRAVERSAL_COST,
         ..BvhBuildParams::medium_build()
     };
-    let bvh2 = obvhs::bvh2::builder::build_bvh2_from_tris(tris, params, &mut Duration::default());
-    Ok(collapse(&bvh2))
+    obvhs::bvh2::builder::build_bvh2_from_tris(tris, params, &mut Duration::default())
+}
+
+/// Appends the wide tree over the triangles `ids` (input indices) to `out`; returns its
+/// root node's index and its depth in node levels.
+fn build_split(tris: &[Triangle], ids: &mut [u32], out: &mut Collapsed) -> (u32, u32) {
+    if ids.len() <= CHUNK_TRIS {
+        let part: Vec<Triangle> = ids.iter().map(|&i| tris[i as usize]).collect();
+        let c = collapse(&build_bvh2(&part));
+        drop(part);
+        let (node_off, leaf_off, order_off) =
+            (out.nodes.len() as u32, out.packets, out.order.len() as u32);
+        out.nodes.extend(c.nodes.iter().map(|n| {
+            let mut n = *n;
+            for w in &mut n.child {
+                *w = if *w & LEAF_BIT != 0 {
+                    let (l, count) = leaf_range(*w);
+                    if count == 0 {
+                        *w
+                    } else {
+                        leaf(l + leaf_off, count)
+                    }
+                } else {
+                    *w + node_off
+                };
+            }
+            n
+        }));
+        out.leaves
+            .extend(c.leaves.iter().map(|&(f, n)| (f + order_off, n)));
+        out.packets += c.packets;
+        out.order.extend(c.order.iter().map(|&i| ids[i as usize]));
+        out.depth = out.depth.max(c.depth);
+        return (node_off, c.depth);
+    }
+    let root = out.nodes.len() as u32;
+    out.nodes.push(Node8::EMPTY);
+    let mut parts: Vec<&mut [u32]> = vec![ids];
+    for _ in 0..3 {
+        parts = parts
+            .into_iter()
+            .flat_map(|p| {
+                let (a, b) = median_split(tris, p);
+                [a, b]
+            })
+            .collect();
+    }
+    let mut depth = 0;
+    for (lane, p) in parts.into_iter().enumerate() {
+        let (child, d) = build_split(tris, p, out);
+        depth = depth.max(d + 1);
+        let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        let c = &out.nodes[child as usize];
+        for a in 0..3 {
+            for k in 0..WIDTH {
+                lo[a] = lo[a].min(c.bounds[2 * a][k]);
+                hi[a] = hi[a].max(c.bounds[2 * a + 1][k]);
+            }
+        }
+        let r = &mut out.nodes[root as usize];
+        r.set_box(lane, lo, hi);
+        r.child[lane] = child;
+    }
+    out.depth = out.depth.max(depth);
+    (root, depth)
+}
+
+/// Splits `ids` at its median along the longest axis of its centroids' bounds (key:
+/// the vertex sum on that axis, then the input index).
+fn median_split<'a>(tris: &[Triangle], ids: &'a mut [u32]) -> (&'a mut [u32], &'a mut [u32]) {
+    let key = |i: u32, a: usize| {
+        let t = &tris[i as usize];
+        t.v0[a] + t.v1[a] + t.v2[a]
+    };
+    let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+    for &i in ids.iter() {
+        for a in 0..3 {
+            let k = key(i, a);
+            lo[a] = lo[a].min(k);
+            hi[a] = hi[a].max(k);
+        }
+    }
+    let axis = (0..3)
+        .max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])).then(b.cmp(&a)))
+        .unwrap_or(0);
+    let mid = ids.len() / 2;
+    ids.select_nth_unstable_by(mid, |&x, &y| {
+        key(x, axis).total_cmp(&key(y, axis)).then(x.cmp(&y))
+    });
+    ids.split_at_mut(mid)
 }
 
 fn half_area(b: &Bvh2, i: u32) -> f32 {
@@ -63,6 +202,7 @@ pub fn collapse(b: &Bvh2) -> Collapsed {
     let mut nodes: Vec<Node8> = Vec::with_capacity(b.nodes.len() / 4 + 1);
     let mut work: Vec<Work> = vec![(0, None, 1)];
     let mut leaves: Vec<(u32, u32)> = Vec::new();
+    let mut packets = 0u32;
     let mut depth = 0;
     while let Some((bi, parent, level)) = work.pop() {
         let wi = nodes.len() as u32;
@@ -99,12 +239,13 @@ pub fn collapse(b: &Bvh2) -> Collapsed {
             nodes[wi as usize].set_box(lane, bb.min.into(), bb.max.into());
             if node.is_leaf() {
                 assert!(
-                    node.prim_count <= MAX_LEAF,
+                    node.prim_count <= MAX_LEAF.min(MAX_LEAF_TRIS),
                     "obvhs leaf of {} triangles (capped at {MAX_LEAF_TRIS})",
                     node.prim_count
                 );
-                nodes[wi as usize].child[lane] = leaf(leaves.len() as u32, node.prim_count);
+                nodes[wi as usize].child[lane] = leaf(packets, node.prim_count);
                 leaves.push((node.first_index, node.prim_count));
+                packets += node.prim_count.div_ceil(4);
             } else {
                 work.push((c, Some((wi, lane)), level + 1));
             }
@@ -118,6 +259,7 @@ pub fn collapse(b: &Bvh2) -> Collapsed {
     Collapsed {
         nodes,
         leaves,
+        packets,
         order: b.primitive_indices.clone(),
         depth,
     }

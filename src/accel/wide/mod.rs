@@ -31,7 +31,7 @@ const INLINE_STACK: usize = 256;
 /// The wide BVH over triangles given in BVH space.
 pub struct WideBvh {
     nodes: Vec<Node8>,
-    /// One four-lane packet per leaf.
+    /// Four-lane triangle packets; a leaf is one or two consecutive ones.
     tris: Vec<Tri4>,
     depth: u32,
     path: SimdPath,
@@ -43,15 +43,17 @@ impl WideBvh {
     /// unused lanes). Uses the widest SIMD path the CPU has.
     pub fn build(input: &[obvhs::triangle::Triangle]) -> Result<(WideBvh, Vec<u32>), String> {
         let c = build::build(input)?;
-        let mut tris = vec![Tri4::EMPTY; c.leaves.len()];
-        let mut ids = vec![u32::MAX; 4 * c.leaves.len()];
-        for (p, &(first, count)) in c.leaves.iter().enumerate() {
-            for lane in 0..count as usize {
-                let i = c.order[first as usize + lane];
+        let mut tris = vec![Tri4::EMPTY; c.packets as usize];
+        let mut ids = vec![u32::MAX; 4 * c.packets as usize];
+        let mut p = 0;
+        for &(first, count) in &c.leaves {
+            for k in 0..count as usize {
+                let i = c.order[first as usize + k];
                 let t = &input[i as usize];
-                tris[p].set(lane, &Tri::new(t.v0.into(), t.v1.into(), t.v2.into()));
-                ids[4 * p + lane] = i;
+                tris[p + k / 4].set(k % 4, &Tri::new(t.v0.into(), t.v1.into(), t.v2.into()));
+                ids[4 * p + k] = i;
             }
+            p += (count as usize).div_ceil(4);
         }
         Ok((
             WideBvh {

@@ -14,7 +14,7 @@ use super::triangle::Tri4;
 use std::mem::MaybeUninit;
 
 /// Asks for the cache lines of the hit children in `mask` (nodes: 224 bytes, packets:
-/// 192 bytes) before the sort, so the memory latency of the children visited next
+/// 144 bytes, three lines at 16-byte alignment) before the sort, so the memory latency of the children visited next
 /// overlaps the work on this node; on large meshes traversal waits on memory, not
 /// arithmetic. A no-op off x86-64.
 #[inline(always)]
@@ -27,9 +27,10 @@ fn prefetch_children(nodes: &[Node8], tris: &[Tri4], node: &Node8, mut mask: u32
         let (p, lines) = if c & LEAF_BIT == 0 {
             (nodes.as_ptr().wrapping_add(c as usize) as *const i8, 4)
         } else {
+            let (first, count) = leaf_range(c);
             (
-                tris.as_ptr().wrapping_add(leaf_range(c).0 as usize) as *const i8,
-                3,
+                tris.as_ptr().wrapping_add(first as usize) as *const i8,
+                if count > 4 { 5 } else { 3 },
             )
         };
         for l in 0..lines {
@@ -120,20 +121,23 @@ pub(super) unsafe fn closest<T: NodeTest>(
                 continue;
             }
         } else {
-            let (leaf, count) = leaf_range(cur);
-            // SAFETY: leaf words of one build number its packets.
-            let p = unsafe { tris.get_unchecked(leaf as usize) };
-            let l = p.hits(o, d, tmax, count);
-            let mut m = l.mask;
-            // In lane order with a strict `<`: the first of equal distances wins, as in a
-            // triangle-by-triangle loop.
-            while m != 0 {
-                let lane = m.trailing_zeros();
-                m &= m - 1;
-                if l.t[lane as usize] < tmax {
-                    tmax = l.t[lane as usize];
-                    best = 4 * leaf + lane;
-                    best_uv = [l.u[lane as usize], l.v[lane as usize]];
+            let (first, count) = leaf_range(cur);
+            for k in 0..count.div_ceil(4) {
+                let packet = first + k;
+                // SAFETY: leaf words of one build number its packets.
+                let p = unsafe { tris.get_unchecked(packet as usize) };
+                let l = p.hits(o, d, tmax, (count - 4 * k).min(4));
+                let mut m = l.mask;
+                // In lane order with a strict `<`: the first of equal distances wins, as
+                // in a triangle-by-triangle loop.
+                while m != 0 {
+                    let lane = m.trailing_zeros();
+                    m &= m - 1;
+                    if l.t[lane as usize] < tmax {
+                        tmax = l.t[lane as usize];
+                        best = 4 * packet + lane;
+                        best_uv = [l.u[lane as usize], l.v[lane as usize]];
+                    }
                 }
             }
         }
@@ -193,15 +197,17 @@ pub(super) unsafe fn occluded<T: NodeTest>(
                 continue;
             }
         } else {
-            let (leaf, count) = leaf_range(cur);
-            // SAFETY: as in `closest`.
-            let p = unsafe { tris.get_unchecked(leaf as usize) };
-            let (mut m, ts) = p.intersect(o, d, tmax, count);
-            while m != 0 {
-                let lane = m.trailing_zeros() as usize;
-                m &= m - 1;
-                if ts[lane] < tmax {
-                    return true;
+            let (first, count) = leaf_range(cur);
+            for k in 0..count.div_ceil(4) {
+                // SAFETY: as in `closest`.
+                let p = unsafe { tris.get_unchecked((first + k) as usize) };
+                let (mut m, ts) = p.intersect(o, d, tmax, (count - 4 * k).min(4));
+                while m != 0 {
+                    let lane = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    if ts[lane] < tmax {
+                        return true;
+                    }
                 }
             }
         }

@@ -105,14 +105,19 @@ pub struct Lanes {
 /// instruction per arithmetic step of [`Tri::intersect`] for four triangles (Embree's
 /// `Triangle4` with its Möller–Trumbore intersector, here in obvhs' formulation).
 /// Unused lanes are zero and masked off by the leaf's count.
+///
+/// 144 bytes: `v0`, `e1`, `e2` only. The normal `ng = e1 × e2` is recomputed in the test
+/// (six multiplies and three subtractions for four lanes, in [`Tri::new`]'s order, so the
+/// same bits) rather than stored: on a large mesh the leaf test waits on memory, and a
+/// quarter fewer bytes per leaf is a quarter fewer cache lines to fetch (Embree's
+/// `Triangle4v` keeps the vertices and edges and not the normal for the same reason).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(16))]
 pub struct Tri4 {
-    /// `[component][lane]` of `v0`, `e1`, `e2`, `ng`.
+    /// `[component][lane]` of `v0`, `e1`, `e2`.
     pub v0: [[f32; 4]; 3],
     pub e1: [[f32; 4]; 3],
     pub e2: [[f32; 4]; 3],
-    pub ng: [[f32; 4]; 3],
 }
 
 impl Tri4 {
@@ -120,7 +125,6 @@ impl Tri4 {
         v0: [[0.0; 4]; 3],
         e1: [[0.0; 4]; 3],
         e2: [[0.0; 4]; 3],
-        ng: [[0.0; 4]; 3],
     };
 
     pub fn set(&mut self, lane: usize, t: &Tri) {
@@ -128,17 +132,17 @@ impl Tri4 {
             self.v0[c][lane] = t.v0[c];
             self.e1[c][lane] = t.e1[c];
             self.e2[c][lane] = t.e2[c];
-            self.ng[c][lane] = t.ng[c];
         }
     }
 
     pub fn get(&self, lane: usize) -> Tri {
         let pick = |a: &[[f32; 4]; 3]| [a[0][lane], a[1][lane], a[2][lane]];
+        let (e1, e2) = (pick(&self.e1), pick(&self.e2));
         Tri {
             v0: pick(&self.v0),
-            e1: pick(&self.e1),
-            e2: pick(&self.e2),
-            ng: pick(&self.ng),
+            e1,
+            e2,
+            ng: cross(e1, e2),
         }
     }
 
@@ -217,8 +221,13 @@ impl Tri4 {
                     _mm_mul_ps(az, ld(&b[2])),
                 )
             };
-            // ng · d, in the scalar test's operand order (ng first).
-            let (nx, ny, nz) = (ld(&self.ng[0]), ld(&self.ng[1]), ld(&self.ng[2]));
+            // ng = e1 × e2 as `Tri::new` computes it, then ng · d in the scalar test's
+            // operand order (ng first).
+            let (e1x, e1y, e1z) = (ld(&self.e1[0]), ld(&self.e1[1]), ld(&self.e1[2]));
+            let (e2x, e2y, e2z) = (ld(&self.e2[0]), ld(&self.e2[1]), ld(&self.e2[2]));
+            let nx = _mm_sub_ps(_mm_mul_ps(e1y, e2z), _mm_mul_ps(e1z, e2y));
+            let ny = _mm_sub_ps(_mm_mul_ps(e1z, e2x), _mm_mul_ps(e1x, e2z));
+            let nz = _mm_sub_ps(_mm_mul_ps(e1x, e2y), _mm_mul_ps(e1y, e2x));
             let det = _mm_add_ps(
                 _mm_add_ps(_mm_mul_ps(nx, dx), _mm_mul_ps(ny, dy)),
                 _mm_mul_ps(nz, dz),
