@@ -62,6 +62,11 @@ pub const CHUNK_TRIS: usize = 1 << 18;
 /// centroid coordinate with the input index as tie-break, a total order, so the parts —
 /// and the tree — are a function of the input alone.
 pub fn build(tris: &[Triangle]) -> Result<Collapsed, String> {
+    build_chunked(tris, CHUNK_TRIS)
+}
+
+/// [`build`] with parts of at most `chunk` triangles (tests use small ones).
+pub fn build_chunked(tris: &[Triangle], chunk: usize) -> Result<Collapsed, String> {
     if tris.len() > MAX_FIRST as usize + 1 {
         return Err(format!(
             "{} triangles: the wide BVH addresses at most {}",
@@ -69,7 +74,7 @@ pub fn build(tris: &[Triangle]) -> Result<Collapsed, String> {
             MAX_FIRST as u64 + 1
         ));
     }
-    if tris.len() <= CHUNK_TRIS {
+    if tris.len() <= chunk {
         return Ok(collapse(&build_bvh2(tris)));
     }
     let mut ids: Vec<u32> = (0..tris.len() as u32).collect();
@@ -80,7 +85,7 @@ pub fn build(tris: &[Triangle]) -> Result<Collapsed, String> {
         order: Vec::with_capacity(tris.len()),
         depth: 0,
     };
-    build_split(tris, &mut ids, &mut out);
+    build_split(tris, &mut ids, chunk, &mut out);
     Ok(out)
 }
 
@@ -97,8 +102,13 @@ fn build_bvh2(tris: &[Triangle]) -> Bvh2 {
 
 /// Appends the wide tree over the triangles `ids` (input indices) to `out`; returns its
 /// root node's index and its depth in node levels.
-fn build_split(tris: &[Triangle], ids: &mut [u32], out: &mut Collapsed) -> (u32, u32) {
-    if ids.len() <= CHUNK_TRIS {
+fn build_split(
+    tris: &[Triangle],
+    ids: &mut [u32],
+    chunk: usize,
+    out: &mut Collapsed,
+) -> (u32, u32) {
+    if ids.len() <= chunk {
         let part: Vec<Triangle> = ids.iter().map(|&i| tris[i as usize]).collect();
         let c = collapse(&build_bvh2(&part));
         drop(part);
@@ -141,7 +151,7 @@ fn build_split(tris: &[Triangle], ids: &mut [u32], out: &mut Collapsed) -> (u32,
     }
     let mut depth = 0;
     for (lane, p) in parts.into_iter().enumerate() {
-        let (child, d) = build_split(tris, p, out);
+        let (child, d) = build_split(tris, p, chunk, out);
         depth = depth.max(d + 1);
         let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
         let c = &out.nodes[child as usize];
@@ -262,5 +272,97 @@ pub fn collapse(b: &Bvh2) -> Collapsed {
         packets,
         order: b.primitive_indices.clone(),
         depth,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng, rngs::SmallRng};
+
+    fn soup(n: usize) -> Vec<Triangle> {
+        let mut rng = SmallRng::seed_from_u64(23);
+        (0..n)
+            .map(|_| {
+                let c = [0; 3].map(|_| rng.random_range(0.0f32..1.0));
+                let mut v = || {
+                    glam::Vec3A::from([0, 1, 2].map(|a| c[a] + rng.random_range(-0.02f32..0.02)))
+                };
+                Triangle {
+                    v0: v(),
+                    v1: v(),
+                    v2: v(),
+                }
+            })
+            .collect()
+    }
+
+    /// Walks the tree from the root: every lane box contains what it points at (a child
+    /// node's lane boxes, a leaf's triangles), every triangle is in exactly one leaf, the
+    /// leaf words number the packets in order, and `depth` is the longest path.
+    fn check(tris: &[Triangle], c: &Collapsed) {
+        let mut seen = vec![0u32; tris.len()];
+        let mut leaf_at = std::collections::HashMap::new();
+        let mut p = 0;
+        for &(first, count) in &c.leaves {
+            leaf_at.insert(p, (first, count));
+            p += count.div_ceil(4);
+        }
+        assert_eq!(p, c.packets);
+        let inside = |n: &Node8, lane: usize, q: [f32; 3]| {
+            (0..3).all(|a| n.bounds[2 * a][lane] <= q[a] && q[a] <= n.bounds[2 * a + 1][lane])
+        };
+        let mut stack = vec![(0u32, 1u32)];
+        let mut depth = 0;
+        while let Some((ni, level)) = stack.pop() {
+            depth = depth.max(level);
+            let n = &c.nodes[ni as usize];
+            for lane in 0..WIDTH {
+                let w = n.child[lane];
+                if w & LEAF_BIT == 0 {
+                    let k = &c.nodes[w as usize];
+                    for kl in (0..WIDTH).filter(|&kl| k.bounds[0][kl] <= k.bounds[1][kl]) {
+                        for corner in [0, 1] {
+                            let q = [0, 1, 2].map(|a| k.bounds[2 * a + corner][kl]);
+                            assert!(inside(n, lane, q), "node {ni} lane {lane}");
+                        }
+                    }
+                    stack.push((w, level + 1));
+                } else if leaf_range(w).1 > 0 {
+                    let (packet, count) = leaf_range(w);
+                    let (first, n_tris) = leaf_at[&packet];
+                    assert_eq!(count, n_tris);
+                    for &i in &c.order[first as usize..(first + count) as usize] {
+                        seen[i as usize] += 1;
+                        let t = &tris[i as usize];
+                        for v in [t.v0, t.v1, t.v2] {
+                            assert!(inside(n, lane, v.into()), "triangle {i} outside its leaf");
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            seen.iter().all(|&k| k == 1),
+            "a triangle missing or repeated"
+        );
+        assert_eq!(depth, c.depth);
+    }
+
+    /// The split build (parts of 40 triangles over 3 000: two levels of eight-way
+    /// median splits above the parts' own trees) and the direct one are both well-formed
+    /// trees over every triangle once; the split one adds its levels on top.
+    #[test]
+    fn split_build_is_a_well_formed_tree_over_every_triangle() {
+        let tris = soup(3000);
+        let direct = build_chunked(&tris, tris.len()).unwrap();
+        check(&tris, &direct);
+        let split = build_chunked(&tris, 40).unwrap();
+        check(&tris, &split);
+        assert!(split.depth >= 3, "{} levels", split.depth);
+        assert!(
+            split.nodes[0].child.iter().all(|&w| w & LEAF_BIT == 0),
+            "the root holds the eight parts"
+        );
     }
 }

@@ -42,7 +42,15 @@ impl WideBvh {
     /// · 4 + lane, as [`WideBvh::closest`] reports hits), the input index (`u32::MAX` for
     /// unused lanes). Uses the widest SIMD path the CPU has.
     pub fn build(input: &[obvhs::triangle::Triangle]) -> Result<(WideBvh, Vec<u32>), String> {
-        let c = build::build(input)?;
+        Ok(WideBvh::from_collapsed(input, build::build(input)?))
+    }
+
+    /// The tree over `input` from its collapsed form, with the leaves' triangles gathered
+    /// into packets.
+    fn from_collapsed(
+        input: &[obvhs::triangle::Triangle],
+        c: build::Collapsed,
+    ) -> (WideBvh, Vec<u32>) {
         let mut tris = vec![Tri4::EMPTY; c.packets as usize];
         let mut ids = vec![u32::MAX; 4 * c.packets as usize];
         let mut p = 0;
@@ -55,7 +63,7 @@ impl WideBvh {
             }
             p += (count as usize).div_ceil(4);
         }
-        Ok((
+        (
             WideBvh {
                 nodes: c.nodes,
                 tris,
@@ -63,7 +71,7 @@ impl WideBvh {
                 path: SimdPath::detect(),
             },
             ids,
-        ))
+        )
     }
 
     /// The SIMD path the node test uses.
@@ -191,4 +199,65 @@ unsafe fn occluded_avx2(
 ) -> bool {
     // SAFETY: forwarded.
     unsafe { traverse::occluded::<simd::Avx2>(n, t, o, d, tmax, stack) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng, rngs::SmallRng};
+
+    /// A tree built in eight-way median-split parts (40 triangles each) finds on every
+    /// ray the distance a brute-force loop over all triangles finds (bit for bit: the box
+    /// test culls nothing it touches and the triangle test is the same), a triangle hit at
+    /// that distance, and occlusion exactly when a hit exists.
+    #[test]
+    fn split_tree_matches_brute_force() {
+        let mut rng = SmallRng::seed_from_u64(29);
+        let input: Vec<obvhs::triangle::Triangle> = (0..3000)
+            .map(|_| {
+                let c = [0; 3].map(|_| rng.random_range(0.0f32..1.0));
+                let mut v = || {
+                    glam::Vec3A::from([0, 1, 2].map(|a| c[a] + rng.random_range(-0.05f32..0.05)))
+                };
+                obvhs::triangle::Triangle {
+                    v0: v(),
+                    v1: v(),
+                    v2: v(),
+                }
+            })
+            .collect();
+        let tris: Vec<Tri> = input
+            .iter()
+            .map(|t| Tri::new(t.v0.into(), t.v1.into(), t.v2.into()))
+            .collect();
+        let (bvh, ids) = WideBvh::from_collapsed(&input, build::build_chunked(&input, 40).unwrap());
+        let mut hits = 0;
+        for _ in 0..3000 {
+            let o = [0; 3].map(|_| rng.random_range(-0.3f32..1.3));
+            let p = [0; 3].map(|_| rng.random_range(0.0f32..1.0));
+            let d = [0, 1, 2].map(|a| p[a] - o[a]);
+            let tmax = if rng.random::<bool>() {
+                f32::INFINITY
+            } else {
+                1.0
+            };
+            let brute = tris
+                .iter()
+                .filter_map(|t| t.intersect(o, d, tmax))
+                .min_by(f32::total_cmp);
+            let got = bvh.closest(o, d, tmax);
+            assert_eq!(got.map(|h| h.0.to_bits()), brute.map(f32::to_bits));
+            if let Some((t, id, _)) = got {
+                let i = ids[id as usize] as usize;
+                assert_eq!(
+                    tris[i].intersect(o, d, tmax),
+                    Some(t),
+                    "the reported triangle"
+                );
+                hits += 1;
+            }
+            assert_eq!(bvh.occluded(o, d, tmax), brute.is_some());
+        }
+        assert!(hits > 1000, "{hits} hits");
+    }
 }
