@@ -19,14 +19,13 @@ use std::time::Duration;
 /// triangle packets ([`super::triangle::Tri4`]), consecutive in memory.
 pub const MAX_LEAF_TRIS: u32 = 8;
 
-/// obvhs' `collapse_traversal_cost` (cost of a node visit in units of one primitive
-/// test) for its SAH leaf collapser: 5 rather than its `medium_build` 3, because a leaf
-/// here is tested four triangles per instruction, so a triangle costs less than obvhs'
-/// one-at-a-time model assumes and larger leaves pay. Measured on the captured
-/// `large-mesh` and `bunny_envmap` rays (CPU-s, alternated with cwbvh): leaves of ≤ 8 at
-/// cost 5 traced 3.3–3.4 M rays/CPU-s against 3.0–3.1 for ≤ 4 at cost 3 on large-mesh,
-/// and the BVH took 60 MB instead of 76.
-pub const COLLAPSE_TRAVERSAL_COST: f32 = 5.0;
+/// obvhs' `collapse_traversal_cost` (a node visit in units of one primitive test) for
+/// its SAH leaf collapser: its `medium_build` value. Measured on each scene's captured
+/// rays (CPU-s, alternated with cwbvh, loaded 2-core EPYC): with leaves of ≤ 8, cost 5
+/// gave large-mesh ≈ 3 % more rays/s than 3 (within the noise) but cbox 15–25 % fewer
+/// (two packets per leaf on a 38-triangle box), bunny_envmap the same; ≤ 8 at cost 3
+/// against ≤ 4 at cost 3: large-mesh +6 %, cbox −2 %, BVH 66 MB instead of 76.
+pub const COLLAPSE_TRAVERSAL_COST: f32 = 3.0;
 
 /// The collapsed tree: nodes (root at 0), the leaves their leaf words number (each a run
 /// `first .. first + count` of `order`), and `order`: for position `i`, the input index
