@@ -31,7 +31,7 @@ const INLINE_STACK: usize = 256;
 /// The wide BVH over triangles given in BVH space.
 pub struct WideBvh {
     nodes: Vec<Node8>,
-    /// One four-lane packet per leaf.
+    /// Four-lane triangle packets; a leaf is one or two consecutive ones.
     tris: Vec<Tri4>,
     depth: u32,
     path: SimdPath,
@@ -42,18 +42,28 @@ impl WideBvh {
     /// · 4 + lane, as [`WideBvh::closest`] reports hits), the input index (`u32::MAX` for
     /// unused lanes). Uses the widest SIMD path the CPU has.
     pub fn build(input: &[obvhs::triangle::Triangle]) -> Result<(WideBvh, Vec<u32>), String> {
-        let c = build::build(input)?;
-        let mut tris = vec![Tri4::EMPTY; c.leaves.len()];
-        let mut ids = vec![u32::MAX; 4 * c.leaves.len()];
-        for (p, &(first, count)) in c.leaves.iter().enumerate() {
-            for lane in 0..count as usize {
-                let i = c.order[first as usize + lane];
+        Ok(WideBvh::from_collapsed(input, build::build(input)?))
+    }
+
+    /// The tree over `input` from its collapsed form, with the leaves' triangles gathered
+    /// into packets.
+    fn from_collapsed(
+        input: &[obvhs::triangle::Triangle],
+        c: build::Collapsed,
+    ) -> (WideBvh, Vec<u32>) {
+        let mut tris = vec![Tri4::EMPTY; c.packets as usize];
+        let mut ids = vec![u32::MAX; 4 * c.packets as usize];
+        let mut p = 0;
+        for &(first, count) in &c.leaves {
+            for k in 0..count as usize {
+                let i = c.order[first as usize + k];
                 let t = &input[i as usize];
-                tris[p].set(lane, &Tri::new(t.v0.into(), t.v1.into(), t.v2.into()));
-                ids[4 * p + lane] = i;
+                tris[p + k / 4].set(k % 4, &Tri::new(t.v0.into(), t.v1.into(), t.v2.into()));
+                ids[4 * p + k] = i;
             }
+            p += (count as usize).div_ceil(4);
         }
-        Ok((
+        (
             WideBvh {
                 nodes: c.nodes,
                 tris,
@@ -61,7 +71,7 @@ impl WideBvh {
                 path: SimdPath::detect(),
             },
             ids,
-        ))
+        )
     }
 
     /// The SIMD path the node test uses.
@@ -189,4 +199,65 @@ unsafe fn occluded_avx2(
 ) -> bool {
     // SAFETY: forwarded.
     unsafe { traverse::occluded::<simd::Avx2>(n, t, o, d, tmax, stack) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng, rngs::SmallRng};
+
+    /// A tree built in eight-way median-split parts (40 triangles each) finds on every
+    /// ray the distance a brute-force loop over all triangles finds (bit for bit: the box
+    /// test culls nothing it touches and the triangle test is the same), a triangle hit at
+    /// that distance, and occlusion exactly when a hit exists.
+    #[test]
+    fn split_tree_matches_brute_force() {
+        let mut rng = SmallRng::seed_from_u64(29);
+        let input: Vec<obvhs::triangle::Triangle> = (0..3000)
+            .map(|_| {
+                let c = [0; 3].map(|_| rng.random_range(0.0f32..1.0));
+                let mut v = || {
+                    glam::Vec3A::from([0, 1, 2].map(|a| c[a] + rng.random_range(-0.05f32..0.05)))
+                };
+                obvhs::triangle::Triangle {
+                    v0: v(),
+                    v1: v(),
+                    v2: v(),
+                }
+            })
+            .collect();
+        let tris: Vec<Tri> = input
+            .iter()
+            .map(|t| Tri::new(t.v0.into(), t.v1.into(), t.v2.into()))
+            .collect();
+        let (bvh, ids) = WideBvh::from_collapsed(&input, build::build_chunked(&input, 40).unwrap());
+        let mut hits = 0;
+        for _ in 0..3000 {
+            let o = [0; 3].map(|_| rng.random_range(-0.3f32..1.3));
+            let p = [0; 3].map(|_| rng.random_range(0.0f32..1.0));
+            let d = [0, 1, 2].map(|a| p[a] - o[a]);
+            let tmax = if rng.random::<bool>() {
+                f32::INFINITY
+            } else {
+                1.0
+            };
+            let brute = tris
+                .iter()
+                .filter_map(|t| t.intersect(o, d, tmax))
+                .min_by(f32::total_cmp);
+            let got = bvh.closest(o, d, tmax);
+            assert_eq!(got.map(|h| h.0.to_bits()), brute.map(f32::to_bits));
+            if let Some((t, id, _)) = got {
+                let i = ids[id as usize] as usize;
+                assert_eq!(
+                    tris[i].intersect(o, d, tmax),
+                    Some(t),
+                    "the reported triangle"
+                );
+                hits += 1;
+            }
+            assert_eq!(bvh.occluded(o, d, tmax), brute.is_some());
+        }
+        assert!(hits > 1000, "{hits} hits");
+    }
 }
