@@ -215,6 +215,7 @@ pub fn predict(
         protocol,
         prefetch: false,
         master_renders: false,
+        task_px: ptlab::sched::guided::RANK_CHUNK_PX,
     };
     // CyclesPhi's master is a node of its own: `nodes` counts its clients.
     let (policy, nodes) = match protocol {
@@ -625,7 +626,8 @@ mod tests {
                     shape: JobShape::Rows(1),
                     protocol: Protocol::Async,
                     prefetch: true,
-                    master_renders: false
+                    master_renders: false,
+                    task_px: 16
                 }
             ),
             "{p:?}"

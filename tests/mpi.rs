@@ -105,6 +105,12 @@ fn master_worker_is_bit_identical_to_single_process() {
         (3, "async", "guided:2", &["--master-renders"]),
         (4, "cyclesphi", "guided:5", &[]),
         (3, "blocking-rounds", "guided:3", &[]),
+        // Per-pixel rayon tasks (`--task-px 1`, CyclesPhi's `dynamic, 1`) and other task
+        // sizes: the task size moves only the time, never a pixel's samples.
+        (2, "async", "guided", &["--task-px", "1"]),
+        (3, "async", "guided", &["--task-px", "1", "--prefetch"]),
+        (3, "blocking-rounds", "rows:2", &["--task-px", "5"]),
+        (2, "cyclesphi", "", &["--task-px", "16"]),
     ];
     for (i, (n, proto, job, extra)) in cases.iter().enumerate() {
         let out = d.join(format!("mw{i}.exr"));
@@ -131,6 +137,14 @@ fn master_worker_is_bit_identical_to_single_process() {
         if *proto != "async" {
             assert!(s["run"]["rounds"].as_u64().unwrap() >= 1, "{s}");
         }
+        // The task size is recorded: `--task-px`, else 1 for cyclesphi and 16 otherwise.
+        let task_px = extra
+            .iter()
+            .position(|a| *a == "--task-px")
+            .map(|k| extra[k + 1])
+            .unwrap_or(if *proto == "cyclesphi" { "1" } else { "16" });
+        let name = s["run"]["scheduler"].as_str().unwrap();
+        assert!(name.contains(&format!("task_px={task_px},")), "{name}");
         if let Some(min) = job.strip_prefix("guided:") {
             // Resolved for the rendering ranks; more jobs than rows once the tail splits
             // rows (with more than one worker), none shorter than MIN.
@@ -418,7 +432,7 @@ fn killed_worker_shaped(
     );
 
     let ck = JobsCheckpoint::read(&ckpt).unwrap();
-    let want_shape = job.parse::<JobShape>().unwrap().resolve(2, 1);
+    let want_shape = job.parse::<JobShape>().unwrap().resolve(2, 1, 16);
     assert_eq!(ck.shape, want_shape, "the killed run's 2 workers, 1 thread");
     let n_jobs = ptlab::sched::mpi::jobs::split(32, 32, want_shape).len() as u32;
     assert_eq!(ck.jobs, n_jobs);

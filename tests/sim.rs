@@ -171,6 +171,7 @@ fn async_master_saturates_when_messages_outweigh_rendering() {
         protocol: Protocol::Async,
         prefetch: true,
         master_renders: false,
+        task_px: 16,
     };
     let service = (7.0 + 8.0 * 100.0) * 8.0 / 1e8 * 1e9;
     let mut walls = Vec::new();
@@ -212,6 +213,7 @@ fn rounds_wait_for_the_slowest_job() {
         protocol: Protocol::BlockingRounds,
         prefetch: false,
         master_renders: false,
+        task_px: 16,
     };
     let o = ptlab::sim::simulate(
         &p,

@@ -435,18 +435,24 @@ fn beyond_section(rows: &[Row], findings: &mut Vec<String>) -> String {
          px = 384 px) keeps one-row jobs until fewer than one row per rank is left, then \
          hands out partial rows shrinking to 384 px (1185 jobs at 64 nodes, 2785 at 1024). \
          At 64 nodes it cuts the ranks' end idle from 2.9 % to 0.9 % but renders the small \
-         jobs 1.25 % less efficiently inside the rank (a 384-px job is one 16-px task per \
-         thread, so a rank waits for its slowest task): 97.9 %, 0.1 points short of the \
-         98 % goal, and the best offline policy from 64 to 1024 nodes. The in-rank share \
-         points at MIN: with two tasks per thread (`guided:768`) the model gives 98.3 % at \
-         64 nodes; the default stays at the stated rule (one task per thread), not at the \
-         value that passes. With `--prefetch` guided loses its gain (97.1 %): a worker's \
-         reserve job is taken from the list before the tail reaches it. Coarser jobs \
+         jobs less efficiently inside the rank (a 384-px job is one 16-px task per thread, \
+         so a rank waits for its slowest task): 97.9 %, and 12.1 % slower than `cyclesphi` \
+         because every job pays that wait — the one-node time is 548.6 s against 486.8 s, \
+         where CyclesPhi's client schedules pixels one at a time (`schedule(dynamic, 1)`). \
+         `--task-px 1` renders ptlab's jobs in per-pixel rayon tasks as CyclesPhi does, and \
+         guided's MIN follows the stated rule (threads × task px = 24 px, 1388 jobs at 64 \
+         nodes): the one-node time falls to CyclesPhi's (486.7 s) and `async --job guided \
+         --task-px 1` is the best offline policy from 64 nodes on: 99.2 % at 64 nodes \
+         (1.9 % faster than `cyclesphi`), 97.5 % at 256 (10.5 % faster), 79.9 % at 1024 \
+         (28.4 % faster), its loss at 64 nodes 2.2 % mean idle at the end. The model has no \
+         per-task cost (as `cyclesphi`'s per-pixel model); measured on this machine \
+         (cornell-box 128², 8 spp, 1 rank × 2 threads) per-pixel tasks cost +4.8 % CPU time \
+         (median of 5 alternated runs, ranges overlapping), which the model leaves out. \
+         With `--prefetch` guided loses its gain (97.1 % with 16-px tasks, 98.1 % with \
+         per-pixel ones): a worker's reserve job is taken from the list before the tail \
+         reaches it. Coarser jobs \
          (`rows:4`, `tile:64x64`) lengthen the tail, finer tiles (`tile:32x32`: 64 16-pixel \
-         chunks on 24 threads) lose inside the node. ptlab's master–worker ranks render a \
-         job in 16-pixel chunks (`render_job`) where CyclesPhi's client schedules pixels \
-         one at a time, so at equal efficiency its times are longer (one-node time in the \
-         first column). Not built, so not modelled: a gather overlapped with the next \
+         chunks on 24 threads) lose inside the node. Not built, so not modelled: a gather overlapped with the next \
          frame's rendering (what would pass 90 % interactive with half4) and hierarchical \
          gathers.\n\n",
     );

@@ -101,6 +101,7 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
                 protocol,
                 master_renders: args.mpi.master_renders,
                 prefetch: args.mpi.prefetch,
+                task_px: args.mpi.task_px.map(|n| n as usize),
                 threads,
                 announce: !args.quiet,
             };
@@ -117,9 +118,10 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
                     );
                 }
                 prov.scheduler = format!(
-                    "mpi-master-worker(job={}, protocol={}, prefetch={}, master_renders={})",
+                    "mpi-master-worker(job={}, protocol={}, task_px={}, prefetch={}, master_renders={})",
                     out.shape,
                     opts.protocol.name(),
+                    opts.task_px(),
                     opts.prefetch,
                     opts.master_renders
                 );

@@ -117,7 +117,7 @@ pub struct RenderArgs {
 #[derive(clap::Args, Clone, Debug)]
 pub struct MpiArgs {
     /// MPI job shape: `rows:N`, `tile:WxH` or `guided[:MIN]` (ptlab's tail-aware list:
-    /// one-row jobs, then partial rows shrinking to MIN pixels, default threads × 16, as
+    /// one-row jobs, then partial rows shrinking to MIN pixels, default threads × task px, as
     /// OpenMP's schedule(guided)) (default: `rows:1` for `cyclesphi`, CyclesPhi's one-row
     /// jobs; `rows:4` for the other protocols).
     #[arg(long)]
@@ -130,6 +130,11 @@ pub struct MpiArgs {
     /// async: every worker holds one job in reserve.
     #[arg(long)]
     pub prefetch: bool,
+    /// mpi-master-worker: pixels per rayon task inside a rank's job (default 1 for
+    /// `cyclesphi`, CyclesPhi's `schedule(dynamic, 1)`; 16 for the other protocols). The
+    /// image is the same for every value; `--job guided`'s default MIN is threads × N.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    pub task_px: Option<u32>,
     /// The master (rank 0) renders jobs too.
     #[arg(long)]
     pub master_renders: bool,

@@ -26,8 +26,11 @@
 //!
 //! So a render is one-row jobs while at least one row per rank remains unassigned, then
 //! partial-row jobs shrinking to MIN pixels. The default MIN is the rank's render threads
-//! × 16 pixels: a rank renders a job in 16-pixel tasks (`master_worker::render_job`), and
-//! MIN is the smallest job that still gives every thread one.
+//! × the task size: a rank renders a job in `--task-px` pixel rayon tasks
+//! (`master_worker::render_job`; 16 by default for `blocking-rounds`/`async`, 1 for
+//! `cyclesphi`), and MIN is the smallest job that still gives every thread one task. The
+//! rule follows the task size (threads × task px), so `--task-px 1` makes MIN = threads:
+//! a stated rule, not a tuned number.
 //!
 //! The sizes depend only on how many pixels were handed out before, not on which rank took
 //! them, so the list is fixed up front from (width, height, ranks, MIN): the same on every
@@ -37,13 +40,14 @@
 
 use crate::film::Rect;
 
-/// Pixels per in-rank render task of a master–worker job (`master_worker::render_job`
-/// for `blocking-rounds` and `async`; the simulator's `CHUNK_PX`).
+/// The default pixels per in-rank render task of a `blocking-rounds` or `async` job
+/// (`master_worker::render_job`, `--task-px`; the simulator's default alike).
 pub const RANK_CHUNK_PX: u32 = 16;
 
-/// The default MIN for `threads` render threads per rank: one 16-pixel task per thread.
-pub fn default_min(threads: usize) -> u32 {
-    (threads.max(1) as u32).saturating_mul(RANK_CHUNK_PX)
+/// The default MIN for `threads` render threads per rank rendering `task_px`-pixel tasks:
+/// one task per thread.
+pub fn default_min(threads: usize, task_px: u32) -> u32 {
+    (threads.max(1) as u32).saturating_mul(task_px.max(1))
 }
 
 /// The guided job list of a `width × height` image for `workers` rendering ranks, jobs of
@@ -136,6 +140,7 @@ mod tests {
         let one = super::jobs(w, 8, 1, min);
         assert_eq!(one.len(), 8);
         assert!(one.iter().all(|r| r.width() == w));
-        assert_eq!(default_min(24), 384);
+        assert_eq!(default_min(24, 16), 384);
+        assert_eq!(default_min(24, 1), 24);
     }
 }

@@ -77,6 +77,7 @@ pub fn policy_of(name: &str) -> crate::Result<(Policy, usize, usize)> {
         protocol,
         prefetch: false,
         master_renders: false,
+        task_px: crate::sched::guided::RANK_CHUNK_PX,
     };
     let p = match base {
         "static-tiles" => Policy::StaticTiles {

@@ -20,13 +20,14 @@ pub enum JobShape {
 
 impl JobShape {
     /// The shape with a guided list's open parameters filled: MIN from the rank's
-    /// `threads` ([`crate::sched::guided::default_min`]), the workers from the rendering
-    /// ranks. Other shapes are returned as they are.
-    pub fn resolve(self, workers: u32, threads: usize) -> JobShape {
+    /// `threads` and its `task_px`-pixel render tasks ([`crate::sched::guided::default_min`]:
+    /// threads × task px), the workers from the rendering ranks. Other shapes are returned
+    /// as they are.
+    pub fn resolve(self, workers: u32, threads: usize, task_px: u32) -> JobShape {
         match self {
             JobShape::Guided { min, workers: w } => JobShape::Guided {
                 min: if min == 0 {
-                    crate::sched::guided::default_min(threads)
+                    crate::sched::guided::default_min(threads, task_px)
                 } else {
                     min
                 },
@@ -159,7 +160,9 @@ mod tests {
         // Guided: parsed open, resolved from the ranks and threads, resumable by a command
         // with the same MIN (or none) on any rank count.
         let g: JobShape = "guided".parse().unwrap();
-        let r = g.resolve(3, 2);
+        let r = g.resolve(3, 2, 16);
+        // MIN follows the task size: threads × task px.
+        assert_eq!(g.resolve(3, 2, 1), JobShape::Guided { min: 2, workers: 3 });
         assert_eq!(
             r,
             JobShape::Guided {

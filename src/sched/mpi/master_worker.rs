@@ -78,6 +78,17 @@ impl Protocol {
         }
     }
 
+    /// Pixels per rayon task inside a rank's job when `--task-px` is not given: 1 for
+    /// CyclesPhi (the slides' client renders a job with `omp parallel for
+    /// schedule(dynamic, 1)` over its pixels), 16 otherwise
+    /// ([`crate::sched::guided::RANK_CHUNK_PX`]).
+    pub fn default_task_px(self) -> usize {
+        match self {
+            Protocol::CyclesPhi => 1,
+            _ => crate::sched::guided::RANK_CHUNK_PX as usize,
+        }
+    }
+
     /// The name `--protocol` takes.
     pub fn name(self) -> &'static str {
         match self {
@@ -113,6 +124,11 @@ pub struct Options {
     pub protocol: Protocol,
     pub master_renders: bool,
     pub prefetch: bool,
+    /// Pixels per rayon task inside a rank's job (`--task-px`); `None`: the protocol's
+    /// default ([`Protocol::default_task_px`]). The image does not depend on it (every
+    /// pixel's samples are its own); the time does (a rank waits for its slowest task).
+    #[serde(default)]
+    pub task_px: Option<usize>,
     /// Render threads per rank.
     pub threads: usize,
     /// Rank 0 prints which process and host each rank is at start-up.
@@ -161,11 +177,17 @@ const TAG_RESULT: i32 = 12;
 /// Result header words: job, start ns, end ns, samples, rays, shadow rays, non-finite.
 const HEADER: usize = 7;
 
-/// Pixels per rayon task of `blocking-rounds` and `async` jobs.
-const CHUNK_PX: usize = crate::sched::guided::RANK_CHUNK_PX as usize;
+impl Options {
+    /// Pixels per rayon task inside a rank's job: `--task-px`, or the protocol's default.
+    pub fn task_px(&self) -> usize {
+        self.task_px
+            .unwrap_or_else(|| self.protocol.default_task_px())
+            .max(1)
+    }
+}
 
-/// Renders one job with all of this rank's threads, in `chunk`-pixel tasks (1 for
-/// `cyclesphi`: the slides' `schedule(dynamic, 1)` over the job's pixels).
+/// Renders one job with all of this rank's threads, in `chunk`-pixel tasks (`--task-px`;
+/// 1 by default for `cyclesphi`: the slides' `schedule(dynamic, 1)` over the job's pixels).
 fn render_job<S: Sampler + ?Sized>(
     pool: &rayon::ThreadPool,
     scene: &Scene,
@@ -208,6 +230,8 @@ struct Ctx<'a, S: Sampler + ?Sized> {
     jobs: Vec<Rect>,
     master_renders: bool,
     prefetch: bool,
+    /// Pixels per rayon task (`Options::task_px`).
+    task_px: usize,
     pool: rayon::ThreadPool,
     t0: Instant,
 }
@@ -228,7 +252,7 @@ impl<S: Sampler + ?Sized> Ctx<'_, S> {
             &self.samples,
             self.t0,
             job,
-            CHUNK_PX,
+            self.task_px,
             scratch,
         );
         comm.busy_seconds += busy;
@@ -490,6 +514,7 @@ pub fn render<S: Sampler + ?Sized>(
         jobs: job_list,
         master_renders,
         prefetch: opts.prefetch,
+        task_px: opts.task_px(),
         pool,
         t0,
     };
@@ -554,9 +579,11 @@ fn resolve_shape(
             .map(|r| r.shape)
             .filter(|s| matches!(s, JobShape::Guided { .. }));
         let workers = (mpi.size as u32 - 1 + u32::from(master_renders)).max(1);
-        if let Some(JobShape::Guided { min, workers }) =
-            saved.or(Some(opts.shape.resolve(workers, opts.threads)))
-        {
+        if let Some(JobShape::Guided { min, workers }) = saved.or(Some(opts.shape.resolve(
+            workers,
+            opts.threads,
+            opts.task_px() as u32,
+        ))) {
             words = [min, workers];
         }
     }
@@ -721,6 +748,7 @@ fn render_task<S: Sampler + ?Sized>(
     jobs: &[Rect],
     samples: &Range<u32>,
     t0: Instant,
+    task_px: usize,
     hand: &Handoff,
 ) -> (f64, u64) {
     let mut scratch = Vec::new();
@@ -736,7 +764,7 @@ fn render_task<S: Sampler + ?Sized>(
                 samples,
                 t0,
                 j as usize,
-                1,
+                task_px,
                 &mut scratch,
             );
             busy += b;
@@ -769,13 +797,14 @@ fn cyclesphi<S: Sampler + ?Sized>(
     if let Some(w) = watcher {
         (1..ctx.mpi.size).for_each(|r| w.assigned(r));
     }
-    let (pool, scene, sampler, jobs, samples, t0) = (
+    let (pool, scene, sampler, jobs, samples, t0, task_px) = (
         &ctx.pool,
         ctx.scene,
         ctx.sampler,
         &ctx.jobs[..],
         &ctx.samples,
         ctx.t0,
+        ctx.task_px,
     );
     std::thread::scope(|s| {
         let hand = &hand;
@@ -783,7 +812,7 @@ fn cyclesphi<S: Sampler + ?Sized>(
             std::thread::Builder::new()
                 .name("ptlab-mpi-render".into())
                 .spawn_scoped(s, move || {
-                    render_task(pool, scene, sampler, jobs, samples, t0, hand)
+                    render_task(pool, scene, sampler, jobs, samples, t0, task_px, hand)
                 })
         });
         let render = match render.transpose() {

@@ -26,12 +26,13 @@ pub enum JobShape {
 
 impl JobShape {
     /// A guided shape's open parameters filled for `workers` rendering ranks of `threads`
-    /// threads (`sched::mpi::jobs::JobShape::resolve`); other shapes as they are.
-    pub fn resolve(self, workers: u32, threads: usize) -> JobShape {
+    /// threads rendering `task_px`-pixel tasks (`sched::mpi::jobs::JobShape::resolve`: MIN =
+    /// threads × task px); other shapes as they are.
+    pub fn resolve(self, workers: u32, threads: usize, task_px: u32) -> JobShape {
         match self {
             JobShape::Guided { min, workers: w } => JobShape::Guided {
                 min: if min == 0 {
-                    crate::sched::guided::default_min(threads)
+                    crate::sched::guided::default_min(threads, task_px)
                 } else {
                     min
                 },
@@ -140,6 +141,9 @@ pub enum Policy {
         protocol: Protocol,
         prefetch: bool,
         master_renders: bool,
+        /// Pixels per rayon task inside a rank's job (`--task-px`, default 16 as the real
+        /// `blocking-rounds`/`async`).
+        task_px: u32,
     },
     /// `mpi-static-rows --rows ROWS`: interactive frames gathered as `bytes_per_px`
     /// display pixels (`--frame-format`: f32 12, half4 8, f16 6, u8 3), every rank (the
@@ -183,12 +187,14 @@ impl Policy {
                 protocol: Protocol::BlockingRounds,
                 prefetch: false,
                 master_renders: false,
+                task_px: crate::sched::guided::RANK_CHUNK_PX,
             },
             Policy::MasterWorker {
                 shape: JobShape::Rows(4),
                 protocol: Protocol::Async,
                 prefetch: false,
                 master_renders: false,
+                task_px: crate::sched::guided::RANK_CHUNK_PX,
             },
             Policy::StaticRowsGather {
                 bytes_per_px: 12,
@@ -220,11 +226,17 @@ impl Policy {
                 protocol,
                 prefetch,
                 master_renders,
+                task_px,
             } => format!(
-                "mpi-master-worker({},job={shape}{}{})",
+                "mpi-master-worker({},job={shape}{}{}{})",
                 match protocol {
                     Protocol::BlockingRounds => "blocking-rounds",
                     Protocol::Async => "async",
+                },
+                if task_px != crate::sched::guided::RANK_CHUNK_PX {
+                    format!(",task-px={task_px}")
+                } else {
+                    String::new()
                 },
                 if prefetch { ",prefetch" } else { "" },
                 if master_renders {
@@ -260,6 +272,7 @@ impl Policy {
                 shape,
                 prefetch,
                 master_renders,
+                task_px,
             } => {
                 let mut l = match protocol {
                     Protocol::BlockingRounds => "mpi-mw-blocking-rounds".to_string(),
@@ -267,6 +280,9 @@ impl Policy {
                 };
                 if shape != JobShape::Rows(4) {
                     l += &format!("-{}", shape.to_string().replace(':', ""));
+                }
+                if task_px != crate::sched::guided::RANK_CHUNK_PX {
+                    l += &format!("-task-px{task_px}");
                 }
                 if prefetch {
                     l += "-prefetch";
@@ -335,7 +351,8 @@ impl Policy {
 
 impl Policy {
     /// A label ([`Policy::by_label`]) followed by the real schedulers' options that the
-    /// model has: `--job rows:N|tile:WxH|guided[:MIN]`, `--prefetch`, `--master-renders`
+    /// model has: `--job rows:N|tile:WxH|guided[:MIN]`, `--task-px N`, `--prefetch`,
+    /// `--master-renders`
     /// (`mpi-master-worker`), `--frame-format f32|half4|f16|u8`, `--rows
     /// interleaved|contiguous` (`mpi-static-rows`, the bytes per pixel of `wire.rs`).
     pub fn parse_spec(spec: &str) -> crate::Result<Policy> {
@@ -376,6 +393,10 @@ impl Policy {
                     } else {
                         return Err(bad(v));
                     };
+                }
+                (Policy::MasterWorker { task_px, .. }, "--task-px") => {
+                    let v = value()?;
+                    *task_px = v.parse().ok().filter(|&n| n >= 1).ok_or_else(|| bad(v))?;
                 }
                 (Policy::MasterWorker { prefetch, .. }, "--prefetch") => *prefetch = true,
                 (Policy::MasterWorker { master_renders, .. }, "--master-renders") => {
@@ -419,6 +440,7 @@ pub(crate) fn run(
             protocol,
             prefetch,
             master_renders,
+            task_px,
         } => mpi::master_worker(
             costs,
             job,
@@ -428,6 +450,7 @@ pub(crate) fn run(
                 protocol,
                 prefetch,
                 master_renders,
+                task_px,
             },
             record,
         ),

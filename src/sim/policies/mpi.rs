@@ -27,8 +27,6 @@ use crate::film::Rect;
 use crate::sched::UnitRecord;
 use std::collections::VecDeque;
 
-/// Pixels per rayon task inside a rank (`render_job`).
-const CHUNK_PX: u64 = crate::sched::guided::RANK_CHUNK_PX as u64;
 /// Result header words (`master_worker::HEADER`) and f64 words per pixel (`wire.rs`).
 const HEADER_WORDS: u64 = 7;
 const WORDS_PER_PIXEL: u64 = 8;
@@ -39,6 +37,8 @@ pub struct MwOptions {
     pub protocol: Protocol,
     pub prefetch: bool,
     pub master_renders: bool,
+    /// Pixels per rayon task inside a rank (`render_job`, `--task-px`).
+    pub task_px: u32,
 }
 
 /// Makespan (ns) of `tasks` (ns each, in order) greedily on `threads` threads.
@@ -57,22 +57,27 @@ fn makespan(tasks: impl Iterator<Item = f64>, threads: usize, free: &mut Vec<f64
     free.iter().cloned().fold(0.0, f64::max)
 }
 
-/// Time (ns) for one rank to render `rect` at `spp` and pack its result.
+/// Time (ns) for one rank to render `rect` at `spp` and pack its result: greedy list
+/// scheduling of its `task_px`-pixel tasks on the rank's threads (rayon's idle thread
+/// takes the next task), plus the per-job and per-pixel encode costs. There is no per-task
+/// cost: the rayon task overhead measured with `--task-px 1` is below 1 % of a pixel's
+/// time at 8 spp (docs/mpi.md), as `cyclesphi`'s per-pixel model has none.
 fn job_time(
     costs: &Costs,
     c: &Cluster,
     share: f64,
     rect: Rect,
     spp: u32,
+    task_px: u64,
     free: &mut Vec<f64>,
 ) -> f64 {
     let w = costs.width as u64;
     let (x0, y0, rw) = (rect.x0 as u64, rect.y0 as u64, rect.width() as u64);
     let n = rect.area();
     let scale = spp as f64 / share;
-    let chunks = (0..n.div_ceil(CHUNK_PX)).map(|k| {
+    let chunks = (0..n.div_ceil(task_px)).map(|k| {
         // Chunk k of the job's row-major pixels, split at the job's row ends.
-        let (a, b) = (k * CHUNK_PX, ((k + 1) * CHUNK_PX).min(n));
+        let (a, b) = (k * task_px, ((k + 1) * task_px).min(n));
         let mut cost = 0.0;
         let mut i = a;
         while i < b {
@@ -127,7 +132,7 @@ pub(super) fn master_worker(
     let workers = if master_renders { p } else { p - 1 };
     let jobs = opts
         .shape
-        .resolve(workers as u32, c.threads)
+        .resolve(workers as u32, c.threads, opts.task_px)
         .split(costs.width, costs.height);
     let mut free = Vec::with_capacity(c.threads);
     // Ranks of one host that render (an idle master only waits).
@@ -139,7 +144,17 @@ pub(super) fn master_worker(
     let share = c.thread_share(renderers);
     let times: Vec<f64> = jobs
         .iter()
-        .map(|&r| job_time(costs, c, share, r, spp, &mut free))
+        .map(|&r| {
+            job_time(
+                costs,
+                c,
+                share,
+                r,
+                spp,
+                opts.task_px.max(1) as u64,
+                &mut free,
+            )
+        })
         .collect();
     let mut rec = Recorder {
         units: Vec::new(),
