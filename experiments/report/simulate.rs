@@ -677,7 +677,7 @@ fn netns_section(rows: &[Row], findings: &mut Vec<String>) -> String {
          TAPs holding what each host sends, running SCHED_FIFO so that frames do not wait \
          for a core behind the ranks); the simulator is given the α the ping-pong \
          measures (the α column), not the nominal delay. Runs at load {load} (the \
-         `loadavg` column of the CSV: other engineers' builds on the same 2 cores). Messages and bytes are the workers' payload as `CommStats` counts \
+         `loadavg` column of the CSV, at each run's start). Messages and bytes are the workers' payload as `CommStats` counts \
          it; *veth* is what the hosts' links carried (headers, scene broadcast, start-up).\n\n\
          *Best of repeats*: per rank count the faster repeat (the experiment's timing \
          convention: other processes only add time) against its own prediction.\n\n\
@@ -799,8 +799,8 @@ fn netns_section(rows: &[Row], findings: &mut Vec<String>) -> String {
         "Largest |time error| per protocol over every run (best of repeats): \
          blocking-rounds {} ({}), async {} ({}), cyclesphi {} ({}); target 15 % for the \
          master–worker protocols. `blocking-rounds` and `async`: messages and bytes equal \
-         the simulator's in every run; their timings were taken while the machine was shared \
-         with other jobs, so their errors include that noise. Median error over the tbf-only \
+         the simulator's in every run; their timings include whatever else ran on the 2 cores \
+         (the load above). Median error over the tbf-only \
          links against the delayed ones: blocking-rounds {} / {}, async {} / {}. The delayed \
          links used to be the worse ones (−19 % and −25 % for blocking-rounds against −3…−10 % \
          on tbf links, earlier run): the relay, an ordinary process, waited for a core \
