@@ -50,6 +50,21 @@ pub fn default_min(threads: usize, task_px: u32) -> u32 {
     (threads.max(1) as u32).saturating_mul(task_px.max(1))
 }
 
+/// A guided shape's `(min, workers)` with its open (0) fields filled for a run of
+/// `workers` rendering ranks of `threads` threads rendering `task_px`-pixel tasks: MIN =
+/// [`default_min`], the workers from the run. The real scheduler's and the simulator's
+/// `JobShape::resolve` both use it, so a modelled list is the list that is rendered.
+pub fn resolve((min, w): (u32, u32), workers: u32, threads: usize, task_px: u32) -> (u32, u32) {
+    (
+        if min == 0 {
+            default_min(threads, task_px)
+        } else {
+            min
+        },
+        if w == 0 { workers.max(1) } else { w },
+    )
+}
+
 /// The guided job list of a `width × height` image for `workers` rendering ranks, jobs of
 /// at least `min` pixels (see the module doc), in scanline order. Covers every pixel once.
 pub fn jobs(width: u32, height: u32, workers: u32, min: u32) -> Vec<Rect> {

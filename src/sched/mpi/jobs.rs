@@ -25,14 +25,11 @@ impl JobShape {
     /// as they are.
     pub fn resolve(self, workers: u32, threads: usize, task_px: u32) -> JobShape {
         match self {
-            JobShape::Guided { min, workers: w } => JobShape::Guided {
-                min: if min == 0 {
-                    crate::sched::guided::default_min(threads, task_px)
-                } else {
-                    min
-                },
-                workers: if w == 0 { workers.max(1) } else { w },
-            },
+            JobShape::Guided { min, workers: w } => {
+                let (min, workers) =
+                    crate::sched::guided::resolve((min, w), workers, threads, task_px);
+                JobShape::Guided { min, workers }
+            }
             s => s,
         }
     }
