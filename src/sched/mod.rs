@@ -28,6 +28,7 @@ pub mod dynamic_pixels;
 pub mod dynamic_rows;
 pub mod guided;
 pub mod interactive;
+pub mod jobs;
 #[cfg(feature = "mpi")]
 pub mod mpi;
 pub mod registry;

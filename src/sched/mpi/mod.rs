@@ -18,7 +18,8 @@
 pub mod broadcast;
 pub mod heartbeat;
 pub mod job_checkpoint;
-pub mod jobs;
+/// The job lists and row layouts (ungated: the simulator models them too).
+pub use crate::sched::jobs;
 pub mod liveness;
 pub mod master_worker;
 pub mod static_rows;

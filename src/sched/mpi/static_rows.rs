@@ -13,59 +13,17 @@
 //! frames the image (gathered once more in full at the end) equals an N-spp offline render
 //! bit for bit.
 
-use super::jobs::static_bands;
 use super::wire::{FrameFormat, WORDS_PER_PIXEL, decode_pixels, encode_pixels};
 use super::{CommStats, Mpi, gather_comm_stats};
 use crate::film::{Film, PixelAccum};
 use crate::kernel::{KernelStats, render_pixel};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
+pub use crate::sched::jobs::RowLayout;
 use mpi::datatype::PartitionMut;
 use mpi::traits::*;
 use rayon::prelude::*;
 use std::time::Instant;
-
-/// Which image rows each rank renders.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub enum RowLayout {
-    /// Row `y` on rank `y mod ranks`.
-    Interleaved,
-    /// One contiguous band per rank (`jobs::static_bands`).
-    Contiguous,
-}
-
-impl std::str::FromStr for RowLayout {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "interleaved" => Ok(RowLayout::Interleaved),
-            "contiguous" => Ok(RowLayout::Contiguous),
-            _ => Err(format!(
-                "--rows must be `interleaved` or `contiguous`, not `{s}`"
-            )),
-        }
-    }
-}
-
-impl RowLayout {
-    pub fn name(self) -> &'static str {
-        match self {
-            RowLayout::Interleaved => "interleaved",
-            RowLayout::Contiguous => "contiguous",
-        }
-    }
-
-    /// The image rows of `rank` of `ranks`, in order.
-    pub fn rows(self, height: u32, rank: u32, ranks: u32) -> Vec<u32> {
-        match self {
-            RowLayout::Interleaved => (rank..height).step_by(ranks as usize).collect(),
-            RowLayout::Contiguous => {
-                let b = static_bands(1, height, ranks)[rank as usize];
-                (b.y0..b.y1).collect()
-            }
-        }
-    }
-}
 
 /// Rank 0's view of an interactive run.
 #[derive(Debug, serde::Serialize)]

@@ -10,70 +10,9 @@ use super::{Cluster, Costs, Job, Outcome};
 use crate::sched::{Assign, TileOrder, TileSize};
 use serde::{Deserialize, Serialize};
 
-/// `--job rows:N | tile:WxH | guided[:MIN]` of `mpi-master-worker` (`sched::mpi::jobs`,
-/// which is only built with the `mpi` feature; the simulator needs no MPI).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum JobShape {
-    Rows(u32),
-    Tile(u32, u32),
-    /// ptlab's tail-aware list ([`crate::sched::guided`]); 0: resolved per run (MIN from
-    /// the node's threads, the workers from the rendering ranks), as the real scheduler.
-    Guided {
-        min: u32,
-        workers: u32,
-    },
-}
-
-impl JobShape {
-    /// A guided shape's open parameters filled for `workers` rendering ranks of `threads`
-    /// threads rendering `task_px`-pixel tasks (`sched::mpi::jobs::JobShape::resolve`: MIN =
-    /// threads × task px); other shapes as they are.
-    pub fn resolve(self, workers: u32, threads: usize, task_px: u32) -> JobShape {
-        match self {
-            JobShape::Guided { min, workers: w } => {
-                let (min, workers) =
-                    crate::sched::guided::resolve((min, w), workers, threads, task_px);
-                JobShape::Guided { min, workers }
-            }
-            s => s,
-        }
-    }
-
-    /// The jobs of a `width × height` image in scanline order (as `sched::mpi::jobs::split`;
-    /// a guided shape resolved first, an open field counting as 1).
-    pub fn split(self, width: u32, height: u32) -> Vec<crate::film::Rect> {
-        let (tw, th) = match self {
-            JobShape::Rows(n) => (width, n.max(1)),
-            JobShape::Tile(w, h) => (w.max(1), h.max(1)),
-            JobShape::Guided { min, workers } => {
-                return crate::sched::guided::jobs(width, height, workers, min);
-            }
-        };
-        let mut out = Vec::new();
-        for y in (0..height).step_by(th as usize) {
-            for x in (0..width).step_by(tw as usize) {
-                out.push(crate::film::Rect::new(
-                    x,
-                    y,
-                    (x + tw).min(width),
-                    (y + th).min(height),
-                ));
-            }
-        }
-        out
-    }
-}
-
-impl std::fmt::Display for JobShape {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            JobShape::Rows(n) => write!(f, "rows:{n}"),
-            JobShape::Tile(w, h) => write!(f, "tile:{w}x{h}"),
-            JobShape::Guided { min: 0, .. } => write!(f, "guided"),
-            JobShape::Guided { min, .. } => write!(f, "guided:{min}"),
-        }
-    }
-}
+/// The real schedulers' job shapes and row layouts (`sched::jobs`, built without MPI): a
+/// modelled run splits the image into the very jobs and rows a real one renders.
+pub use crate::sched::jobs::{JobShape, RowLayout};
 
 /// The master–worker protocols of `sched::mpi::master_worker` that [`mpi`] models
 /// (CyclesPhi's is [`Policy::CyclesPhi`], [`cyclesphi`]).
@@ -82,30 +21,6 @@ pub enum Protocol {
     /// `blocking-rounds` (named `rounds` before issue #14).
     BlockingRounds,
     Async,
-}
-
-/// `mpi-static-rows --rows`: which image rows each client renders (as
-/// `sched::mpi::static_rows::RowLayout`, which is only built with the `mpi` feature).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum RowLayout {
-    /// Row `y` on client `y mod n`.
-    Interleaved,
-    /// One contiguous band per client (`sched::mpi::jobs::static_bands`).
-    Contiguous,
-}
-
-impl RowLayout {
-    /// The image rows of `client` of `clients`, in order.
-    pub fn rows(self, height: u32, client: u32, clients: u32) -> Vec<u32> {
-        match self {
-            RowLayout::Interleaved => (client..height).step_by(clients.max(1) as usize).collect(),
-            RowLayout::Contiguous => {
-                let y0 = (height as u64 * client as u64 / clients as u64) as u32;
-                let y1 = (height as u64 * (client as u64 + 1) / clients as u64) as u32;
-                (y0..y1).collect()
-            }
-        }
-    }
 }
 
 /// A modelled scheduler.
@@ -244,18 +159,11 @@ impl Policy {
             ),
             Policy::StaticRowsGather { bytes_per_px, rows } => format!(
                 "mpi-static-rows(frame={bytes_per_px}B/px,rows={})",
-                match rows {
-                    RowLayout::Interleaved => "interleaved",
-                    RowLayout::Contiguous => "contiguous",
-                }
+                rows.name()
             ),
-            Policy::CyclesPhi { shape, rows } => format!(
-                "cyclesphi(job={shape},rows={})",
-                match rows {
-                    RowLayout::Interleaved => "interleaved",
-                    RowLayout::Contiguous => "contiguous",
-                }
-            ),
+            Policy::CyclesPhi { shape, rows } => {
+                format!("cyclesphi(job={shape},rows={})", rows.name())
+            }
         }
     }
 
@@ -370,26 +278,7 @@ impl Policy {
             match (&mut p, w) {
                 (Policy::MasterWorker { shape, .. }, "--job") => {
                     let v = value()?;
-                    *shape = if let Some(n) = v.strip_prefix("rows:") {
-                        JobShape::Rows(n.parse().map_err(|_| bad(v))?)
-                    } else if v == "guided" {
-                        JobShape::Guided { min: 0, workers: 0 }
-                    } else if let Some(m) = v.strip_prefix("guided:") {
-                        let min: u32 = m.parse().map_err(|_| bad(v))?;
-                        if min == 0 {
-                            return Err(bad(v));
-                        }
-                        JobShape::Guided { min, workers: 0 }
-                    } else if let Some((a, b)) =
-                        v.strip_prefix("tile:").and_then(|t| t.split_once('x'))
-                    {
-                        JobShape::Tile(
-                            a.parse().map_err(|_| bad(v))?,
-                            b.parse().map_err(|_| bad(v))?,
-                        )
-                    } else {
-                        return Err(bad(v));
-                    };
+                    *shape = v.parse().map_err(|_| bad(v))?;
                 }
                 (Policy::MasterWorker { task_px, .. }, "--task-px") => {
                     let v = value()?;
@@ -411,11 +300,7 @@ impl Policy {
                 }
                 (Policy::StaticRowsGather { rows, .. }, "--rows") => {
                     let v = value()?;
-                    *rows = match v {
-                        "interleaved" => RowLayout::Interleaved,
-                        "contiguous" => RowLayout::Contiguous,
-                        _ => return Err(bad(v)),
-                    };
+                    *rows = v.parse().map_err(|_| bad(v))?;
                 }
                 _ => return Err(bad(w)),
             }

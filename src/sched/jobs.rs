@@ -1,4 +1,7 @@
 //! Work units of the distributed schedulers: the same deterministic list on every rank.
+//!
+//! Not behind the `mpi` feature: the simulator (`crate::sim`) models these very lists and
+//! row layouts, so a modelled run splits the image exactly as the real one does.
 
 use crate::film::Rect;
 
@@ -100,20 +103,69 @@ impl std::fmt::Display for JobShape {
 /// The jobs covering a `width × height` image, in scanline order. A guided shape must be
 /// resolved ([`JobShape::resolve`]; an open field counts as 1).
 pub fn split(width: u32, height: u32, shape: JobShape) -> Vec<Rect> {
-    let (tw, th) = match shape {
-        JobShape::Rows(n) => (width, n),
-        JobShape::Tile(w, h) => (w, h),
-        JobShape::Guided { min, workers } => {
-            return crate::sched::guided::jobs(width, height, workers, min);
+    shape.split(width, height)
+}
+
+impl JobShape {
+    /// [`split`]: the jobs of a `width × height` image in scanline order.
+    pub fn split(self, width: u32, height: u32) -> Vec<Rect> {
+        let (tw, th) = match self {
+            JobShape::Rows(n) => (width, n.max(1)),
+            JobShape::Tile(w, h) => (w.max(1), h.max(1)),
+            JobShape::Guided { min, workers } => {
+                return crate::sched::guided::jobs(width, height, workers, min);
+            }
+        };
+        let mut out = Vec::new();
+        for y in (0..height).step_by(th as usize) {
+            for x in (0..width).step_by(tw as usize) {
+                out.push(Rect::new(x, y, (x + tw).min(width), (y + th).min(height)));
+            }
         }
-    };
-    let mut out = Vec::new();
-    for y in (0..height).step_by(th as usize) {
-        for x in (0..width).step_by(tw as usize) {
-            out.push(Rect::new(x, y, (x + tw).min(width), (y + th).min(height)));
+        out
+    }
+}
+
+/// Which image rows each rank renders (`mpi-static-rows --rows`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum RowLayout {
+    /// Row `y` on rank `y mod ranks` (CyclesPhi's interactive mode).
+    Interleaved,
+    /// One contiguous band per rank ([`static_bands`]).
+    Contiguous,
+}
+
+impl std::str::FromStr for RowLayout {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "interleaved" => Ok(RowLayout::Interleaved),
+            "contiguous" => Ok(RowLayout::Contiguous),
+            _ => Err(format!(
+                "--rows must be `interleaved` or `contiguous`, not `{s}`"
+            )),
         }
     }
-    out
+}
+
+impl RowLayout {
+    pub fn name(self) -> &'static str {
+        match self {
+            RowLayout::Interleaved => "interleaved",
+            RowLayout::Contiguous => "contiguous",
+        }
+    }
+
+    /// The image rows of `rank` of `ranks`, in order.
+    pub fn rows(self, height: u32, rank: u32, ranks: u32) -> Vec<u32> {
+        match self {
+            RowLayout::Interleaved => (rank..height).step_by(ranks.max(1) as usize).collect(),
+            RowLayout::Contiguous => {
+                let b = static_bands(1, height, ranks)[rank as usize];
+                (b.y0..b.y1).collect()
+            }
+        }
+    }
 }
 
 /// Contiguous row bands, one per rank, as equal as possible (`mpi-static-rows --rows
