@@ -15,15 +15,84 @@ pub fn square_to_uniform_disk_concentric(s: [f32; 2]) -> Vec2 {
     let quadrant_1_or_3 = x.abs() < y.abs();
     let r = if quadrant_1_or_3 { y } else { x };
     let rp = if quadrant_1_or_3 { x } else { y };
-    let mut phi = 0.25 * PI * rp / r;
-    if quadrant_1_or_3 {
-        phi = 0.5 * PI - phi;
-    }
-    if is_zero {
-        phi = 0.0;
-    }
-    let (sin, cos) = phi.sin_cos();
+    // `φ = π/4 · rp / r ∈ [−π/4, π/4]`, and `π/2 − φ` in quadrants 1 and 3: the sine and
+    // cosine of the latter are the cosine and sine of the former, so one quarter-range
+    // polynomial serves both (no range reduction, no libm call).
+    let phi = if is_zero { 0.0 } else { 0.25 * PI * rp / r };
+    let (s, c) = sin_cos_quarter(phi);
+    let (sin, cos) = if quadrant_1_or_3 { (c, s) } else { (s, c) };
     Vec2::new(r * cos, r * sin)
+}
+
+/// `(sin x, cos x)` for `|x| ≤ π/4`: the Taylor polynomials to degree 9 (sine) and 10
+/// (cosine), whose truncation error there (< 2·10⁻⁹) is below f32 rounding, so the result
+/// is within about one ulp (checked against f64 in the tests). Plain f32 multiplies and
+/// adds in a fixed order (no FMA), so every build and SIMD level gives the same bits —
+/// unlike libm's `sincosf`, which glibc dispatches on the CPU (`__sincosf_fma`). Dr.Jit,
+/// which Mitsuba's warps call, likewise evaluates its own polynomials after a range
+/// reduction (Cephes' `sinf`/`cosf`), not libm.
+#[inline]
+pub fn sin_cos_quarter(x: f32) -> (f32, f32) {
+    let x2 = x * x;
+    let s = x + x
+        * x2
+        * (-1.0 / 6.0 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 * (1.0 / 362_880.0))));
+    let c = 1.0
+        + x2 * (-0.5
+            + x2 * (1.0 / 24.0
+                + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40_320.0 + x2 * (-1.0 / 3_628_800.0)))));
+    (s, c)
+}
+
+/// `(sin x, cos x)` for the angles the warps and emitters produce (`|x|` up to a few
+/// multiples of 2π): `x = k π/2 + r` with `r` reduced in f64 (exact enough that the
+/// reduction adds no error visible in f32), then [`sin_cos_quarter`] of `r` and the
+/// quadrant's swap and signs. Within about one ulp of the true values; deterministic on
+/// every CPU (see [`sin_cos_quarter`]).
+#[inline]
+pub fn sin_cos(x: f32) -> (f32, f32) {
+    let xd = x as f64;
+    let q = xd * std::f64::consts::FRAC_2_PI;
+    // Round to nearest (half away from zero) without `round()`, a libm call on baseline
+    // x86-64.
+    let k = (q + if q >= 0.0 { 0.5 } else { -0.5 }) as i32;
+    let r = (xd - k as f64 * std::f64::consts::FRAC_PI_2) as f32;
+    let (s, c) = sin_cos_quarter(r);
+    match k & 3 {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+/// `atan2(y, x)` with libm's conventions for signed zeros and the quadrants: the octant
+/// reduction `a = min / max ∈ [0, 1]`, Cephes' `atanf` reduction of `a > tan(π/8)` by
+/// `(a − 1) / (a + 1)` and its minimax polynomial, then `π/2 − ·`, `π − ·` and the sign of
+/// `y`. Within two ulps of the true angle (tests); deterministic on every CPU, and about
+/// a third of glibc's `atan2f` in instructions (issue #15: `atan2f`/`acosf` were a
+/// quarter of an environment-map lookup).
+#[inline]
+pub fn atan2(y: f32, x: f32) -> f32 {
+    const TAN_PI_8: f32 = 0.414_213_56;
+    let (ax, ay) = (x.abs(), y.abs());
+    let (lo, hi) = if ay > ax { (ax, ay) } else { (ay, ax) };
+    let a = if hi > 0.0 { lo / hi } else { 0.0 };
+    let (z, base) = if a > TAN_PI_8 {
+        ((a - 1.0) / (a + 1.0), 0.25 * PI)
+    } else {
+        (a, 0.0)
+    };
+    let z2 = z * z;
+    let p = ((8.053_744_5e-2 * z2 - 1.387_768_6e-1) * z2 + 1.997_771_1e-1) * z2 - 3.333_295e-1;
+    let mut t = base + (z + z * z2 * p);
+    if ay > ax {
+        t = 0.5 * PI - t;
+    }
+    if x.is_sign_negative() {
+        t = PI - t;
+    }
+    t.copysign(y)
 }
 
 /// Mitsuba's `square_to_cosine_hemisphere`: concentric disk lifted to the hemisphere
@@ -46,7 +115,7 @@ pub fn square_to_cosine_hemisphere_pdf(v: Vec3) -> f32 {
 pub fn square_to_uniform_sphere(s: [f32; 2]) -> Vec3 {
     let z = 1.0 - 2.0 * s[1];
     let r = safe_sqrt(1.0 - z * z);
-    let (sin, cos) = (2.0 * PI * s[0]).sin_cos();
+    let (sin, cos) = sin_cos(2.0 * PI * s[0]);
     Vec3::new(r * cos, r * sin, z)
 }
 
@@ -146,6 +215,55 @@ mod tests {
             let y = i as f32 * 0.05;
             assert!((erf(erfinv(y)) - y).abs() < 2e-6, "y = {y}");
         }
+    }
+
+    /// `sin_cos` and `atan2` are within two ulps (relative, or absolute near zero) of the
+    /// f64 functions over several periods and all four quadrants, and keep libm's
+    /// signed-zero and axis conventions.
+    #[test]
+    fn own_trigonometry_matches_f64() {
+        let eps = f32::EPSILON as f64;
+        for i in 0..=200_000 {
+            let x = (i as f64 / 200_000.0 * 5.0 - 1.0) * std::f64::consts::PI;
+            let x = x as f32;
+            let (s, c) = sin_cos(x);
+            let (es, ec) = (x as f64).sin_cos();
+            assert!(
+                (s as f64 - es).abs() <= 2.0 * eps * es.abs().max(1e-3),
+                "sin {x}"
+            );
+            assert!(
+                (c as f64 - ec).abs() <= 2.0 * eps * ec.abs().max(1e-3),
+                "cos {x}"
+            );
+        }
+        for i in 0..=400 {
+            for j in 0..=400 {
+                let y = (i as f32 / 200.0 - 1.0) * if i % 7 == 0 { 1e-4 } else { 1.0 };
+                let x = j as f32 / 200.0 - 1.0;
+                let e = (y as f64).atan2(x as f64);
+                let t = atan2(y, x) as f64;
+                assert!(
+                    (t - e).abs() <= 2.0 * eps * e.abs().max(1e-30),
+                    "atan2({y}, {x})"
+                );
+            }
+        }
+        for (y, x) in [
+            (0.0f32, 0.0f32),
+            (-0.0, 0.0),
+            (0.0, -0.0),
+            (-0.0, -0.0),
+            (1.0, 0.0),
+        ] {
+            assert_eq!(
+                atan2(y, x).to_bits(),
+                y.atan2(x).to_bits(),
+                "atan2({y}, {x})"
+            );
+        }
+        assert_eq!(atan2(-0.0, -1.0), -PI);
+        assert_eq!(sin_cos(0.0), (0.0, 1.0));
     }
 
     #[test]

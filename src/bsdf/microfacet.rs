@@ -80,7 +80,7 @@ impl MicrofacetDistribution {
     pub fn sample(&self, wi: Vec3, u: [f32; 2]) -> (Vec3, f32) {
         if !self.sample_visible {
             let (sin_phi, cos_phi, alpha_2) = if self.is_isotropic() {
-                let (s, c) = (2.0 * PI * u[1]).sin_cos();
+                let (s, c) = crate::warp::sin_cos(2.0 * PI * u[1]);
                 (s, c, self.alpha_u * self.alpha_u)
             } else {
                 let ratio = self.alpha_v / self.alpha_u;

@@ -212,7 +212,27 @@ impl Bsdf {
     /// Importance-samples `wo` given `wi`; `u_lobe` chooses among lobes, `u` the direction.
     /// `None` where Mitsuba's sample would be invalid (zero weight): below the surface for
     /// one-sided BSDFs, or a microfacet reflection that leaves the hemisphere.
+    ///
+    /// `diffuse` is tested first and handled inline at the call site; every other BSDF
+    /// goes through one out-of-line `match` (issue #15: the prologue and dispatch of the
+    /// whole match cost a diffuse sample a quarter of its instructions).
+    #[inline]
     pub fn sample(
+        &self,
+        sp: &ShadingPoint,
+        wi: Vec3,
+        u_lobe: f32,
+        u: [f32; 2],
+    ) -> Option<BsdfSample> {
+        if let Bsdf::Diffuse { reflectance } = self {
+            return diffuse::sample(reflectance, sp, wi, u);
+        }
+        self.sample_any(sp, wi, u_lobe, u)
+    }
+
+    /// [`Bsdf::sample`] of any BSDF, by one `match`.
+    #[inline(never)]
+    fn sample_any(
         &self,
         sp: &ShadingPoint,
         wi: Vec3,
@@ -330,8 +350,19 @@ impl Bsdf {
             Bsdf::PPlastic(p) => p.eval_pdf(sp, wi, wo).1,
         }
     }
-    /// `eval` and `pdf` together (cheaper for most BSDFs).
+    /// `eval` and `pdf` together (cheaper for most BSDFs); `diffuse` inline at the call
+    /// site, the rest out of line, as [`Bsdf::sample`].
+    #[inline]
     pub fn eval_pdf(&self, sp: &ShadingPoint, wi: Vec3, wo: Vec3) -> (Rgb, f32) {
+        if let Bsdf::Diffuse { reflectance } = self {
+            return (diffuse::eval(reflectance, sp, wi, wo), diffuse::pdf(wi, wo));
+        }
+        self.eval_pdf_any(sp, wi, wo)
+    }
+
+    /// [`Bsdf::eval_pdf`] of any BSDF, by one `match`.
+    #[inline(never)]
+    fn eval_pdf_any(&self, sp: &ShadingPoint, wi: Vec3, wo: Vec3) -> (Rgb, f32) {
         match self {
             Bsdf::Diffuse { reflectance } => {
                 (diffuse::eval(reflectance, sp, wi, wo), diffuse::pdf(wi, wo))

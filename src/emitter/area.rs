@@ -24,7 +24,8 @@ use crate::math::{Frame, PI, Rgb, Vec3};
 use crate::scene::plugins::Builder;
 use crate::scene::props::Props;
 use crate::warp::{
-    safe_sqrt, square_to_uniform_cone_pdf, square_to_uniform_sphere, square_to_uniform_triangle,
+    safe_sqrt, sin_cos, square_to_uniform_cone_pdf, square_to_uniform_sphere,
+    square_to_uniform_triangle,
 };
 
 /// Mitsuba's `math::RayEpsilon<float>`.
@@ -204,7 +205,7 @@ pub fn sample_direction(
                     + cos_theta
                         * safe_sqrt(1.0 - sin_theta_2 * inv_sin_theta_max * inv_sin_theta_max);
                 let sin_alpha = safe_sqrt(1.0 - cos_alpha * cos_alpha);
-                let (sin_phi, cos_phi) = (u[1] * 2.0 * PI).sin_cos();
+                let (sin_phi, cos_phi) = sin_cos(u[1] * 2.0 * PI);
                 let frame = Frame::from_normal(dc_v * -inv_dc);
                 let n = frame.to_world(Vec3::new(
                     cos_phi * sin_alpha,
@@ -244,7 +245,7 @@ pub fn cylinder_point(
     flip_normals: bool,
     u: [f32; 2],
 ) -> (Vec3, Vec3) {
-    let (sin_phi, cos_phi) = (2.0 * PI * u[1]).sin_cos();
+    let (sin_phi, cos_phi) = sin_cos(2.0 * PI * u[1]);
     let p = to_world.transform_point3(Vec3::new(cos_phi * radius, sin_phi * radius, u[0] * length));
     let dp_du = to_world.transform_vector3(Vec3::new(-sin_phi, cos_phi, 0.0));
     let dp_dv = to_world.transform_vector3(Vec3::Z);

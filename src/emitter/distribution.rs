@@ -37,7 +37,8 @@ pub fn sample_cdf_reuse(cdf: &[f32], u: f32) -> (usize, f32) {
 fn guided_search(cdf: &[f32], guide: &[u32], u: f32) -> usize {
     let n = cdf.len();
     let g = guide.len() - 1;
-    let k = ((u * g as f32) as usize).min(g - 1);
+    // Through `u32`: a saturating f32 → u64 conversion costs twice the instructions.
+    let k = ((u * g as f32) as u32 as usize).min(g - 1);
     let (lo, hi) = (guide[k] as usize, (guide[k + 1] as usize).min(n - 1));
     let mut i = lo + cdf[lo..hi].partition_point(|&c| c <= u);
     // Rounding of `k / G` against `u` can put the answer one bucket off: step to it.

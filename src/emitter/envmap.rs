@@ -30,7 +30,7 @@ use crate::error::{Error, Result};
 use crate::math::{INV_PI, INV_TWO_PI, Mat3, Mat4, PI, Rgb, Vec2, Vec3, luminance};
 use crate::scene::plugins::Builder;
 use crate::scene::props::Props;
-use crate::warp::safe_acos;
+use crate::warp::{atan2, sin_cos};
 use glam::Vec4;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -144,8 +144,8 @@ impl Envmap {
     fn cell(&self, uv: Vec2) -> (usize, Vec2) {
         let mut u = uv.x - self.half_texel();
         let mut v = uv.y;
-        u -= u.floor();
-        v -= v.floor();
+        u = frac(u);
+        v = frac(v);
         u *= self.width as f32;
         v *= (self.height - 1) as f32;
         let px = (u as u32).min(self.width - 1);
@@ -189,8 +189,8 @@ impl Envmap {
             ((i as f32 + st[0]) / cx).min(1.0) + self.half_texel(),
             ((j as f32 + st[1]) / cy).min(1.0),
         );
-        let (sin_theta, cos_theta) = (uv.y * PI).sin_cos();
-        let (sin_phi, cos_phi) = (uv.x * 2.0 * PI).sin_cos();
+        let (sin_theta, cos_theta) = sin_cos(uv.y * PI);
+        let (sin_phi, cos_phi) = sin_cos(uv.x * 2.0 * PI);
         let inv_sin_theta = 1.0 / sin_theta.max(DR_EPSILON);
         let local = Vec3::new(sin_phi * sin_theta, cos_theta, -cos_phi * sin_theta);
         let d = (self.tables.to_world3 * local).normalize();
@@ -219,10 +219,12 @@ impl Envmap {
     #[inline]
     pub(super) fn eval_pdf(&self, d: Vec3) -> (Rgb, f32) {
         let v = self.tables.to_local * d;
-        let (i, w) = self.cell(Self::local_to_uv(v));
+        // `sin θ` of the direction itself, `√(x² + z²)`, rather than `sin(acos(y))`; the
+        // same root gives θ (`local_to_uv_sin`).
+        let sin_theta = (v.x * v.x + v.z * v.z).sqrt();
+        let (i, w) = self.cell(Self::local_to_uv_sin(v, sin_theta));
         let c = self.blend(i, w);
-        // `sin θ` of the direction itself, `√(x² + z²)`, rather than `sin(acos(y))`.
-        let inv_sin_theta = 1.0 / (v.x * v.x + v.z * v.z).max(DR_EPSILON * DR_EPSILON).sqrt();
+        let inv_sin_theta = 1.0 / sin_theta.max(DR_EPSILON);
         (
             c.truncate() * self.scale,
             c.w * inv_sin_theta * INV_TWO_PI_SQ,
@@ -232,7 +234,35 @@ impl Envmap {
     /// `direction_to_uv` of a direction already in the emitter's frame.
     #[inline]
     fn local_to_uv(v: Vec3) -> Vec2 {
-        Vec2::new(v.x.atan2(-v.z) * INV_TWO_PI, safe_acos(v.y) * INV_PI)
+        Self::local_to_uv_sin(v, (v.x * v.x + v.z * v.z).sqrt())
+    }
+
+    /// `direction_to_uv` given the direction's `sin θ = √(x² + z²)`: `θ = atan2(sin θ, y)`,
+    /// which equals Mitsuba's `safe_acos(y)` for a unit direction (and is better
+    /// conditioned near the poles); both angles by [`atan2`], ptlab's own polynomial,
+    /// instead of libm's `atan2f` and `acosf` (issue #15: those two were about half of an
+    /// escaped ray's lookup).
+    #[inline]
+    fn local_to_uv_sin(v: Vec3, sin_theta: f32) -> Vec2 {
+        Vec2::new(
+            atan2(v.x, -v.z) * INV_TWO_PI,
+            atan2(sin_theta, v.y) * INV_PI,
+        )
+    }
+}
+
+/// `x − ⌊x⌋` (the same bits, up to the sign of a zero result), with the floor taken by comparisons on `[−1, 2)`
+/// (every coordinate `cell` wraps lies there): `floor` is a libm call on baseline x86-64.
+#[inline]
+fn frac(x: f32) -> f32 {
+    if (0.0..1.0).contains(&x) {
+        x
+    } else if (-1.0..0.0).contains(&x) {
+        x + 1.0
+    } else if (1.0..2.0).contains(&x) {
+        x - 1.0
+    } else {
+        x - x.floor()
     }
 }
 
