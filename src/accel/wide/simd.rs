@@ -109,6 +109,11 @@ impl BoxRay {
 
 /// One implementation of the eight-box test.
 pub(super) trait NodeTest {
+    /// Whether leaves of two packets are tested in one eight-lane pass
+    /// ([`Tri4::hits8`](super::triangle::Tri4::hits8), AVX2) rather than two four-lane
+    /// ones: the same bits either way, so this only picks the faster instructions.
+    const LEAF8: bool = false;
+
     /// Writes each lane's entry distance `max(t_near, 0)` to `tnear` and returns the
     /// mask of lanes whose box the ray overlaps within `[0, tmax]`.
     ///
@@ -221,6 +226,8 @@ impl Avx2 {
 
 #[cfg(target_arch = "x86_64")]
 impl NodeTest for Avx2 {
+    const LEAF8: bool = true;
+
     #[inline(always)]
     unsafe fn test(node: &Node8, ray: &BoxRay, tmax: f32, tnear: &mut [f32; WIDTH]) -> u32 {
         // SAFETY: forwarded contract (AVX2 present).

@@ -122,21 +122,44 @@ pub(super) unsafe fn closest<T: NodeTest>(
             }
         } else {
             let (first, count) = leaf_range(cur);
-            for k in 0..count.div_ceil(4) {
-                let packet = first + k;
-                // SAFETY: leaf words of one build number its packets.
-                let p = unsafe { tris.get_unchecked(packet as usize) };
-                let l = p.hits(o, d, tmax, (count - 4 * k).min(4));
-                let mut m = l.mask;
-                // In lane order with a strict `<`: the first of equal distances wins, as
-                // in a triangle-by-triangle loop.
-                while m != 0 {
-                    let lane = m.trailing_zeros();
-                    m &= m - 1;
-                    if l.t[lane as usize] < tmax {
-                        tmax = l.t[lane as usize];
-                        best = 4 * packet + lane;
-                        best_uv = [l.u[lane as usize], l.v[lane as usize]];
+            if T::LEAF8 && count > 4 {
+                #[cfg(target_arch = "x86_64")]
+                {
+                    // SAFETY: leaf words of one build number their packets; `LEAF8` only
+                    // where AVX2 is (the caller's contract for `T`).
+                    let l = unsafe {
+                        let p = tris.get_unchecked(first as usize);
+                        p.hits8(tris.get_unchecked(first as usize + 1), o, d, tmax, count)
+                    };
+                    let mut m = l.mask;
+                    // Lane order is packet order: as the two four-lane passes below.
+                    while m != 0 {
+                        let lane = m.trailing_zeros();
+                        m &= m - 1;
+                        if l.t[lane as usize] < tmax {
+                            tmax = l.t[lane as usize];
+                            best = 4 * first + lane;
+                            best_uv = [l.u[lane as usize], l.v[lane as usize]];
+                        }
+                    }
+                }
+            } else {
+                for k in 0..count.div_ceil(4) {
+                    let packet = first + k;
+                    // SAFETY: leaf words of one build number its packets.
+                    let p = unsafe { tris.get_unchecked(packet as usize) };
+                    let l = p.hits(o, d, tmax, (count - 4 * k).min(4));
+                    let mut m = l.mask;
+                    // In lane order with a strict `<`: the first of equal distances wins, as
+                    // in a triangle-by-triangle loop.
+                    while m != 0 {
+                        let lane = m.trailing_zeros();
+                        m &= m - 1;
+                        if l.t[lane as usize] < tmax {
+                            tmax = l.t[lane as usize];
+                            best = 4 * packet + lane;
+                            best_uv = [l.u[lane as usize], l.v[lane as usize]];
+                        }
                     }
                 }
             }
@@ -198,15 +221,34 @@ pub(super) unsafe fn occluded<T: NodeTest>(
             }
         } else {
             let (first, count) = leaf_range(cur);
-            for k in 0..count.div_ceil(4) {
-                // SAFETY: as in `closest`.
-                let p = unsafe { tris.get_unchecked((first + k) as usize) };
-                let (mut m, ts) = p.intersect(o, d, tmax, (count - 4 * k).min(4));
-                while m != 0 {
-                    let lane = m.trailing_zeros() as usize;
-                    m &= m - 1;
-                    if ts[lane] < tmax {
-                        return true;
+            if T::LEAF8 && count > 4 {
+                #[cfg(target_arch = "x86_64")]
+                {
+                    // SAFETY: as in `closest`.
+                    let l = unsafe {
+                        let p = tris.get_unchecked(first as usize);
+                        p.hits8(tris.get_unchecked(first as usize + 1), o, d, tmax, count)
+                    };
+                    let mut m = l.mask;
+                    while m != 0 {
+                        let lane = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        if l.t[lane] < tmax {
+                            return true;
+                        }
+                    }
+                }
+            } else {
+                for k in 0..count.div_ceil(4) {
+                    // SAFETY: as in `closest`.
+                    let p = unsafe { tris.get_unchecked((first + k) as usize) };
+                    let (mut m, ts) = p.intersect(o, d, tmax, (count - 4 * k).min(4));
+                    while m != 0 {
+                        let lane = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        if ts[lane] < tmax {
+                            return true;
+                        }
                     }
                 }
             }

@@ -101,6 +101,16 @@ pub struct Lanes {
     pub v: [f32; 4],
 }
 
+/// What [`Tri4::hits8`] reports of a leaf's two packets: lanes 0–3 are the first
+/// packet's, 4–7 the second's, as in [`Lanes`].
+#[derive(Clone, Copy, Debug)]
+pub struct Lanes8 {
+    pub mask: u32,
+    pub t: [f32; 8],
+    pub u: [f32; 8],
+    pub v: [f32; 8],
+}
+
 /// Up to four triangles of one leaf as structure-of-arrays, tested together: one SSE
 /// instruction per arithmetic step of [`Tri::intersect`] for four triangles (Embree's
 /// `Triangle4` with its Möller–Trumbore intersector, here in obvhs' formulation).
@@ -198,6 +208,94 @@ impl Tri4 {
             }
         }
         l
+    }
+
+    /// [`Tri4::hits`] of a leaf's two packets `self` and `next` (`5 ≤ count ≤ 8`
+    /// triangles) in one 256-bit pass: each row is the two packets' rows side by side
+    /// (one `vinsertf128` per row), then every step of [`Tri4::hits`] once for eight
+    /// lanes — the same IEEE operations in the same order per lane, so the same bits as
+    /// two four-lane passes and as the scalar test (Embree's `Triangle8` intersector on
+    /// AVX machines, here over the four-lane storage so SSE2 and scalar paths read the
+    /// same leaves). A leaf of two packets costs one pass instead of two.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub unsafe fn hits8(
+        &self,
+        next: &Tri4,
+        o: [f32; 3],
+        d: [f32; 3],
+        tmax: f32,
+        count: u32,
+    ) -> Lanes8 {
+        use std::arch::x86_64::*;
+        // SAFETY: aligned 4-float rows of `self` and `next`; the caller checked AVX2.
+        unsafe {
+            let ld = |a: &[f32; 4], b: &[f32; 4]| {
+                _mm256_set_m128(_mm_load_ps(b.as_ptr()), _mm_load_ps(a.as_ptr()))
+            };
+            let (dx, dy, dz) = (
+                _mm256_set1_ps(d[0]),
+                _mm256_set1_ps(d[1]),
+                _mm256_set1_ps(d[2]),
+            );
+            let cx = _mm256_sub_ps(ld(&self.v0[0], &next.v0[0]), _mm256_set1_ps(o[0]));
+            let cy = _mm256_sub_ps(ld(&self.v0[1], &next.v0[1]), _mm256_set1_ps(o[1]));
+            let cz = _mm256_sub_ps(ld(&self.v0[2], &next.v0[2]), _mm256_set1_ps(o[2]));
+            // r = d × c
+            let rx = _mm256_sub_ps(_mm256_mul_ps(dy, cz), _mm256_mul_ps(dz, cy));
+            let ry = _mm256_sub_ps(_mm256_mul_ps(dz, cx), _mm256_mul_ps(dx, cz));
+            let rz = _mm256_sub_ps(_mm256_mul_ps(dx, cy), _mm256_mul_ps(dy, cx));
+            let (e1x, e1y, e1z) = (
+                ld(&self.e1[0], &next.e1[0]),
+                ld(&self.e1[1], &next.e1[1]),
+                ld(&self.e1[2], &next.e1[2]),
+            );
+            let (e2x, e2y, e2z) = (
+                ld(&self.e2[0], &next.e2[0]),
+                ld(&self.e2[1], &next.e2[1]),
+                ld(&self.e2[2], &next.e2[2]),
+            );
+            let dot = |ax: __m256, ay: __m256, az: __m256, bx: __m256, by: __m256, bz: __m256| {
+                _mm256_add_ps(
+                    _mm256_add_ps(_mm256_mul_ps(ax, bx), _mm256_mul_ps(ay, by)),
+                    _mm256_mul_ps(az, bz),
+                )
+            };
+            // ng = e1 × e2 as `Tri::new` computes it; ng · d with ng first.
+            let nx = _mm256_sub_ps(_mm256_mul_ps(e1y, e2z), _mm256_mul_ps(e1z, e2y));
+            let ny = _mm256_sub_ps(_mm256_mul_ps(e1z, e2x), _mm256_mul_ps(e1x, e2z));
+            let nz = _mm256_sub_ps(_mm256_mul_ps(e1x, e2y), _mm256_mul_ps(e1y, e2x));
+            let det = dot(nx, ny, nz, dx, dy, dz);
+            let inv_det = _mm256_div_ps(_mm256_set1_ps(1.0), det);
+            let u = _mm256_mul_ps(dot(rx, ry, rz, e2x, e2y, e2z), inv_det);
+            let v = _mm256_mul_ps(dot(rx, ry, rz, e1x, e1y, e1z), inv_det);
+            let w = _mm256_sub_ps(_mm256_sub_ps(_mm256_set1_ps(1.0), u), v);
+            let t = _mm256_mul_ps(dot(nx, ny, nz, cx, cy, cz), inv_det);
+            let signs = _mm256_movemask_ps(_mm256_or_ps(_mm256_or_ps(u, v), w)) as u32;
+            // The SSE2 test's predicates: `cmpneq` is unordered (NaN ≠ 0), `cmpge` and
+            // `cmple` ordered.
+            let nonzero =
+                _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_NEQ_UQ>(inv_det, _mm256_setzero_ps()))
+                    as u32;
+            let in_range = _mm256_movemask_ps(_mm256_and_ps(
+                _mm256_cmp_ps::<_CMP_GE_OQ>(t, _mm256_setzero_ps()),
+                _mm256_cmp_ps::<_CMP_LE_OQ>(t, _mm256_set1_ps(tmax)),
+            )) as u32;
+            let mut l = Lanes8 {
+                mask: nonzero & !signs & in_range & ((1u32 << count) - 1),
+                t: [0.0; 8],
+                u: [0.0; 8],
+                v: [0.0; 8],
+            };
+            _mm256_storeu_ps(l.t.as_mut_ptr(), t);
+            _mm256_storeu_ps(l.u.as_mut_ptr(), u);
+            _mm256_storeu_ps(l.v.as_mut_ptr(), v);
+            l
+        }
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -377,6 +475,55 @@ mod tests {
                 }
             }
             hits += m0.count_ones();
+        }
+        assert!(hits > 1_000, "{hits}");
+    }
+
+    /// The eight-lane test of two packets equals the scalar test of each packet lane by
+    /// lane (mask, t, u, v bits), for every count 5..=8, on random triangles and rays —
+    /// including degenerate triangles and rays in a triangle's plane (det = 0).
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn hits8_matches_scalar_lane_by_lane() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let mut rng = SmallRng::seed_from_u64(17);
+        let mut hits = 0;
+        for _ in 0..50_000 {
+            let (mut p, mut q) = (Tri4::EMPTY, Tri4::EMPTY);
+            let count = rng.random_range(5u32..=8);
+            for lane in 0..count as usize {
+                let a = v(&mut rng);
+                let (b, c) = if rng.random::<f32>() < 0.05 {
+                    (a, v(&mut rng))
+                } else {
+                    (v(&mut rng), v(&mut rng))
+                };
+                let t = Tri::new(a, b, c);
+                if lane < 4 { &mut p } else { &mut q }.set(lane % 4, &t);
+            }
+            let (o, d) = (v(&mut rng), v(&mut rng));
+            let tmax = rng.random_range(0.0f32..3.0);
+            // SAFETY: AVX2 checked above.
+            let l = unsafe { p.hits8(&q, o, d, tmax, count) };
+            let (l0, l1) = (
+                p.hits_scalar(o, d, tmax, 4),
+                q.hits_scalar(o, d, tmax, count - 4),
+            );
+            assert_eq!(l.mask, l0.mask | (l1.mask << 4));
+            for lane in 0..8 {
+                if l.mask & (1 << lane) != 0 {
+                    let s = if lane < 4 { &l0 } else { &l1 };
+                    let k = lane % 4;
+                    assert_eq!(
+                        [l.t[lane], l.u[lane], l.v[lane]].map(f32::to_bits),
+                        [s.t[k], s.u[k], s.v[k]].map(f32::to_bits),
+                        "lane {lane}: t, u, v"
+                    );
+                }
+            }
+            hits += l.mask.count_ones();
         }
         assert!(hits > 1_000, "{hits}");
     }
