@@ -13,6 +13,7 @@ pub mod path;
 
 use crate::film::{PixelAccum, Rect};
 use crate::sampler::{SampleKey, Sampler, SamplerVisitor};
+use crate::scene::camera::RayGen;
 use crate::scene::{Camera, IntegratorKind, Scene};
 use std::ops::Range;
 
@@ -186,16 +187,85 @@ impl<L: capture::RayLog> SampledJob for PixelSamples<'_, L> {
             stats,
             log,
         } = self;
-        for index in samples {
-            let key = SampleKey { pixel, index };
-            let ray = camera_ray(scene, sampler, camera, key);
-            let l = radiance(scene, sampler, key, ray, stats, log);
-            stats.samples += 1;
-            if !l.is_finite() {
-                stats.nonfinite += 1;
+        sample_pixel(
+            scene,
+            sampler,
+            &camera.ray_gen(),
+            pixel,
+            samples,
+            acc,
+            stats,
+            log,
+        );
+    }
+}
+
+/// The pixels of a rect, with the sampler's concrete type resolved and the camera's
+/// constants computed once for the whole rect: the schedulers hand the kernel one film
+/// row per pass, often one sample per pixel, so doing either per pixel (as
+/// [`render_pixel_with_camera`] must) cost about as much as it did per sample (issue #15).
+struct RectSamples<'a> {
+    scene: &'a Scene,
+    camera: &'a Camera,
+    rect: Rect,
+    samples: Range<u32>,
+    out: &'a mut [PixelAccum],
+    stats: &'a mut KernelStats,
+}
+
+impl SampledJob for RectSamples<'_> {
+    type Output = ();
+    #[inline]
+    fn run<S: Sampler + ?Sized>(self, sampler: &S) {
+        let RectSamples {
+            scene,
+            camera,
+            rect,
+            samples,
+            out,
+            stats,
+        } = self;
+        let ray_gen = camera.ray_gen();
+        let w = rect.width() as usize;
+        for (row, y) in (rect.y0..rect.y1).enumerate() {
+            for (col, x) in (rect.x0..rect.x1).enumerate() {
+                sample_pixel(
+                    scene,
+                    sampler,
+                    &ray_gen,
+                    [x, y],
+                    samples.clone(),
+                    &mut out[row * w + col],
+                    stats,
+                    &mut capture::NoLog,
+                );
             }
-            acc.add(l);
         }
+    }
+}
+
+/// Samples `samples` of `pixel` into `acc`: what every entry point of the kernel runs.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn sample_pixel<S: Sampler + ?Sized, L: capture::RayLog>(
+    scene: &Scene,
+    sampler: &S,
+    ray_gen: &RayGen<'_>,
+    pixel: [u32; 2],
+    samples: Range<u32>,
+    acc: &mut PixelAccum,
+    stats: &mut KernelStats,
+    log: &mut L,
+) {
+    for index in samples {
+        let key = SampleKey { pixel, index };
+        let ray = camera_ray_from(scene, sampler, ray_gen, key);
+        let l = radiance(scene, sampler, key, ray, stats, log);
+        stats.samples += 1;
+        if !l.is_finite() {
+            stats.nonfinite += 1;
+        }
+        acc.add(l);
     }
 }
 
@@ -210,6 +280,18 @@ pub(crate) fn camera_ray<S: Sampler + ?Sized>(
     camera: &Camera,
     key: SampleKey,
 ) -> crate::math::Ray {
+    camera_ray_from(scene, sampler, &camera.ray_gen(), key)
+}
+
+/// [`camera_ray`] from the camera's precomputed constants (the same ray, bit for bit).
+#[inline]
+pub(crate) fn camera_ray_from<S: Sampler + ?Sized>(
+    scene: &Scene,
+    sampler: &S,
+    ray_gen: &RayGen<'_>,
+    key: SampleKey,
+) -> crate::math::Ray {
+    let camera = ray_gen.camera();
     let u = sampler.sample_2d(key, dims::FILM);
     let film = scene
         .film_sampler()
@@ -219,7 +301,7 @@ pub(crate) fn camera_ray<S: Sampler + ?Sized>(
     } else {
         [0.5; 2]
     };
-    camera.generate_ray(film, lens)
+    ray_gen.generate_ray(film, lens)
 }
 
 /// The scene's integrator for one camera ray: the seam between the pixel loop and the
@@ -266,18 +348,15 @@ pub fn render_rect_with_camera<S: Sampler + ?Sized>(
     stats: &mut KernelStats,
 ) {
     debug_assert_eq!(out.len() as u64, rect.area());
-    let w = rect.width() as usize;
-    for (row, y) in (rect.y0..rect.y1).enumerate() {
-        for (col, x) in (rect.x0..rect.x1).enumerate() {
-            render_pixel_with_camera(
-                scene,
-                sampler,
-                camera,
-                [x, y],
-                samples.clone(),
-                &mut out[row * w + col],
-                stats,
-            );
-        }
-    }
+    with_concrete_sampler(
+        sampler,
+        RectSamples {
+            scene,
+            camera,
+            rect,
+            samples,
+            out,
+            stats,
+        },
+    );
 }

@@ -135,10 +135,51 @@ impl Camera {
     /// Like Mitsuba, the ray starts on the near plane and ends on the far plane.
     #[inline]
     pub fn generate_ray(&self, film: Vec2, lens: [f32; 2]) -> Ray {
-        if self.orthographic {
+        self.ray_gen().generate_ray(film, lens)
+    }
+
+    /// The camera's per-ray constants, computed once for many rays (see [`RayGen`]).
+    #[inline]
+    pub fn ray_gen(&self) -> RayGen<'_> {
+        RayGen {
+            cam: self,
+            aspect: self.width as f32 / self.height as f32,
+            tan_half: (self.fov_x_deg.to_radians() * 0.5).tan(),
+            pinhole_origin: self.to_world.transform_point3(Vec3::ZERO),
+        }
+    }
+}
+
+/// A [`Camera`] with the terms that do not depend on the film position computed once
+/// (`tan(fov/2)`, the aspect ratio, the pinhole's world origin), as Mitsuba's
+/// `PerspectiveCamera` precomputes its `m_sample_to_camera` when the sensor is built:
+/// the kernel makes one per pixel and generates that pixel's rays from it (issue #15:
+/// the `tanf` call alone cost ~60 instructions a sample). The rays are bit for bit
+/// [`Camera::generate_ray`]'s, which goes through it too. Borrowing the camera (rather
+/// than caching the constants in it) keeps them from going stale when a caller changes
+/// `fov_x_deg` or the resolution.
+#[derive(Clone, Copy, Debug)]
+pub struct RayGen<'a> {
+    cam: &'a Camera,
+    aspect: f32,
+    tan_half: f32,
+    pinhole_origin: Vec3,
+}
+
+impl<'a> RayGen<'a> {
+    /// The camera the constants are of.
+    #[inline]
+    pub fn camera(&self) -> &'a Camera {
+        self.cam
+    }
+
+    /// [`Camera::generate_ray`].
+    #[inline]
+    pub fn generate_ray(&self, film: Vec2, lens: [f32; 2]) -> Ray {
+        if self.cam.orthographic {
             return self.orthographic_ray(film);
         }
-        match self.lens {
+        match self.cam.lens {
             None => self.pinhole_ray(film),
             Some(l) => self.thin_lens_ray(film, lens, l),
         }
@@ -147,13 +188,12 @@ impl Camera {
     /// Camera-space point on the `z = 1` plane seen through film position `film`.
     #[inline]
     fn film_to_plane(&self, film: Vec2) -> Vec3 {
-        let aspect = self.width as f32 / self.height as f32;
-        let tan_half = (self.fov_x_deg.to_radians() * 0.5).tan();
-        let sx = film.x / self.width as f32;
-        let sy = film.y / self.height as f32;
+        let c = self.cam;
+        let sx = film.x / c.width as f32;
+        let sy = film.y / c.height as f32;
         Vec3::new(
-            (1.0 - 2.0 * sx) * tan_half,
-            (1.0 - 2.0 * sy) * tan_half / aspect,
+            (1.0 - 2.0 * sx) * self.tan_half,
+            (1.0 - 2.0 * sy) * self.tan_half / self.aspect,
             1.0,
         )
     }
@@ -164,15 +204,16 @@ impl Camera {
     /// through `film` reaches, and starts where it crosses the near plane.
     #[inline]
     fn thin_lens_ray(&self, film: Vec2, lens: [f32; 2], l: ThinLens) -> Ray {
+        let c = self.cam;
         let focus_p = self.film_to_plane(film) * l.focus_distance;
         let a = crate::warp::square_to_uniform_disk_concentric(lens) * l.aperture_radius;
         let aperture_p = Vec3::new(a.x, a.y, 0.0);
         let d_local = (focus_p - aperture_p).normalize();
-        let d = self.to_world.transform_vector3(d_local).normalize();
-        let o = self.to_world.transform_point3(aperture_p);
+        let d = c.to_world.transform_vector3(d_local).normalize();
+        let o = c.to_world.transform_point3(aperture_p);
         let inv_z = 1.0 / d_local.z;
-        let t_near = self.near_clip * inv_z;
-        let t_far = self.far_clip * inv_z;
+        let t_near = c.near_clip * inv_z;
+        let t_far = c.far_clip * inv_z;
         Ray::new(o + d * t_near, d, t_far - t_near)
     }
 
@@ -180,26 +221,27 @@ impl Camera {
     /// direction `normalize(to_world · (0, 0, 1))`, length `far_clip − near_clip`.
     #[inline]
     fn orthographic_ray(&self, film: Vec2) -> Ray {
-        let aspect = self.width as f32 / self.height as f32;
-        let sx = film.x / self.width as f32;
-        let sy = film.y / self.height as f32;
-        let local = Vec3::new(1.0 - 2.0 * sx, (1.0 - 2.0 * sy) / aspect, self.near_clip);
-        let o = self.to_world.transform_point3(local);
-        let d = self.to_world.transform_vector3(Vec3::Z).normalize();
-        Ray::new(o, d, self.far_clip - self.near_clip)
+        let c = self.cam;
+        let sx = film.x / c.width as f32;
+        let sy = film.y / c.height as f32;
+        let local = Vec3::new(1.0 - 2.0 * sx, (1.0 - 2.0 * sy) / self.aspect, c.near_clip);
+        let o = c.to_world.transform_point3(local);
+        let d = c.to_world.transform_vector3(Vec3::Z).normalize();
+        Ray::new(o, d, c.far_clip - c.near_clip)
     }
 
     #[inline]
     fn pinhole_ray(&self, film: Vec2) -> Ray {
+        let c = self.cam;
         let local = self.film_to_plane(film);
         let inv_len = 1.0 / local.length();
         let d_local = local * inv_len;
-        let d = self.to_world.transform_vector3(d_local).normalize();
-        let o = self.to_world.transform_point3(Vec3::ZERO);
+        let d = c.to_world.transform_vector3(d_local).normalize();
+        let o = self.pinhole_origin;
         // Near/far planes are perpendicular to the view axis: distances along the ray are
         // clip / cos θ = clip · |local| (local.z == 1).
-        let t_near = self.near_clip / inv_len;
-        let t_far = self.far_clip / inv_len;
+        let t_near = c.near_clip / inv_len;
+        let t_far = c.far_clip / inv_len;
         Ray::new(o + d * t_near, d, t_far - t_near)
     }
 }
