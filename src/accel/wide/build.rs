@@ -1,31 +1,56 @@
 //! Building the wide BVH: obvhs' binary BVH (PLOC, Meister & Bittner 2018, with
-//! reinsertion optimisation and SAH leaf collapsing — the same tree obvhs' CWBVH is made
-//! from) collapsed top-down into 8-wide nodes.
+//! reinsertion optimisation — the binary tree obvhs' CWBVH is made from, here with one
+//! triangle per leaf) collapsed into 8-wide nodes by SAH dynamic programming.
 //!
-//! The collapse is Embree's (`BVHNBuilder`, and Wald et al. 2008 §3): a node starts with
-//! its binary children and repeatedly opens the inner child of largest surface area into
-//! its two children until it has eight or only leaves remain. Opening the largest box
-//! first minimises the expected number of node visits under the SAH's uniform-ray model.
-//! Leaves keep obvhs' SAH-collapsed triangle runs (at most [`MAX_LEAF_TRIS`]); a leaf
-//! word holds the leaf's first [`super::triangle::Tri4`] packet and its triangle count
-//! (its triangles fill `⌈count / 4⌉` consecutive packets). Inputs over [`CHUNK_TRIS`]
-//! are split into parts first, which bounds the build's memory ([`build`]).
+//! The collapse is Ylitie, Karras & Laine 2017 ("Efficient Incoherent Ray Traversal on
+//! GPUs Using Compressed Wide BVHs", §3): bottom-up, for every binary node and every
+//! `i = 1..=8`, the least SAH cost of its subtree as `i` lanes of a wide node, choosing at
+//! each node between a leaf (all its triangles in one run) and a wide node, and how to
+//! share lanes between the two children; then top-down the choices are read back. It
+//! replaces Embree's greedy collapse (open the largest child box until eight lanes), which
+//! took obvhs' leaves as they were and left nodes about half full. Leaves are then chosen
+//! by this module's own costs ([`COLLAPSE_COST`], measured on ptlab's kernel) instead of
+//! obvhs' SAH leaf collapser. A leaf word holds the leaf's first
+//! [`super::triangle::Tri4`] packet and its triangle count (its triangles fill
+//! `⌈count / 4⌉` consecutive packets). Inputs over [`CHUNK_TRIS`] are split into parts
+//! first, which bounds the build's memory ([`build`]).
 
 use super::node::{LEAF_BIT, MAX_FIRST, MAX_LEAF, Node8, WIDTH, leaf, leaf_range};
 use obvhs::{BvhBuildParams, bvh2::Bvh2, triangle::Triangle};
 use std::time::Duration;
 
-/// Leaf size cap handed to obvhs' SAH leaf collapser: a leaf is one or two four-lane
-/// triangle packets ([`super::triangle::Tri4`]), consecutive in memory.
+/// Most triangles the collapse puts in one leaf: two four-lane packets
+/// ([`super::triangle::Tri4`]), what the traversal's prefetch covers. Measured: a cap of 4
+/// gave the same trees on cbox and bunny_envmap (the costs below rarely pick more).
 pub const MAX_LEAF_TRIS: u32 = 8;
 
-/// obvhs' `collapse_traversal_cost` (a node visit in units of one primitive test) for
-/// its SAH leaf collapser: its `medium_build` value. Measured on each scene's captured
-/// rays (CPU-s, alternated with cwbvh, loaded 2-core EPYC): with leaves of ≤ 8, cost 5
-/// gave large-mesh ≈ 3 % more rays/s than 3 (within the noise) but cbox 15–25 % fewer
-/// (two packets per leaf on a 38-triangle box), bunny_envmap the same; ≤ 8 at cost 3
-/// against ≤ 4 at cost 3: large-mesh +6 %, cbox −2 %, BVH 66 MB instead of 76.
-pub const COLLAPSE_TRAVERSAL_COST: f32 = 3.0;
+/// Costs of the SAH collapse, relative to one four-lane triangle packet test, per ray
+/// reaching a box (the SAH's uniform-ray model: a box is reached in proportion to its
+/// surface area).
+#[derive(Clone, Copy, Debug)]
+pub struct CollapseCost {
+    /// Visiting a wide node: its eight-box test, ordering and pushing the hit lanes.
+    pub node: f32,
+    /// Entering a leaf, before its packets.
+    pub leaf: f32,
+    /// Testing one four-lane triangle packet.
+    pub packet: f32,
+}
+
+/// The costs the build uses, chosen by measurement rather than guessed: traversal
+/// instructions (callgrind, `closest_avx2` + `occluded_avx2` inclusive, 64×64, 4 spp,
+/// independent sampler, depth 8) for node costs 0.25 / 0.5 / 1 / 2 / 3 packets: cbox
+/// 38.9 / 38.9 / 42.9 / — / — M, bunny_envmap 18.26 / 18.26 / 18.26 M, against 47.3 M
+/// and 19.2 M with the greedy collapse of obvhs' cost-3 leaves (render Ir/sample with
+/// cachegrind, cbox: 7477 / 7526 / 7769 / 8716 / 8774 against 7987); a leaf-entry cost
+/// of 0.5 made both scenes slightly worse. A node visit costing half a packet test
+/// matches the kernel: the eight-box test is a handful of AVX2 instructions on one
+/// node's six planes, the packet test a full Möller–Trumbore over four triangles.
+pub const COLLAPSE_COST: CollapseCost = CollapseCost {
+    node: 0.5,
+    leaf: 0.0,
+    packet: 1.0,
+};
 
 /// The collapsed tree: nodes (root at 0), the leaves their leaf words number (each a run
 /// `first .. first + count` of `order`), and `order`: for position `i`, the input index
@@ -74,7 +99,7 @@ pub fn build_chunked(tris: &[Triangle], chunk: usize) -> Result<Collapsed, Strin
         ));
     }
     if tris.len() <= chunk {
-        return Ok(collapse(&build_bvh2(tris)));
+        return Ok(collapse(&build_bvh2(tris), &COLLAPSE_COST));
     }
     let mut ids: Vec<u32> = (0..tris.len() as u32).collect();
     let mut out = Collapsed {
@@ -88,12 +113,13 @@ pub fn build_chunked(tris: &[Triangle], chunk: usize) -> Result<Collapsed, Strin
     Ok(out)
 }
 
-/// obvhs' binary BVH over `tris` (PLOC, medium quality, leaves of at most
-/// [`MAX_LEAF_TRIS`]).
+/// obvhs' binary BVH over `tris` (PLOC, medium quality), one triangle per leaf: with
+/// `max_prims_per_leaf` 1 obvhs' SAH leaf collapser does nothing, so [`collapse`] is free
+/// to form leaves by ptlab's own costs. (Leaves pre-collapsed by obvhs at its cost 3 and
+/// then collapsed here gave the old trees' cost: cbox 47.4 M traversal instructions.)
 fn build_bvh2(tris: &[Triangle]) -> Bvh2 {
     let params = BvhBuildParams {
-        max_prims_per_leaf: MAX_LEAF_TRIS,
-        collapse_traversal_cost: COLLAPSE_TRAVERSAL_COST,
+        max_prims_per_leaf: 1,
         ..BvhBuildParams::medium_build()
     };
     obvhs::bvh2::builder::build_bvh2_from_tris(tris, params, &mut Duration::default())
@@ -109,7 +135,7 @@ fn build_split(
 ) -> (u32, u32) {
     if ids.len() <= chunk {
         let part: Vec<Triangle> = ids.iter().map(|&i| tris[i as usize]).collect();
-        let c = collapse(&build_bvh2(&part));
+        let c = collapse(&build_bvh2(&part), &COLLAPSE_COST);
         drop(part);
         let (node_off, leaf_off, order_off) =
             (out.nodes.len() as u32, out.packets, out.order.len() as u32);
@@ -193,26 +219,124 @@ fn median_split<'a>(tris: &[Triangle], ids: &'a mut [u32]) -> (&'a mut [u32], &'
     ids.split_at_mut(mid)
 }
 
-fn half_area(b: &Bvh2, i: u32) -> f32 {
-    b.nodes[i as usize].aabb().half_area()
-}
-
-fn is_leaf(b: &Bvh2, i: u32) -> bool {
-    b.nodes[i as usize].is_leaf()
-}
-
 /// A binary node to turn into a wide node: its index, the parent wide node and lane to
 /// link it from (none for the root), and the depth of the wide node.
 type Work = (u32, Option<(u32, usize)>, u32);
 
-/// Collapses a binary tree (root at 0) into 8-wide nodes, iteratively (no recursion, so a
-/// degenerate deep tree cannot overflow the thread stack).
-pub fn collapse(b: &Bvh2) -> Collapsed {
+/// Per binary node, the dynamic programme's table (Ylitie et al. 2017 §3): `cost[i]` is
+/// the least SAH cost of the subtree as `i + 1` roots of a wide node; `leaf` whether one
+/// root is best as a leaf; `split[j − 2]` the left child's share of `j` roots (`j = 2..=8`)
+/// when distributing them; `eff[i − 2]` how many of `i` roots the best choice uses.
+#[derive(Clone, Copy)]
+struct Dp {
+    cost: [f32; WIDTH],
+    count: u32,
+    leaf: bool,
+    split: [u8; WIDTH - 1],
+    eff: [u8; WIDTH - 1],
+}
+
+/// Fills the table bottom-up (iterative post-order: no recursion on deep trees).
+fn solve(b: &Bvh2, c: &CollapseCost) -> Vec<Dp> {
+    let mut dp = vec![
+        Dp {
+            cost: [0.0; WIDTH],
+            count: 0,
+            leaf: false,
+            split: [1; WIDTH - 1],
+            eff: [1; WIDTH - 1],
+        };
+        b.nodes.len()
+    ];
+    let leaf_cost = |area: f32, count: u32| area * (c.leaf + c.packet * count.div_ceil(4) as f32);
+    let mut stack: Vec<(u32, bool)> = vec![(0, false)];
+    while let Some((ni, done)) = stack.pop() {
+        let n = &b.nodes[ni as usize];
+        let area = n.aabb().half_area();
+        if n.is_leaf() {
+            let d = &mut dp[ni as usize];
+            d.count = n.prim_count;
+            d.leaf = true;
+            d.cost = [leaf_cost(area, n.prim_count); WIDTH];
+            continue;
+        }
+        let (l, r) = (n.first_index as usize, n.first_index as usize + 1);
+        if !done {
+            stack.push((ni, true));
+            stack.push((r as u32, false));
+            stack.push((l as u32, false));
+            continue;
+        }
+        let (dl, dr) = (dp[l], dp[r]);
+        let mut dist = [f32::INFINITY; WIDTH + 1];
+        let mut split = [1u8; WIDTH - 1];
+        for j in 2..=WIDTH {
+            for k in 1..j {
+                let s = dl.cost[k - 1] + dr.cost[j - k - 1];
+                if s < dist[j] {
+                    dist[j] = s;
+                    split[j - 2] = k as u8;
+                }
+            }
+        }
+        let count = dl.count + dr.count;
+        let internal = area * c.node + dist[WIDTH];
+        let as_leaf = if count <= MAX_LEAF_TRIS {
+            leaf_cost(area, count)
+        } else {
+            f32::INFINITY
+        };
+        let d = &mut dp[ni as usize];
+        d.count = count;
+        d.split = split;
+        d.leaf = as_leaf <= internal;
+        d.cost[0] = as_leaf.min(internal);
+        for i in 2..=WIDTH {
+            if dist[i] < d.cost[i - 2] {
+                d.cost[i - 1] = dist[i];
+                d.eff[i - 2] = i as u8;
+            } else {
+                d.cost[i - 1] = d.cost[i - 2];
+                d.eff[i - 2] = if i == 2 { 1 } else { d.eff[i - 3] };
+            }
+        }
+    }
+    dp
+}
+
+/// The binary nodes that become the lanes of a wide node made of `n` with `i` roots.
+fn roots(b: &Bvh2, dp: &[Dp], n: u32, i: usize, out: &mut [u32; WIDTH], len: &mut usize) {
+    let d = &dp[n as usize];
+    let e = if i == 1 || b.nodes[n as usize].is_leaf() {
+        1
+    } else {
+        d.eff[i - 2] as usize
+    };
+    if e == 1 {
+        out[*len] = n;
+        *len += 1;
+        return;
+    }
+    let k = d.split[e - 2] as usize;
+    let f = b.nodes[n as usize].first_index;
+    roots(b, dp, f, k, out, len);
+    roots(b, dp, f + 1, e - k, out, len);
+}
+
+/// Collapses a binary tree (root at 0) into 8-wide nodes by SAH dynamic programming (see
+/// the module doc), iteratively (no recursion over the tree's depth, so a degenerate deep
+/// tree cannot overflow the thread stack). Leaves hold at most [`MAX_LEAF_TRIS`]
+/// triangles, or one binary leaf when obvhs made a larger one. Deterministic: the table
+/// is filled in a fixed order with strict comparisons (ties keep the earlier choice).
+pub fn collapse(b: &Bvh2, c: &CollapseCost) -> Collapsed {
+    let dp = solve(b, c);
     let mut nodes: Vec<Node8> = Vec::with_capacity(b.nodes.len() / 4 + 1);
     let mut work: Vec<Work> = vec![(0, None, 1)];
     let mut leaves: Vec<(u32, u32)> = Vec::new();
+    let mut order: Vec<u32> = Vec::with_capacity(b.primitive_indices.len());
     let mut packets = 0u32;
     let mut depth = 0;
+    let mut gather: Vec<u32> = Vec::new();
     while let Some((bi, parent, level)) = work.pop() {
         let wi = nodes.len() as u32;
         nodes.push(Node8::EMPTY);
@@ -221,55 +345,55 @@ pub fn collapse(b: &Bvh2) -> Collapsed {
         }
         depth = depth.max(level);
         let mut kids = [0u32; WIDTH];
-        let mut n = if is_leaf(b, bi) {
+        let mut n = 0;
+        if dp[bi as usize].leaf {
             kids[0] = bi;
-            1
+            n = 1;
         } else {
+            let d = &dp[bi as usize];
+            let k = d.split[WIDTH - 2] as usize;
             let f = b.nodes[bi as usize].first_index;
-            kids[..2].copy_from_slice(&[f, f + 1]);
-            2
-        };
-        while n < WIDTH {
-            let mut pick: Option<usize> = None;
-            for (k, &c) in kids[..n].iter().enumerate() {
-                if !is_leaf(b, c) && pick.is_none_or(|p| half_area(b, c) > half_area(b, kids[p])) {
-                    pick = Some(k);
-                }
-            }
-            let Some(k) = pick else { break };
-            let f = b.nodes[kids[k] as usize].first_index;
-            kids[k] = f;
-            kids[n] = f + 1;
-            n += 1;
+            roots(b, &dp, f, k, &mut kids, &mut n);
+            roots(b, &dp, f + 1, WIDTH - k, &mut kids, &mut n);
         }
-        for (lane, &c) in kids[..n].iter().enumerate() {
-            let node = &b.nodes[c as usize];
+        for (lane, &ci) in kids[..n].iter().enumerate() {
+            let node = &b.nodes[ci as usize];
             let bb = node.aabb();
             nodes[wi as usize].set_box(lane, bb.min.into(), bb.max.into());
-            if node.is_leaf() {
+            let d = &dp[ci as usize];
+            if d.leaf {
                 assert!(
-                    node.prim_count <= MAX_LEAF.min(MAX_LEAF_TRIS),
-                    "obvhs leaf of {} triangles (capped at {MAX_LEAF_TRIS})",
-                    node.prim_count
+                    d.count <= MAX_LEAF,
+                    "leaf of {} triangles (at most {MAX_LEAF})",
+                    d.count
                 );
-                nodes[wi as usize].child[lane] = leaf(packets, node.prim_count);
-                leaves.push((node.first_index, node.prim_count));
-                packets += node.prim_count.div_ceil(4);
+                let first = order.len() as u32;
+                gather.clear();
+                gather.push(ci);
+                while let Some(g) = gather.pop() {
+                    let gn = &b.nodes[g as usize];
+                    if gn.is_leaf() {
+                        let s = gn.first_index as usize;
+                        order
+                            .extend_from_slice(&b.primitive_indices[s..s + gn.prim_count as usize]);
+                    } else {
+                        gather.push(gn.first_index + 1);
+                        gather.push(gn.first_index);
+                    }
+                }
+                nodes[wi as usize].child[lane] = leaf(packets, d.count);
+                leaves.push((first, d.count));
+                packets += d.count.div_ceil(4);
             } else {
-                work.push((c, Some((wi, lane)), level + 1));
+                work.push((ci, Some((wi, lane)), level + 1));
             }
         }
     }
-    debug_assert!(nodes.iter().all(|n| {
-        n.child
-            .iter()
-            .all(|&c| c & LEAF_BIT != 0 || (c as usize) < b.nodes.len())
-    }));
     Collapsed {
         nodes,
         leaves,
         packets,
-        order: b.primitive_indices.clone(),
+        order,
         depth,
     }
 }
@@ -362,6 +486,50 @@ mod tests {
         assert!(
             split.nodes[0].child.iter().all(|&w| w & LEAF_BIT == 0),
             "the root holds the eight parts"
+        );
+    }
+
+    /// The tree the collapse emits costs what the dynamic programme says is the least
+    /// cost of the binary root as one wide node (the read-back follows the table's
+    /// choices), no leaf exceeds [`MAX_LEAF_TRIS`], and nodes average over five of their
+    /// eight lanes (the greedy collapse this replaced used about four).
+    #[test]
+    fn collapse_emits_the_tree_the_table_prices() {
+        let tris = soup(3000);
+        let b = build_bvh2(&tris);
+        let c = COLLAPSE_COST;
+        let dp = solve(&b, &c);
+        let w = collapse(&b, &c);
+        check(&tris, &w);
+        let area = |n: &Node8, lane: usize| {
+            let e = [0, 1, 2].map(|a| n.bounds[2 * a + 1][lane] - n.bounds[2 * a][lane]);
+            e[0] * e[1] + e[1] * e[2] + e[2] * e[0]
+        };
+        let mut cost = b.nodes[0].aabb().half_area() as f64 * c.node as f64;
+        let mut lanes = 0;
+        for n in &w.nodes {
+            for lane in (0..WIDTH).filter(|&k| n.bounds[0][k] <= n.bounds[1][k]) {
+                lanes += 1;
+                let a = area(n, lane) as f64;
+                let word = n.child[lane];
+                cost += if word & LEAF_BIT == 0 {
+                    a * c.node as f64
+                } else {
+                    let count = leaf_range(word).1;
+                    assert!((1..=MAX_LEAF_TRIS).contains(&count), "leaf of {count}");
+                    a * (c.leaf + c.packet * count.div_ceil(4) as f32) as f64
+                };
+            }
+        }
+        let want = dp[0].cost[0] as f64;
+        assert!(
+            (cost - want).abs() <= 1e-4 * want,
+            "emitted tree costs {cost}, table {want}"
+        );
+        assert!(
+            lanes as f64 / w.nodes.len() as f64 > 5.0,
+            "{lanes} lanes over {} nodes",
+            w.nodes.len()
         );
     }
 }

@@ -1,6 +1,6 @@
 //! `wide`: ptlab's own 8-wide BVH in pure Rust.
 //!
-//! * [`build`]: obvhs' PLOC binary BVH collapsed into 8-wide nodes (largest box first);
+//! * [`build`]: obvhs' PLOC binary BVH collapsed into 8-wide nodes (SAH dynamic programme);
 //! * [`node`]: the node layout (f32 SoA child boxes, 224 bytes);
 //! * [`simd`]: ray vs eight boxes — AVX2 / SSE2 / scalar, picked at run time, bit-identical;
 //! * [`traverse`]: ordered single-ray traversal with a fixed stack, any-hit for shadows;
