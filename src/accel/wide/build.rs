@@ -291,9 +291,9 @@ fn solve(b: &Bvh2, c: &CollapseCost) -> Vec<Dp> {
         d.split = split;
         d.leaf = as_leaf <= internal;
         d.cost[0] = as_leaf.min(internal);
-        for i in 2..=WIDTH {
-            if dist[i] < d.cost[i - 2] {
-                d.cost[i - 1] = dist[i];
+        for (i, &di) in dist.iter().enumerate().skip(2) {
+            if di < d.cost[i - 2] {
+                d.cost[i - 1] = di;
                 d.eff[i - 2] = i as u8;
             } else {
                 d.cost[i - 1] = d.cost[i - 2];
