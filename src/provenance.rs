@@ -56,10 +56,33 @@ impl RenderProvenance {
     }
 }
 
+/// The widest vector extension this CPU has, by run-time detection.
+fn vector_isa() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return "avx512f";
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return "avx2";
+        }
+        "sse2"
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        std::env::consts::ARCH
+    }
+}
+
 /// Machine facts for experiment provenance: CPU model, logical cores, memory.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Machine {
     pub cpu_model: String,
+    /// The widest vector instruction set the CPU offers (`avx512f`, `avx2`, `sse2`, or the
+    /// architecture): Mitsuba's LLVM variant compiles to it (16 lanes on AVX-512, 8 on
+    /// AVX2), so a ratio against it only compares machines of the same width.
+    #[serde(default)]
+    pub vector_isa: String,
     pub cores: usize,
     pub memory_bytes: u64,
     pub os: String,
@@ -84,6 +107,7 @@ impl Machine {
             .unwrap_or(0);
         Machine {
             cpu_model,
+            vector_isa: vector_isa().to_string(),
             cores: std::thread::available_parallelism()
                 .map(|n| n.get())
                 .unwrap_or(1),

@@ -197,11 +197,14 @@ pub fn provenance(dir: &Path, profile: &str) -> Result<serde_json::Value> {
 pub fn provenance_line(v: &serde_json::Value) -> String {
     let m = &v["machine"];
     let mut s = format!(
-        "*Provenance:* profile `{}`, commit `{}`, ptlab {}, {} ({} cores, {:.0} GiB)",
+        "*Provenance:* profile `{}`, commit `{}`, ptlab {}, {} ({}, {} cores, {:.0} GiB)",
         v["profile"].as_str().unwrap_or("?"),
         v["git_commit"].as_str().unwrap_or("?"),
         v["crate_version"].as_str().unwrap_or("?"),
         m["cpu_model"].as_str().unwrap_or("?"),
+        m["vector_isa"]
+            .as_str()
+            .unwrap_or("vector ISA not recorded"),
         m["cores"].as_u64().unwrap_or(0),
         m["memory_bytes"].as_f64().unwrap_or(0.0) / (1u64 << 30) as f64
     );

@@ -85,7 +85,7 @@ pub fn section_for(results: &Path, profile: &str) -> Result<Option<String>> {
             s,
             "{}×{} px, {} spp, `max_depth` {}, {} threads, independent sampler, {} alternating runs; \
              rates are samples per CPU-second of the render call (getrusage, all threads), \
-             Mitsuba's JIT variants after a warm-up render. Machine: {}; load average at the end: {}.\n",
+             Mitsuba's JIT variants after a warm-up render. Machine: {} (widest vector ISA: {}); load average at the end: {}.\n",
             cfg["res"],
             cfg["res"],
             cfg["spp"],
@@ -93,6 +93,9 @@ pub fn section_for(results: &Path, profile: &str) -> Result<Option<String>> {
             cfg["threads"],
             cfg["runs"],
             prov["machine"]["cpu_model"].as_str().unwrap_or("?"),
+            prov["machine"]["vector_isa"]
+                .as_str()
+                .unwrap_or("not recorded"),
             prov["loadavg_end"].as_str().unwrap_or("?"),
         )?;
     }
