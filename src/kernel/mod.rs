@@ -119,12 +119,12 @@ pub(crate) fn render_pixel_logged<S: Sampler + ?Sized, L: capture::RayLog>(
 ) {
     with_concrete_sampler(
         sampler,
-        PixelSamples {
+        RectSamples {
             scene,
             camera,
-            pixel,
+            rect: Rect::new(pixel[0], pixel[1], pixel[0] + 1, pixel[1] + 1),
             samples,
-            acc,
+            out: std::slice::from_mut(acc),
             stats,
             log,
         },
@@ -163,57 +163,22 @@ pub(crate) fn with_concrete_sampler<S: Sampler + ?Sized, J: SampledJob>(
     }
 }
 
-/// One pixel's samples, in index order, into its accumulator.
-struct PixelSamples<'a, L> {
-    scene: &'a Scene,
-    camera: &'a Camera,
-    pixel: [u32; 2],
-    samples: Range<u32>,
-    acc: &'a mut PixelAccum,
-    stats: &'a mut KernelStats,
-    log: &'a mut L,
-}
-
-impl<L: capture::RayLog> SampledJob for PixelSamples<'_, L> {
-    type Output = ();
-    #[inline]
-    fn run<S: Sampler + ?Sized>(self, sampler: &S) {
-        let PixelSamples {
-            scene,
-            camera,
-            pixel,
-            samples,
-            acc,
-            stats,
-            log,
-        } = self;
-        sample_pixel(
-            scene,
-            sampler,
-            &camera.ray_gen(),
-            pixel,
-            samples,
-            acc,
-            stats,
-            log,
-        );
-    }
-}
-
 /// The pixels of a rect, with the sampler's concrete type resolved and the camera's
 /// constants computed once for the whole rect: the schedulers hand the kernel one film
 /// row per pass, often one sample per pixel, so doing either per pixel (as
 /// [`render_pixel_with_camera`] must) cost about as much as it did per sample (issue #15).
-struct RectSamples<'a> {
+/// A single pixel is the 1 × 1 rect. Every traced ray is reported to `log` ([`capture`]).
+struct RectSamples<'a, L> {
     scene: &'a Scene,
     camera: &'a Camera,
     rect: Rect,
     samples: Range<u32>,
     out: &'a mut [PixelAccum],
     stats: &'a mut KernelStats,
+    log: &'a mut L,
 }
 
-impl SampledJob for RectSamples<'_> {
+impl<L: capture::RayLog> SampledJob for RectSamples<'_, L> {
     type Output = ();
     #[inline]
     fn run<S: Sampler + ?Sized>(self, sampler: &S) {
@@ -224,6 +189,7 @@ impl SampledJob for RectSamples<'_> {
             samples,
             out,
             stats,
+            log,
         } = self;
         let ray_gen = camera.ray_gen();
         let w = rect.width() as usize;
@@ -237,7 +203,7 @@ impl SampledJob for RectSamples<'_> {
                     samples.clone(),
                     &mut out[row * w + col],
                     stats,
-                    &mut capture::NoLog,
+                    log,
                 );
             }
         }
@@ -357,6 +323,7 @@ pub fn render_rect_with_camera<S: Sampler + ?Sized>(
             samples,
             out,
             stats,
+            log: &mut capture::NoLog,
         },
     );
 }
