@@ -434,7 +434,7 @@ fn killed_worker_shaped(
     let ck = JobsCheckpoint::read(&ckpt).unwrap();
     let want_shape = job.parse::<JobShape>().unwrap().resolve(2, 1, 16);
     assert_eq!(ck.shape, want_shape, "the killed run's 2 workers, 1 thread");
-    let n_jobs = ptlab::sched::mpi::jobs::split(32, 32, want_shape).len() as u32;
+    let n_jobs = want_shape.split(32, 32).len() as u32;
     assert_eq!(ck.jobs, n_jobs);
     assert!(
         !ck.completed.is_empty() && (ck.completed.len() as u32) < n_jobs,

@@ -100,14 +100,9 @@ impl std::fmt::Display for JobShape {
     }
 }
 
-/// The jobs covering a `width × height` image, in scanline order. A guided shape must be
-/// resolved ([`JobShape::resolve`]; an open field counts as 1).
-pub fn split(width: u32, height: u32, shape: JobShape) -> Vec<Rect> {
-    shape.split(width, height)
-}
-
 impl JobShape {
-    /// [`split`]: the jobs of a `width × height` image in scanline order.
+    /// The jobs covering a `width × height` image, in scanline order. A guided shape must
+    /// be resolved ([`JobShape::resolve`]; an open field counts as 1).
     pub fn split(self, width: u32, height: u32) -> Vec<Rect> {
         let (tw, th) = match self {
             JobShape::Rows(n) => (width, n.max(1)),
@@ -191,7 +186,7 @@ mod tests {
             JobShape::Tile(7, 5),
             JobShape::Tile(64, 64),
         ] {
-            let jobs = split(30, 17, shape);
+            let jobs = shape.split(30, 17);
             let mut seen = vec![0u8; 30 * 17];
             for r in &jobs {
                 for y in r.y0..r.y1 {
@@ -223,7 +218,7 @@ mod tests {
         assert!(!"guided:16".parse::<JobShape>().unwrap().resumes(r));
         assert!(!JobShape::Rows(1).resumes(r) && !g.resumes(JobShape::Rows(1)));
         assert!("guided:0".parse::<JobShape>().is_err());
-        let jobs = split(30, 17, r);
+        let jobs = r.split(30, 17);
         assert_eq!(jobs.iter().map(|j| j.area()).sum::<u64>(), 30 * 17);
     }
 }

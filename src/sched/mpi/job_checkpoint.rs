@@ -13,7 +13,7 @@
 //! ([`crate::film::write_atomic`]), so a master killed mid-write leaves the previous
 //! checkpoint intact.
 
-use super::jobs::{self, JobShape};
+use super::jobs::JobShape;
 use crate::checkpoint::JobIdentity;
 use crate::film::Film;
 use serde::{Deserialize, Serialize};
@@ -28,7 +28,7 @@ pub struct JobsCheckpoint {
     pub format: String,
     pub identity: JobIdentity,
     pub shape: JobShape,
-    /// Number of jobs of the render (`jobs::split` of the identity's film and shape).
+    /// Number of jobs of the render (`JobShape::split` of the identity's film and shape).
     pub jobs: u32,
     /// Ids of the completed jobs, ascending.
     pub completed: Vec<u32>,
@@ -91,7 +91,7 @@ impl JobsCheckpoint {
         let ck: JobsCheckpoint =
             postcard::from_bytes(&bytes).map_err(|e| bad(format!("corrupt checkpoint ({e})")))?;
         let (w, h) = (ck.film.width, ck.film.height);
-        let n = jobs::split(ck.identity.width, ck.identity.height, ck.shape).len();
+        let n = ck.shape.split(ck.identity.width, ck.identity.height).len();
         if ck.film.pixels.len() != w as usize * h as usize
             || (w, h) != (ck.identity.width, ck.identity.height)
             || ck.jobs as usize != n

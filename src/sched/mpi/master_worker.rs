@@ -20,7 +20,7 @@
 //!   its next job; with `prefetch` every worker holds one job in reserve, hiding the
 //!   round-trip latency behind rendering.
 //!
-//! Every protocol renders the same job list (`--job`, [`jobs::split`]): fixed rows or
+//! Every protocol renders the same job list (`--job`, [`JobShape::split`]): fixed rows or
 //! tiles, or ptlab's tail-aware `guided[:MIN]` ([`crate::sched::guided`]: one-row jobs, then
 //! partial rows shrinking to MIN pixels), whose open parameters rank 0 fills and broadcasts
 //! (`resolve_shape`) so that every rank, and a resumed checkpoint, has the same list.
@@ -38,7 +38,7 @@
 
 use super::heartbeat;
 use super::job_checkpoint::JobsCheckpoint;
-use super::jobs::{self, JobShape};
+use super::jobs::JobShape;
 use super::liveness::{self, CheckpointState, Watcher};
 use super::wire::{WORDS_PER_PIXEL, decode_pixels, encode_pixels};
 use super::{CommStats, Mpi, gather_comm_stats};
@@ -486,7 +486,7 @@ pub fn render<S: Sampler + ?Sized>(
     let (w, h) = (cam.width, cam.height);
     let master_renders = opts.master_renders || mpi.size == 1;
     let shape = resolve_shape(mpi, opts, master_renders, checkpointing.as_ref());
-    let job_list = jobs::split(w, h, shape);
+    let job_list = shape.split(w, h);
     let pool = crate::sched::thread_pool(opts.threads)?;
     let mut comm = CommStats {
         rank: mpi.rank,
