@@ -153,7 +153,7 @@ impl Camera {
 /// A [`Camera`] with the terms that do not depend on the film position computed once
 /// (`tan(fov/2)`, the aspect ratio, the pinhole's world origin), as Mitsuba's
 /// `PerspectiveCamera` precomputes its `m_sample_to_camera` when the sensor is built:
-/// the kernel makes one per pixel and generates that pixel's rays from it (issue #15:
+/// the kernel makes one per rect of pixels and generates their rays from it (issue #15:
 /// the `tanf` call alone cost ~60 instructions a sample). The rays are bit for bit
 /// [`Camera::generate_ray`]'s, which goes through it too. Borrowing the camera (rather
 /// than caching the constants in it) keeps them from going stale when a caller changes
