@@ -6,30 +6,10 @@
  *   scripts/netns-cluster run -- -n 2 ./probe SIZE GAP_US N spin|sleep [ss]
  * (`ss`: print rank 1's TCP sockets, `ss -tin`, at the end). Ends with PMI finalize, as
  * scripts/netns-pingpong.c does on ch4:ucx.                                             */
-#include <mpi.h>
 #include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
 #include <time.h>
-#include <unistd.h>
-#include <poll.h>
+#include "netns-mpi.h"
 
-static int cmp(const void *a, const void *b) {
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-static int pmi_finalize(void) {
-    const char *fd_s = getenv("PMI_FD");
-    if (!fd_s) return 0;
-    int fd = atoi(fd_s);
-    const char msg[] = "cmd=finalize\n";
-    if (write(fd, msg, sizeof msg - 1) <= 0) return 0;
-    char buf[256];
-    struct pollfd p = {fd, POLLIN, 0};
-    if (poll(&p, 1, 10000) != 1) return 0;
-    ssize_t n = read(fd, buf, sizeof buf - 1);
-    return n > 0;
-}
 int main(int argc, char **argv) {
     int rank;
     MPI_Init(&argc, &argv);
