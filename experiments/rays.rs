@@ -26,7 +26,7 @@
 //! remain if everything but traversal were free. CPU seconds come from `getrusage` (the
 //! process is single-threaded here), so load from other processes does not shorten a rate
 //! as wall time would; wall-clock rates are in the CSV too. The `simd` column names the
-//! node-test path `wide` ran (`avx2`, `sse2`, `scalar`); the JSON names the CPU.
+//! node-test path `wide` ran (`avx512`, `avx2`, `sse2`, `scalar`); the JSON names the CPU.
 //!
 //! ```text
 //! cargo run --release --bin rays -- --profile quick [--out reports]

@@ -370,7 +370,12 @@ fn embree_without_feature_is_refused() {
 fn unsupported_simd_path_is_refused() {
     let tris = [[Vec3::ZERO, Vec3::X, Vec3::Y]];
     let mut a = Accel::build(&tris, Vec::new(), Backend::Wide).unwrap();
-    for p in [SimdPath::Avx2, SimdPath::Sse2, SimdPath::Scalar] {
+    for p in [
+        SimdPath::Avx512,
+        SimdPath::Avx2,
+        SimdPath::Sse2,
+        SimdPath::Scalar,
+    ] {
         assert_eq!(
             a.wide_mut().unwrap().set_simd_path(p).is_ok(),
             p.is_supported()

@@ -83,7 +83,7 @@ fn tiny_profile_measures_and_reports() {
             }
             assert_eq!(r["simd"], "-");
         } else {
-            assert!(["avx2", "sse2", "scalar"].contains(&r["simd"].as_str()));
+            assert!(["avx512", "avx2", "sse2", "scalar"].contains(&r["simd"].as_str()));
         }
     }
     let s = rows(&res.join("tiny_summary.csv"));

@@ -2,7 +2,8 @@
 //!
 //! * [`build`]: obvhs' PLOC binary BVH collapsed into 8-wide nodes (SAH dynamic programme);
 //! * [`node`]: the node layout (f32 SoA child boxes, 224 bytes);
-//! * [`simd`]: ray vs eight boxes — AVX2 / SSE2 / scalar, picked at run time, bit-identical;
+//! * [`simd`]: ray vs eight boxes — AVX-512 / AVX2 / SSE2 / scalar, picked at run time,
+//!   bit-identical;
 //! * [`traverse`]: ordered single-ray traversal with a fixed stack, any-hit for shadows;
 //! * [`triangle`]: Möller–Trumbore, the same arithmetic as obvhs' `RtTriangle`, four
 //!   triangles of a leaf at a time.
@@ -35,7 +36,17 @@ pub struct WideBvh {
     tris: Vec<Tri4>,
     depth: u32,
     path: SimdPath,
+    /// Whether the AVX-512 traversal prefetches the hit children (`traverse`): only for
+    /// trees larger than [`PREFETCH_ABOVE`].
+    prefetch: bool,
 }
+
+/// Tree size (nodes and packets) above which the AVX-512 traversal prefetches children:
+/// 1 MiB, the L2 of one Zen 4 / Zen 5 core (Intel's server cores have 1–2 MiB). Measured
+/// on the 38-triangle cbox (4 KiB) dropping the prefetch loop gains about 3–7 % rays/s,
+/// on the 1 M-triangle large-mesh (73 MiB) it costs 2–6 %, on bunny_envmap (5 MiB) it is
+/// even (`docs/accel.md`).
+const PREFETCH_ABOVE: usize = 1 << 20;
 
 impl WideBvh {
     /// Builds over `tris` (non-empty); returns the tree and, per leaf-order index (packet
@@ -63,12 +74,14 @@ impl WideBvh {
             }
             p += (count as usize).div_ceil(4);
         }
+        let bytes = c.nodes.len() * size_of::<Node8>() + tris.len() * size_of::<Tri4>();
         (
             WideBvh {
                 nodes: c.nodes,
                 tris,
                 depth: c.depth,
                 path: SimdPath::detect(),
+                prefetch: bytes > PREFETCH_ABOVE,
             },
             ids,
         )
@@ -128,10 +141,16 @@ impl WideBvh {
         unsafe {
             match self.path {
                 #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx512 if self.prefetch => {
+                    closest_avx512::<true>(n, t, o, d, tmax, stack)
+                }
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx512 => closest_avx512::<false>(n, t, o, d, tmax, stack),
+                #[cfg(target_arch = "x86_64")]
                 SimdPath::Avx2 => closest_avx2(n, t, o, d, tmax, stack),
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Sse2 => traverse::closest::<simd::Sse2>(n, t, o, d, tmax, stack),
-                _ => traverse::closest::<simd::Scalar>(n, t, o, d, tmax, stack),
+                SimdPath::Sse2 => traverse::closest::<simd::Sse2, true>(n, t, o, d, tmax, stack),
+                _ => traverse::closest::<simd::Scalar, true>(n, t, o, d, tmax, stack),
             }
         }
     }
@@ -162,10 +181,16 @@ impl WideBvh {
         unsafe {
             match self.path {
                 #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx512 if self.prefetch => {
+                    occluded_avx512::<true>(n, t, o, d, tmax, stack)
+                }
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx512 => occluded_avx512::<false>(n, t, o, d, tmax, stack),
+                #[cfg(target_arch = "x86_64")]
                 SimdPath::Avx2 => occluded_avx2(n, t, o, d, tmax, stack),
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Sse2 => traverse::occluded::<simd::Sse2>(n, t, o, d, tmax, stack),
-                _ => traverse::occluded::<simd::Scalar>(n, t, o, d, tmax, stack),
+                SimdPath::Sse2 => traverse::occluded::<simd::Sse2, true>(n, t, o, d, tmax, stack),
+                _ => traverse::occluded::<simd::Scalar, true>(n, t, o, d, tmax, stack),
             }
         }
     }
@@ -184,7 +209,7 @@ unsafe fn closest_avx2(
     stack: &mut [MaybeUninit<Entry>],
 ) -> Option<(f32, u32, [f32; 2])> {
     // SAFETY: forwarded.
-    unsafe { traverse::closest::<simd::Avx2>(n, t, o, d, tmax, stack) }
+    unsafe { traverse::closest::<simd::Avx2, true>(n, t, o, d, tmax, stack) }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -198,7 +223,38 @@ unsafe fn occluded_avx2(
     stack: &mut [MaybeUninit<u32>],
 ) -> bool {
     // SAFETY: forwarded.
-    unsafe { traverse::occluded::<simd::Avx2>(n, t, o, d, tmax, stack) }
+    unsafe { traverse::occluded::<simd::Avx2, true>(n, t, o, d, tmax, stack) }
+}
+
+/// The AVX-512 instantiation (F + VL, 256-bit vectors), compiled with those features so
+/// the node test and the leaf test inline into the loop; with or without the child
+/// prefetch ([`WideBvh`]'s `prefetch`). No FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl")]
+unsafe fn closest_avx512<const PREFETCH: bool>(
+    n: &[Node8],
+    t: &[Tri4],
+    o: [f32; 3],
+    d: [f32; 3],
+    tmax: f32,
+    stack: &mut [MaybeUninit<Entry>],
+) -> Option<(f32, u32, [f32; 2])> {
+    // SAFETY: forwarded.
+    unsafe { traverse::closest::<simd::Avx512, PREFETCH>(n, t, o, d, tmax, stack) }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl")]
+unsafe fn occluded_avx512<const PREFETCH: bool>(
+    n: &[Node8],
+    t: &[Tri4],
+    o: [f32; 3],
+    d: [f32; 3],
+    tmax: f32,
+    stack: &mut [MaybeUninit<u32>],
+) -> bool {
+    // SAFETY: forwarded.
+    unsafe { traverse::occluded::<simd::Avx512, PREFETCH>(n, t, o, d, tmax, stack) }
 }
 
 #[cfg(test)]
@@ -259,5 +315,53 @@ mod tests {
             assert_eq!(bvh.occluded(o, d, tmax), brute.is_some());
         }
         assert!(hits > 1000, "{hits} hits");
+    }
+
+    /// The child prefetch is only a hint: every path, with it and without it, reports the
+    /// scalar path's closest hit (distance bits, triangle, barycentric bits) and occlusion
+    /// on every ray, so the size threshold that picks it cannot change an image.
+    #[test]
+    fn prefetch_choice_changes_no_result() {
+        let mut rng = SmallRng::seed_from_u64(31);
+        let input: Vec<obvhs::triangle::Triangle> = (0..4000)
+            .map(|_| {
+                let c = [0; 3].map(|_| rng.random_range(0.0f32..1.0));
+                let mut v = || {
+                    glam::Vec3A::from([0, 1, 2].map(|a| c[a] + rng.random_range(-0.04f32..0.04)))
+                };
+                obvhs::triangle::Triangle {
+                    v0: v(),
+                    v1: v(),
+                    v2: v(),
+                }
+            })
+            .collect();
+        let (mut bvh, _) = WideBvh::build(&input).unwrap();
+        let rays: Vec<([f32; 3], [f32; 3])> = (0..4000)
+            .map(|_| {
+                let o = [0; 3].map(|_| rng.random_range(-0.3f32..1.3));
+                let p = [0; 3].map(|_| rng.random_range(0.0f32..1.0));
+                (o, [0, 1, 2].map(|a| p[a] - o[a]))
+            })
+            .collect();
+        bvh.set_simd_path(SimdPath::Scalar).unwrap();
+        let bits = |h: Option<(f32, u32, [f32; 2])>| {
+            h.map(|(t, id, uv)| (t.to_bits(), id, uv.map(f32::to_bits)))
+        };
+        let want: Vec<_> = rays
+            .iter()
+            .map(|&(o, d)| (bits(bvh.closest(o, d, 1.0)), bvh.occluded(o, d, 1.0)))
+            .collect();
+        assert!(want.iter().filter(|w| w.1).count() > 500, "too few hits");
+        for path in SimdPath::available() {
+            bvh.set_simd_path(path).unwrap();
+            for prefetch in [false, true] {
+                bvh.prefetch = prefetch;
+                for (&(o, d), w) in rays.iter().zip(&want) {
+                    let got = (bits(bvh.closest(o, d, 1.0)), bvh.occluded(o, d, 1.0));
+                    assert_eq!(&got, w, "{path:?} prefetch {prefetch}");
+                }
+            }
+        }
     }
 }

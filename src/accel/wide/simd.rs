@@ -1,7 +1,8 @@
-//! Ray versus the eight boxes of a [`Node8`], in three implementations chosen at run time:
-//! AVX2 (eight lanes at once), SSE2 (two halves of four) and scalar (one lane at a time).
+//! Ray versus the eight boxes of a [`Node8`], in four implementations chosen at run time:
+//! AVX-512 (eight lanes at once, compares straight into a mask register), AVX2 (eight
+//! lanes at once), SSE2 (two halves of four) and scalar (one lane at a time).
 //!
-//! All three evaluate the same IEEE operations in the same order — subtract, multiply,
+//! All four evaluate the same IEEE operations in the same order — subtract, multiply,
 //! `max`/`min` with the x86 operand convention (`max(a, b) = a > b ? a : b`), compare —
 //! and no fused multiply-add, so they give bit-identical entry distances and hit masks:
 //! which path runs on a machine cannot change an image. (The FMA form
@@ -18,6 +19,11 @@ use super::node::{Node8, WIDTH};
 /// The SIMD implementation of the node test.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum SimdPath {
+    /// AVX-512 F + VL at 256 bits (x86-64 with both, detected at run time): the AVX2
+    /// path's operations, compiled for AVX-512 (32 vector registers, EVEX encodings) with
+    /// the box compare written to a mask register; see `docs/accel.md` for what was
+    /// measured against it.
+    Avx512,
     /// 256-bit AVX2 (x86-64 with AVX2, detected at run time).
     Avx2,
     /// 128-bit SSE2 (every x86-64).
@@ -31,6 +37,9 @@ impl SimdPath {
     pub fn detect() -> SimdPath {
         #[cfg(target_arch = "x86_64")]
         {
+            if SimdPath::Avx512.is_supported() {
+                return SimdPath::Avx512;
+            }
             if std::arch::is_x86_feature_detected!("avx2") {
                 return SimdPath::Avx2;
             }
@@ -44,26 +53,37 @@ impl SimdPath {
 
     /// Every path this CPU can run, widest first.
     pub fn available() -> Vec<SimdPath> {
-        [SimdPath::Avx2, SimdPath::Sse2, SimdPath::Scalar]
-            .into_iter()
-            .filter(|p| p.is_supported())
-            .collect()
+        [
+            SimdPath::Avx512,
+            SimdPath::Avx2,
+            SimdPath::Sse2,
+            SimdPath::Scalar,
+        ]
+        .into_iter()
+        .filter(|p| p.is_supported())
+        .collect()
     }
 
     pub fn is_supported(self) -> bool {
         match self {
             #[cfg(target_arch = "x86_64")]
+            SimdPath::Avx512 => {
+                std::arch::is_x86_feature_detected!("avx512f")
+                    && std::arch::is_x86_feature_detected!("avx512vl")
+            }
+            #[cfg(target_arch = "x86_64")]
             SimdPath::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
             #[cfg(target_arch = "x86_64")]
             SimdPath::Sse2 => true,
             #[cfg(not(target_arch = "x86_64"))]
-            SimdPath::Avx2 | SimdPath::Sse2 => false,
+            SimdPath::Avx512 | SimdPath::Avx2 | SimdPath::Sse2 => false,
             SimdPath::Scalar => true,
         }
     }
 
     pub fn name(self) -> &'static str {
         match self {
+            SimdPath::Avx512 => "avx512",
             SimdPath::Avx2 => "avx2",
             SimdPath::Sse2 => "sse2",
             SimdPath::Scalar => "scalar",
@@ -235,6 +255,58 @@ impl NodeTest for Avx2 {
     }
 }
 
+#[cfg(target_arch = "x86_64")]
+pub(super) struct Avx512;
+
+#[cfg(target_arch = "x86_64")]
+impl Avx512 {
+    /// The AVX2 test's operations, with the final compare written straight into a mask
+    /// register (`vcmpps k`) instead of a vector and a `movemask`.
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512 F and VL.
+    #[target_feature(enable = "avx512f,avx512vl")]
+    #[inline]
+    unsafe fn test_avx512(node: &Node8, ray: &BoxRay, tmax: f32, tnear: &mut [f32; WIDTH]) -> u32 {
+        use std::arch::x86_64::*;
+        // SAFETY: the caller checked AVX-512 F + VL; `Node8` rows are 32-byte aligned
+        // arrays of 8.
+        unsafe {
+            let mut tn = _mm256_setzero_ps();
+            let mut tf = _mm256_set1_ps(f32::INFINITY);
+            for a in 0..3 {
+                let o = _mm256_set1_ps(ray.o[a]);
+                let inv = _mm256_set1_ps(ray.inv[a]);
+                let np = _mm256_load_ps(node.bounds[ray.near[a]].as_ptr());
+                let fp = _mm256_load_ps(node.bounds[ray.near[a] ^ 1].as_ptr());
+                let n = _mm256_mul_ps(_mm256_sub_ps(np, o), inv);
+                let f = _mm256_mul_ps(_mm256_sub_ps(fp, o), inv);
+                tn = _mm256_max_ps(n, tn);
+                tf = _mm256_min_ps(f, tf);
+            }
+            let tf = _mm256_min_ps(
+                _mm256_mul_ps(tf, _mm256_set1_ps(EXIT_SCALE)),
+                _mm256_set1_ps(tmax),
+            );
+            _mm256_storeu_ps(tnear.as_mut_ptr(), tn);
+            u32::from(_mm256_cmp_ps_mask::<_CMP_LE_OQ>(tn, tf))
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl NodeTest for Avx512 {
+    /// [`Tri4::hits8`](super::triangle::Tri4::hits8) inlined into the AVX-512 loop (the
+    /// features include AVX2).
+    const LEAF8: bool = true;
+
+    #[inline(always)]
+    unsafe fn test(node: &Node8, ray: &BoxRay, tmax: f32, tnear: &mut [f32; WIDTH]) -> u32 {
+        // SAFETY: forwarded contract (AVX-512 F + VL present).
+        unsafe { Avx512::test_avx512(node, ray, tmax, tnear) }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -291,6 +363,8 @@ mod tests {
                 // SAFETY: `available` lists only supported paths.
                 let m = unsafe {
                     match path {
+                        #[cfg(target_arch = "x86_64")]
+                        SimdPath::Avx512 => Avx512::test(&node, &ray, tmax, &mut got),
                         #[cfg(target_arch = "x86_64")]
                         SimdPath::Avx2 => Avx2::test(&node, &ray, tmax, &mut got),
                         #[cfg(target_arch = "x86_64")]

@@ -16,7 +16,9 @@ use std::mem::MaybeUninit;
 /// Asks for the cache lines of the hit children in `mask` (nodes: 224 bytes, packets:
 /// 144 bytes, three lines at 16-byte alignment) before the sort, so the memory latency of the children visited next
 /// overlaps the work on this node; on large meshes traversal waits on memory, not
-/// arithmetic. A no-op off x86-64.
+/// arithmetic. A no-op off x86-64. A tree that fits in a core's L2 has nothing to wait
+/// for, and there the prefetch loop is only work: traversal takes it as the `PREFETCH`
+/// parameter (see [`WideBvh`](super::WideBvh)'s `prefetch`).
 #[inline(always)]
 fn prefetch_children(nodes: &[Node8], tris: &[Tri4], node: &Node8, mut mask: u32) {
     #[cfg(target_arch = "x86_64")]
@@ -61,7 +63,7 @@ pub fn stack_len(depth: u32) -> usize {
 /// `T`'s instructions must be supported; `stack.len() ≥ stack_len(depth of nodes)`;
 /// `nodes` and `tris` must come from one build.
 #[inline(always)]
-pub(super) unsafe fn closest<T: NodeTest>(
+pub(super) unsafe fn closest<T: NodeTest, const PREFETCH: bool>(
     nodes: &[Node8],
     tris: &[Tri4],
     o: [f32; 3],
@@ -83,7 +85,9 @@ pub(super) unsafe fn closest<T: NodeTest>(
             // SAFETY: forwarded.
             let mut mask = unsafe { T::test(node, &ray, tmax, &mut tnear) };
             if mask != 0 {
-                prefetch_children(nodes, tris, node, mask);
+                if PREFETCH {
+                    prefetch_children(nodes, tris, node, mask);
+                }
                 let first = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
                 if mask == 0 {
@@ -185,7 +189,7 @@ pub(super) unsafe fn closest<T: NodeTest>(
 /// # Safety
 /// As [`closest`].
 #[inline(always)]
-pub(super) unsafe fn occluded<T: NodeTest>(
+pub(super) unsafe fn occluded<T: NodeTest, const PREFETCH: bool>(
     nodes: &[Node8],
     tris: &[Tri4],
     o: [f32; 3],
@@ -204,7 +208,9 @@ pub(super) unsafe fn occluded<T: NodeTest>(
             // SAFETY: forwarded.
             let mut mask = unsafe { T::test(node, &ray, tmax, &mut tnear) };
             if mask != 0 {
-                prefetch_children(nodes, tris, node, mask);
+                if PREFETCH {
+                    prefetch_children(nodes, tris, node, mask);
+                }
                 cur = node.child[mask.trailing_zeros() as usize];
                 mask &= mask - 1;
                 while mask != 0 {

@@ -479,15 +479,34 @@ mod tests {
         assert!(hits > 1_000, "{hits}");
     }
 
+    /// [`Tri4::hits8`] compiled inside an AVX-512 function, as the AVX-512 traversal
+    /// inlines it (EVEX encodings, and features that include FMA: any contraction of a
+    /// multiply and an add would show as different bits).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl")]
+    unsafe fn hits8_in_avx512(
+        p: &Tri4,
+        q: &Tri4,
+        o: [f32; 3],
+        d: [f32; 3],
+        tmax: f32,
+        count: u32,
+    ) -> Lanes8 {
+        // SAFETY: the caller checked AVX-512 F + VL (which include AVX2).
+        unsafe { p.hits8(q, o, d, tmax, count) }
+    }
+
     /// The eight-lane test of two packets equals the scalar test of each packet lane by
     /// lane (mask, t, u, v bits), for every count 5..=8, on random triangles and rays —
-    /// including degenerate triangles and rays in a triangle's plane (det = 0).
+    /// including degenerate triangles and rays in a triangle's plane (det = 0) — and so
+    /// does its instantiation in the AVX-512 path where the CPU has AVX-512 F + VL.
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn hits8_matches_scalar_lane_by_lane() {
         if !std::arch::is_x86_feature_detected!("avx2") {
             return;
         }
+        let avx512 = super::super::SimdPath::Avx512.is_supported();
         let mut rng = SmallRng::seed_from_u64(17);
         let mut hits = 0;
         for _ in 0..50_000 {
@@ -507,6 +526,20 @@ mod tests {
             let tmax = rng.random_range(0.0f32..3.0);
             // SAFETY: AVX2 checked above.
             let l = unsafe { p.hits8(&q, o, d, tmax, count) };
+            if avx512 {
+                // SAFETY: AVX-512 F + VL checked above.
+                let m = unsafe { hits8_in_avx512(&p, &q, o, d, tmax, count) };
+                assert_eq!(m.mask, l.mask, "AVX-512 instantiation: mask");
+                for lane in 0..8 {
+                    if l.mask & (1 << lane) != 0 {
+                        assert_eq!(
+                            [m.t[lane], m.u[lane], m.v[lane]].map(f32::to_bits),
+                            [l.t[lane], l.u[lane], l.v[lane]].map(f32::to_bits),
+                            "AVX-512 instantiation: lane {lane}"
+                        );
+                    }
+                }
+            }
             let (l0, l1) = (
                 p.hits_scalar(o, d, tmax, 4),
                 q.hits_scalar(o, d, tmax, count - 4),
