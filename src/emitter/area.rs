@@ -155,35 +155,7 @@ pub fn sample_direction(
     u: [f32; 2],
 ) -> Option<EmitterSample> {
     match shape {
-        AreaShape::Triangles {
-            tris,
-            normals,
-            cdf,
-            guide,
-            area,
-        } => {
-            if tris.is_empty() || area.is_nan() || *area <= 0.0 {
-                return None;
-            }
-            // A guide pays off only on a long CDF; a few triangles are searched directly.
-            let (i, u1) = if guide.is_empty() {
-                sample_cdf_reuse(cdf, u[1])
-            } else {
-                sample_cdf_reuse_guided(cdf, guide, u[1])
-            };
-            let [p0, p1, p2] = tris[i];
-            let (e0, e1) = (p1 - p0, p2 - p0);
-            let b = square_to_uniform_triangle([u[0], u1]);
-            let p_light = p0 + e0 * b.x + e1 * b.y;
-            let area = *area;
-            finish(
-                p,
-                p_light,
-                normals[i],
-                |cos, dist2| dist2 / (cos * area),
-                radiance,
-            )
-        }
+        AreaShape::Triangles { .. } => sample_triangles(radiance, shape, p, u),
         &AreaShape::Sphere { center, radius } => {
             let dc_v = center - p;
             let dc_2 = dc_v.length_squared();
@@ -233,6 +205,49 @@ pub fn sample_direction(
             finish(p, p_light, n, |cos, dist2| dist2 / (cos * area), radiance)
         }
     }
+}
+
+/// [`sample_direction`] on a triangle mesh (`None` for any other shape): inlined into the
+/// path loop by [`super::Emitter::sample_direction`], the common area light, while spheres
+/// and cylinders stay behind the out-of-line `match`.
+#[inline(always)]
+pub fn sample_triangles(
+    radiance: Rgb,
+    shape: &AreaShape,
+    p: Vec3,
+    u: [f32; 2],
+) -> Option<EmitterSample> {
+    let AreaShape::Triangles {
+        tris,
+        normals,
+        cdf,
+        guide,
+        area,
+    } = shape
+    else {
+        return None;
+    };
+    if tris.is_empty() || area.is_nan() || *area <= 0.0 {
+        return None;
+    }
+    // A guide pays off only on a long CDF; a few triangles are searched directly.
+    let (i, u1) = if guide.is_empty() {
+        sample_cdf_reuse(cdf, u[1])
+    } else {
+        sample_cdf_reuse_guided(cdf, guide, u[1])
+    };
+    let [p0, p1, p2] = tris[i];
+    let (e0, e1) = (p1 - p0, p2 - p0);
+    let b = square_to_uniform_triangle([u[0], u1]);
+    let p_light = p0 + e0 * b.x + e1 * b.y;
+    let area = *area;
+    finish(
+        p,
+        p_light,
+        normals[i],
+        |cos, dist2| dist2 / (cos * area),
+        radiance,
+    )
 }
 
 /// The cylinder's point for `u` (`cylinder.cpp`'s `sample_position`: `φ = 2π u₁`,

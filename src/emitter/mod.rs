@@ -155,8 +155,26 @@ impl Emitter {
     /// Samples a direction towards the emitter from `p` (a point on a surface); `None`
     /// where Mitsuba's sample has zero weight (back-facing light point, empty shape, black
     /// environment).
-    #[inline]
+    ///
+    /// An area light on a triangle mesh is sampled inline at the call site; every other
+    /// emitter goes through one out-of-line `match`, as [`crate::bsdf::Bsdf::sample`] does
+    /// (issue #15: call, prologue and dispatch were ≈ 25 of a cbox light sample's ≈ 175
+    /// instructions, and the result came back through memory).
+    #[inline(always)]
     pub fn sample_direction(&self, p: Vec3, u: [f32; 2]) -> Option<EmitterSample> {
+        if let Emitter::Area {
+            radiance,
+            shape: shape @ AreaShape::Triangles { .. },
+        } = self
+        {
+            return area::sample_triangles(*radiance, shape, p, u);
+        }
+        self.sample_direction_any(p, u)
+    }
+
+    /// [`Emitter::sample_direction`] of any emitter, by one `match`.
+    #[inline(never)]
+    fn sample_direction_any(&self, p: Vec3, u: [f32; 2]) -> Option<EmitterSample> {
         match self {
             Emitter::Area { radiance, shape } => area::sample_direction(*radiance, shape, p, u),
             Emitter::Point {

@@ -133,8 +133,22 @@ impl Texture {
         self.eval_at(uv, &NO_ATTRIBUTES)
     }
     /// [`Texture::eval`] at a surface point that also carries mesh-attribute values.
-    #[inline]
+    ///
+    /// A constant (every `<rgb>` reflectance, the common case) is answered inline at the
+    /// call site; the other variants go through one out-of-line `match`, as
+    /// [`crate::bsdf::Bsdf::sample`] does for BSDFs (issue #15: the call, prologue and
+    /// dispatch of the whole match were ≈ 30 instructions per lookup of a constant, twice
+    /// per diffuse bounce).
+    #[inline(always)]
     pub fn eval_at(&self, uv: Vec2, attrs: &AttributeValues) -> Rgb {
+        if let Texture::Constant(c) = self {
+            return *c;
+        }
+        self.eval_at_any(uv, attrs)
+    }
+    /// [`Texture::eval_at`] of any texture, by one `match`.
+    #[inline(never)]
+    fn eval_at_any(&self, uv: Vec2, attrs: &AttributeValues) -> Rgb {
         match self {
             Texture::MeshAttribute { slot, scale, .. } => attrs[*slot as usize] * *scale,
             Texture::Constant(c) => *c,
@@ -162,8 +176,22 @@ impl Texture {
     /// [`Texture::eval_1`] at a surface point with mesh-attribute values: a 1-channel
     /// attribute gives its value (Mitsuba's `eval_attribute_1`), a colour its luminance
     /// (where Mitsuba's `eval_attribute_1` refuses a 3-channel attribute).
-    #[inline]
+    ///
+    /// Constants inline, the rest out of line, as [`Texture::eval_at`].
+    #[inline(always)]
     pub fn eval_1_at(&self, uv: Vec2, attrs: &AttributeValues) -> f32 {
+        if let Texture::Constant(c) = self {
+            return if c.x == c.y && c.y == c.z {
+                c.x
+            } else {
+                channel_mean(*c)
+            };
+        }
+        self.eval_1_at_any(uv, attrs)
+    }
+    /// [`Texture::eval_1_at`] of any texture, by one `match`.
+    #[inline(never)]
+    fn eval_1_at_any(&self, uv: Vec2, attrs: &AttributeValues) -> f32 {
         match self {
             Texture::MeshAttribute { slot, scale, .. } => {
                 let c = attrs[*slot as usize];
