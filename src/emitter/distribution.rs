@@ -27,28 +27,19 @@ pub fn sample_cdf_reuse(cdf: &[f32], u: f32) -> (usize, f32) {
 }
 
 /// Where in a normalised CDF a variate falls, found by a guide table (the "cutpoint"
-/// method, Chen & Asau 1974; pbrt-v3's `Distribution1D` is the unguided form): `guide[k]`
-/// is the first index whose `cdf` exceeds `k / G`, so a variate `u ∈ [k/G, (k+1)/G)` lies
-/// in `guide[k] ..= guide[k+1]` and is found by a binary search of that short range
-/// instead of the whole CDF. The answer is [`sample_cdf_reuse`]'s exactly (a fix-up step
-/// makes it so even where `k/G` rounds), only reached with one or two cache lines instead
-/// of `log₂ n` scattered ones.
+/// method, Chen & Asau 1974; pbrt-v3's `Distribution1D` is the unguided form): a variate
+/// `u` falls in bucket `k = ⌊u · G⌋` (in f32, clamped to `G − 1`), and `guide[k]`,
+/// `guide[k + 1]` bound the answer for every variate of that bucket ([`guide_table`]), so a
+/// binary search of that short range replaces one of the whole CDF. The answer is
+/// [`sample_cdf_reuse`]'s exactly, only reached with one or two cache lines instead of
+/// `log₂ n` scattered ones.
 #[inline]
 fn guided_search(cdf: &[f32], guide: &[u32], u: f32) -> usize {
-    let n = cdf.len();
     let g = guide.len() - 1;
     // Through `u32`: a saturating f32 → u64 conversion costs twice the instructions.
     let k = ((u * g as f32) as u32 as usize).min(g - 1);
-    let (lo, hi) = (guide[k] as usize, (guide[k + 1] as usize).min(n - 1));
-    let mut i = lo + cdf[lo..hi].partition_point(|&c| c <= u);
-    // Rounding of `k / G` against `u` can put the answer one bucket off: step to it.
-    while i > 0 && u < cdf[i - 1] {
-        i -= 1;
-    }
-    while i < n - 1 && cdf[i] <= u {
-        i += 1;
-    }
-    i
+    let (lo, hi) = (guide[k] as usize, guide[k + 1] as usize);
+    lo + cdf[lo..hi].partition_point(|&c| c <= u)
 }
 
 /// Normalised running sums of `mass` (accumulated in f64, last entry exactly 1; all zero
@@ -77,11 +68,33 @@ fn cdf_and_guide(mass: &[f64], buckets: usize) -> (Vec<f32>, Vec<u32>) {
 }
 
 /// The guide table of `buckets + 1` entries of a normalised CDF ([`guided_search`]).
+///
+/// Entry `k < G` is [`sample_cdf_reuse`]'s index for the *smallest* f32 variate that
+/// [`guided_search`] puts in bucket `k` (found from `k / G` by stepping ulps with the
+/// query's own expression `⌊u · G⌋`, so that rounding cannot put a variate outside its
+/// bucket's range); entry `G` is the last index. The index is monotone in the variate, so
+/// every variate of bucket `k` has its answer in `guide[k] ..= guide[k + 1]`, and the
+/// search needs no fix-up step (issue #15: the two fix-up loops of the previous table,
+/// built from `k / G` alone, were a quarter of an envmap sample's two searches).
 pub(crate) fn guide_table(cdf: &[f32], buckets: usize) -> Vec<u32> {
+    let n = cdf.len();
+    let gf = buckets as f32;
+    let bucket = |u: f32| ((u * gf) as u32 as usize).min(buckets - 1);
+    let index = |u: f32| cdf.partition_point(|&c| c <= u).min(n - 1) as u32;
     (0..=buckets)
         .map(|k| {
-            let at = k as f32 / buckets as f32;
-            cdf.partition_point(|&c| c <= at).min(cdf.len() - 1) as u32
+            if k == buckets {
+                return (n - 1) as u32;
+            }
+            // The smallest non-negative f32 `u` with `bucket(u) ≥ k`.
+            let mut u = k as f32 / gf;
+            while u > 0.0 && bucket(u) >= k {
+                u = f32::from_bits(u.to_bits() - 1);
+            }
+            while bucket(u) < k {
+                u = f32::from_bits(u.to_bits() + 1);
+            }
+            index(u)
         })
         .collect()
 }
@@ -248,8 +261,9 @@ impl Bilinear2D {
     /// [`Self::sample`]'s choice before it is mapped to `[0, 1]²`: the cell `(i, j)` (cell
     /// `i` of strip `j`, between vertices `i, i + 1` and rows `j, j + 1`) and the position
     /// `(s, t) ∈ [0, 1]²` inside it; the point is `((i + s) / (nx − 1), (j + t) / (ny − 1))`.
-    /// `None` for an all-zero function.
-    #[inline]
+    /// `None` for an all-zero function. Inlined into its one hot caller (`envmap`'s
+    /// `sample`), which then reads the cell and the in-cell position from registers.
+    #[inline(always)]
     pub fn sample_cell(&self, u: [f32; 2]) -> Option<(usize, usize, [f32; 2])> {
         if self.norm.is_nan() || self.norm <= 0.0 {
             return None;
@@ -310,7 +324,16 @@ mod tests {
             for buckets in [1, 3, m.len().div_ceil(4), m.len() * 2] {
                 let (cdf, guide) = cdf_and_guide(&m, buckets);
                 let n = 4000;
-                let edges = (0..=buckets).map(|k| k as f32 / buckets as f32);
+                // Bucket edges and their neighbouring floats, where `⌊u · G⌋` rounds.
+                let edges = (0..=buckets).flat_map(|k| {
+                    let e = k as f32 / buckets as f32;
+                    [
+                        e,
+                        f32::from_bits(e.to_bits().saturating_sub(1)),
+                        f32::from_bits(e.to_bits().saturating_sub(2)),
+                        f32::from_bits(e.to_bits() + 1),
+                    ]
+                });
                 let grid = (0..n).map(|a| a as f32 / n as f32);
                 let near = cdf
                     .iter()
