@@ -230,6 +230,15 @@ impl Bsdf {
         self.sample_any(sp, wi, u_lobe, u)
     }
 
+    /// Whether [`Bsdf::sample`] reads its lobe variate `u_lobe`: `diffuse` has one lobe and
+    /// ignores it, so the path loop skips drawing it there (issue #15: one hash per diffuse
+    /// bounce; the sampler is a pure function of `(pixel, index, dim)`, so leaving a
+    /// dimension undrawn changes no other number).
+    #[inline]
+    pub fn reads_lobe_variate(&self) -> bool {
+        !matches!(self, Bsdf::Diffuse { .. })
+    }
+
     /// [`Bsdf::sample`] of any BSDF, by one `match`.
     #[inline(never)]
     fn sample_any(

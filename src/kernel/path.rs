@@ -111,9 +111,15 @@ fn trace<S: Sampler + ?Sized, L: RayLog, const MIS: bool>(
 
         // Emitter sampling.
         if n_lights > 0 && scene.bsdf_has_smooth(si.bsdf) {
-            let u_sel = sampler.sample_1d(key, base + dims::LIGHT_SELECT);
+            // One light needs no choice: its selection dimension is left undrawn (a
+            // sampler is a pure function of (pixel, index, dim), so no other number moves).
+            let li = if n_lights == 1 {
+                0
+            } else {
+                let u_sel = sampler.sample_1d(key, base + dims::LIGHT_SELECT);
+                ((u_sel * n_lights as f32) as u32).min(n_lights - 1)
+            };
             let u_light = sampler.sample_2d(key, base + dims::LIGHT_2D);
-            let li = ((u_sel * n_lights as f32) as u32).min(n_lights - 1);
             if let Some(es) = emitters[li as usize].sample_direction(si.p, u_light)
                 && es.pdf > 0.0
                 && es.weight != Rgb::ZERO
@@ -138,7 +144,12 @@ fn trace<S: Sampler + ?Sized, L: RayLog, const MIS: bool>(
         }
 
         // BSDF sampling.
-        let u_lobe = sampler.sample_1d(key, base + dims::BSDF_LOBE);
+        // Drawn only for BSDFs that read it (not `diffuse`), as the light selection above.
+        let u_lobe = if bsdf.reads_lobe_variate() {
+            sampler.sample_1d(key, base + dims::BSDF_LOBE)
+        } else {
+            0.0
+        };
         let u_dir = sampler.sample_2d(key, base + dims::BSDF_2D);
         let Some(bs) = bsdf.sample(sp, wi, u_lobe, u_dir) else {
             break;
