@@ -1,6 +1,7 @@
 //! Small geometric helpers shared by the kernel, BSDFs and emitters.
 
-pub use glam::{Mat3, Mat4, Vec2, Vec3};
+use glam::Vec3Swizzles;
+pub use glam::{Mat3, Mat4, Vec2, Vec3, Vec3A};
 
 /// Linear RGB radiance / reflectance triple (Mitsuba's `*_rgb` variants).
 pub type Rgb = Vec3;
@@ -53,6 +54,36 @@ impl Frame {
     pub fn to_world(&self, v: Vec3) -> Vec3 {
         self.s * v.x + self.t * v.y + self.n * v.z
     }
+}
+
+/// `a × b` in 16-byte lanes with exactly `Vec3::cross`'s products and differences (so the
+/// same bits: a product's operands commute exactly), one SSE op per step instead of three
+/// scalar ones. Written out rather than glam's `Vec3A::cross`, which fuses the difference
+/// into an FMA where the target has one, while `Vec3::cross` never does.
+#[inline(always)]
+pub fn cross_a(a: Vec3A, b: Vec3A) -> Vec3A {
+    (a.zxy() * b - b.zxy() * a).zxy()
+}
+
+/// `Vec3::normalize`'s arithmetic on `Vec3A`: `v · (1 / √(v·v))`, the dot product summed
+/// `(x² + y²) + z²` as glam's `Vec3::dot`. (glam's `Vec3A::normalize` divides by the
+/// length instead, which rounds differently.)
+#[inline(always)]
+pub fn normalize_a(v: Vec3A) -> Vec3A {
+    v * (1.0 / v.dot(v).sqrt())
+}
+
+/// `Vec3::try_normalize` on `Vec3A`, the same arithmetic as [`normalize_a`]: `None` unless
+/// the reciprocal length `r = 1 / √(v·v)` is finite and positive. That holds exactly when
+/// `v·v` is positive and finite (the smallest subnormal, 2⁻¹⁴⁹, gives `r ≈ 3·10²²`, the
+/// largest float `r ≈ 5·10⁻²⁰`; zero gives ∞, ∞ gives 0, NaN gives NaN), which is one
+/// unsigned compare on its bits: LLVM lowers glam's `r.is_finite() && r > 0` (and any
+/// float-compare form of it) to a dozen integer bit tests.
+#[inline(always)]
+pub fn try_normalize_a(v: Vec3A) -> Option<Vec3A> {
+    let d = v.dot(v);
+    // Bits of the positive finite floats: 1 (2⁻¹⁴⁹) ..= 0x7f7f_ffff (f32::MAX).
+    (d.to_bits().wrapping_sub(1) < 0x7f7f_ffff).then(|| v * (1.0 / d.sqrt()))
 }
 
 /// Luminance of linear sRGB / Rec. 709 primaries (Mitsuba's `luminance()`).

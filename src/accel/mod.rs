@@ -290,6 +290,9 @@ pub struct Accel {
     triangle_count: usize,
     spheres: AnalyticSet<sphere::SphereGeom>,
     cylinders: AnalyticSet<cylinder::CylinderGeom>,
+    /// Whether there are spheres or cylinders at all: one branch per query for the
+    /// (common) triangle-only scene instead of two sets' BVH-or-list checks.
+    analytic: bool,
     /// Power of two the triangles are scaled by inside the BVH (1 for geometry a unit or
     /// more across). obvhs' node test ignores boxes closer than an absolute 1e-4
     /// (`cwbvh::node::EPSILON`), which in a scene 1e-4 units across culls real hits;
@@ -364,6 +367,7 @@ impl Accel {
             backend,
             triangle_count,
             tri_ids,
+            analytic: !spheres.is_empty() || !cylinders.is_empty(),
             spheres: AnalyticSet::new(spheres),
             cylinders: AnalyticSet::new(cylinders),
             scale,
@@ -416,6 +420,11 @@ impl Accel {
     /// The backend's closest hit in BVH space: `(t, leaf-order index, barycentrics)`.
     #[inline(always)]
     fn tri_closest(&self, o: Vec3, d: Vec3, tmax: f32) -> Option<(f32, u32, [f32; 2])> {
+        // The default backend first, by one compare and branch rather than the match's
+        // jump table.
+        if let Tris::Wide(w) = &self.tris {
+            return w.closest(o.into(), d.into(), tmax);
+        }
         match &self.tris {
             Tris::None => None,
             Tris::Cwbvh(b) => b.closest(o.into(), d.into(), tmax),
@@ -427,6 +436,9 @@ impl Accel {
 
     #[inline(always)]
     fn tri_occluded(&self, o: Vec3, d: Vec3, tmax: f32) -> bool {
+        if let Tris::Wide(w) = &self.tris {
+            return w.occluded(o.into(), d.into(), tmax);
+        }
         match &self.tris {
             Tris::None => false,
             Tris::Cwbvh(b) => b.occluded(o.into(), d.into(), tmax),
@@ -441,23 +453,25 @@ impl Accel {
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         let mut tmax = ray.tmax;
-        if let Some((t, i)) = self.spheres.intersect(ray, tmax) {
-            tmax = t;
-            best = Some(Hit {
-                t,
-                prim: Prim::Sphere(i),
-                bary: [0.0; 2],
-            });
-        }
-        if !self.cylinders.prims.is_empty()
-            && let Some((t, i)) = self.cylinders.intersect(ray, tmax)
-        {
-            tmax = t;
-            best = Some(Hit {
-                t,
-                prim: Prim::Cylinder(i),
-                bary: [0.0; 2],
-            });
+        if self.analytic {
+            if let Some((t, i)) = self.spheres.intersect(ray, tmax) {
+                tmax = t;
+                best = Some(Hit {
+                    t,
+                    prim: Prim::Sphere(i),
+                    bary: [0.0; 2],
+                });
+            }
+            if !self.cylinders.prims.is_empty()
+                && let Some((t, i)) = self.cylinders.intersect(ray, tmax)
+            {
+                tmax = t;
+                best = Some(Hit {
+                    t,
+                    prim: Prim::Cylinder(i),
+                    bary: [0.0; 2],
+                });
+            }
         }
         if let Some((t, id, bary)) = self.tri_closest(ray.o * self.scale, ray.d, tmax * self.scale)
         {
@@ -475,7 +489,7 @@ impl Accel {
     /// Is anything hit in `(0, tmax)`?
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
-        if self.spheres.occluded(ray) || self.cylinders.occluded(ray) {
+        if self.analytic && (self.spheres.occluded(ray) || self.cylinders.occluded(ray)) {
             return true;
         }
         self.tri_occluded(ray.o * self.scale, ray.d, ray.tmax * self.scale)

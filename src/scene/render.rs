@@ -5,7 +5,10 @@ use crate::accel::{Accel, Backend, Prim, sphere::SphereGeom};
 use crate::bsdf::Bsdf;
 use crate::emitter::Emitter;
 use crate::film::filter::FilmSampler;
-use crate::math::{Frame, INV_PI, INV_TWO_PI, Ray, Vec2, Vec3, ray_offset_scale};
+use crate::math::{
+    Frame, INV_PI, INV_TWO_PI, Ray, Vec2, Vec3, Vec3A, cross_a, normalize_a, ray_offset_scale,
+    try_normalize_a,
+};
 use crate::{Error, Result};
 use std::time::Duration;
 
@@ -94,6 +97,19 @@ pub fn shading_frame(n: Vec3, dp_du: Vec3) -> Frame {
             n,
         },
         None => Frame::from_normal(n),
+    }
+}
+
+/// [`shading_frame`] on `Vec3A`, the same operations in the same order (so the same bits).
+#[inline(always)]
+fn shading_frame_a(n: Vec3A, dp_du: Vec3A) -> Frame {
+    match try_normalize_a(dp_du - n * n.dot(dp_du)) {
+        Some(s) => Frame {
+            s: s.into(),
+            t: cross_a(n, s).into(),
+            n: n.into(),
+        },
+        None => Frame::from_normal(n.into()),
     }
 }
 
@@ -328,27 +344,137 @@ impl Scene {
         })
     }
 
-    /// The attribute values of mesh `mi` at its triangle `tri` (vertices `idx`,
-    /// barycentrics `b`), for every slot its textures may read.
-    #[inline]
+    /// The attribute values of mesh `m` (attribute index per slot `slots`) at its triangle
+    /// `tri` (vertices `idx`, barycentrics `b`), for every slot its textures may read. Out
+    /// of line and taken only for meshes a texture reads attributes of, so the common hit
+    /// writes the constant [`crate::texture::NO_ATTRIBUTES`] straight into its record.
+    #[cold]
+    #[inline(never)]
     fn mesh_attributes(
         &self,
-        mi: u32,
+        slots: &[Option<u32>; crate::texture::MAX_ATTRIBUTE_SLOTS],
+        m: &super::Mesh,
         tri: usize,
         idx: [usize; 3],
         b: [f32; 3],
     ) -> crate::texture::AttributeValues {
         let mut out = crate::texture::NO_ATTRIBUTES;
-        if let Some(slots) = &self.mesh_attr_slots[mi as usize] {
-            let m = &self.desc.meshes[mi as usize];
-            let idx = idx.map(|i| i as u32);
-            for (o, s) in out.iter_mut().zip(slots) {
-                if let Some(ai) = s {
-                    *o = m.attributes[*ai as usize].eval(tri, idx, b);
-                }
+        let idx = idx.map(|i| i as u32);
+        for (o, s) in out.iter_mut().zip(slots) {
+            if let Some(ai) = s {
+                *o = m.attributes[*ai as usize].eval(tri, idx, b);
             }
         }
         out
+    }
+
+    /// The surface record of the hit at distance `t`, barycentrics `bary`, on global
+    /// triangle `g` (see [`Scene::intersect`] for the conventions).
+    ///
+    /// The vector arithmetic runs on `Vec3A` (one SSE op per step; `Vec3` takes two or
+    /// three, issue #15) with exactly the `Vec3` operations and operation order it replaced
+    /// ([`crate::math::cross_a`], [`normalize_a`], [`try_normalize_a`]), so the record is
+    /// bit-identical to the scalar one.
+    ///
+    /// Inlined: as a call, both it and [`Scene::intersect`] copied the 160-byte record
+    /// (`memcpy`) instead of building it in the caller's `Option` (callgrind, issue #15).
+    #[inline]
+    fn triangle_hit(&self, ray: &Ray, t: f32, bary: [f32; 2], g: u32) -> SurfaceHit {
+        let mi = self.tri_mesh[g as usize];
+        let m = &self.desc.meshes[mi as usize];
+        // SAFETY: `mesh_first_tri` has one entry per mesh and `tri_mesh` holds only mesh
+        // indices (both built together in `build_with`, private and never changed).
+        let first = unsafe { *self.mesh_first_tri.get_unchecked(mi as usize) };
+        let local = (g - first) as usize;
+        let [i0, i1, i2] = m.indices[local].map(|i| i as usize);
+        let pos = |i: usize| Vec3A::from(m.positions[i]);
+        let (p0, p1, p2) = (pos(i0), pos(i1), pos(i2));
+        let (e1, e2) = (p1 - p0, p2 - p0);
+        // Barycentrics of the hit point: the backend's triangle test computed them on this
+        // triangle (the BVH's copy, scaled by a power of two, which leaves them unchanged),
+        // so they are reused rather than intersecting again.
+        let b1 = bary[0].clamp(0.0, 1.0);
+        let b2 = bary[1].clamp(0.0, 1.0 - b1);
+        let b0 = 1.0 - b1 - b2;
+        let p = p0 * b0 + p1 * b1 + p2 * b2;
+        let face_n = normalize_a(cross_a(e1, e2));
+        let mut ng = face_n;
+        let has_normals = !m.normals.is_empty();
+        let mut ns = if has_normals {
+            // As long as the positions (checked in `build_with`): the vertex indices,
+            // already checked against the positions, then need no checks of their own.
+            let normals = &m.normals[..m.positions.len()];
+            let nv = |i: usize| Vec3A::from(normals[i]);
+            try_normalize_a(nv(i0) * b0 + nv(i1) * b1 + nv(i2) * b2).unwrap_or(ng)
+        } else {
+            ng
+        };
+        if m.flip_normals {
+            ng = -ng;
+            ns = -ns;
+        }
+        // The uv derivatives where the triangle has a non-degenerate uv parameterisation,
+        // else Mitsuba's default tangents of the unflipped face normal (`mesh.cpp`),
+        // computed only then.
+        let (uv, uv_tangents) = if m.uvs.is_empty() {
+            (Vec2::new(b1, b2), None)
+        } else {
+            let uvs = &m.uvs[..m.positions.len()];
+            let (uv0, uv1, uv2) = (uvs[i0], uvs[i1], uvs[i2]);
+            let (duv0, duv1) = (uv1 - uv0, uv2 - uv0);
+            let det = duv0.x * duv1.y - duv0.y * duv1.x;
+            let tangents = (det != 0.0).then(|| {
+                let inv_det = 1.0 / det;
+                (
+                    (e1 * duv1.y - e2 * duv0.y) * inv_det,
+                    (e2 * duv0.x - e1 * duv1.x) * inv_det,
+                )
+            });
+            (uv0 * b0 + uv1 * b1 + uv2 * b2, tangents)
+        };
+        // Without uv tangents, `dp_du` is the face normal's `coordinate_system` tangent,
+        // already a unit vector orthogonal to the face normal: where the shading normal is
+        // that face normal (no vertex normals), Mitsuba's Gram–Schmidt leaves it as it is
+        // (up to rounding), so the frame is taken directly, `t = n × s` as
+        // `initialize_sh_frame` (negated with the normal under `flip_normals`).
+        let (dp_du, dp_dv, frame) = match uv_tangents {
+            Some((du, dv)) => (du.into(), dv.into(), shading_frame_a(ns, du)),
+            None => {
+                let cs = Frame::from_normal(face_n.into());
+                let frame = if has_normals {
+                    shading_frame_a(ns, cs.s.into())
+                } else {
+                    Frame {
+                        s: cs.s,
+                        t: cross_a(ns, cs.s.into()).into(),
+                        n: ns.into(),
+                    }
+                };
+                (cs.s, cs.t, frame)
+            }
+        };
+        let p = if p.is_finite() { p.into() } else { ray.at(t) };
+        // SAFETY: `mesh_attr_slots` has one entry per mesh (built in `build_with`, private
+        // and never changed) and `mi` is a mesh index from `tri_mesh`.
+        let attrs = match unsafe { self.mesh_attr_slots.get_unchecked(mi as usize) } {
+            None => crate::texture::NO_ATTRIBUTES,
+            Some(slots) => self.mesh_attributes(slots, m, local, [i0, i1, i2], [b0, b1, b2]),
+        };
+        SurfaceHit {
+            t,
+            p,
+            offset: ray_offset_scale(p, self.offset_floor),
+            sp: crate::bsdf::ShadingPoint {
+                uv,
+                frame,
+                ng: ng.into(),
+                dp_du,
+                dp_dv,
+                attrs,
+            },
+            bsdf: m.bsdf,
+            emitter: m.emitter,
+        }
     }
 
     pub fn camera(&self) -> &Camera {
@@ -424,92 +550,10 @@ impl Scene {
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<SurfaceHit> {
         let hit = self.accel.intersect(ray)?;
-        let p_ray = ray.at(hit.t);
         Some(match hit.prim {
-            Prim::Triangle(g) => {
-                let mi = self.tri_mesh[g as usize];
-                let m = &self.desc.meshes[mi as usize];
-                let local = (g - self.mesh_first_tri[mi as usize]) as usize;
-                let [i0, i1, i2] = m.indices[local].map(|i| i as usize);
-                let (p0, p1, p2) = (m.positions[i0], m.positions[i1], m.positions[i2]);
-                let (e1, e2) = (p1 - p0, p2 - p0);
-                // Barycentrics of the hit point: the backend's triangle test computed them
-                // on this triangle (the BVH's copy, scaled by a power of two, which leaves
-                // them unchanged), so they are reused rather than intersecting again.
-                let b1 = hit.bary[0].clamp(0.0, 1.0);
-                let b2 = hit.bary[1].clamp(0.0, 1.0 - b1);
-                let b0 = 1.0 - b1 - b2;
-                let p = p0 * b0 + p1 * b1 + p2 * b2;
-                let face_n = e1.cross(e2).normalize();
-                let mut ng = face_n;
-                let mut ns = if m.normals.is_empty() {
-                    ng
-                } else {
-                    let n = m.normals[i0] * b0 + m.normals[i1] * b1 + m.normals[i2] * b2;
-                    n.try_normalize().unwrap_or(ng)
-                };
-                if m.flip_normals {
-                    ng = -ng;
-                    ns = -ns;
-                }
-                // The uv derivatives where the triangle has a non-degenerate uv
-                // parameterisation, else Mitsuba's default tangents of the unflipped face
-                // normal (`mesh.cpp`), computed only then.
-                let (uv, uv_tangents) = if m.uvs.is_empty() {
-                    (Vec2::new(b1, b2), None)
-                } else {
-                    let (uv0, uv1, uv2) = (m.uvs[i0], m.uvs[i1], m.uvs[i2]);
-                    let (duv0, duv1) = (uv1 - uv0, uv2 - uv0);
-                    let det = duv0.x * duv1.y - duv0.y * duv1.x;
-                    let tangents = (det != 0.0).then(|| {
-                        let inv_det = 1.0 / det;
-                        (
-                            (e1 * duv1.y - e2 * duv0.y) * inv_det,
-                            (e2 * duv0.x - e1 * duv1.x) * inv_det,
-                        )
-                    });
-                    (uv0 * b0 + uv1 * b1 + uv2 * b2, tangents)
-                };
-                // Without uv tangents, `dp_du` is the face normal's `coordinate_system`
-                // tangent, already a unit vector orthogonal to the face normal: where the
-                // shading normal is that face normal (no vertex normals), Mitsuba's
-                // Gram–Schmidt leaves it as it is (up to rounding), so the frame is taken
-                // directly, `t = n × s` as `initialize_sh_frame` (negated with the normal
-                // under `flip_normals`).
-                let (dp_du, dp_dv, frame) = match uv_tangents {
-                    Some((du, dv)) => (du, dv, shading_frame(ns, du)),
-                    None => {
-                        let cs = Frame::from_normal(face_n);
-                        let frame = if m.normals.is_empty() {
-                            Frame {
-                                s: cs.s,
-                                t: ns.cross(cs.s),
-                                n: ns,
-                            }
-                        } else {
-                            shading_frame(ns, cs.s)
-                        };
-                        (cs.s, cs.t, frame)
-                    }
-                };
-                let p = if p.is_finite() { p } else { p_ray };
-                SurfaceHit {
-                    t: hit.t,
-                    p,
-                    offset: ray_offset_scale(p, self.offset_floor),
-                    sp: crate::bsdf::ShadingPoint {
-                        uv,
-                        frame,
-                        ng,
-                        dp_du,
-                        dp_dv,
-                        attrs: self.mesh_attributes(mi, local, [i0, i1, i2], [b0, b1, b2]),
-                    },
-                    bsdf: m.bsdf,
-                    emitter: m.emitter,
-                }
-            }
+            Prim::Triangle(g) => self.triangle_hit(ray, hit.t, hit.bary, g),
             Prim::Sphere(i) => {
+                let p_ray = ray.at(hit.t);
                 let s = &self.desc.spheres[i as usize];
                 let mut n = ((p_ray - s.center) / s.radius).normalize();
                 // Object space (`sphere.cpp`: `m_to_object`): the inverse of the orthogonal
@@ -557,7 +601,7 @@ impl Scene {
             }
             Prim::Cylinder(i) => {
                 let c = &self.desc.cylinders[i as usize];
-                let (p, ng, uv, dp_du, dp_dv) = cylinder_surface(c, p_ray);
+                let (p, ng, uv, dp_du, dp_dv) = cylinder_surface(c, ray.at(hit.t));
                 SurfaceHit {
                     t: hit.t,
                     p,
