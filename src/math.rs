@@ -142,3 +142,65 @@ pub fn solve_quadratic(a: f64, b: f64, c: f64) -> Option<(f64, f64)> {
     let (x0, x1) = (q / a, c / q);
     Some(if x0 <= x1 { (x0, x1) } else { (x1, x0) })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng, rngs::SmallRng};
+
+    fn bits(v: Vec3) -> [u32; 3] {
+        v.to_array().map(f32::to_bits)
+    }
+
+    /// The `Vec3A` helpers give `Vec3`'s exact bits (the triangle hit record's
+    /// bit-identity rests on it): on random bit patterns (every exponent, subnormals,
+    /// infinities, NaNs), on random unit-scale vectors, and on `try_normalize`'s edges
+    /// (zero, the smallest subnormal, lengths whose square under- or overflows).
+    #[test]
+    fn vec3a_helpers_give_vec3_bits() {
+        let mut rng = SmallRng::seed_from_u64(15);
+        let tiny = f32::from_bits(1);
+        let mut cases = vec![
+            Vec3::ZERO,
+            Vec3::new(-0.0, 0.0, -0.0),
+            Vec3::new(tiny, 0.0, 0.0),
+            Vec3::splat(tiny),
+            Vec3::new(1e-23, 0.0, 0.0),
+            Vec3::new(1e-19, 1e-19, 0.0),
+            Vec3::splat(f32::MAX),
+            Vec3::new(1.8e19, 0.0, 0.0),
+            Vec3::new(2e19, 0.0, 0.0),
+            Vec3::new(f32::INFINITY, 0.0, 0.0),
+            Vec3::new(f32::NAN, 1.0, 0.0),
+            Vec3::X,
+            Vec3::new(3.0, -4.0, 12.0),
+        ];
+        for _ in 0..20_000 {
+            let b = |rng: &mut SmallRng| f32::from_bits(rng.random::<u32>());
+            cases.push(Vec3::new(b(&mut rng), b(&mut rng), b(&mut rng)));
+            let u = |rng: &mut SmallRng| rng.random::<f32>() * 2.0 - 1.0;
+            cases.push(Vec3::new(u(&mut rng), u(&mut rng), u(&mut rng)));
+        }
+        // NaN results compare by NaN-ness: the payload is not part of the contract.
+        let same = |a: Vec3, b: Vec3| {
+            a.to_array()
+                .iter()
+                .zip(b.to_array())
+                .all(|(x, y)| x.to_bits() == y.to_bits() || x.is_nan() && y.is_nan())
+        };
+        for w in cases.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let got = cross_a(a.into(), b.into()).into();
+            assert!(same(got, a.cross(b)), "cross {a:?} {b:?}");
+            assert!(
+                same(normalize_a(a.into()).into(), a * (1.0 / a.length())),
+                "{a:?}"
+            );
+            match (try_normalize_a(a.into()), a.try_normalize()) {
+                (Some(x), Some(y)) => assert_eq!(bits(x.into()), bits(y), "{a:?}"),
+                (None, None) => {}
+                (x, y) => panic!("try_normalize {a:?}: {x:?} vs {y:?}"),
+            }
+        }
+    }
+}
