@@ -86,6 +86,21 @@ pub fn try_normalize_a(v: Vec3A) -> Option<Vec3A> {
     (d.to_bits().wrapping_sub(1) < 0x7f7f_ffff).then(|| v * (1.0 / d.sqrt()))
 }
 
+/// [`Frame::from_normal`]'s `(s, t)` on `Vec3A`, rounded exactly as it lane by lane: its
+/// three products `x·x·a`, `y·y·a` and `b = x·y·a` in one step, each then finished as the
+/// scalar expression; lanes with nothing to add get `−0`, which leaves every value (−0
+/// included) unchanged.
+#[inline(always)]
+pub fn from_normal_a(n: Vec3A) -> (Vec3A, Vec3A) {
+    let sign = 1.0f32.copysign(n.z);
+    let a = -1.0 / (sign + n.z);
+    let q = n.xyx() * n.xyy() * a;
+    let m = -n;
+    let s = Vec3A::new(q.x, q.z, m.x) * sign + Vec3A::new(1.0, -0.0, -0.0);
+    let t = Vec3A::new(q.z, q.y, m.y) + Vec3A::new(-0.0, sign, -0.0);
+    (s, t)
+}
+
 /// Luminance of linear sRGB / Rec. 709 primaries (Mitsuba's `luminance()`).
 pub fn luminance(c: Rgb) -> f32 {
     c.x * 0.212671 + c.y * 0.715160 + c.z * 0.072169
@@ -152,7 +167,7 @@ mod tests {
         v.to_array().map(f32::to_bits)
     }
 
-    /// The `Vec3A` helpers give `Vec3`'s exact bits (the triangle hit record's
+    /// The `Vec3A` helpers give `Vec3`'s (and `Frame::from_normal`'s) exact bits (the triangle hit record's
     /// bit-identity rests on it): on random bit patterns (every exponent, subnormals,
     /// infinities, NaNs), on random unit-scale vectors, and on `try_normalize`'s edges
     /// (zero, the smallest subnormal, lengths whose square under- or overflows).
@@ -195,6 +210,12 @@ mod tests {
             assert!(
                 same(normalize_a(a.into()).into(), a * (1.0 / a.length())),
                 "{a:?}"
+            );
+            let (fs, ft) = from_normal_a(a.into());
+            let f = Frame::from_normal(a);
+            assert!(
+                same(fs.into(), f.s) && same(ft.into(), f.t),
+                "from_normal {a:?}"
             );
             match (try_normalize_a(a.into()), a.try_normalize()) {
                 (Some(x), Some(y)) => assert_eq!(bits(x.into()), bits(y), "{a:?}"),

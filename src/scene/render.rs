@@ -6,8 +6,8 @@ use crate::bsdf::Bsdf;
 use crate::emitter::Emitter;
 use crate::film::filter::FilmSampler;
 use crate::math::{
-    Frame, INV_PI, INV_TWO_PI, Ray, Vec2, Vec3, Vec3A, cross_a, normalize_a, ray_offset_scale,
-    try_normalize_a,
+    Frame, INV_PI, INV_TWO_PI, Ray, Vec2, Vec3, Vec3A, cross_a, from_normal_a, normalize_a,
+    ray_offset_scale, try_normalize_a,
 };
 use crate::{Error, Result};
 use std::time::Duration;
@@ -440,17 +440,17 @@ impl Scene {
         let (dp_du, dp_dv, frame) = match uv_tangents {
             Some((du, dv)) => (du.into(), dv.into(), shading_frame_a(ns, du)),
             None => {
-                let cs = Frame::from_normal(face_n.into());
+                let (s, t) = from_normal_a(face_n);
                 let frame = if has_normals {
-                    shading_frame_a(ns, cs.s.into())
+                    shading_frame_a(ns, s)
                 } else {
                     Frame {
-                        s: cs.s,
-                        t: cross_a(ns, cs.s.into()).into(),
+                        s: s.into(),
+                        t: cross_a(ns, s).into(),
                         n: ns.into(),
                     }
                 };
-                (cs.s, cs.t, frame)
+                (s.into(), t.into(), frame)
             }
         };
         let p = if p.is_finite() { p.into() } else { ray.at(t) };
