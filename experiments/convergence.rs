@@ -62,7 +62,12 @@ const HEADER: [&str; 12] = [
 /// `None` for the progressive samplers.
 fn fixed_levels(cfg: &SamplerConfig, max: u32) -> Option<Vec<u32>> {
     let pow2 = (0..=max.max(1).ilog2()).map(|k| 1u32 << k);
-    let is_prime = |p: u32| p >= 2 && (2..p).take_while(|d| d * d <= p).all(|d| p % d != 0);
+    let is_prime = |p: u32| {
+        p >= 2
+            && (2..p)
+                .take_while(|d| d * d <= p)
+                .all(|d| !p.is_multiple_of(d))
+    };
     Some(match cfg.name.as_str() {
         "multijitter" => pow2.collect(),
         "stratified" | "ldsampler" => pow2.filter(|n| n.trailing_zeros() % 2 == 0).collect(),

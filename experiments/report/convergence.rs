@@ -138,10 +138,10 @@ pub fn section(results: &Path) -> Result<Option<Section>> {
             let verdict = cmp.ratio.as_ref().map_or("–".to_string(), |i| {
                 ratio_verdict(i, "lower error", "higher error")
             });
-            if let Some(i) = cmp.ratio {
-                if best.as_ref().is_none_or(|b| i.value < b.1.value) {
-                    best = Some((sampler.clone(), i, cmp.spp));
-                }
+            if let Some(i) = cmp.ratio
+                && best.as_ref().is_none_or(|b| i.value < b.1.value)
+            {
+                best = Some((sampler.clone(), i, cmp.spp));
             }
             body.push(vec![
                 scene.clone(),

@@ -94,32 +94,32 @@ pub fn section(results: &Path) -> Result<Option<Section>> {
     };
     for r in &summary {
         let target = |k: &str| r[k].parse::<f64>().ok();
-        if r["backend"] == "wide" {
-            if let (Some(i), Some(t)) = (iv(r, "raw_speedup"), target("speedup_target")) {
-                findings.push(format!(
-                    "`{}` ({} triangles): `wide` raw ÷ `cwbvh` raw {} (median [min–max] over \
+        if r["backend"] == "wide"
+            && let (Some(i), Some(t)) = (iv(r, "raw_speedup"), target("speedup_target"))
+        {
+            findings.push(format!(
+                "`{}` ({} triangles): `wide` raw ÷ `cwbvh` raw {} (median [min–max] over \
                      runs): {} ({t}×){}.",
-                    r["scene"],
-                    r["triangles"],
-                    i.show(3),
-                    against(&i, t),
-                    if i.lo > 1.0 {
-                        "; faster than cwbvh in every run"
-                    } else {
-                        ""
-                    }
-                ));
-            }
+                r["scene"],
+                r["triangles"],
+                i.show(3),
+                against(&i, t),
+                if i.lo > 1.0 {
+                    "; faster than cwbvh in every run"
+                } else {
+                    ""
+                }
+            ));
         }
-        if let (Some(i), Some(t)) = (iv(r, "ratio"), target("target")) {
-            if r["backend"] == "wide" {
-                findings.push(format!(
-                    "`{}`: in-render ÷ raw with `wide` {}: {} ({t}).",
-                    r["scene"],
-                    i.show(3),
-                    against(&i, t)
-                ));
-            }
+        if let (Some(i), Some(t)) = (iv(r, "ratio"), target("target"))
+            && r["backend"] == "wide"
+        {
+            findings.push(format!(
+                "`{}`: in-render ÷ raw with `wide` {}: {} ({t}).",
+                r["scene"],
+                i.show(3),
+                against(&i, t)
+            ));
         }
     }
     for r in summary {

@@ -274,15 +274,13 @@ fn frac(x: f32) -> f32 {
 pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<super::Emitter> {
     let scale = p.float_or("scale", 1.0)? as f32;
     let to_world = Builder::to_world(p)?;
-    if let Some((f, prop)) = p.string("filter_type")? {
-        if f != "bilinear" {
-            return Err(p.err_at(
-                prop,
-                format!(
-                    "filter_type \"{f}\" is not supported (only \"bilinear\", Mitsuba's default)"
-                ),
-            ));
-        }
+    if let Some((f, prop)) = p.string("filter_type")?
+        && f != "bilinear"
+    {
+        return Err(p.err_at(
+            prop,
+            format!("filter_type \"{f}\" is not supported (only \"bilinear\", Mitsuba's default)"),
+        ));
     }
     if p.bool_or("mis_compensation", false)? {
         return Err(p.err("mis_compensation is not supported"));

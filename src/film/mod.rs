@@ -304,29 +304,29 @@ fn hdrfilm_from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<FilmD
     let width = dim("width", 768)?;
     let height = dim("height", 576)?;
     check_memory(width, height).map_err(|e| p.err(e.to_string()))?;
-    if let Some((f, prop)) = p.string("pixel_format")? {
-        if !matches!(f.to_ascii_lowercase().as_str(), "rgb" | "rgba") {
-            return Err(p.err_at(
-                prop,
-                format!("pixel_format \"{f}\" is not supported (rgb or rgba)"),
-            ));
-        }
+    if let Some((f, prop)) = p.string("pixel_format")?
+        && !matches!(f.to_ascii_lowercase().as_str(), "rgb" | "rgba")
+    {
+        return Err(p.err_at(
+            prop,
+            format!("pixel_format \"{f}\" is not supported (rgb or rgba)"),
+        ));
     }
-    if let Some((f, prop)) = p.string("component_format")? {
-        if !matches!(
+    if let Some((f, prop)) = p.string("component_format")?
+        && !matches!(
             f.to_ascii_lowercase().as_str(),
             "float16" | "float32" | "uint32"
-        ) {
-            return Err(p.err_at(prop, format!("invalid component_format \"{f}\"")));
-        }
+        )
+    {
+        return Err(p.err_at(prop, format!("invalid component_format \"{f}\"")));
     }
-    if let Some((f, prop)) = p.string("file_format")? {
-        if !matches!(f.to_ascii_lowercase().as_str(), "openexr" | "exr") {
-            return Err(p.err_at(
-                prop,
-                format!("file_format \"{f}\" is not supported (openexr)"),
-            ));
-        }
+    if let Some((f, prop)) = p.string("file_format")?
+        && !matches!(f.to_ascii_lowercase().as_str(), "openexr" | "exr")
+    {
+        return Err(p.err_at(
+            prop,
+            format!("file_format \"{f}\" is not supported (openexr)"),
+        ));
     }
     let crop = [
         ("crop_offset_x", 0),

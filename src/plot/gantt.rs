@@ -97,7 +97,11 @@ impl Figure for Gantt {
         for b in &self.bars {
             let lane = b.lane.min(lanes - 1);
             let k = &mut count[lane as usize];
-            let c = PALETTE[lane as usize % PALETTE.len()].mix(if *k % 2 == 0 { 0.9 } else { 0.5 });
+            let c = PALETTE[lane as usize % PALETTE.len()].mix(if (*k).is_multiple_of(2) {
+                0.9
+            } else {
+                0.5
+            });
             *k += 1;
             let y = lane as f64;
             rects.push(Rectangle::new(

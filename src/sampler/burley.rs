@@ -77,7 +77,7 @@ impl Sampler for Burley {
     }
     #[inline]
     fn sample_4d(&self, key: SampleKey, dim: u32) -> [f32; 4] {
-        if dim % 4 == 0 {
+        if dim.is_multiple_of(4) {
             let ps = self.pixel_seed(key);
             let i = Self::index(key);
             if dim < DIMENSIONS {

@@ -33,7 +33,7 @@ const fn first_primes() -> [u32; DIMENSIONS] {
         let mut k = 0;
         let mut prime = true;
         while k < n && p[k] * p[k] <= c {
-            if c % p[k] == 0 {
+            if c.is_multiple_of(p[k]) {
                 prime = false;
                 break;
             }

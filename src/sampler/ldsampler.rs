@@ -55,7 +55,11 @@ pub fn radical_inverse_2(index: u32, scramble: u32) -> u32 {
 impl LdSampler {
     /// `spp` must be a power of four (a square power of two: 1, 4, 16, 64, …).
     pub fn new(spp: u64, seed: u64) -> crate::Result<Self> {
-        if spp == 0 || !spp.is_power_of_two() || spp.trailing_zeros() % 2 != 0 || spp > 1 << 30 {
+        if spp == 0
+            || !spp.is_power_of_two()
+            || !spp.trailing_zeros().is_multiple_of(2)
+            || spp > 1 << 30
+        {
             let mut lo = 1u64;
             while lo * 4 <= spp.max(1) {
                 lo *= 4;

@@ -58,7 +58,7 @@ impl Multijitter {
         let spp = spp as u32;
         let m = (1..=(spp as f64).sqrt() as u32)
             .rev()
-            .find(|d| spp % d == 0)
+            .find(|d| spp.is_multiple_of(*d))
             .unwrap_or(1);
         Ok(Multijitter {
             spp,

@@ -615,12 +615,12 @@ impl Parser {
             }
             attrs.check(&loc, tag, &["type", "id", "name"], &["type"])?;
             let id = attrs.get("id").map(str::to_string);
-            if let Some(id) = &id {
-                if id.starts_with('_') {
-                    return Err(loc.err(format!(
-                        "invalid id \"{id}\": leading underscores are reserved"
-                    )));
-                }
+            if let Some(id) = &id
+                && id.starts_with('_')
+            {
+                return Err(loc.err(format!(
+                    "invalid id \"{id}\": leading underscores are reserved"
+                )));
             }
             let mut b = Building::new(class, attrs.req("type").to_string());
             for ch in node.children() {

@@ -317,16 +317,16 @@ impl Builder<'_> {
         name: &'static str,
         default: f32,
     ) -> crate::Result<Rgb> {
-        if let Some(prop) = p.obj.props.iter().find(|q| q.name == name) {
-            if matches!(prop.value, Value::Object(_) | Value::Ref(_)) {
-                p.get(name);
-                return Err(p.err_at(
+        if let Some(prop) = p.obj.props.iter().find(|q| q.name == name)
+            && matches!(prop.value, Value::Object(_) | Value::Ref(_))
+        {
+            p.get(name);
+            return Err(p.err_at(
                     prop,
                     format!(
                         "parameter \"{name}\" must be a constant colour (<rgb>, constant <spectrum> or <float>); textures are not supported here"
                     ),
                 ));
-            }
         }
         match self.texture_param(p, name, default)? {
             Texture::Constant(c) => Ok(c),

@@ -291,10 +291,10 @@ fn header(bytes: &[u8], path: &Path) -> crate::Result<(Format, Vec<Element>, usi
                     },
                     _ => return Err(err(format!("malformed property line \"{line}\""))),
                 };
-                if let Kind::List { count, .. } = prop.kind {
-                    if !count.is_int() {
-                        return Err(err("list count type must be an integer type".into()));
-                    }
+                if let Kind::List { count, .. } = prop.kind
+                    && !count.is_int()
+                {
+                    return Err(err("list count type must be an integer type".into()));
                 }
                 el.props.push(prop);
             }
@@ -638,14 +638,14 @@ fn read_faces(r: &mut Reader, el: &Element, mesh: &mut Mesh) -> crate::Result<()
             "\"face\" element has no vertex_indices/vertex_index list",
         ));
     };
-    if let Kind::List { item, .. } = el.props[list].kind {
-        if !item.is_int() {
-            return Err(Error::parse(
-                r.path,
-                el.line,
-                "vertex indices must have an integer type",
-            ));
-        }
+    if let Kind::List { item, .. } = el.props[list].kind
+        && !item.is_int()
+    {
+        return Err(Error::parse(
+            r.path,
+            el.line,
+            "vertex indices must have an integer type",
+        ));
     }
     mesh.indices.reserve_exact(el.count as usize);
     let groups = attribute_groups(&el.props, "face_", &[]);

@@ -198,12 +198,12 @@ impl Spectrum {
             .split(|c: char| c == ',' || c.is_whitespace())
             .filter(|t| !t.is_empty())
             .collect();
-        if let [t] = tokens.as_slice() {
-            if !t.contains(':') {
-                return parse_number(t)
-                    .map(Spectrum::Uniform)
-                    .ok_or_else(|| format!("could not parse uniform spectrum value \"{t}\""));
-            }
+        if let [t] = tokens.as_slice()
+            && !t.contains(':')
+        {
+            return parse_number(t)
+                .map(Spectrum::Uniform)
+                .ok_or_else(|| format!("could not parse uniform spectrum value \"{t}\""));
         }
         let mut wavelengths = Vec::with_capacity(tokens.len());
         let mut values = Vec::with_capacity(tokens.len());

@@ -149,8 +149,8 @@ impl WideBvh {
                 #[cfg(target_arch = "x86_64")]
                 SimdPath::Avx2 => closest_avx2(n, t, o, d, tmax, stack),
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Sse2 => traverse::closest::<simd::Sse2, true>(n, t, o, d, tmax, stack),
-                _ => traverse::closest::<simd::Scalar, true>(n, t, o, d, tmax, stack),
+                SimdPath::Sse2 => closest_sse2(n, t, o, d, tmax, stack),
+                _ => closest_scalar(n, t, o, d, tmax, stack),
             }
         }
     }
@@ -189,11 +189,68 @@ impl WideBvh {
                 #[cfg(target_arch = "x86_64")]
                 SimdPath::Avx2 => occluded_avx2(n, t, o, d, tmax, stack),
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Sse2 => traverse::occluded::<simd::Sse2, true>(n, t, o, d, tmax, stack),
-                _ => traverse::occluded::<simd::Scalar, true>(n, t, o, d, tmax, stack),
+                SimdPath::Sse2 => occluded_sse2(n, t, o, d, tmax, stack),
+                _ => occluded_scalar(n, t, o, d, tmax, stack),
             }
         }
     }
+}
+
+/// The SSE2 and scalar instantiations, out of line like the AVX ones: inlined, their loops
+/// made every caller of [`WideBvh::closest`] (`Scene::intersect`) tens of kilobytes long for
+/// paths that run only on CPUs without AVX2.
+#[cfg(target_arch = "x86_64")]
+#[inline(never)]
+unsafe fn closest_sse2(
+    n: &[Node8],
+    t: &[Tri4],
+    o: [f32; 3],
+    d: [f32; 3],
+    tmax: f32,
+    stack: &mut [MaybeUninit<Entry>],
+) -> Option<(f32, u32, [f32; 2])> {
+    // SAFETY: forwarded.
+    unsafe { traverse::closest::<simd::Sse2, true>(n, t, o, d, tmax, stack) }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[inline(never)]
+unsafe fn occluded_sse2(
+    n: &[Node8],
+    t: &[Tri4],
+    o: [f32; 3],
+    d: [f32; 3],
+    tmax: f32,
+    stack: &mut [MaybeUninit<u32>],
+) -> bool {
+    // SAFETY: forwarded.
+    unsafe { traverse::occluded::<simd::Sse2, true>(n, t, o, d, tmax, stack) }
+}
+
+#[inline(never)]
+unsafe fn closest_scalar(
+    n: &[Node8],
+    t: &[Tri4],
+    o: [f32; 3],
+    d: [f32; 3],
+    tmax: f32,
+    stack: &mut [MaybeUninit<Entry>],
+) -> Option<(f32, u32, [f32; 2])> {
+    // SAFETY: forwarded.
+    unsafe { traverse::closest::<simd::Scalar, true>(n, t, o, d, tmax, stack) }
+}
+
+#[inline(never)]
+unsafe fn occluded_scalar(
+    n: &[Node8],
+    t: &[Tri4],
+    o: [f32; 3],
+    d: [f32; 3],
+    tmax: f32,
+    stack: &mut [MaybeUninit<u32>],
+) -> bool {
+    // SAFETY: forwarded.
+    unsafe { traverse::occluded::<simd::Scalar, true>(n, t, o, d, tmax, stack) }
 }
 
 /// The AVX2 instantiation, compiled with AVX2 enabled so the node test inlines into the

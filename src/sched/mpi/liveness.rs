@@ -311,10 +311,11 @@ fn watch_beats(
         if finished.load(Ordering::SeqCst) || dead.load(Ordering::SeqCst) >= 0 {
             return;
         }
-        if let Some(r) = beats.receive(heartbeat::PERIOD) {
-            if r > 0 && (r as usize) < last.len() {
-                last[r as usize] = Instant::now();
-            }
+        if let Some(r) = beats.receive(heartbeat::PERIOD)
+            && r > 0
+            && (r as usize) < last.len()
+        {
+            last[r as usize] = Instant::now();
         }
         let lost = (1..peers.len()).find(|&r| {
             last[r].elapsed() > heartbeat::LOST_AFTER
