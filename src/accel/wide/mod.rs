@@ -147,10 +147,10 @@ impl WideBvh {
                 #[cfg(target_arch = "x86_64")]
                 SimdPath::Avx512 => closest_avx512::<false>(n, t, o, d, tmax, stack),
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Avx2 => closest_avx2(n, t, o, d, tmax, stack),
+                SimdPath::Avx2 => closest_avx2::<true>(n, t, o, d, tmax, stack),
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Sse2 => closest_sse2(n, t, o, d, tmax, stack),
-                _ => closest_scalar(n, t, o, d, tmax, stack),
+                SimdPath::Sse2 => closest_sse2::<true>(n, t, o, d, tmax, stack),
+                _ => closest_scalar::<true>(n, t, o, d, tmax, stack),
             }
         }
     }
@@ -187,132 +187,78 @@ impl WideBvh {
                 #[cfg(target_arch = "x86_64")]
                 SimdPath::Avx512 => occluded_avx512::<false>(n, t, o, d, tmax, stack),
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Avx2 => occluded_avx2(n, t, o, d, tmax, stack),
+                SimdPath::Avx2 => occluded_avx2::<true>(n, t, o, d, tmax, stack),
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Sse2 => occluded_sse2(n, t, o, d, tmax, stack),
-                _ => occluded_scalar(n, t, o, d, tmax, stack),
+                SimdPath::Sse2 => occluded_sse2::<true>(n, t, o, d, tmax, stack),
+                _ => occluded_scalar::<true>(n, t, o, d, tmax, stack),
             }
         }
     }
 }
 
-/// The SSE2 and scalar instantiations, out of line like the AVX ones: inlined, their loops
-/// made every caller of [`WideBvh::closest`] (`Scene::intersect`) tens of kilobytes long for
-/// paths that run only on CPUs without AVX2.
-#[cfg(target_arch = "x86_64")]
-#[inline(never)]
-unsafe fn closest_sse2(
-    n: &[Node8],
-    t: &[Tri4],
-    o: [f32; 3],
-    d: [f32; 3],
-    tmax: f32,
-    stack: &mut [MaybeUninit<Entry>],
-) -> Option<(f32, u32, [f32; 2])> {
-    // SAFETY: forwarded.
-    unsafe { traverse::closest::<simd::Sse2, true>(n, t, o, d, tmax, stack) }
+/// One instantiation of the traversal, `closest` and `occluded` over node test `$test`, with
+/// the attributes given: the AVX ones compiled with their target features so the node and leaf
+/// tests inline into the loop (no FMA: see [`simd`]); SSE2 and scalar out of line like them
+/// (inlined, their loops made every caller of [`WideBvh::closest`], `Scene::intersect`, tens of
+/// kilobytes long for paths that run only on CPUs without AVX2). `PREFETCH` as [`WideBvh`]'s
+/// `prefetch` (only the AVX-512 path reads it).
+macro_rules! instantiate {
+    ($(#[$attr:meta])* $closest:ident, $occluded:ident, $test:ty) => {
+        $(#[$attr])*
+        unsafe fn $closest<const PREFETCH: bool>(
+            n: &[Node8],
+            t: &[Tri4],
+            o: [f32; 3],
+            d: [f32; 3],
+            tmax: f32,
+            stack: &mut [MaybeUninit<Entry>],
+        ) -> Option<(f32, u32, [f32; 2])> {
+            // SAFETY: forwarded.
+            unsafe { traverse::closest::<$test, PREFETCH>(n, t, o, d, tmax, stack) }
+        }
+
+        $(#[$attr])*
+        unsafe fn $occluded<const PREFETCH: bool>(
+            n: &[Node8],
+            t: &[Tri4],
+            o: [f32; 3],
+            d: [f32; 3],
+            tmax: f32,
+            stack: &mut [MaybeUninit<u32>],
+        ) -> bool {
+            // SAFETY: forwarded.
+            unsafe { traverse::occluded::<$test, PREFETCH>(n, t, o, d, tmax, stack) }
+        }
+    };
 }
 
-#[cfg(target_arch = "x86_64")]
-#[inline(never)]
-unsafe fn occluded_sse2(
-    n: &[Node8],
-    t: &[Tri4],
-    o: [f32; 3],
-    d: [f32; 3],
-    tmax: f32,
-    stack: &mut [MaybeUninit<u32>],
-) -> bool {
-    // SAFETY: forwarded.
-    unsafe { traverse::occluded::<simd::Sse2, true>(n, t, o, d, tmax, stack) }
-}
-
-#[inline(never)]
-unsafe fn closest_scalar(
-    n: &[Node8],
-    t: &[Tri4],
-    o: [f32; 3],
-    d: [f32; 3],
-    tmax: f32,
-    stack: &mut [MaybeUninit<Entry>],
-) -> Option<(f32, u32, [f32; 2])> {
-    // SAFETY: forwarded.
-    unsafe { traverse::closest::<simd::Scalar, true>(n, t, o, d, tmax, stack) }
-}
-
-#[inline(never)]
-unsafe fn occluded_scalar(
-    n: &[Node8],
-    t: &[Tri4],
-    o: [f32; 3],
-    d: [f32; 3],
-    tmax: f32,
-    stack: &mut [MaybeUninit<u32>],
-) -> bool {
-    // SAFETY: forwarded.
-    unsafe { traverse::occluded::<simd::Scalar, true>(n, t, o, d, tmax, stack) }
-}
-
-/// The AVX2 instantiation, compiled with AVX2 enabled so the node test inlines into the
-/// loop. No FMA: see [`simd`].
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn closest_avx2(
-    n: &[Node8],
-    t: &[Tri4],
-    o: [f32; 3],
-    d: [f32; 3],
-    tmax: f32,
-    stack: &mut [MaybeUninit<Entry>],
-) -> Option<(f32, u32, [f32; 2])> {
-    // SAFETY: forwarded.
-    unsafe { traverse::closest::<simd::Avx2, true>(n, t, o, d, tmax, stack) }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn occluded_avx2(
-    n: &[Node8],
-    t: &[Tri4],
-    o: [f32; 3],
-    d: [f32; 3],
-    tmax: f32,
-    stack: &mut [MaybeUninit<u32>],
-) -> bool {
-    // SAFETY: forwarded.
-    unsafe { traverse::occluded::<simd::Avx2, true>(n, t, o, d, tmax, stack) }
-}
-
-/// The AVX-512 instantiation (F + VL, 256-bit vectors), compiled with those features so
-/// the node test and the leaf test inline into the loop; with or without the child
-/// prefetch ([`WideBvh`]'s `prefetch`). No FMA.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl")]
-unsafe fn closest_avx512<const PREFETCH: bool>(
-    n: &[Node8],
-    t: &[Tri4],
-    o: [f32; 3],
-    d: [f32; 3],
-    tmax: f32,
-    stack: &mut [MaybeUninit<Entry>],
-) -> Option<(f32, u32, [f32; 2])> {
-    // SAFETY: forwarded.
-    unsafe { traverse::closest::<simd::Avx512, PREFETCH>(n, t, o, d, tmax, stack) }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl")]
-unsafe fn occluded_avx512<const PREFETCH: bool>(
-    n: &[Node8],
-    t: &[Tri4],
-    o: [f32; 3],
-    d: [f32; 3],
-    tmax: f32,
-    stack: &mut [MaybeUninit<u32>],
-) -> bool {
-    // SAFETY: forwarded.
-    unsafe { traverse::occluded::<simd::Avx512, PREFETCH>(n, t, o, d, tmax, stack) }
-}
+instantiate!(
+    #[inline(never)]
+    closest_scalar,
+    occluded_scalar,
+    simd::Scalar
+);
+instantiate!(
+    #[cfg(target_arch = "x86_64")]
+    #[inline(never)]
+    closest_sse2,
+    occluded_sse2,
+    simd::Sse2
+);
+instantiate!(
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    closest_avx2,
+    occluded_avx2,
+    simd::Avx2
+);
+instantiate!(
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl")]
+    closest_avx512,
+    occluded_avx512,
+    simd::Avx512
+);
 
 #[cfg(test)]
 mod tests {

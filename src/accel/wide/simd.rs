@@ -211,6 +211,45 @@ impl NodeTest for Sse2 {
     }
 }
 
+/// The eight-lane slab test of the AVX2 and AVX-512 paths up to the final compare, which is
+/// each path's own: writes the entry distances to `tnear` and returns `(t_near, t_far)` with
+/// `t_far` enlarged and clipped to `tmax`. Inlined into each caller, so its instructions are
+/// compiled with the caller's target features.
+///
+/// # Safety
+/// The CPU must support AVX.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn slabs8(
+    node: &Node8,
+    ray: &BoxRay,
+    tmax: f32,
+    tnear: &mut [f32; WIDTH],
+) -> (std::arch::x86_64::__m256, std::arch::x86_64::__m256) {
+    use std::arch::x86_64::*;
+    // SAFETY: the caller checked AVX; `Node8` rows are 32-byte aligned arrays of 8.
+    unsafe {
+        let mut tn = _mm256_setzero_ps();
+        let mut tf = _mm256_set1_ps(f32::INFINITY);
+        for a in 0..3 {
+            let o = _mm256_set1_ps(ray.o[a]);
+            let inv = _mm256_set1_ps(ray.inv[a]);
+            let np = _mm256_load_ps(node.bounds[ray.near[a]].as_ptr());
+            let fp = _mm256_load_ps(node.bounds[ray.near[a] ^ 1].as_ptr());
+            let n = _mm256_mul_ps(_mm256_sub_ps(np, o), inv);
+            let f = _mm256_mul_ps(_mm256_sub_ps(fp, o), inv);
+            tn = _mm256_max_ps(n, tn);
+            tf = _mm256_min_ps(f, tf);
+        }
+        let tf = _mm256_min_ps(
+            _mm256_mul_ps(tf, _mm256_set1_ps(EXIT_SCALE)),
+            _mm256_set1_ps(tmax),
+        );
+        _mm256_storeu_ps(tnear.as_mut_ptr(), tn);
+        (tn, tf)
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
 pub(super) struct Avx2;
 
@@ -220,25 +259,9 @@ impl Avx2 {
     #[inline]
     unsafe fn test_avx2(node: &Node8, ray: &BoxRay, tmax: f32, tnear: &mut [f32; WIDTH]) -> u32 {
         use std::arch::x86_64::*;
-        // SAFETY: the caller checked AVX2; `Node8` rows are 32-byte aligned arrays of 8.
+        // SAFETY: the caller checked AVX2.
         unsafe {
-            let mut tn = _mm256_setzero_ps();
-            let mut tf = _mm256_set1_ps(f32::INFINITY);
-            for a in 0..3 {
-                let o = _mm256_set1_ps(ray.o[a]);
-                let inv = _mm256_set1_ps(ray.inv[a]);
-                let np = _mm256_load_ps(node.bounds[ray.near[a]].as_ptr());
-                let fp = _mm256_load_ps(node.bounds[ray.near[a] ^ 1].as_ptr());
-                let n = _mm256_mul_ps(_mm256_sub_ps(np, o), inv);
-                let f = _mm256_mul_ps(_mm256_sub_ps(fp, o), inv);
-                tn = _mm256_max_ps(n, tn);
-                tf = _mm256_min_ps(f, tf);
-            }
-            let tf = _mm256_min_ps(
-                _mm256_mul_ps(tf, _mm256_set1_ps(EXIT_SCALE)),
-                _mm256_set1_ps(tmax),
-            );
-            _mm256_storeu_ps(tnear.as_mut_ptr(), tn);
+            let (tn, tf) = slabs8(node, ray, tmax, tnear);
             _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tn, tf)) as u32
         }
     }
@@ -269,26 +292,9 @@ impl Avx512 {
     #[inline]
     unsafe fn test_avx512(node: &Node8, ray: &BoxRay, tmax: f32, tnear: &mut [f32; WIDTH]) -> u32 {
         use std::arch::x86_64::*;
-        // SAFETY: the caller checked AVX-512 F + VL; `Node8` rows are 32-byte aligned
-        // arrays of 8.
+        // SAFETY: the caller checked AVX-512 F + VL.
         unsafe {
-            let mut tn = _mm256_setzero_ps();
-            let mut tf = _mm256_set1_ps(f32::INFINITY);
-            for a in 0..3 {
-                let o = _mm256_set1_ps(ray.o[a]);
-                let inv = _mm256_set1_ps(ray.inv[a]);
-                let np = _mm256_load_ps(node.bounds[ray.near[a]].as_ptr());
-                let fp = _mm256_load_ps(node.bounds[ray.near[a] ^ 1].as_ptr());
-                let n = _mm256_mul_ps(_mm256_sub_ps(np, o), inv);
-                let f = _mm256_mul_ps(_mm256_sub_ps(fp, o), inv);
-                tn = _mm256_max_ps(n, tn);
-                tf = _mm256_min_ps(f, tf);
-            }
-            let tf = _mm256_min_ps(
-                _mm256_mul_ps(tf, _mm256_set1_ps(EXIT_SCALE)),
-                _mm256_set1_ps(tmax),
-            );
-            _mm256_storeu_ps(tnear.as_mut_ptr(), tn);
+            let (tn, tf) = slabs8(node, ray, tmax, tnear);
             u32::from(_mm256_cmp_ps_mask::<_CMP_LE_OQ>(tn, tf))
         }
     }
