@@ -90,17 +90,11 @@ impl SurfaceHit {
 /// falls back to `coordinate_system(n)`, as Mitsuba does for a zero `dp_du`.
 #[inline]
 pub fn shading_frame(n: Vec3, dp_du: Vec3) -> Frame {
-    match (dp_du - n * n.dot(dp_du)).try_normalize() {
-        Some(s) => Frame {
-            s,
-            t: n.cross(s),
-            n,
-        },
-        None => Frame::from_normal(n),
-    }
+    shading_frame_a(n.into(), dp_du.into())
 }
 
-/// [`shading_frame`] on `Vec3A`, the same operations in the same order (so the same bits).
+/// [`shading_frame`] on `Vec3A` (the one definition: the `Vec3A` helpers give `Vec3`'s
+/// bits, `math::tests::vec3a_helpers_give_vec3_bits`).
 #[inline(always)]
 fn shading_frame_a(n: Vec3A, dp_du: Vec3A) -> Frame {
     match try_normalize_a(dp_du - n * n.dot(dp_du)) {
