@@ -495,6 +495,25 @@ impl Accel {
         self.tri_occluded(ray.o * self.scale, ray.d, ray.tmax * self.scale)
     }
 
+    /// Closest hits of a batch of rays: `out[i]` is [`Accel::intersect`]`(&rays[i])`, bit for
+    /// bit, whatever the batch. The stream kernel's seam (`kernel::stream`): a backend may
+    /// trace the batch as packets, but a ray's hit never depends on its batch-mates, so
+    /// images stay a function of the job alone.
+    pub fn intersect_many(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
+        debug_assert_eq!(rays.len(), out.len());
+        for (r, o) in rays.iter().zip(out.iter_mut()) {
+            *o = self.intersect(r);
+        }
+    }
+
+    /// Occlusion of a batch of rays: `out[i]` is [`Accel::occluded`]`(&rays[i])`.
+    pub fn occluded_many(&self, rays: &[Ray], out: &mut [bool]) {
+        debug_assert_eq!(rays.len(), out.len());
+        for (r, o) in rays.iter().zip(out.iter_mut()) {
+            *o = self.occluded(r);
+        }
+    }
+
     pub fn triangle_count(&self) -> usize {
         self.triangle_count
     }

@@ -544,7 +544,14 @@ impl Scene {
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<SurfaceHit> {
         let hit = self.accel.intersect(ray)?;
-        Some(match hit.prim {
+        Some(self.surface_hit(ray, hit))
+    }
+
+    /// The surface record of `hit`, found along `ray` by the accelerator
+    /// ([`Scene::intersect`] is the accelerator's closest hit and this).
+    #[inline]
+    pub fn surface_hit(&self, ray: &Ray, hit: crate::accel::Hit) -> SurfaceHit {
+        match hit.prim {
             Prim::Triangle(g) => self.triangle_hit(ray, hit.t, hit.bary, g),
             Prim::Sphere(i) => {
                 let p_ray = ray.at(hit.t);
@@ -612,6 +619,6 @@ impl Scene {
                     emitter: c.emitter,
                 }
             }
-        })
+        }
     }
 }
