@@ -36,6 +36,9 @@ pub struct RenderProvenance {
     /// Acceleration backend and SIMD path (`Accel::describe`, e.g. `wide (avx2)`).
     #[serde(default)]
     pub accel: String,
+    /// Kernel form of the `path` integrator (`scalar` or `stream`; the image is the same).
+    #[serde(default)]
+    pub kernel: String,
 }
 
 impl RenderProvenance {

@@ -49,7 +49,9 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
     });
     let scene_hash = format!("{:016x}", desc.content_hash);
     let scene_sampler = (desc.sampler.clone(), desc.sampler_params.clone());
-    let scene = Scene::build_with(desc, args.accel).unwrap_or_else(|e| mpi.fail(&e.to_string()));
+    let mut scene =
+        Scene::build_with(desc, args.accel).unwrap_or_else(|e| mpi.fail(&e.to_string()));
+    scene.set_kernel_mode(args.kernel);
     let frames = args.frames.unwrap_or(spp);
     let total_spp = if args.sched.scheduler == "mpi-static-rows" {
         frames

@@ -48,6 +48,11 @@ pub struct RenderArgs {
     /// The image may differ between backends only where a ray hits a shared edge.
     #[arg(long, default_value_t = ptlab::accel::Backend::default())]
     pub accel: ptlab::accel::Backend,
+    /// Kernel form for the `path` integrator: scalar (one path at a time) or stream (a
+    /// batch of paths a bounce at a time, each bounce's rays traced together). The image is
+    /// the same bit for bit.
+    #[arg(long, default_value_t = ptlab::kernel::KernelMode::default())]
+    pub kernel: ptlab::kernel::KernelMode,
     /// Sampler: independent, sobol, burley, stratified, halton, multijitter, orthogonal,
     /// ldsampler (`ptlab sampler list`). Default: the scene's `<sampler>` with its `seed`,
     /// `jitter` and `strength`, as Mitsuba renders it (provenance records which was used).
@@ -245,6 +250,7 @@ impl RenderArgs {
             git_commit: GIT_COMMIT.into(),
             crate_version: CRATE_VERSION.into(),
             accel: scene.accel().describe(),
+            kernel: scene.kernel_mode().name().into(),
             ..Default::default()
         }
     }
@@ -344,7 +350,8 @@ pub fn render(args: RenderArgs) -> Result<()> {
     let scene_hash = format!("{:016x}", desc.content_hash);
     let tris = desc.triangle_count();
     let scene_sampler = (desc.sampler.clone(), desc.sampler_params.clone());
-    let scene = Scene::build_with(desc, args.accel)?;
+    let mut scene = Scene::build_with(desc, args.accel)?;
+    scene.set_kernel_mode(args.kernel);
     let total_spp = if args.interactive { frames } else { spp };
     let sampler = args.build_sampler(
         (&scene_sampler.0, &scene_sampler.1),
@@ -647,6 +654,8 @@ struct ResourceReport {
     /// Acceleration backend (`Accel::describe`) and the heap bytes its structure holds.
     accel: String,
     accel_bytes: usize,
+    /// Kernel form (`scalar` / `stream`).
+    kernel: String,
     /// Peak resident set of the whole process (scene, BVH, film), bytes.
     peak_rss_bytes: u64,
     render_wall_s: f64,
@@ -677,6 +686,7 @@ impl ResourceReport {
             bvh_s,
             accel: scene.accel().describe(),
             accel_bytes: scene.accel().memory_bytes(),
+            kernel: scene.kernel_mode().name().into(),
             peak_rss_bytes: peak,
             render_wall_s,
             render_cpu_s: after.cpu_s - before.cpu_s,

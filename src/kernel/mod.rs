@@ -10,6 +10,7 @@ pub mod capture;
 pub mod dims;
 pub mod direct;
 pub mod path;
+pub mod stream;
 
 use crate::film::{PixelAccum, Rect};
 use crate::sampler::{SampleKey, Sampler, SamplerVisitor};
@@ -314,6 +315,20 @@ pub fn render_rect_with_camera<S: Sampler + ?Sized>(
     stats: &mut KernelStats,
 ) {
     debug_assert_eq!(out.len() as u64, rect.area());
+    if scene.kernel_mode() == KernelMode::Stream && scene.integrator().kind == IntegratorKind::Path
+    {
+        return with_concrete_sampler(
+            sampler,
+            StreamRect {
+                scene,
+                camera,
+                rect,
+                samples,
+                out,
+                stats,
+            },
+        );
+    }
     with_concrete_sampler(
         sampler,
         RectSamples {
@@ -326,4 +341,70 @@ pub fn render_rect_with_camera<S: Sampler + ?Sized>(
             log: &mut capture::NoLog,
         },
     );
+}
+
+/// [`RectSamples`] for the stream form of the `path` integrator ([`stream`]).
+struct StreamRect<'a> {
+    scene: &'a Scene,
+    camera: &'a Camera,
+    rect: Rect,
+    samples: Range<u32>,
+    out: &'a mut [PixelAccum],
+    stats: &'a mut KernelStats,
+}
+
+impl SampledJob for StreamRect<'_> {
+    type Output = ();
+    fn run<S: Sampler + ?Sized>(self, sampler: &S) {
+        let ray_gen = self.camera.ray_gen();
+        stream::render_rect(
+            self.scene,
+            sampler,
+            &ray_gen,
+            self.rect,
+            self.samples,
+            self.out,
+            self.stats,
+        );
+    }
+}
+
+/// How the `path` integrator's samples are traced — never what they are: both give the
+/// same bits (see [`stream`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum KernelMode {
+    /// One path at a time, start to end ([`path`]).
+    #[default]
+    Scalar,
+    /// A batch of paths a bounce at a time, its rays traced together ([`stream`]).
+    Stream,
+}
+
+impl KernelMode {
+    pub fn name(self) -> &'static str {
+        match self {
+            KernelMode::Scalar => "scalar",
+            KernelMode::Stream => "stream",
+        }
+    }
+}
+
+impl std::fmt::Display for KernelMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for KernelMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "scalar" => Ok(KernelMode::Scalar),
+            "stream" => Ok(KernelMode::Stream),
+            _ => Err(format!(
+                "unknown kernel `{s}`: expected `scalar` or `stream`"
+            )),
+        }
+    }
 }

@@ -194,6 +194,8 @@ pub struct Scene {
     /// and for nested BSDFs (`twosided`, `blendbsdf`, `mask`, …) the answer is a recursive
     /// walk behind a call.
     bsdf_smooth: Vec<bool>,
+    /// How the kernel traces this scene's `path` samples (same image either way).
+    kernel_mode: crate::kernel::KernelMode,
 }
 
 impl Scene {
@@ -327,6 +329,7 @@ impl Scene {
         let accel = Accel::build_with_cylinders(tris, spheres, cylinders, backend)?;
         Ok(Scene {
             bsdf_smooth: desc.bsdfs.iter().map(Bsdf::has_smooth).collect(),
+            kernel_mode: crate::kernel::KernelMode::default(),
             offset_floor,
             env: envs.first().copied(),
             film_sampler: FilmSampler::new(desc.film.filter),
@@ -478,6 +481,16 @@ impl Scene {
     pub fn film_sampler(&self) -> &FilmSampler {
         &self.film_sampler
     }
+    /// How the kernel traces `path` samples ([`crate::kernel::KernelMode`]).
+    pub fn kernel_mode(&self) -> crate::kernel::KernelMode {
+        self.kernel_mode
+    }
+
+    /// Picks the kernel's form; the image does not change with it.
+    pub fn set_kernel_mode(&mut self, mode: crate::kernel::KernelMode) {
+        self.kernel_mode = mode;
+    }
+
     pub fn integrator(&self) -> &IntegratorDesc {
         &self.desc.integrator
     }

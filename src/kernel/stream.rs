@@ -1,0 +1,361 @@
+//! The stream (wavefront) form of the `path` integrator: the same estimator as
+//! [`super::path`], term for term, run a bounce at a time over a batch of paths so that
+//! every bounce's closest-hit rays and every bounce's shadow rays reach the accelerator
+//! together ([`crate::accel::Accel::intersect_many`], [`crate::accel::Accel::occluded_many`]),
+//! where a backend can trace them as packets — the organisation of Mitsuba 3's JIT
+//! variants (a wavefront of lanes per kernel launch, traced with Embree's
+//! `rtcIntersect16`/`rtcOccluded16`, `src/render/scene_embree.inl`) and of Laine, Karras &
+//! Aila, "Megakernels Considered Harmful" (HPG 2013).
+//!
+//! Why the image cannot change: a path's numbers are a function of `(pixel, index, dim)`
+//! only (samplers are pure), the batch calls return for each ray exactly what the
+//! single-ray calls return (their contract), and each path's radiance is summed in the
+//! scalar loop's order — emission, then the emitter-sampled term once its shadow ray
+//! returns, then the next bounce — so each path's radiance has the scalar kernel's bits.
+//! Batches are filled pixel by pixel, samples in index order, and their radiances added to
+//! the film in fill order, so each pixel still adds its samples in index order. The test
+//! `stream_kernel_matches_scalar_bit_for_bit` (tests/stream.rs) holds this on every
+//! integrator feature the data scenes exercise.
+//!
+//! Paths that end are dropped from the batch's live list between bounces (order kept, so
+//! a packet's rays stay neighbours: samples of one pixel or of adjacent pixels).
+
+use super::KernelStats;
+use super::dims;
+use crate::accel::Hit;
+use crate::film::{PixelAccum, Rect};
+use crate::math::{Ray, Rgb, Vec3, mis_power};
+use crate::sampler::{SampleKey, Sampler};
+use crate::scene::Scene;
+use crate::scene::camera::RayGen;
+use std::ops::Range;
+
+/// Paths per batch: four 16-ray packets at the first bounce, enough that the live paths
+/// of later bounces still fill packets.
+pub const BATCH: usize = 64;
+
+/// One path's state between bounces: what the scalar loop keeps in locals.
+#[derive(Clone, Copy)]
+struct PathState {
+    key: SampleKey,
+    /// Film accumulator (index into the rect's `out`).
+    slot: u32,
+    result: Rgb,
+    throughput: Rgb,
+    eta: f32,
+    depth: u32,
+    prev_p: Vec3,
+    prev_pdf: f32,
+    prev_delta: bool,
+    /// The scalar loop's `return Rgb::splat(NaN)`: a non-finite throughput.
+    nonfinite: bool,
+}
+
+/// Per-batch scratch, kept on the stack (no allocation per batch).
+struct Batch {
+    paths: [PathState; BATCH],
+    /// The next ray of each path (by path index).
+    rays: [Ray; BATCH],
+    /// Live paths, in fill order.
+    live: [u8; BATCH],
+    /// The live paths' rays, gathered, and their hits.
+    trace_rays: [Ray; BATCH],
+    hits: [Option<Hit>; BATCH],
+    /// This bounce's shadow rays, the path each belongs to, the radiance it carries
+    /// if unoccluded (the scalar loop's `throughput · f · weight · w / sel_pdf`).
+    shadow_rays: [Ray; BATCH],
+    shadow_path: [u8; BATCH],
+    shadow_value: [Rgb; BATCH],
+    occluded: [bool; BATCH],
+}
+
+const NO_RAY: Ray = Ray {
+    o: Vec3::ZERO,
+    d: Vec3::Z,
+    tmax: 0.0,
+};
+
+/// The pixels of `rect`, samples `samples` each, into `out` (row-major, `rect.area()`
+/// accumulators): [`super::render_rect_with_camera`]'s work for the `path` integrator in
+/// stream form.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn render_rect<S: Sampler + ?Sized>(
+    scene: &Scene,
+    sampler: &S,
+    ray_gen: &RayGen<'_>,
+    rect: Rect,
+    samples: Range<u32>,
+    out: &mut [PixelAccum],
+    stats: &mut KernelStats,
+) {
+    if scene.integrator().disable_mis {
+        render_rect_mis::<S, false>(scene, sampler, ray_gen, rect, samples, out, stats)
+    } else {
+        render_rect_mis::<S, true>(scene, sampler, ray_gen, rect, samples, out, stats)
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn render_rect_mis<S: Sampler + ?Sized, const MIS: bool>(
+    scene: &Scene,
+    sampler: &S,
+    ray_gen: &RayGen<'_>,
+    rect: Rect,
+    samples: Range<u32>,
+    out: &mut [PixelAccum],
+    stats: &mut KernelStats,
+) {
+    let blank = PathState {
+        key: SampleKey {
+            pixel: [0, 0],
+            index: 0,
+        },
+        slot: 0,
+        result: Rgb::ZERO,
+        throughput: Rgb::ONE,
+        eta: 1.0,
+        depth: 0,
+        prev_p: Vec3::ZERO,
+        prev_pdf: 1.0,
+        prev_delta: true,
+        nonfinite: false,
+    };
+    let mut b = Batch {
+        paths: [blank; BATCH],
+        rays: [NO_RAY; BATCH],
+        live: [0; BATCH],
+        trace_rays: [NO_RAY; BATCH],
+        hits: [None; BATCH],
+        shadow_rays: [NO_RAY; BATCH],
+        shadow_path: [0; BATCH],
+        shadow_value: [Rgb::ZERO; BATCH],
+        occluded: [false; BATCH],
+    };
+    let w = rect.width();
+    let mut n = 0usize;
+    for y in rect.y0..rect.y1 {
+        for x in rect.x0..rect.x1 {
+            let slot = (y - rect.y0) * w + (x - rect.x0);
+            for index in samples.clone() {
+                let key = SampleKey {
+                    pixel: [x, y],
+                    index,
+                };
+                let ray = super::camera_ray_from(scene, sampler, ray_gen, key);
+                b.paths[n] = PathState {
+                    key,
+                    slot,
+                    prev_p: ray.o,
+                    ..blank
+                };
+                b.rays[n] = ray;
+                n += 1;
+                if n == BATCH {
+                    run_batch::<S, MIS>(scene, sampler, &mut b, n, out, stats);
+                    n = 0;
+                }
+            }
+        }
+    }
+    if n > 0 {
+        run_batch::<S, MIS>(scene, sampler, &mut b, n, out, stats);
+    }
+}
+
+/// Traces the first `n` paths of `b` to the end and adds their radiance to the film in
+/// fill order.
+fn run_batch<S: Sampler + ?Sized, const MIS: bool>(
+    scene: &Scene,
+    sampler: &S,
+    b: &mut Batch,
+    n: usize,
+    out: &mut [PixelAccum],
+    stats: &mut KernelStats,
+) {
+    let accel = scene.accel();
+    for (i, l) in b.live[..n].iter_mut().enumerate() {
+        *l = i as u8;
+    }
+    let mut n_live = n;
+    while n_live > 0 {
+        for j in 0..n_live {
+            b.trace_rays[j] = b.rays[b.live[j] as usize];
+        }
+        accel.intersect_many(&b.trace_rays[..n_live], &mut b.hits[..n_live]);
+        stats.rays += n_live as u64;
+
+        let mut n_shadow = 0usize;
+        let mut n_next = 0usize;
+        for j in 0..n_live {
+            let i = b.live[j] as usize;
+            let ray = b.trace_rays[j];
+            let hit = b.hits[j];
+            let shadow = &mut b.shadow_rays[n_shadow];
+            let (next, value) =
+                bounce::<S, MIS>(scene, sampler, &mut b.paths[i], &ray, hit, shadow);
+            if let Some(v) = value {
+                b.shadow_path[n_shadow] = i as u8;
+                b.shadow_value[n_shadow] = v;
+                n_shadow += 1;
+            }
+            if let Some(r) = next {
+                b.rays[i] = r;
+                b.live[n_next] = i as u8;
+                n_next += 1;
+            }
+        }
+
+        if n_shadow > 0 {
+            accel.occluded_many(&b.shadow_rays[..n_shadow], &mut b.occluded[..n_shadow]);
+            stats.shadow_rays += n_shadow as u64;
+            for k in 0..n_shadow {
+                if !b.occluded[k] {
+                    let p = &mut b.paths[b.shadow_path[k] as usize];
+                    p.result += b.shadow_value[k];
+                }
+            }
+        }
+        n_live = n_next;
+    }
+
+    for p in &b.paths[..n] {
+        let l = if p.nonfinite {
+            Rgb::splat(f32::NAN)
+        } else {
+            p.result
+        };
+        stats.samples += 1;
+        if !l.is_finite() {
+            stats.nonfinite += 1;
+        }
+        out[p.slot as usize].add(l);
+    }
+}
+
+/// One vertex of [`super::path`]'s loop for path `p`, whose ray `ray` found `hit`: adds
+/// the emission seen, writes the emitter-sampled shadow ray into `shadow` and returns the
+/// radiance it carries if unoccluded (`None`: no shadow ray), and returns the next ray
+/// (`None`: the path ends). The statements are the scalar loop's, in its order.
+#[inline(always)]
+fn bounce<S: Sampler + ?Sized, const MIS: bool>(
+    scene: &Scene,
+    sampler: &S,
+    p: &mut PathState,
+    ray: &Ray,
+    hit: Option<Hit>,
+    shadow: &mut Ray,
+) -> (Option<Ray>, Option<Rgb>) {
+    let integ = scene.integrator();
+    let emitters = scene.emitters();
+    let n_lights = emitters.len() as u32;
+    let sel_pdf = if n_lights > 0 {
+        1.0 / n_lights as f32
+    } else {
+        0.0
+    };
+    let key = p.key;
+    let visible_emitter = !(p.depth == 0 && integ.hide_emitters);
+
+    let Some(hit) = hit else {
+        if let (true, Some((_, env))) = (visible_emitter, scene.environment()) {
+            let (le, w) = if p.prev_delta || !MIS {
+                (env.eval_environment(ray.d), 1.0)
+            } else {
+                let (le, pdf) = env.eval_pdf_environment(ray.d);
+                (le, mis_power(p.prev_pdf, pdf * sel_pdf))
+            };
+            p.result += p.throughput * le * w;
+        }
+        return (None, None);
+    };
+    let si = scene.surface_hit(ray, hit);
+
+    if let (true, Some(ei)) = (visible_emitter, si.emitter) {
+        let e = &emitters[ei as usize];
+        let le = e.eval_surface(si.frame.n, -ray.d);
+        if le != Rgb::ZERO {
+            let w = if p.prev_delta || !MIS {
+                1.0
+            } else {
+                let em_pdf = e.pdf_surface(p.prev_p, si.p, si.frame.n, ray.d, si.t) * sel_pdf;
+                mis_power(p.prev_pdf, em_pdf)
+            };
+            p.result += p.throughput * le * w;
+        }
+    }
+
+    if integ.max_depth >= 0 && p.depth as i64 + 1 >= integ.max_depth as i64 {
+        return (None, None);
+    }
+
+    let bsdf = scene.bsdf(si.bsdf);
+    let sp = si.shading_point();
+    let wi = si.frame.to_local(-ray.d);
+    let base = dims::bounce_base(p.depth);
+
+    // Emitter sampling: as the scalar loop, with the shadow ray handed back instead of
+    // traced here.
+    let mut value = None;
+    if n_lights > 0 && scene.bsdf_has_smooth(si.bsdf) {
+        let li = if n_lights == 1 {
+            0
+        } else {
+            let u_sel = sampler.sample_1d(key, base + dims::LIGHT_SELECT);
+            ((u_sel * n_lights as f32) as u32).min(n_lights - 1)
+        };
+        let u_light = sampler.sample_2d(key, base + dims::LIGHT_2D);
+        if let Some(es) = emitters[li as usize].sample_direction(si.p, u_light)
+            && es.pdf > 0.0
+            && es.weight != Rgb::ZERO
+        {
+            let wo = si.frame.to_local(es.d);
+            let (f, bsdf_pdf) = bsdf.eval_pdf(sp, wi, wo);
+            if f != Rgb::ZERO {
+                *shadow = si.spawn_shadow_ray(es.d, es.dist);
+                let w = if es.delta || !MIS {
+                    1.0
+                } else {
+                    mis_power(es.pdf * sel_pdf, bsdf_pdf)
+                };
+                value = Some(p.throughput * f * es.weight * (w / sel_pdf));
+            }
+        }
+    }
+
+    // BSDF sampling.
+    let u_lobe = if bsdf.reads_lobe_variate() {
+        sampler.sample_1d(key, base + dims::BSDF_LOBE)
+    } else {
+        0.0
+    };
+    let u_dir = sampler.sample_2d(key, base + dims::BSDF_2D);
+    let Some(bs) = bsdf.sample(sp, wi, u_lobe, u_dir) else {
+        return (None, value);
+    };
+    let d: Vec3 = si.frame.to_world(bs.wo);
+    p.throughput *= bs.weight;
+    p.eta *= bs.eta;
+    p.prev_p = si.p;
+    p.prev_pdf = bs.pdf;
+    p.prev_delta = bs.delta;
+    let next = si.spawn_ray(d);
+    p.depth += 1;
+
+    // Russian roulette.
+    let t_max = p.throughput.max_element();
+    if integ.rr_depth >= 0 && p.depth as i64 >= integ.rr_depth as i64 {
+        let q = (t_max * p.eta * p.eta).min(0.95);
+        if sampler.sample_1d(key, base + dims::ROULETTE) >= q {
+            return (None, value);
+        }
+        p.throughput /= q;
+    }
+    if !t_max.is_finite() {
+        p.nonfinite = true;
+        return (None, value);
+    }
+    if t_max <= 0.0 {
+        return (None, value);
+    }
+    (Some(next), value)
+}
