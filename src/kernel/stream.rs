@@ -26,8 +26,9 @@ use crate::accel::Hit;
 use crate::film::{PixelAccum, Rect};
 use crate::math::{Ray, Rgb, Vec3, mis_power};
 use crate::sampler::{SampleKey, Sampler};
-use crate::scene::Scene;
 use crate::scene::camera::RayGen;
+use crate::scene::{HitScratch, Scene, SurfaceHit};
+use std::mem::MaybeUninit;
 use std::ops::Range;
 
 /// Paths per batch: four 16-ray packets at the first bounce, enough that the live paths
@@ -61,6 +62,9 @@ struct Batch {
     /// The live paths' rays, gathered, and their hits.
     trace_rays: [Ray; BATCH],
     hits: [Option<Hit>; BATCH],
+    /// Their surface records, written where `hits` is `Some` ([`Scene::surface_hits`]).
+    records: [MaybeUninit<SurfaceHit>; BATCH],
+    scratch: HitScratch,
     /// This bounce's shadow rays, the path each belongs to, the radiance it carries
     /// if unoccluded (the scalar loop's `throughput · f · weight · w / sel_pdf`).
     shadow_rays: [Ray; BATCH],
@@ -126,6 +130,8 @@ fn render_rect_mis<S: Sampler + ?Sized, const MIS: bool>(
         live: [0; BATCH],
         trace_rays: [NO_RAY; BATCH],
         hits: [None; BATCH],
+        records: [const { MaybeUninit::uninit() }; BATCH],
+        scratch: HitScratch::default(),
         shadow_rays: [NO_RAY; BATCH],
         shadow_path: [0; BATCH],
         shadow_value: [Rgb::ZERO; BATCH],
@@ -182,6 +188,12 @@ fn run_batch<S: Sampler + ?Sized, const MIS: bool>(
             b.trace_rays[j] = b.rays[b.live[j] as usize];
         }
         accel.intersect_many(&b.trace_rays[..n_live], &mut b.hits[..n_live]);
+        scene.surface_hits(
+            &mut b.scratch,
+            &b.trace_rays[..n_live],
+            &b.hits[..n_live],
+            &mut b.records[..n_live],
+        );
         stats.rays += n_live as u64;
 
         let mut n_shadow = 0usize;
@@ -189,10 +201,10 @@ fn run_batch<S: Sampler + ?Sized, const MIS: bool>(
         for j in 0..n_live {
             let i = b.live[j] as usize;
             let ray = b.trace_rays[j];
-            let hit = b.hits[j];
+            // SAFETY: `surface_hits` wrote the record of every hit.
+            let si = b.hits[j].map(|_| unsafe { b.records[j].assume_init_ref() });
             let shadow = &mut b.shadow_rays[n_shadow];
-            let (next, value) =
-                bounce::<S, MIS>(scene, sampler, &mut b.paths[i], &ray, hit, shadow);
+            let (next, value) = bounce::<S, MIS>(scene, sampler, &mut b.paths[i], &ray, si, shadow);
             if let Some(v) = value {
                 b.shadow_path[n_shadow] = i as u8;
                 b.shadow_value[n_shadow] = v;
@@ -232,7 +244,7 @@ fn run_batch<S: Sampler + ?Sized, const MIS: bool>(
     }
 }
 
-/// One vertex of [`super::path`]'s loop for path `p`, whose ray `ray` found `hit`: adds
+/// One vertex of [`super::path`]'s loop for path `p`, whose ray `ray` found `si`: adds
 /// the emission seen, writes the emitter-sampled shadow ray into `shadow` and returns the
 /// radiance it carries if unoccluded (`None`: no shadow ray), and returns the next ray
 /// (`None`: the path ends). The statements are the scalar loop's, in its order.
@@ -242,7 +254,7 @@ fn bounce<S: Sampler + ?Sized, const MIS: bool>(
     sampler: &S,
     p: &mut PathState,
     ray: &Ray,
-    hit: Option<Hit>,
+    si: Option<&SurfaceHit>,
     shadow: &mut Ray,
 ) -> (Option<Ray>, Option<Rgb>) {
     let integ = scene.integrator();
@@ -256,7 +268,7 @@ fn bounce<S: Sampler + ?Sized, const MIS: bool>(
     let key = p.key;
     let visible_emitter = !(p.depth == 0 && integ.hide_emitters);
 
-    let Some(hit) = hit else {
+    let Some(si) = si else {
         if let (true, Some((_, env))) = (visible_emitter, scene.environment()) {
             let (le, w) = if p.prev_delta || !MIS {
                 (env.eval_environment(ray.d), 1.0)
@@ -268,7 +280,6 @@ fn bounce<S: Sampler + ?Sized, const MIS: bool>(
         }
         return (None, None);
     };
-    let si = scene.surface_hit(ray, hit);
 
     if let (true, Some(ei)) = (visible_emitter, si.emitter) {
         let e = &emitters[ei as usize];

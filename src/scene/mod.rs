@@ -19,7 +19,7 @@ pub mod transform;
 
 pub use camera::{Camera, ThinLens};
 pub use mitsuba::{load, load_str};
-pub use render::{Scene, SurfaceHit};
+pub use render::{HitScratch, Scene, SurfaceHit};
 
 use crate::bsdf::Bsdf;
 use crate::emitter::Emitter;

@@ -12,6 +12,9 @@ use crate::math::{
 use crate::{Error, Result};
 use std::time::Duration;
 
+mod hit_batch;
+pub use hit_batch::HitScratch;
+
 /// Everything the kernel needs about a surface point (Mitsuba's `SurfaceInteraction3f`).
 ///
 /// What the BSDF reads (uv, shading frame, `ng`, `dp_du`/`dp_dv`, mesh attributes) is kept
@@ -196,6 +199,11 @@ pub struct Scene {
     bsdf_smooth: Vec<bool>,
     /// How the kernel traces this scene's `path` samples (same image either way).
     kernel_mode: crate::kernel::KernelMode,
+    /// Per mesh: no uvs and no texture-read attributes, the case [`Scene::surface_hits`]
+    /// computes across a batch.
+    mesh_plain: Vec<bool>,
+    /// The vector form of that batch arithmetic this CPU runs.
+    hit_simd: hit_batch::HitSimd,
 }
 
 impl Scene {
@@ -330,6 +338,13 @@ impl Scene {
         Ok(Scene {
             bsdf_smooth: desc.bsdfs.iter().map(Bsdf::has_smooth).collect(),
             kernel_mode: crate::kernel::KernelMode::default(),
+            mesh_plain: desc
+                .meshes
+                .iter()
+                .zip(&mesh_attr_slots)
+                .map(|(m, a)| m.uvs.is_empty() && a.is_none())
+                .collect(),
+            hit_simd: hit_batch::HitSimd::detect(),
             offset_floor,
             env: envs.first().copied(),
             film_sampler: FilmSampler::new(desc.film.filter),
