@@ -122,6 +122,11 @@ struct Profile {
     /// and to default `ptlab` come from back-to-back renders like the others'.
     #[serde(default)]
     accels: Vec<String>,
+    /// ptlab kernel forms measured besides the default (`--kernel NAME`: `scalar`,
+    /// `stream`), each as `ptlab-<NAME>` in the same alternation (same image, so only the
+    /// rate can differ).
+    #[serde(default)]
+    kernels: Vec<String>,
     /// Target ratio of ptlab's samples per CPU-second to each peer's (issue #9), keyed by
     /// Mitsuba variant (or `cycles`).
     #[serde(default)]
@@ -133,10 +138,12 @@ struct Profile {
 }
 
 impl Profile {
-    /// ptlab's renderer names: the default backend (`ptlab`), then one per extra backend.
+    /// ptlab's renderer names: the default backend (`ptlab`), then one per extra backend
+    /// and one per extra kernel form.
     fn ours(&self) -> Vec<String> {
         std::iter::once("ptlab".to_string())
             .chain(self.accels.iter().map(|a| format!("ptlab-{a}")))
+            .chain(self.kernels.iter().map(|k| format!("ptlab-{k}")))
             .collect()
     }
 
@@ -159,7 +166,7 @@ fn target_key(peer: &str) -> &str {
     peer.strip_prefix("mitsuba-").unwrap_or(peer)
 }
 
-const HEADER: [&str; 18] = [
+const HEADER: [&str; 19] = [
     "scene",
     "run",
     "renderer",
@@ -178,6 +185,7 @@ const HEADER: [&str; 18] = [
     "peak_rss_mib",
     "process_wall_s",
     "accel",
+    "kernel",
 ];
 
 const ERROR_HEADER: [&str; 9] = [
@@ -205,6 +213,8 @@ struct Measured {
     /// ptlab's acceleration backend and the SIMD path it ran (`wide (avx2)`, from its
     /// provenance); empty for the peers.
     accel: String,
+    /// ptlab's kernel form (`scalar` / `stream`, from its provenance); empty for the peers.
+    kernel: String,
 }
 
 /// A renderer that could not run, and why (recorded, not fatal).
@@ -497,8 +507,14 @@ fn measure(
         let stats = ctx.tmp.join("stats.json");
         let mut c = Command::new(&ctx.ptlab);
         c.arg("render").arg(scene);
-        if let Some(accel) = renderer.strip_prefix("ptlab-") {
-            c.args(["--accel", accel]);
+        match renderer.strip_prefix("ptlab-") {
+            Some(k) if k.parse::<ptlab::kernel::KernelMode>().is_ok() => {
+                c.args(["--kernel", k]);
+            }
+            Some(accel) => {
+                c.args(["--accel", accel]);
+            }
+            None => {}
         }
         for (k, v) in defines {
             c.arg("-D").arg(format!("{k}={v}"));
@@ -543,6 +559,7 @@ fn measure(
             peak_rss_bytes: res["peak_rss_bytes"].as_u64().unwrap_or(0),
             process_wall_s,
             accel: prov["accel"].as_str().unwrap_or("").to_string(),
+            kernel: prov["kernel"].as_str().unwrap_or("").to_string(),
         })
     } else {
         let (mut c, script) = if renderer == "cycles" {
@@ -605,6 +622,7 @@ fn measure(
             peak_rss_bytes: v["peak_rss_bytes"].as_u64().unwrap_or(0),
             process_wall_s,
             accel: String::new(),
+            kernel: String::new(),
         })
     }
 }
@@ -636,6 +654,7 @@ fn row(
                 format!("{:.1}", m.peak_rss_bytes as f64 / (1u64 << 20) as f64),
                 fmt(m.process_wall_s),
                 m.accel,
+                m.kernel,
             ]);
         }
         Err(Skip(reason)) => {

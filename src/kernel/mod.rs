@@ -375,9 +375,10 @@ impl SampledJob for StreamRect<'_> {
 #[serde(rename_all = "lowercase")]
 pub enum KernelMode {
     /// One path at a time, start to end ([`path`]).
-    #[default]
     Scalar,
-    /// A batch of paths a bounce at a time, its rays traced together ([`stream`]).
+    /// A batch of paths a bounce at a time, its rays traced together ([`stream`]): the
+    /// default, faster on every scene measured (`docs/accel.md`, issue #15).
+    #[default]
     Stream,
 }
 
