@@ -56,8 +56,8 @@ fn f(r: &BTreeMap<String, String>, k: &str) -> f64 {
 fn check(out: &Path, stdout: &str, expect_mitsuba: Option<bool>) {
     let res = out.join("results/peers");
     let rows = read(&res.join("tiny.csv"));
-    // tiny: 1 scene × 2 runs × (ptlab, ptlab with `--accel cwbvh`, scalar_rgb), alternating
-    // within a run.
+    // tiny: 1 scene × 2 runs × (ptlab, ptlab with `--accel cwbvh`, ptlab with `--kernel
+    // scalar`, scalar_rgb), alternating within a run.
     let order: Vec<(String, String)> = rows
         .iter()
         .map(|r| (r["run"].clone(), r["renderer"].clone()))
@@ -65,13 +65,17 @@ fn check(out: &Path, stdout: &str, expect_mitsuba: Option<bool>) {
     let want: Vec<(String, String)> = ["0", "1"]
         .iter()
         .flat_map(|run| {
-            ["ptlab", "ptlab-cwbvh", "mitsuba-scalar_rgb"].map(|r| (run.to_string(), r.to_string()))
+            ["ptlab", "ptlab-cwbvh", "ptlab-scalar", "mitsuba-scalar_rgb"]
+                .map(|r| (run.to_string(), r.to_string()))
         })
         .collect();
     assert_eq!(order, want);
     for r in &rows {
         if r["renderer"].starts_with("ptlab") {
             assert_eq!(r["status"], "ok", "{r:?}");
+            // The kernel form each ran, from its provenance: the default is the stream.
+            let kernel = if r["renderer"] == "ptlab-scalar" { "scalar" } else { "stream" };
+            assert_eq!(r["kernel"], kernel, "{r:?}");
             assert_eq!(r["samples"], (16 * 16 * 2).to_string());
             assert!(
                 f(r, "render_cpu_s") > 0.0 && f(r, "render_wall_s") > 0.0,
@@ -95,7 +99,8 @@ fn check(out: &Path, stdout: &str, expect_mitsuba: Option<bool>) {
         }
     }
     // Ratios: ptlab over the peer within each run, min ≤ median ≤ max; rows for the default
-    // backend and `ptlab-cwbvh` against scalar_rgb, and `ptlab-cwbvh` against `ptlab`.
+    // backend, `ptlab-cwbvh` and `ptlab-scalar` against scalar_rgb, and the two variants
+    // against `ptlab`.
     let ratios = read(&res.join("tiny_ratios.csv"));
     let cpu: Vec<_> = ratios
         .iter()
@@ -110,7 +115,9 @@ fn check(out: &Path, stdout: &str, expect_mitsuba: Option<bool>) {
         [
             ("ptlab", "mitsuba-scalar_rgb"),
             ("ptlab-cwbvh", "mitsuba-scalar_rgb"),
-            ("ptlab-cwbvh", "ptlab")
+            ("ptlab-cwbvh", "ptlab"),
+            ("ptlab-scalar", "mitsuba-scalar_rgb"),
+            ("ptlab-scalar", "ptlab")
         ]
     );
     let backends = cpu[2];

@@ -106,15 +106,20 @@ pub fn section_for(results: &Path, profile: &str) -> Result<Option<String>> {
         let mut seen = std::collections::BTreeMap::new();
         for r in crate::common::read_rows(&runs)? {
             if let Some(a) = r.get("accel").filter(|a| !a.is_empty()) {
-                seen.entry(r["renderer"].clone())
-                    .or_insert_with(|| a.clone());
+                // The kernel form too, where the runs record it (files before the column
+                // have none).
+                let what = match r.get("kernel").filter(|k| !k.is_empty()) {
+                    Some(k) => format!("{a}, {k} kernel"),
+                    None => a.clone(),
+                };
+                seen.entry(r["renderer"].clone()).or_insert(what);
             }
         }
         if !seen.is_empty() {
             let list: Vec<String> = seen.iter().map(|(k, v)| format!("`{k}` = {v}")).collect();
             writeln!(
                 s,
-                "ptlab's acceleration backends (SIMD path): {}.\n",
+                "ptlab's acceleration backends (SIMD path) and kernel forms: {}.\n",
                 list.join(", ")
             )?;
         }
