@@ -484,3 +484,110 @@ fn embree_builds_are_deterministic() {
         }
     }
 }
+
+/// Rays as a stream kernel batches them: runs of jittered camera rays through one pixel,
+/// runs from one surface point in random directions, random rays, some with a finite
+/// `tmax`, in world space.
+fn batch_rays(rng: &mut SmallRng, lo: Vec3, hi: Vec3, n: usize) -> Vec<ptlab::math::Ray> {
+    let ext = hi - lo;
+    let mut out = Vec::with_capacity(n);
+    while out.len() < n {
+        let run = rng.random_range(1..24);
+        let kind = rng.random_range(0..3);
+        let o = rand_vec(rng, lo - ext * 0.3, hi + ext * 0.3);
+        let target = rand_vec(rng, lo, hi);
+        for _ in 0..run {
+            let (o, d) = match kind {
+                0 => (o, (target + ext * 0.002 * rand_dir(rng) - o).normalize()),
+                1 => (target, rand_dir(rng)),
+                _ => {
+                    let o = rand_vec(rng, lo - ext * 0.2, hi + ext * 0.2);
+                    (o, (rand_vec(rng, lo, hi) - o).normalize())
+                }
+            };
+            let tmax = if rng.random::<f32>() < 0.3 {
+                rng.random_range(0.0..1.5) * ext.max_element()
+            } else {
+                f32::INFINITY
+            };
+            out.push(ptlab::math::Ray::new(o, d, tmax));
+        }
+    }
+    out.truncate(n);
+    out
+}
+
+/// The batch seams give the per-ray answers bit for bit (distance bits, primitive,
+/// barycentric bits; occlusion) for every backend, every `wide` SIMD path, batches of any
+/// length (0 to 70, so full packets, remainders and single rays), on a triangle soup with
+/// spheres and cylinders (which shorten and block rays before the packet) and on the
+/// Cornell box's geometry.
+#[test]
+fn batch_queries_equal_single_queries_bit_for_bit() {
+    use ptlab::accel::Hit;
+    use ptlab::accel::cylinder::CylinderGeom;
+    use ptlab::accel::sphere::SphereGeom;
+    let mut rng = SmallRng::seed_from_u64(43);
+    let soup_tris = soup(&mut rng, 3000);
+    let spheres: Vec<SphereGeom> = (0..24)
+        .map(|_| SphereGeom {
+            center: rand_vec(&mut rng, Vec3::ZERO, Vec3::ONE),
+            radius: rng.random_range(0.01..0.08),
+        })
+        .collect();
+    let cylinders: Vec<CylinderGeom> = (0..3)
+        .map(|_| CylinderGeom {
+            to_object: ptlab::math::Mat4::from_translation(-rand_vec(
+                &mut rng,
+                Vec3::ZERO,
+                Vec3::ONE,
+            )),
+            radius: 0.05,
+            length: 0.5,
+        })
+        .collect();
+    let mut sets = vec![
+        (soup_tris.clone(), spheres, cylinders),
+        (soup_tris, vec![], vec![]),
+    ];
+    if let Some(t) = scene_triangles("data/scenes/cornell-box/scene.xml") {
+        sets.push((t, vec![], vec![]));
+    }
+    let key = |h: &Option<Hit>| h.map(|h| (h.t.to_bits(), h.prim, h.bary.map(f32::to_bits)));
+    for (tris, sph, cyl) in sets {
+        let (lo, hi) = bounds(&tris);
+        let rays = batch_rays(&mut rng, lo, hi, 3000);
+        for backend in Backend::available() {
+            let mut a =
+                Accel::build_with_cylinders(tris.clone(), sph.clone(), cyl.clone(), backend)
+                    .unwrap();
+            let paths = if backend == Backend::Wide {
+                SimdPath::available()
+            } else {
+                vec![SimdPath::Scalar]
+            };
+            for path in paths {
+                if let Some(w) = a.wide_mut() {
+                    w.set_simd_path(path).unwrap();
+                }
+                let (mut i, mut hits) = (0, 0);
+                while i < rays.len() {
+                    let n = rng.random_range(0..=70).min(rays.len() - i);
+                    let batch = &rays[i..i + n];
+                    let mut got = vec![None; n];
+                    let mut occ = vec![false; n];
+                    a.intersect_many(batch, &mut got);
+                    a.occluded_many(batch, &mut occ);
+                    for (k, r) in batch.iter().enumerate() {
+                        let want = a.intersect(r);
+                        assert_eq!(key(&got[k]), key(&want), "{backend} {path:?} {r:?}");
+                        assert_eq!(occ[k], a.occluded(r), "{backend} {path:?} {r:?}");
+                        hits += usize::from(want.is_some());
+                    }
+                    i += n.max(1);
+                }
+                assert!(hits > 300, "{backend} {path:?}: {hits} hits");
+            }
+        }
+    }
+}

@@ -36,6 +36,11 @@ use std::time::{Duration, Instant};
 /// is as fast and keeps the hit order of the data scenes unchanged.
 pub const SPHERE_BVH_FROM: usize = 16;
 
+/// Smallest chunk of a batch `wide` traces as a packet in [`Accel::intersect_many`] and
+/// [`Accel::occluded_many`]; shorter remainders go ray by ray (`docs/accel.md`, "Packet
+/// traversal", for the measurement).
+pub const PACKET_FROM: usize = 4;
+
 /// An analytic primitive (sphere, cylinder): its world-space bounds and its own exact
 /// ray test, which [`AnalyticBvh`] and the linear test call on the unscaled ray.
 pub trait Analytic: Copy {
@@ -397,6 +402,14 @@ impl Accel {
         }
     }
 
+    /// The `wide` BVH, if that is the backend (for measurements).
+    pub fn wide(&self) -> Option<&wide::WideBvh> {
+        match &self.tris {
+            Tris::Wide(w) => Some(w),
+            _ => None,
+        }
+    }
+
     /// The `wide` BVH, if that is the backend (for tests and measurements).
     pub fn wide_mut(&mut self) -> Option<&mut wide::WideBvh> {
         match &mut self.tris {
@@ -451,6 +464,30 @@ impl Accel {
     /// Closest hit in `(0, ray.tmax)`.
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        let (mut best, tmax) = self.analytic_closest(ray);
+        if let Some((t, id, bary)) = self.tri_closest(ray.o * self.scale, ray.d, tmax * self.scale)
+        {
+            best = Some(self.triangle_hit(t, id, bary));
+        }
+        best
+    }
+
+    /// The triangle hit the backend reported in BVH space, in world space.
+    #[inline(always)]
+    fn triangle_hit(&self, t: f32, id: u32, bary: [f32; 2]) -> Hit {
+        // Barycentrics are invariant under the power-of-two scale (exactly so: every term
+        // of the test scales by a power of two).
+        Hit {
+            t: t / self.scale,
+            prim: Prim::Triangle(self.tri_ids[id as usize]),
+            bary,
+        }
+    }
+
+    /// The nearest sphere or cylinder hit and the `tmax` the triangles are then traced
+    /// with (the hit's distance, or the ray's own).
+    #[inline(always)]
+    fn analytic_closest(&self, ray: &Ray) -> (Option<Hit>, f32) {
         let mut best: Option<Hit> = None;
         let mut tmax = ray.tmax;
         if self.analytic {
@@ -473,17 +510,7 @@ impl Accel {
                 });
             }
         }
-        if let Some((t, id, bary)) = self.tri_closest(ray.o * self.scale, ray.d, tmax * self.scale)
-        {
-            // Barycentrics are invariant under the power-of-two scale (exactly so: every
-            // term of the test scales by a power of two).
-            best = Some(Hit {
-                t: t / self.scale,
-                prim: Prim::Triangle(self.tri_ids[id as usize]),
-                bary,
-            });
-        }
-        best
+        (best, tmax)
     }
 
     /// Is anything hit in `(0, tmax)`?
@@ -499,16 +526,81 @@ impl Accel {
     /// bit, whatever the batch. The stream kernel's seam (`kernel::stream`): a backend may
     /// trace the batch as packets, but a ray's hit never depends on its batch-mates, so
     /// images stay a function of the job alone.
+    ///
+    /// `wide` traces the batch in packets of [`wide::packet::LANES`] consecutive rays
+    /// ([`wide::WideBvh::closest_packet`], bit-identical to its single-ray traversal),
+    /// spheres and cylinders per ray first as in [`Accel::intersect`]; a remainder of
+    /// fewer than [`PACKET_FROM`] rays, and the other backends, go ray by ray. (Packets
+    /// of diverging rays lose a little on a large tree, but a direction-octant test to
+    /// send them ray by ray lost more on coherent ones: `docs/accel.md`.)
     pub fn intersect_many(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
         debug_assert_eq!(rays.len(), out.len());
+        if let Tris::Wide(w) = &self.tris {
+            let lanes = wide::packet::LANES;
+            for (rs, os) in rays.chunks(lanes).zip(out.chunks_mut(lanes)) {
+                if rs.len() < PACKET_FROM {
+                    for (r, o) in rs.iter().zip(os.iter_mut()) {
+                        *o = self.intersect(r);
+                    }
+                    continue;
+                }
+                let mut p = wide::packet::Packet::EMPTY;
+                for (i, (r, o)) in rs.iter().zip(os.iter_mut()).enumerate() {
+                    let (best, tmax) = self.analytic_closest(r);
+                    *o = best;
+                    p.set(i, (r.o * self.scale).into(), r.d.into(), tmax * self.scale);
+                }
+                let active = (1u32 << rs.len()) - 1;
+                let h = w.closest_packet(&p, active);
+                let mut m = h.mask;
+                while m != 0 {
+                    let i = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    os[i] = Some(self.triangle_hit(h.t[i], h.id[i], [h.u[i], h.v[i]]));
+                }
+            }
+            return;
+        }
         for (r, o) in rays.iter().zip(out.iter_mut()) {
             *o = self.intersect(r);
         }
     }
 
-    /// Occlusion of a batch of rays: `out[i]` is [`Accel::occluded`]`(&rays[i])`.
+    /// Occlusion of a batch of rays: `out[i]` is [`Accel::occluded`]`(&rays[i])`; `wide`
+    /// traces it in packets as [`Accel::intersect_many`] does (a ray a sphere or cylinder
+    /// blocks leaves its packet before the triangles).
     pub fn occluded_many(&self, rays: &[Ray], out: &mut [bool]) {
         debug_assert_eq!(rays.len(), out.len());
+        if let Tris::Wide(w) = &self.tris {
+            let lanes = wide::packet::LANES;
+            for (rs, os) in rays.chunks(lanes).zip(out.chunks_mut(lanes)) {
+                if rs.len() < PACKET_FROM {
+                    for (r, o) in rs.iter().zip(os.iter_mut()) {
+                        *o = self.occluded(r);
+                    }
+                    continue;
+                }
+                let mut p = wide::packet::Packet::EMPTY;
+                let mut active = 0u32;
+                for (i, r) in rs.iter().enumerate() {
+                    if self.analytic && (self.spheres.occluded(r) || self.cylinders.occluded(r)) {
+                        continue;
+                    }
+                    active |= 1 << i;
+                    p.set(
+                        i,
+                        (r.o * self.scale).into(),
+                        r.d.into(),
+                        r.tmax * self.scale,
+                    );
+                }
+                let blocked = w.occluded_packet(&p, active);
+                for (i, o) in os.iter_mut().enumerate() {
+                    *o = active >> i & 1 == 0 || blocked >> i & 1 != 0;
+                }
+            }
+            return;
+        }
         for (r, o) in rays.iter().zip(out.iter_mut()) {
             *o = self.occluded(r);
         }

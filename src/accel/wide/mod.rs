@@ -5,6 +5,8 @@
 //! * [`simd`]: ray vs eight boxes — AVX-512 / AVX2 / SSE2 / scalar, picked at run time,
 //!   bit-identical;
 //! * [`traverse`]: ordered single-ray traversal with a fixed stack, any-hit for shadows;
+//! * [`packet`]: the same answers for up to 16 rays at once (one box or triangle vs 16
+//!   rays per vector op), for batches of coherent rays;
 //! * [`triangle`]: Möller–Trumbore, the same arithmetic as obvhs' `RtTriangle`, four
 //!   triangles of a leaf at a time.
 //!
@@ -15,11 +17,13 @@
 
 pub mod build;
 pub mod node;
+pub mod packet;
 pub mod simd;
 pub mod traverse;
 pub mod triangle;
 
 use node::Node8;
+use packet::{LANES, Packet, PacketHits};
 pub use simd::SimdPath;
 use std::mem::MaybeUninit;
 use traverse::{Entry, stack_len};
@@ -39,7 +43,13 @@ pub struct WideBvh {
     /// Whether the AVX-512 traversal prefetches the hit children (`traverse`): only for
     /// trees larger than [`PREFETCH_ABOVE`].
     prefetch: bool,
+    /// Rays at or below which a packet's subtree is handed to the single-ray traversal,
+    /// one ray at a time ([`packet`]; [`PACKET_SWITCH`] unless set for a measurement).
+    packet_switch: u32,
 }
+
+/// Default of [`WideBvh::set_packet_switch`] (`docs/accel.md`, "Packet traversal").
+pub const PACKET_SWITCH: u32 = 8;
 
 /// Tree size (nodes and packets) above which the AVX-512 traversal prefetches children:
 /// 1 MiB, the L2 of one Zen 4 / Zen 5 core (Intel's server cores have 1–2 MiB). Measured
@@ -82,6 +92,7 @@ impl WideBvh {
                 depth: c.depth,
                 path: SimdPath::detect(),
                 prefetch: bytes > PREFETCH_ABOVE,
+                packet_switch: PACKET_SWITCH,
             },
             ids,
         )
@@ -103,6 +114,12 @@ impl WideBvh {
         }
         self.path = path;
         Ok(())
+    }
+
+    /// The packet traversal goes on ray by ray in a subtree entered by at most `rays`
+    /// rays (0: never; 16: always, as the per-ray loop). Any value gives the same results.
+    pub fn set_packet_switch(&mut self, rays: u32) {
+        self.packet_switch = rays;
     }
 
     pub fn node_count(&self) -> usize {
@@ -195,6 +212,163 @@ impl WideBvh {
         }
     }
 }
+
+impl WideBvh {
+    /// [`WideBvh::closest`] of each ray of `p` in `active` (bit `i` for lane `i`), bit for
+    /// bit (distance, index, barycentrics), traced together ([`packet`]); lanes outside
+    /// `active` report no hit.
+    #[inline]
+    pub fn closest_packet(&self, p: &Packet, active: u32) -> PacketHits {
+        let need = stack_len(self.depth);
+        if need <= INLINE_STACK {
+            let mut tn = [const { MaybeUninit::<[f32; LANES]>::uninit() }; INLINE_STACK];
+            let mut cm = [const { MaybeUninit::<(u32, u32)>::uninit() }; INLINE_STACK];
+            let mut one = [const { MaybeUninit::<Entry>::uninit() }; INLINE_STACK];
+            self.closest_packet_with(p, active, &mut tn, &mut cm, &mut one)
+        } else {
+            let mut tn = vec![MaybeUninit::<[f32; LANES]>::uninit(); need];
+            let mut cm = vec![MaybeUninit::<(u32, u32)>::uninit(); need];
+            let mut one = vec![MaybeUninit::<Entry>::uninit(); need];
+            self.closest_packet_with(p, active, &mut tn, &mut cm, &mut one)
+        }
+    }
+
+    #[inline(always)]
+    fn closest_packet_with(
+        &self,
+        p: &Packet,
+        active: u32,
+        tn: &mut [MaybeUninit<[f32; LANES]>],
+        cm: &mut [MaybeUninit<(u32, u32)>],
+        one: &mut [MaybeUninit<Entry>],
+    ) -> PacketHits {
+        let (n, t) = (&self.nodes[..], &self.tris[..]);
+        let active = active & ((1u32 << LANES) - 1);
+        let s = self.packet_switch;
+        // SAFETY: `path` is supported (checked when set); the stacks hold `stack_len`.
+        unsafe {
+            match self.path {
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx512 => packet_closest_avx512(n, t, p, active, s, tn, cm, one),
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx2 => packet_closest_avx2(n, t, p, active, s, tn, cm, one),
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Sse2 => packet_closest_sse2(n, t, p, active, s, tn, cm, one),
+                _ => packet_closest_scalar(n, t, p, active, s, tn, cm, one),
+            }
+        }
+    }
+
+    /// The lanes of `active` whose ray [`WideBvh::occluded`] reports blocked, traced
+    /// together ([`packet`]).
+    #[inline]
+    pub fn occluded_packet(&self, p: &Packet, active: u32) -> u32 {
+        let need = stack_len(self.depth);
+        if need <= INLINE_STACK {
+            let mut cm = [const { MaybeUninit::<(u32, u32)>::uninit() }; INLINE_STACK];
+            let mut one = [const { MaybeUninit::<u32>::uninit() }; INLINE_STACK];
+            self.occluded_packet_with(p, active, &mut cm, &mut one)
+        } else {
+            let mut cm = vec![MaybeUninit::<(u32, u32)>::uninit(); need];
+            let mut one = vec![MaybeUninit::<u32>::uninit(); need];
+            self.occluded_packet_with(p, active, &mut cm, &mut one)
+        }
+    }
+
+    #[inline(always)]
+    fn occluded_packet_with(
+        &self,
+        p: &Packet,
+        active: u32,
+        cm: &mut [MaybeUninit<(u32, u32)>],
+        one: &mut [MaybeUninit<u32>],
+    ) -> u32 {
+        let (n, t) = (&self.nodes[..], &self.tris[..]);
+        let active = active & ((1u32 << LANES) - 1);
+        let s = self.packet_switch;
+        // SAFETY: as in `closest_packet_with`.
+        unsafe {
+            match self.path {
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx512 => packet_occluded_avx512(n, t, p, active, s, cm, one),
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx2 => packet_occluded_avx2(n, t, p, active, s, cm, one),
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Sse2 => packet_occluded_sse2(n, t, p, active, s, cm, one),
+                _ => packet_occluded_scalar(n, t, p, active, s, cm, one),
+            }
+        }
+    }
+}
+
+/// One instantiation of the packet traversal over lanes `$lanes`, as [`instantiate`]
+/// does for the single-ray one: AVX-512 with its registers and mask compares, AVX2 and
+/// the rest with the portable lanes compiled for their vector width.
+macro_rules! instantiate_packet {
+    ($(#[$attr:meta])* $closest:ident, $occluded:ident, $lanes:ty, $test:ty) => {
+        $(#[$attr])*
+        #[allow(clippy::too_many_arguments)]
+        unsafe fn $closest(
+            n: &[Node8],
+            t: &[Tri4],
+            p: &Packet,
+            active: u32,
+            switch: u32,
+            tn: &mut [MaybeUninit<[f32; LANES]>],
+            cm: &mut [MaybeUninit<(u32, u32)>],
+            one: &mut [MaybeUninit<Entry>],
+        ) -> PacketHits {
+            // SAFETY: forwarded.
+            unsafe { packet::closest::<$lanes, $test>(n, t, p, active, switch, tn, cm, one) }
+        }
+
+        $(#[$attr])*
+        unsafe fn $occluded(
+            n: &[Node8],
+            t: &[Tri4],
+            p: &Packet,
+            active: u32,
+            switch: u32,
+            cm: &mut [MaybeUninit<(u32, u32)>],
+            one: &mut [MaybeUninit<u32>],
+        ) -> u32 {
+            // SAFETY: forwarded.
+            unsafe { packet::occluded::<$lanes, $test>(n, t, p, active, switch, cm, one) }
+        }
+    };
+}
+
+instantiate_packet!(
+    #[inline(never)]
+    packet_closest_scalar,
+    packet_occluded_scalar,
+    packet::Portable,
+    simd::Scalar
+);
+instantiate_packet!(
+    #[cfg(target_arch = "x86_64")]
+    #[inline(never)]
+    packet_closest_sse2,
+    packet_occluded_sse2,
+    packet::Portable,
+    simd::Sse2
+);
+instantiate_packet!(
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    packet_closest_avx2,
+    packet_occluded_avx2,
+    packet::Portable,
+    simd::Avx2
+);
+instantiate_packet!(
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl")]
+    packet_closest_avx512,
+    packet_occluded_avx512,
+    packet::Avx512,
+    simd::Avx512
+);
 
 /// One instantiation of the traversal, `closest` and `occluded` over node test `$test`, with
 /// the attributes given: the AVX ones compiled with their target features so the node and leaf
@@ -366,5 +540,256 @@ mod tests {
                 }
             }
         }
+    }
+
+    type Bits = Option<(u32, u32, [u32; 2])>;
+
+    fn bits(h: Option<(f32, u32, [f32; 2])>) -> Bits {
+        h.map(|(t, id, uv)| (t.to_bits(), id, uv.map(f32::to_bits)))
+    }
+
+    fn tri(v0: [f32; 3], v1: [f32; 3], v2: [f32; 3]) -> obvhs::triangle::Triangle {
+        obvhs::triangle::Triangle {
+            v0: v0.into(),
+            v1: v1.into(),
+            v2: v2.into(),
+        }
+    }
+
+    /// A 12 × 12 grid of quads in z = 0.5 (shared edges and vertices), the same grid again
+    /// (every triangle duplicated at another index), a tilted grid crossing it, and a
+    /// random soup: rays through it tie in `t` often.
+    fn tie_scene(rng: &mut SmallRng) -> Vec<obvhs::triangle::Triangle> {
+        let mut v = Vec::new();
+        for copy in 0..2 {
+            for i in 0..12 {
+                for j in 0..12 {
+                    let (x0, y0) = (i as f32 / 12.0, j as f32 / 12.0);
+                    let (x1, y1) = (x0 + 1.0 / 12.0, y0 + 1.0 / 12.0);
+                    let z = |x: f32| if copy == 0 { 0.5 } else { 0.5 + 0.0 * x };
+                    v.push(tri([x0, y0, z(x0)], [x1, y0, z(x1)], [x1, y1, z(x1)]));
+                    v.push(tri([x0, y0, z(x0)], [x1, y1, z(x1)], [x0, y1, z(x0)]));
+                }
+            }
+        }
+        for i in 0..8 {
+            let x0 = i as f32 / 8.0;
+            let x1 = x0 + 0.125;
+            v.push(tri([x0, 0.0, 0.0], [x1, 0.0, 0.2], [x1, 1.0, 1.0]));
+            v.push(tri([x0, 0.0, 0.0], [x1, 1.0, 1.0], [x0, 1.0, 0.8]));
+        }
+        for _ in 0..400 {
+            let c = [0; 3].map(|_| rng.random_range(0.0f32..1.0));
+            let mut p = || [0, 1, 2].map(|a| c[a] + rng.random_range(-0.05f32..0.05));
+            v.push(tri(p(), p(), p()));
+        }
+        v
+    }
+
+    /// Rays of every class the packet tests need: random; coherent bundles (jittered rays
+    /// from one eye through one pixel); a common origin in random directions; through grid
+    /// vertices and edge midpoints; with zero and negative-zero direction components; with
+    /// `tmax` cut at a hit (exactly the hit's `t`, so it is excluded) and just above it.
+    fn ray_classes(rng: &mut SmallRng, bvh: &WideBvh) -> Vec<([f32; 3], [f32; 3], f32)> {
+        let mut rays = Vec::new();
+        let inf = f32::INFINITY;
+        for _ in 0..64 {
+            let o = [0; 3].map(|_| rng.random_range(-0.3f32..1.3));
+            let p = [0; 3].map(|_| rng.random_range(0.0f32..1.0));
+            rays.push((o, [0, 1, 2].map(|a| p[a] - o[a]), inf));
+        }
+        for _ in 0..8 {
+            let eye = [0.5, 0.5, 2.0];
+            let (px, py) = (rng.random_range(0.0f32..1.0), rng.random_range(0.0f32..1.0));
+            for _ in 0..16 {
+                let (jx, jy) = (rng.random::<f32>() / 64.0, rng.random::<f32>() / 64.0);
+                rays.push((eye, [px + jx - 0.5, py + jy - 0.5, -1.5], inf));
+            }
+        }
+        for _ in 0..4 {
+            let o = [0; 3].map(|_| rng.random_range(0.2f32..0.8));
+            for _ in 0..16 {
+                let d = [0; 3].map(|_| rng.random_range(-1.0f32..1.0));
+                rays.push((o, d, inf));
+            }
+        }
+        for _ in 0..64 {
+            let (i, j) = (rng.random_range(0..=12), rng.random_range(0..=12));
+            let mut p = [i as f32 / 12.0, j as f32 / 12.0, 0.5];
+            match rng.random_range(0..3) {
+                0 => p[0] += 0.5 / 12.0,
+                1 => p[1] += 0.5 / 12.0,
+                _ => {}
+            }
+            let o = [
+                p[0] + rng.random_range(-0.5f32..0.5),
+                p[1] + rng.random_range(-0.5f32..0.5),
+                1.5,
+            ];
+            rays.push((o, [0, 1, 2].map(|a| p[a] - o[a]), inf));
+        }
+        for k in 0..48 {
+            let o = [0; 3].map(|_| rng.random_range(0.1f32..0.9));
+            let mut d = [0.0f32; 3];
+            d[k % 3] = if k % 2 == 0 { 1.0 } else { -1.0 };
+            d[(k + 1) % 3] = if k % 4 < 2 { 0.0 } else { -0.0 };
+            if k % 5 == 0 {
+                d[(k + 2) % 3] = rng.random_range(-1.0f32..1.0);
+            }
+            rays.push((o, d, inf));
+        }
+        let cut: Vec<_> = rays
+            .iter()
+            .filter_map(|&(o, d, _)| bvh.closest(o, d, inf).map(|h| (o, d, h.0)))
+            .take(64)
+            .collect();
+        for (i, (o, d, t)) in cut.into_iter().enumerate() {
+            let t = if i % 2 == 0 {
+                t
+            } else {
+                f32::from_bits(t.to_bits() + 1)
+            };
+            rays.push((o, d, t));
+        }
+        rays
+    }
+
+    /// The canonical tie-break: on every SIMD path the closest hit is the lexicographic
+    /// minimum of `(t, leaf-order index)` over all triangles a brute-force loop finds with
+    /// `0 ≤ t < tmax` (bit for bit: distance, index, barycentrics), on rays through shared
+    /// edges and vertices and through duplicated triangles, where the lower index must win
+    /// whichever leaf the traversal visits first.
+    #[test]
+    fn closest_is_the_lowest_index_of_equal_distances() {
+        let mut rng = SmallRng::seed_from_u64(37);
+        let input = tie_scene(&mut rng);
+        let (mut bvh, ids) =
+            WideBvh::from_collapsed(&input, build::build_chunked(&input, 6).unwrap());
+        // Rays along an axis can graze a box face where the triangle test (other rounding)
+        // still reports an edge hit that no traversal reaches: left out of this check
+        // (the packet test keeps them, where both traversals apply the same box test).
+        let rays: Vec<_> = ray_classes(&mut rng, &bvh)
+            .into_iter()
+            .filter(|r| r.1.iter().all(|c| c.abs() > 1e-3))
+            .collect();
+        let brute = |o, d, tmax| {
+            let mut best: Option<(f32, u32, [f32; 2])> = None;
+            for (id, &i) in ids.iter().enumerate() {
+                if i == u32::MAX {
+                    continue;
+                }
+                let t = bvh.tris[id / 4].get(id % 4);
+                if let Some((t, uv)) = t.hit(o, d, tmax)
+                    && t < tmax
+                    && best.is_none_or(|b| t < b.0)
+                {
+                    best = Some((t, id as u32, uv));
+                }
+            }
+            best
+        };
+        let mut ties = 0;
+        let want: Vec<Bits> = rays
+            .iter()
+            .map(|&(o, d, tmax)| {
+                let b = brute(o, d, tmax);
+                if let Some((t, ..)) = b {
+                    let n = ids
+                        .iter()
+                        .enumerate()
+                        .filter(|&(id, &i)| {
+                            i != u32::MAX
+                                && bvh.tris[id / 4].get(id % 4).intersect(o, d, tmax) == Some(t)
+                        })
+                        .count();
+                    ties += usize::from(n > 1);
+                }
+                bits(b)
+            })
+            .collect();
+        assert!(ties > 100, "only {ties} rays with tied hits");
+        for path in SimdPath::available() {
+            bvh.set_simd_path(path).unwrap();
+            for (&(o, d, tmax), w) in rays.iter().zip(&want) {
+                assert_eq!(
+                    &bits(bvh.closest(o, d, tmax)),
+                    w,
+                    "{path:?} {o:?} {d:?} {tmax}"
+                );
+            }
+        }
+    }
+
+    /// Checks the packet traversal against the single-ray one on `rays` in packets of 16
+    /// with random active masks (full, partial, with gaps): every active lane reports the
+    /// single-ray closest hit (distance, index, barycentric bits) and occlusion, every
+    /// inactive lane nothing, on every SIMD path. Returns the hits seen.
+    fn check_packets(
+        bvh: &mut WideBvh,
+        rays: &[([f32; 3], [f32; 3], f32)],
+        rng: &mut SmallRng,
+    ) -> usize {
+        let mut hits = 0;
+        for path in SimdPath::available() {
+            bvh.set_simd_path(path).unwrap();
+            for (c, chunk) in rays.chunks(LANES).enumerate() {
+                let full = (1u32 << chunk.len()) - 1;
+                let masks = [
+                    full,
+                    full & rng.random::<u32>(),
+                    full & (1 << (c % chunk.len())),
+                    full & !(1 << (c % chunk.len())),
+                ];
+                let mut p = Packet::EMPTY;
+                for (i, &(o, d, tmax)) in chunk.iter().enumerate() {
+                    p.set(i, o, d, tmax);
+                }
+                for active in masks {
+                    let h = bvh.closest_packet(&p, active);
+                    let occ = bvh.occluded_packet(&p, active);
+                    assert_eq!(h.mask & !active, 0, "{path:?}: inactive lanes hit");
+                    assert_eq!(occ & !active, 0, "{path:?}: inactive lanes blocked");
+                    for (i, &(o, d, tmax)) in chunk.iter().enumerate() {
+                        if active >> i & 1 == 0 {
+                            continue;
+                        }
+                        let got =
+                            (h.mask >> i & 1 != 0).then(|| (h.t[i], h.id[i], [h.u[i], h.v[i]]));
+                        let want = bvh.closest(o, d, tmax);
+                        assert_eq!(
+                            bits(got),
+                            bits(want),
+                            "{path:?} lane {i}: {o:?} {d:?} {tmax}"
+                        );
+                        assert_eq!(
+                            occ >> i & 1 != 0,
+                            bvh.occluded(o, d, tmax),
+                            "{path:?} lane {i}"
+                        );
+                        hits += usize::from(want.is_some());
+                    }
+                }
+            }
+        }
+        hits
+    }
+
+    /// The packet traversal reports the single-ray answers bit for bit on every ray class
+    /// of [`ray_classes`] through the tie scene (leaves of up to 6 and of up to 8
+    /// triangles) and on a random soup.
+    #[test]
+    fn packets_match_single_rays_bit_for_bit() {
+        let mut rng = SmallRng::seed_from_u64(41);
+        let input = tie_scene(&mut rng);
+        for chunk in [6, 40] {
+            let (mut bvh, _) =
+                WideBvh::from_collapsed(&input, build::build_chunked(&input, chunk).unwrap());
+            let rays = ray_classes(&mut rng, &bvh);
+            let hits = check_packets(&mut bvh, &rays, &mut rng);
+            assert!(hits > 1000, "{hits} hits");
+        }
+        let (mut bvh, _) = WideBvh::build(&input).unwrap();
+        let rays = ray_classes(&mut rng, &bvh);
+        assert!(check_packets(&mut bvh, &rays, &mut rng) > 1000);
     }
 }

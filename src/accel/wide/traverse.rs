@@ -5,8 +5,15 @@
 //!
 //! The stack is a caller-provided uninitialised slice (no allocation, no zeroing per
 //! ray): DFS keeps at most `WIDTH − 1` entries per level on it, so `7 · depth + 1` entries
-//! always suffice. Ties in entry distance keep lane order, so the visiting order — and
-//! with it which of two coincident hits is reported — is a function of the ray alone.
+//! always suffice.
+//!
+//! **Canonical tie-break.** The closest hit is the lexicographic minimum of
+//! `(t, leaf-order index)` over the triangles hit with `0 ≤ t < tmax`: a hit is taken if
+//! `t < t_best`, or `t == t_best` with a lower index. Box culling is inclusive and a
+//! little beyond (`t_near ≤ t_best ·` [`CULL_SCALE`] in the node test and on pop), so a
+//! leaf holding an equal-`t` triangle is still entered. The result is then a function of the ray and the tree alone, not of the
+//! visiting order, which is what lets the packet traversal ([`super::packet`]), visiting
+//! in its own order, report the same triangle bit for bit.
 
 use super::node::{LEAF_BIT, Node8, WIDTH, leaf_range};
 use super::simd::{BoxRay, NodeTest};
@@ -44,6 +51,16 @@ fn prefetch_children(nodes: &[Node8], tris: &[Tri4], node: &Node8, mut mask: u32
     let _ = (nodes, tris, node, mask);
 }
 
+/// How far beyond the closest hit so far closest-hit traversal still enters boxes
+/// (`t_near ≤ t_best · CULL_SCALE`, in the node test and on pop): the box's entry distance
+/// and the triangle's hit distance are rounded by different operations, so a triangle
+/// hit at (or a few ulps from) `t_best` can lie in a box whose computed entry is a few
+/// ulps beyond it (a flat box in the triangle's plane, say). Culled, it would be found or
+/// not depending on the visiting order, and the canonical tie-break would not be
+/// order-independent; 2⁻¹⁶ relative (about 128 ulps) covers the rounding of both, and
+/// costs only the boxes entered within that sliver.
+pub const CULL_SCALE: f32 = 1.0 + 1.0 / 65536.0;
+
 /// A pushed child and the distance at which the ray enters its box.
 #[derive(Clone, Copy, Debug)]
 pub struct Entry {
@@ -71,19 +88,68 @@ pub(super) unsafe fn closest<T: NodeTest, const PREFETCH: bool>(
     tmax: f32,
     stack: &mut [MaybeUninit<Entry>],
 ) -> Option<(f32, u32, [f32; 2])> {
+    // SAFETY: forwarded.
+    let b = unsafe { closest_from::<T, PREFETCH>(nodes, tris, 0, o, d, Best::none(tmax), stack) };
+    b.found.then_some((b.t, b.id, b.uv))
+}
+
+/// The closest hit so far of a closest-hit query: `t` (the ray's `tmax` while none is
+/// found), the leaf-order index and barycentrics, and whether there is one.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Best {
+    pub t: f32,
+    pub id: u32,
+    pub found: bool,
+    pub uv: [f32; 2],
+}
+
+impl Best {
+    /// Nothing found yet on a ray with `tmax`. The canonical tie-break (module docs): `id`
+    /// starts at 0 so that no hit at exactly the ray's own `tmax` passes `id < best`.
+    #[inline(always)]
+    pub fn none(tmax: f32) -> Best {
+        Best {
+            t: tmax,
+            id: 0,
+            found: false,
+            uv: [0.0; 2],
+        }
+    }
+}
+
+/// [`closest`] over the subtree `root` only, continuing from `best`: the lexicographic
+/// minimum of `best` and the subtree's hits (what the packet traversal hands a ray to when
+/// its packet has thinned out).
+///
+/// # Safety
+/// As [`closest`]; `root` is a child word of the build (a node index or a leaf).
+#[inline(always)]
+pub(super) unsafe fn closest_from<T: NodeTest, const PREFETCH: bool>(
+    nodes: &[Node8],
+    tris: &[Tri4],
+    root: u32,
+    o: [f32; 3],
+    d: [f32; 3],
+    best: Best,
+    stack: &mut [MaybeUninit<Entry>],
+) -> Best {
     let ray = BoxRay::new(o, d);
-    let mut tmax = tmax;
-    let mut best = u32::MAX;
-    let mut best_uv = [0.0f32; 2];
+    let Best {
+        t: mut tmax,
+        id: mut best,
+        mut found,
+        uv: mut best_uv,
+    } = best;
+    let mut tcull = tmax * CULL_SCALE;
     let mut sp = 0usize;
-    let mut cur = 0u32;
+    let mut cur = root;
     let mut tnear = [0.0f32; WIDTH];
     loop {
         if cur & LEAF_BIT == 0 {
             // SAFETY: child words of one build index its nodes.
             let node = unsafe { nodes.get_unchecked(cur as usize) };
             // SAFETY: forwarded.
-            let mut mask = unsafe { T::test(node, &ray, tmax, &mut tnear) };
+            let mut mask = unsafe { T::test(node, &ray, tcull, &mut tnear) };
             if mask != 0 {
                 if PREFETCH {
                     prefetch_children(nodes, tris, node, mask);
@@ -136,13 +202,12 @@ pub(super) unsafe fn closest<T: NodeTest, const PREFETCH: bool>(
                         p.hits8(tris.get_unchecked(first as usize + 1), o, d, tmax, count)
                     };
                     let mut m = l.mask;
-                    // Lane order is packet order: as the two four-lane passes below.
                     while m != 0 {
                         let lane = m.trailing_zeros();
                         m &= m - 1;
-                        if l.t[lane as usize] < tmax {
-                            tmax = l.t[lane as usize];
-                            best = 4 * first + lane;
+                        let (t, id) = (l.t[lane as usize], 4 * first + lane);
+                        if t < tmax || (t == tmax && id < best) {
+                            (tmax, best, found) = (t, id, true);
                             best_uv = [l.u[lane as usize], l.v[lane as usize]];
                         }
                     }
@@ -154,29 +219,33 @@ pub(super) unsafe fn closest<T: NodeTest, const PREFETCH: bool>(
                     let p = unsafe { tris.get_unchecked(packet as usize) };
                     let l = p.hits(o, d, tmax, (count - 4 * k).min(4));
                     let mut m = l.mask;
-                    // In lane order with a strict `<`: the first of equal distances wins, as
-                    // in a triangle-by-triangle loop.
                     while m != 0 {
                         let lane = m.trailing_zeros();
                         m &= m - 1;
-                        if l.t[lane as usize] < tmax {
-                            tmax = l.t[lane as usize];
-                            best = 4 * packet + lane;
+                        let (t, id) = (l.t[lane as usize], 4 * packet + lane);
+                        if t < tmax || (t == tmax && id < best) {
+                            (tmax, best, found) = (t, id, true);
                             best_uv = [l.u[lane as usize], l.v[lane as usize]];
                         }
                     }
                 }
             }
         }
-        // Pop the next entry that can still hold a closer hit.
+        tcull = tmax * CULL_SCALE;
+        // Pop the next entry that can still hold a closer (or an equal, lower-index) hit.
         loop {
             if sp == 0 {
-                return (best != u32::MAX).then_some((tmax, best, best_uv));
+                return Best {
+                    t: tmax,
+                    id: best,
+                    found,
+                    uv: best_uv,
+                };
             }
             sp -= 1;
             // SAFETY: entries below `sp` were written.
             let e = unsafe { stack.get_unchecked(sp).assume_init() };
-            if e.t <= tmax {
+            if e.t <= tcull {
                 cur = e.child;
                 break;
             }
@@ -197,9 +266,27 @@ pub(super) unsafe fn occluded<T: NodeTest, const PREFETCH: bool>(
     tmax: f32,
     stack: &mut [MaybeUninit<u32>],
 ) -> bool {
+    // SAFETY: forwarded.
+    unsafe { occluded_from::<T, PREFETCH>(nodes, tris, 0, o, d, tmax, stack) }
+}
+
+/// [`occluded`] over the subtree `root` only.
+///
+/// # Safety
+/// As [`closest_from`].
+#[inline(always)]
+pub(super) unsafe fn occluded_from<T: NodeTest, const PREFETCH: bool>(
+    nodes: &[Node8],
+    tris: &[Tri4],
+    root: u32,
+    o: [f32; 3],
+    d: [f32; 3],
+    tmax: f32,
+    stack: &mut [MaybeUninit<u32>],
+) -> bool {
     let ray = BoxRay::new(o, d);
     let mut sp = 0usize;
-    let mut cur = 0u32;
+    let mut cur = root;
     let mut tnear = [0.0f32; WIDTH];
     loop {
         if cur & LEAF_BIT == 0 {
