@@ -369,9 +369,10 @@ impl<L: Lanes> Rays<L> {
         // SAFETY: the caller's `Lanes` contract.
         unsafe {
             Rays {
-                o: [0, 1, 2].map(|a| L::load(&p.o[a])),
-                d: [0, 1, 2].map(|a| L::load(&p.d[a])),
-                inv: [0, 1, 2].map(|a| L::load(&inv[a])),
+                // Spelled out: `array::map` with these closures stays an out-of-line call.
+                o: [L::load(&p.o[0]), L::load(&p.o[1]), L::load(&p.o[2])],
+                d: [L::load(&p.d[0]), L::load(&p.d[1]), L::load(&p.d[2])],
+                inv: [L::load(&inv[0]), L::load(&inv[1]), L::load(&inv[2])],
                 neg,
             }
         }
