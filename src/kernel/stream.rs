@@ -31,9 +31,11 @@ use crate::scene::{HitScratch, Scene, SurfaceHit};
 use std::mem::MaybeUninit;
 use std::ops::Range;
 
-/// Paths per batch: four 16-ray packets at the first bounce, enough that the live paths
-/// of later bounces still fill packets.
-pub const BATCH: usize = 64;
+/// Paths per batch: sixteen 16-ray packets at the first bounce, so that the live paths of
+/// later bounces still fill packets. Measured against 64 (balanced A/B, 256², 32 spp, 2
+/// threads): 64 ÷ 256 CPU time 1.01 / 1.03 / 1.03 on cbox / bunny_envmap / large-mesh,
+/// inside the noise; the batch (≈ 90 KB) lives on the calling thread's stack.
+pub const BATCH: usize = 256;
 
 /// One path's state between bounces: what the scalar loop keeps in locals.
 #[derive(Clone, Copy)]
