@@ -36,6 +36,8 @@ use std::ops::Range;
 /// threads): 64 ÷ 256 CPU time 1.01 / 1.03 / 1.03 on cbox / bunny_envmap / large-mesh,
 /// inside the noise; the batch (≈ 90 KB) lives on the calling thread's stack.
 pub const BATCH: usize = 256;
+// Paths are indexed by `u8` in the live and shadow lists.
+const _: () = assert!(BATCH <= 256);
 
 /// One path's state between bounces: what the scalar loop keeps in locals.
 #[derive(Clone, Copy)]
