@@ -74,7 +74,11 @@ fn check(out: &Path, stdout: &str, expect_mitsuba: Option<bool>) {
         if r["renderer"].starts_with("ptlab") {
             assert_eq!(r["status"], "ok", "{r:?}");
             // The kernel form each ran, from its provenance: the default is the stream.
-            let kernel = if r["renderer"] == "ptlab-scalar" { "scalar" } else { "stream" };
+            let kernel = if r["renderer"] == "ptlab-scalar" {
+                "scalar"
+            } else {
+                "stream"
+            };
             assert_eq!(r["kernel"], kernel, "{r:?}");
             assert_eq!(r["samples"], (16 * 16 * 2).to_string());
             assert!(
