@@ -345,6 +345,7 @@ pub fn render<'py>(
         nonfinite: film.dropped(),
         film_hash: format!("{:016x}", film.hash()),
         accel: built.accel().describe(),
+        kernel: built.kernel_mode().name().into(),
     };
     let stats_json = if o.stats {
         let mut v = match &report.stats {
