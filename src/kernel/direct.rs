@@ -46,11 +46,7 @@ pub fn radiance<S: Sampler + ?Sized, L: RayLog>(
     let integ = scene.integrator();
     let emitters = scene.emitters();
     let n_lights = emitters.len() as u32;
-    let sel_pdf = if n_lights > 0 {
-        1.0 / n_lights as f32
-    } else {
-        0.0
-    };
+    let sel_pdf = scene.light_selection_pdf();
     let sum = (emitter_samples + bsdf_samples) as f32;
     let frac_lum = emitter_samples as f32 / sum;
     let frac_bsdf = bsdf_samples as f32 / sum;

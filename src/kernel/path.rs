@@ -16,7 +16,7 @@ use super::capture::RayLog;
 use super::dims;
 use crate::math::{Ray, Rgb, Vec3, mis_power};
 use crate::sampler::{SampleKey, Sampler};
-use crate::scene::Scene;
+use crate::scene::{Scene, SurfaceHit};
 
 /// Radiance arriving along a camera ray.
 #[inline]
@@ -38,6 +38,9 @@ pub fn radiance<S: Sampler + ?Sized, L: RayLog>(
 }
 
 /// The path loop; `MIS = false` is the test-only kernel that weighs both strategies 1.
+/// One path start to end: each vertex's statements are [`vertex`]'s (the stream kernel,
+/// [`super::stream`], runs the same function a bounce at a time over a batch), the shadow
+/// ray is traced as soon as the vertex asks for it.
 #[inline]
 fn trace<S: Sampler + ?Sized, L: RayLog, const MIS: bool>(
     scene: &Scene,
@@ -47,138 +50,195 @@ fn trace<S: Sampler + ?Sized, L: RayLog, const MIS: bool>(
     stats: &mut KernelStats,
     log: &mut L,
 ) -> Rgb {
-    let integ = scene.integrator();
-    let emitters = scene.emitters();
-    let n_lights = emitters.len() as u32;
-    let sel_pdf = if n_lights > 0 {
-        1.0 / n_lights as f32
-    } else {
-        0.0
-    };
-
-    let mut result = Rgb::ZERO;
-    let mut throughput = Rgb::ONE;
-    let mut eta = 1.0f32;
-    let mut depth: u32 = 0;
-    // The previous vertex: position, BSDF pdf of the direction taken, and whether the lobe
-    // was a delta. The camera acts as a delta "BSDF" (no MIS on the first hit).
-    let mut prev_p = ray.o;
-    let mut prev_pdf = 1.0f32;
-    let mut prev_delta = true;
-
+    let mut p = PathState::new(key, 0, &ray);
+    let mut shadow = super::stream::NO_RAY;
     loop {
         stats.rays += 1;
         let hit = scene.intersect(&ray);
         log.closest(scene, &ray, hit.is_some());
-        let visible_emitter = !(depth == 0 && integ.hide_emitters);
-
-        // Borrowed, not moved out of the `Option`: the hit record is large.
-        let Some(si) = hit.as_ref() else {
-            if let (true, Some((_, env))) = (visible_emitter, scene.environment()) {
-                let (le, w) = if prev_delta || !MIS {
-                    (env.eval_environment(ray.d), 1.0)
-                } else {
-                    let (le, pdf) = env.eval_pdf_environment(ray.d);
-                    (le, mis_power(prev_pdf, pdf * sel_pdf))
-                };
-                result += throughput * le * w;
-            }
-            break;
-        };
-
-        if let (true, Some(ei)) = (visible_emitter, si.emitter) {
-            let e = &emitters[ei as usize];
-            let le = e.eval_surface(si.frame.n, -ray.d);
-            if le != Rgb::ZERO {
-                let w = if prev_delta || !MIS {
-                    1.0
-                } else {
-                    let em_pdf = e.pdf_surface(prev_p, si.p, si.frame.n, ray.d, si.t) * sel_pdf;
-                    mis_power(prev_pdf, em_pdf)
-                };
-                result += throughput * le * w;
+        let (next, value) =
+            vertex::<S, MIS>(scene, sampler, &mut p, &ray, hit.as_ref(), &mut shadow);
+        if let Some(v) = value {
+            stats.shadow_rays += 1;
+            let occluded = scene.occluded(&shadow);
+            log.shadow(scene, &shadow, occluded);
+            if !occluded {
+                p.result += v;
             }
         }
-
-        if integ.max_depth >= 0 && depth as i64 + 1 >= integ.max_depth as i64 {
-            break;
-        }
-
-        let bsdf = scene.bsdf(si.bsdf);
-        let sp = si.shading_point();
-        let wi = si.frame.to_local(-ray.d);
-        let base = dims::bounce_base(depth);
-
-        // Emitter sampling.
-        if n_lights > 0 && scene.bsdf_has_smooth(si.bsdf) {
-            // One light needs no choice: its selection dimension is left undrawn (a
-            // sampler is a pure function of (pixel, index, dim), so no other number moves).
-            let li = if n_lights == 1 {
-                0
-            } else {
-                let u_sel = sampler.sample_1d(key, base + dims::LIGHT_SELECT);
-                ((u_sel * n_lights as f32) as u32).min(n_lights - 1)
-            };
-            let u_light = sampler.sample_2d(key, base + dims::LIGHT_2D);
-            if let Some(es) = emitters[li as usize].sample_direction(si.p, u_light)
-                && es.pdf > 0.0
-                && es.weight != Rgb::ZERO
-            {
-                let wo = si.frame.to_local(es.d);
-                let (f, bsdf_pdf) = bsdf.eval_pdf(sp, wi, wo);
-                if f != Rgb::ZERO {
-                    stats.shadow_rays += 1;
-                    let shadow = si.spawn_shadow_ray(es.d, es.dist);
-                    let occluded = scene.occluded(&shadow);
-                    log.shadow(scene, &shadow, occluded);
-                    if !occluded {
-                        let w = if es.delta || !MIS {
-                            1.0
-                        } else {
-                            mis_power(es.pdf * sel_pdf, bsdf_pdf)
-                        };
-                        result += throughput * f * es.weight * (w / sel_pdf);
-                    }
-                }
-            }
-        }
-
-        // BSDF sampling.
-        // Drawn only for BSDFs that read it (not `diffuse`), as the light selection above.
-        let u_lobe = if bsdf.reads_lobe_variate() {
-            sampler.sample_1d(key, base + dims::BSDF_LOBE)
-        } else {
-            0.0
-        };
-        let u_dir = sampler.sample_2d(key, base + dims::BSDF_2D);
-        let Some(bs) = bsdf.sample(sp, wi, u_lobe, u_dir) else {
-            break;
-        };
-        let d: Vec3 = si.frame.to_world(bs.wo);
-        throughput *= bs.weight;
-        eta *= bs.eta;
-        prev_p = si.p;
-        prev_pdf = bs.pdf;
-        prev_delta = bs.delta;
-        ray = si.spawn_ray(d);
-        depth += 1;
-
-        // Russian roulette.
-        let t_max = throughput.max_element();
-        if integ.rr_depth >= 0 && depth as i64 >= integ.rr_depth as i64 {
-            let q = (t_max * eta * eta).min(0.95);
-            if sampler.sample_1d(key, base + dims::ROULETTE) >= q {
-                break;
-            }
-            throughput /= q;
-        }
-        if !t_max.is_finite() {
-            // Reported as a non-finite sample and dropped by the film.
-            return Rgb::splat(f32::NAN);
-        }
-        if t_max <= 0.0 {
-            break;
+        match next {
+            Some(r) => ray = r,
+            None => return p.radiance(),
         }
     }
-    result
+}
+
+/// One path's state between bounces: what the scalar loop keeps in locals.
+#[derive(Clone, Copy)]
+pub(super) struct PathState {
+    pub(super) key: SampleKey,
+    /// Film accumulator (index into the rect's `out`; the stream kernel's).
+    pub(super) slot: u32,
+    pub(super) result: Rgb,
+    throughput: Rgb,
+    eta: f32,
+    depth: u32,
+    /// The previous vertex: position, BSDF pdf of the direction taken, and whether the
+    /// lobe was a delta. The camera acts as a delta "BSDF" (no MIS on the first hit).
+    prev_p: Vec3,
+    prev_pdf: f32,
+    prev_delta: bool,
+    /// A non-finite throughput: the sample is reported as NaN (and dropped by the film).
+    nonfinite: bool,
+}
+
+impl PathState {
+    /// A path leaving the camera along `ray`.
+    pub(super) fn new(key: SampleKey, slot: u32, ray: &Ray) -> PathState {
+        PathState {
+            key,
+            slot,
+            result: Rgb::ZERO,
+            throughput: Rgb::ONE,
+            eta: 1.0,
+            depth: 0,
+            prev_p: ray.o,
+            prev_pdf: 1.0,
+            prev_delta: true,
+            nonfinite: false,
+        }
+    }
+
+    /// The path's radiance once it has ended.
+    pub(super) fn radiance(&self) -> Rgb {
+        if self.nonfinite {
+            Rgb::splat(f32::NAN)
+        } else {
+            self.result
+        }
+    }
+}
+
+/// One vertex of the path loop for path `p`, whose ray `ray` found `si`: adds
+/// the emission seen, writes the emitter-sampled shadow ray into `shadow` and returns the
+/// radiance it carries if unoccluded (`None`: no shadow ray), and returns the next ray
+/// (`None`: the path ends). Both kernels run it: [`trace`] traces the shadow ray at once,
+/// [`super::stream`] with the batch's other shadow rays.
+#[inline(always)]
+pub(super) fn vertex<S: Sampler + ?Sized, const MIS: bool>(
+    scene: &Scene,
+    sampler: &S,
+    p: &mut PathState,
+    ray: &Ray,
+    si: Option<&SurfaceHit>,
+    shadow: &mut Ray,
+) -> (Option<Ray>, Option<Rgb>) {
+    let integ = scene.integrator();
+    let emitters = scene.emitters();
+    let n_lights = emitters.len() as u32;
+    let sel_pdf = scene.light_selection_pdf();
+    let key = p.key;
+    let visible_emitter = !(p.depth == 0 && integ.hide_emitters);
+
+    let Some(si) = si else {
+        if let (true, Some((_, env))) = (visible_emitter, scene.environment()) {
+            let (le, w) = if p.prev_delta || !MIS {
+                (env.eval_environment(ray.d), 1.0)
+            } else {
+                let (le, pdf) = env.eval_pdf_environment(ray.d);
+                (le, mis_power(p.prev_pdf, pdf * sel_pdf))
+            };
+            p.result += p.throughput * le * w;
+        }
+        return (None, None);
+    };
+
+    if let (true, Some(ei)) = (visible_emitter, si.emitter) {
+        let e = &emitters[ei as usize];
+        let le = e.eval_surface(si.frame.n, -ray.d);
+        if le != Rgb::ZERO {
+            let w = if p.prev_delta || !MIS {
+                1.0
+            } else {
+                let em_pdf = e.pdf_surface(p.prev_p, si.p, si.frame.n, ray.d, si.t) * sel_pdf;
+                mis_power(p.prev_pdf, em_pdf)
+            };
+            p.result += p.throughput * le * w;
+        }
+    }
+
+    if integ.max_depth >= 0 && p.depth as i64 + 1 >= integ.max_depth as i64 {
+        return (None, None);
+    }
+
+    let bsdf = scene.bsdf(si.bsdf);
+    let sp = si.shading_point();
+    let wi = si.frame.to_local(-ray.d);
+    let base = dims::bounce_base(p.depth);
+
+    // Emitter sampling: as the scalar loop, with the shadow ray handed back instead of
+    // traced here.
+    let mut value = None;
+    if n_lights > 0 && scene.bsdf_has_smooth(si.bsdf) {
+        let li = if n_lights == 1 {
+            0
+        } else {
+            let u_sel = sampler.sample_1d(key, base + dims::LIGHT_SELECT);
+            ((u_sel * n_lights as f32) as u32).min(n_lights - 1)
+        };
+        let u_light = sampler.sample_2d(key, base + dims::LIGHT_2D);
+        if let Some(es) = emitters[li as usize].sample_direction(si.p, u_light)
+            && es.pdf > 0.0
+            && es.weight != Rgb::ZERO
+        {
+            let wo = si.frame.to_local(es.d);
+            let (f, bsdf_pdf) = bsdf.eval_pdf(sp, wi, wo);
+            if f != Rgb::ZERO {
+                *shadow = si.spawn_shadow_ray(es.d, es.dist);
+                let w = if es.delta || !MIS {
+                    1.0
+                } else {
+                    mis_power(es.pdf * sel_pdf, bsdf_pdf)
+                };
+                value = Some(p.throughput * f * es.weight * (w / sel_pdf));
+            }
+        }
+    }
+
+    // BSDF sampling.
+    let u_lobe = if bsdf.reads_lobe_variate() {
+        sampler.sample_1d(key, base + dims::BSDF_LOBE)
+    } else {
+        0.0
+    };
+    let u_dir = sampler.sample_2d(key, base + dims::BSDF_2D);
+    let Some(bs) = bsdf.sample(sp, wi, u_lobe, u_dir) else {
+        return (None, value);
+    };
+    let d: Vec3 = si.frame.to_world(bs.wo);
+    p.throughput *= bs.weight;
+    p.eta *= bs.eta;
+    p.prev_p = si.p;
+    p.prev_pdf = bs.pdf;
+    p.prev_delta = bs.delta;
+    let next = si.spawn_ray(d);
+    p.depth += 1;
+
+    // Russian roulette.
+    let t_max = p.throughput.max_element();
+    if integ.rr_depth >= 0 && p.depth as i64 >= integ.rr_depth as i64 {
+        let q = (t_max * p.eta * p.eta).min(0.95);
+        if sampler.sample_1d(key, base + dims::ROULETTE) >= q {
+            return (None, value);
+        }
+        p.throughput /= q;
+    }
+    if !t_max.is_finite() {
+        p.nonfinite = true;
+        return (None, value);
+    }
+    if t_max <= 0.0 {
+        return (None, value);
+    }
+    (Some(next), value)
 }

@@ -21,10 +21,10 @@
 //! a packet's rays stay neighbours: samples of one pixel or of adjacent pixels).
 
 use super::KernelStats;
-use super::dims;
+use super::path::{self, PathState};
 use crate::accel::Hit;
 use crate::film::{PixelAccum, Rect};
-use crate::math::{Ray, Rgb, Vec3, mis_power};
+use crate::math::{Ray, Rgb, Vec3};
 use crate::sampler::{SampleKey, Sampler};
 use crate::scene::camera::RayGen;
 use crate::scene::{HitScratch, Scene, SurfaceHit};
@@ -38,23 +38,6 @@ use std::ops::Range;
 pub const BATCH: usize = 256;
 // Paths are indexed by `u8` in the live and shadow lists.
 const _: () = assert!(BATCH <= 256);
-
-/// One path's state between bounces: what the scalar loop keeps in locals.
-#[derive(Clone, Copy)]
-struct PathState {
-    key: SampleKey,
-    /// Film accumulator (index into the rect's `out`).
-    slot: u32,
-    result: Rgb,
-    throughput: Rgb,
-    eta: f32,
-    depth: u32,
-    prev_p: Vec3,
-    prev_pdf: f32,
-    prev_delta: bool,
-    /// The scalar loop's `return Rgb::splat(NaN)`: a non-finite throughput.
-    nonfinite: bool,
-}
 
 /// Per-batch scratch, kept on the stack (no allocation per batch).
 struct Batch {
@@ -77,7 +60,7 @@ struct Batch {
     occluded: [bool; BATCH],
 }
 
-const NO_RAY: Ray = Ray {
+pub(super) const NO_RAY: Ray = Ray {
     o: Vec3::ZERO,
     d: Vec3::Z,
     tmax: 0.0,
@@ -113,21 +96,14 @@ fn render_rect_mis<S: Sampler + ?Sized, const MIS: bool>(
     out: &mut [PixelAccum],
     stats: &mut KernelStats,
 ) {
-    let blank = PathState {
-        key: SampleKey {
+    let blank = PathState::new(
+        SampleKey {
             pixel: [0, 0],
             index: 0,
         },
-        slot: 0,
-        result: Rgb::ZERO,
-        throughput: Rgb::ONE,
-        eta: 1.0,
-        depth: 0,
-        prev_p: Vec3::ZERO,
-        prev_pdf: 1.0,
-        prev_delta: true,
-        nonfinite: false,
-    };
+        0,
+        &NO_RAY,
+    );
     let mut b = Batch {
         paths: [blank; BATCH],
         rays: [NO_RAY; BATCH],
@@ -152,12 +128,7 @@ fn render_rect_mis<S: Sampler + ?Sized, const MIS: bool>(
                     index,
                 };
                 let ray = super::camera_ray_from(scene, sampler, ray_gen, key);
-                b.paths[n] = PathState {
-                    key,
-                    slot,
-                    prev_p: ray.o,
-                    ..blank
-                };
+                b.paths[n] = PathState::new(key, slot, &ray);
                 b.rays[n] = ray;
                 n += 1;
                 if n == BATCH {
@@ -208,7 +179,8 @@ fn run_batch<S: Sampler + ?Sized, const MIS: bool>(
             // SAFETY: `surface_hits` wrote the record of every hit.
             let si = b.hits[j].map(|_| unsafe { b.records[j].assume_init_ref() });
             let shadow = &mut b.shadow_rays[n_shadow];
-            let (next, value) = bounce::<S, MIS>(scene, sampler, &mut b.paths[i], &ray, si, shadow);
+            let (next, value) =
+                path::vertex::<S, MIS>(scene, sampler, &mut b.paths[i], &ray, si, shadow);
             if let Some(v) = value {
                 b.shadow_path[n_shadow] = i as u8;
                 b.shadow_value[n_shadow] = v;
@@ -235,142 +207,11 @@ fn run_batch<S: Sampler + ?Sized, const MIS: bool>(
     }
 
     for p in &b.paths[..n] {
-        let l = if p.nonfinite {
-            Rgb::splat(f32::NAN)
-        } else {
-            p.result
-        };
+        let l = p.radiance();
         stats.samples += 1;
         if !l.is_finite() {
             stats.nonfinite += 1;
         }
         out[p.slot as usize].add(l);
     }
-}
-
-/// One vertex of [`super::path`]'s loop for path `p`, whose ray `ray` found `si`: adds
-/// the emission seen, writes the emitter-sampled shadow ray into `shadow` and returns the
-/// radiance it carries if unoccluded (`None`: no shadow ray), and returns the next ray
-/// (`None`: the path ends). The statements are the scalar loop's, in its order.
-#[inline(always)]
-fn bounce<S: Sampler + ?Sized, const MIS: bool>(
-    scene: &Scene,
-    sampler: &S,
-    p: &mut PathState,
-    ray: &Ray,
-    si: Option<&SurfaceHit>,
-    shadow: &mut Ray,
-) -> (Option<Ray>, Option<Rgb>) {
-    let integ = scene.integrator();
-    let emitters = scene.emitters();
-    let n_lights = emitters.len() as u32;
-    let sel_pdf = if n_lights > 0 {
-        1.0 / n_lights as f32
-    } else {
-        0.0
-    };
-    let key = p.key;
-    let visible_emitter = !(p.depth == 0 && integ.hide_emitters);
-
-    let Some(si) = si else {
-        if let (true, Some((_, env))) = (visible_emitter, scene.environment()) {
-            let (le, w) = if p.prev_delta || !MIS {
-                (env.eval_environment(ray.d), 1.0)
-            } else {
-                let (le, pdf) = env.eval_pdf_environment(ray.d);
-                (le, mis_power(p.prev_pdf, pdf * sel_pdf))
-            };
-            p.result += p.throughput * le * w;
-        }
-        return (None, None);
-    };
-
-    if let (true, Some(ei)) = (visible_emitter, si.emitter) {
-        let e = &emitters[ei as usize];
-        let le = e.eval_surface(si.frame.n, -ray.d);
-        if le != Rgb::ZERO {
-            let w = if p.prev_delta || !MIS {
-                1.0
-            } else {
-                let em_pdf = e.pdf_surface(p.prev_p, si.p, si.frame.n, ray.d, si.t) * sel_pdf;
-                mis_power(p.prev_pdf, em_pdf)
-            };
-            p.result += p.throughput * le * w;
-        }
-    }
-
-    if integ.max_depth >= 0 && p.depth as i64 + 1 >= integ.max_depth as i64 {
-        return (None, None);
-    }
-
-    let bsdf = scene.bsdf(si.bsdf);
-    let sp = si.shading_point();
-    let wi = si.frame.to_local(-ray.d);
-    let base = dims::bounce_base(p.depth);
-
-    // Emitter sampling: as the scalar loop, with the shadow ray handed back instead of
-    // traced here.
-    let mut value = None;
-    if n_lights > 0 && scene.bsdf_has_smooth(si.bsdf) {
-        let li = if n_lights == 1 {
-            0
-        } else {
-            let u_sel = sampler.sample_1d(key, base + dims::LIGHT_SELECT);
-            ((u_sel * n_lights as f32) as u32).min(n_lights - 1)
-        };
-        let u_light = sampler.sample_2d(key, base + dims::LIGHT_2D);
-        if let Some(es) = emitters[li as usize].sample_direction(si.p, u_light)
-            && es.pdf > 0.0
-            && es.weight != Rgb::ZERO
-        {
-            let wo = si.frame.to_local(es.d);
-            let (f, bsdf_pdf) = bsdf.eval_pdf(sp, wi, wo);
-            if f != Rgb::ZERO {
-                *shadow = si.spawn_shadow_ray(es.d, es.dist);
-                let w = if es.delta || !MIS {
-                    1.0
-                } else {
-                    mis_power(es.pdf * sel_pdf, bsdf_pdf)
-                };
-                value = Some(p.throughput * f * es.weight * (w / sel_pdf));
-            }
-        }
-    }
-
-    // BSDF sampling.
-    let u_lobe = if bsdf.reads_lobe_variate() {
-        sampler.sample_1d(key, base + dims::BSDF_LOBE)
-    } else {
-        0.0
-    };
-    let u_dir = sampler.sample_2d(key, base + dims::BSDF_2D);
-    let Some(bs) = bsdf.sample(sp, wi, u_lobe, u_dir) else {
-        return (None, value);
-    };
-    let d: Vec3 = si.frame.to_world(bs.wo);
-    p.throughput *= bs.weight;
-    p.eta *= bs.eta;
-    p.prev_p = si.p;
-    p.prev_pdf = bs.pdf;
-    p.prev_delta = bs.delta;
-    let next = si.spawn_ray(d);
-    p.depth += 1;
-
-    // Russian roulette.
-    let t_max = p.throughput.max_element();
-    if integ.rr_depth >= 0 && p.depth as i64 >= integ.rr_depth as i64 {
-        let q = (t_max * p.eta * p.eta).min(0.95);
-        if sampler.sample_1d(key, base + dims::ROULETTE) >= q {
-            return (None, value);
-        }
-        p.throughput /= q;
-    }
-    if !t_max.is_finite() {
-        p.nonfinite = true;
-        return (None, value);
-    }
-    if t_max <= 0.0 {
-        return (None, value);
-    }
-    (Some(next), value)
 }

@@ -520,6 +520,13 @@ impl Scene {
     pub fn emitters(&self) -> &[Emitter] {
         &self.desc.emitters
     }
+    /// The probability of choosing any one emitter for next-event estimation: uniform, as
+    /// Mitsuba's `sample_emitter` (0 without emitters).
+    #[inline]
+    pub fn light_selection_pdf(&self) -> f32 {
+        let n = self.desc.emitters.len();
+        if n > 0 { 1.0 / n as f32 } else { 0.0 }
+    }
     pub fn environment(&self) -> Option<(u32, &Emitter)> {
         self.env.map(|i| (i, &self.desc.emitters[i as usize]))
     }
