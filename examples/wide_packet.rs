@@ -22,15 +22,13 @@
 use ptlab::accel::wide::WideBvh;
 use ptlab::accel::wide::packet::{LANES, Packet};
 use ptlab::accel::{Accel, Backend};
-use ptlab::film::{PixelAccum, Rect};
-use ptlab::kernel::KernelStats;
-use ptlab::kernel::capture::{CapturedRay, RayCapture, render_rect_captured};
+use ptlab::kernel::capture::CapturedRay;
 use ptlab::math::{Ray, Vec3};
 use ptlab::resources::Usage;
-use ptlab::sampler::{SamplerConfig, build};
-use ptlab::scene::{Scene, load};
 use std::hint::black_box;
-use std::path::Path;
+
+#[path = "common/capture.rs"]
+mod capture;
 
 type Batch = Vec<([f32; 3], [f32; 3], f32)>;
 
@@ -158,24 +156,8 @@ fn main() {
     if switches.is_empty() {
         switches.push(ptlab::accel::wide::PACKET_SWITCH);
     }
-    let defines = [
-        ("res".to_string(), res.clone()),
-        ("max_depth".to_string(), "8".to_string()),
-    ];
-    let desc = load(Path::new(scene), &defines).unwrap();
-    let triangles: Vec<_> = desc
-        .meshes
-        .iter()
-        .flat_map(|m| m.indices.iter().map(|t| t.map(|i| m.positions[i as usize])))
-        .collect();
-    let sc = Scene::build_with(desc, Backend::Wide).unwrap();
-    let sampler = build(&SamplerConfig::named("independent")).unwrap();
+    let (sc, triangles, captured) = capture::capture(scene, res, spp);
     let cam = sc.camera();
-    let rect = Rect::new(0, 0, cam.width, cam.height);
-    let mut film = vec![PixelAccum::default(); rect.area() as usize];
-    let mut cap = RayCapture::new(usize::MAX);
-    let mut stats = KernelStats::default();
-    render_rect_captured(&sc, &sampler, rect, 0..spp, &mut film, &mut stats, &mut cap);
     // The eye in BVH space; primary rays start within about `near_clip / cos θ` of it.
     let eye = sc.accel().traversal_ray(&Ray::new(
         cam.to_world.transform_point3(Vec3::ZERO),
@@ -183,7 +165,7 @@ fn main() {
         1.0,
     ));
     let near = 4.0 * cam.near_clip * eye.tmax + 1e-4;
-    let (closest, shadow) = batches(&cap.rays, spp as usize, eye.o, near);
+    let (closest, shadow) = batches(&captured, spp as usize, eye.o, near);
     drop(sc);
     let (closest_x, shadow_x) = (shuffled(&closest), shuffled(&shadow));
     // One tree per switch value (the build is deterministic: the same tree and scale as

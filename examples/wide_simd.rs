@@ -16,14 +16,11 @@
 
 use ptlab::accel::wide::SimdPath;
 use ptlab::accel::{Accel, Backend};
-use ptlab::film::{PixelAccum, Rect};
-use ptlab::kernel::KernelStats;
-use ptlab::kernel::capture::{RayCapture, render_rect_captured};
 use ptlab::resources::Usage;
-use ptlab::sampler::{SamplerConfig, build};
-use ptlab::scene::{Scene, load};
 use std::hint::black_box;
-use std::path::Path;
+
+#[path = "common/capture.rs"]
+mod capture;
 
 fn cpu_s() -> f64 {
     Usage::now().cpu_s
@@ -36,26 +33,8 @@ fn main() {
         std::process::exit(2);
     };
     let (spp, reps): (u32, usize) = (spp.parse().unwrap(), reps.parse().unwrap());
-    let defines = [
-        ("res".to_string(), res.clone()),
-        ("max_depth".to_string(), "8".to_string()),
-    ];
-    let desc = load(Path::new(scene), &defines).unwrap();
-    let triangles: Vec<_> = desc
-        .meshes
-        .iter()
-        .flat_map(|m| m.indices.iter().map(|t| t.map(|i| m.positions[i as usize])))
-        .collect();
-    let sc = Scene::build_with(desc, Backend::Wide).unwrap();
-    let sampler = build(&SamplerConfig::named("independent")).unwrap();
-    let cam = sc.camera();
-    let rect = Rect::new(0, 0, cam.width, cam.height);
-    let mut film = vec![PixelAccum::default(); rect.area() as usize];
-    let mut cap = RayCapture::new(usize::MAX);
-    let mut stats = KernelStats::default();
-    render_rect_captured(&sc, &sampler, rect, 0..spp, &mut film, &mut stats, &mut cap);
+    let (sc, triangles, rays) = capture::capture(scene, res, spp);
     drop(sc);
-    let rays = cap.rays;
     let mut accels: Vec<(SimdPath, Accel)> = paths
         .iter()
         .map(|name| {
