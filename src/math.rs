@@ -126,6 +126,23 @@ pub const SHADOW_EPSILON: f32 = 10.0 * RAY_EPSILON;
 /// absolute `1`: the scene passes `min(1, its extent)`, so scenes a unit or more across
 /// get exactly Mitsuba's offset, while in a scene 1e-4 units across the offset no longer
 /// spans half the scene (`tests/robustness.rs` measures both).
+/// Asks the cache for the line holding `p` (a hint: no effect on results, never faults,
+/// a no-op off x86-64). The stream kernel's batched table lookups issue one lane's next
+/// read a stage ahead of using it, so that a batch's cache misses overlap instead of
+/// forming one dependent chain per lane (memory-level parallelism, as a wavefront
+/// renderer's gathers get it).
+#[inline(always)]
+pub fn prefetch<T>(p: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: `prefetcht0` is a hint that never faults, even on an invalid address.
+    unsafe {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        _mm_prefetch::<_MM_HINT_T0>(p as *const i8)
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
 #[inline]
 pub fn ray_offset_scale(p: Vec3, floor: f32) -> f32 {
     RAY_EPSILON * (floor + p.abs().max_element())

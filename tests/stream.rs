@@ -111,6 +111,16 @@ fn stream_kernel_matches_scalar_bit_for_bit() {
         let xml = data.join(name).join("scene.xml");
         let defines = [("res".to_string(), "20".to_string())];
         let desc = ptlab::scene::load(&xml, &defines).unwrap_or_else(|e| panic!("{name}: {e}"));
+        if name == "hdri-studio" {
+            // The envmap as one of two lights, so that next-event estimation picks it on
+            // some vertices and not on others: the stream kernel batches only its lookups.
+            let mut two = desc.clone();
+            two.emitters.push(ptlab::emitter::Emitter::Point {
+                position: ptlab::math::Vec3::new(0.3, 2.0, 1.0),
+                intensity: ptlab::math::Rgb::splat(3.0),
+            });
+            descs.push(("hdri-studio+point".to_string(), two));
+        }
         descs.push((name.to_string(), desc));
     }
     for (name, desc) in descs {

@@ -263,29 +263,136 @@ impl Bilinear2D {
     /// `(s, t) ∈ [0, 1]²` inside it; the point is `((i + s) / (nx − 1), (j + t) / (ny − 1))`.
     /// `None` for an all-zero function. Inlined into its one hot caller (`envmap`'s
     /// `sample`), which then reads the cell and the in-cell position from registers.
+    ///
+    /// The body is the four [`CellWalk`] stages in a row, the steps a batch
+    /// (`Envmap::sample_many`) takes over all its lanes one stage at a time, so both give the
+    /// same bits by construction.
     #[inline(always)]
     pub fn sample_cell(&self, u: [f32; 2]) -> Option<(usize, usize, [f32; 2])> {
-        if self.norm.is_nan() || self.norm <= 0.0 {
+        if !self.can_sample() {
             return None;
         }
-        let cx = self.nx - 1;
-        let reuse = |cdf: &[f32], i: usize, u: f32| {
-            let lo = if i == 0 { 0.0 } else { cdf[i - 1] };
-            let width = cdf[i] - lo;
-            let r = if width > 0.0 { (u - lo) / width } else { 0.0 };
-            r.clamp(0.0, 1.0 - f32::EPSILON / 2.0)
-        };
+        let mut w = self.walk_strip(u);
+        self.walk_guide(&mut w);
+        self.walk_cell(&mut w);
+        Some((w.i as usize, w.j as usize, self.walk_in_cell(&w)))
+    }
+
+    /// Whether there is a density to sample (a positive, finite-or-infinite integral).
+    #[inline(always)]
+    pub fn can_sample(&self) -> bool {
+        !(self.norm.is_nan() || self.norm <= 0.0)
+    }
+
+    /// Stage 1 of [`Self::sample_cell`]: the strip by `u₁` (a small CDF, cache-resident)
+    /// and the guide bucket of `u₀` in that strip's cell guide, whose entry
+    /// [`Self::walk_guide`] reads next ([`CellWalk::guide_entry`]).
+    #[inline(always)]
+    pub fn walk_strip(&self, u: [f32; 2]) -> CellWalk {
         let j = guided_search(&self.strip_cdf, &self.strip_guide, u[1]);
-        let ry = reuse(&self.strip_cdf, j, u[1]);
-        let b = Self::cell_buckets(cx) + 1;
+        let ry = reuse_variate(&self.strip_cdf, j, u[1]);
+        // `guided_search`'s bucket over a guide of `buckets + 1` entries.
+        let g = Self::cell_buckets(self.nx - 1);
+        let k = ((u[0] * g as f32) as u32 as usize).min(g - 1);
+        CellWalk {
+            u0: u[0],
+            j: j as u32,
+            ry,
+            lo: (j * (g + 1) + k) as u32,
+            hi: 0,
+            i: 0,
+            rx: 0.0,
+        }
+    }
+
+    /// Stage 2: the guide entries of the bucket, i.e. the range of the strip's cell CDF
+    /// that holds the answer (`lo..hi`, offsets in the strip's CDF).
+    #[inline(always)]
+    pub fn walk_guide(&self, w: &mut CellWalk) {
+        let g = w.lo as usize;
+        w.lo = self.cell_guide[g];
+        w.hi = self.cell_guide[g + 1];
+    }
+
+    /// Stage 3: the cell within the guide's range and the re-used variate in x.
+    #[inline(always)]
+    pub fn walk_cell(&self, w: &mut CellWalk) {
+        let cx = self.nx - 1;
+        let j = w.j as usize;
         let cdf = &self.cell_cdf[j * cx..(j + 1) * cx];
-        let i = guided_search(cdf, &self.cell_guide[j * b..(j + 1) * b], u[0]);
-        let rx = reuse(cdf, i, u[0]);
+        let (lo, hi) = (w.lo as usize, w.hi as usize);
+        let i = lo + cdf[lo..hi].partition_point(|&c| c <= w.u0);
+        w.rx = reuse_variate(cdf, i, w.u0);
+        w.i = i as u32;
+    }
+
+    /// Stage 4: the in-cell position, by Mitsuba's `square_to_bilinear` of the cell's
+    /// corner values.
+    #[inline(always)]
+    pub fn walk_in_cell(&self, w: &CellWalk) -> [f32; 2] {
+        let (i, j) = (w.i as usize, w.j as usize);
         let row0 = &self.f[j * self.nx + i..j * self.nx + i + 2];
         let row1 = &self.f[(j + 1) * self.nx + i..(j + 1) * self.nx + i + 2];
-        let st = square_to_bilinear(row0[0], row0[1], row1[0], row1[1], [rx, ry]);
-        Some((i, j, st))
+        square_to_bilinear(row0[0], row0[1], row1[0], row1[1], [w.rx, w.ry])
     }
+
+    /// What stage 2 reads after stage 1: the guide entry of the walk's bucket.
+    #[inline(always)]
+    pub fn guide_entry(&self, w: &CellWalk) -> *const u32 {
+        self.cell_guide.as_ptr().wrapping_add(w.lo as usize)
+    }
+
+    /// What stage 3 reads after stage 2: the first and last CDF entries of the range.
+    #[inline(always)]
+    pub fn cdf_range(&self, w: &CellWalk) -> [*const f32; 2] {
+        let row = self
+            .cell_cdf
+            .as_ptr()
+            .wrapping_add(w.j as usize * (self.nx - 1));
+        [
+            row.wrapping_add(w.lo as usize),
+            row.wrapping_add(w.hi as usize),
+        ]
+    }
+
+    /// What stage 4 reads after stage 3: the cell's first vertex in each of its two rows.
+    #[inline(always)]
+    pub fn cell_corners(&self, w: &CellWalk) -> [*const f32; 2] {
+        let v = self
+            .f
+            .as_ptr()
+            .wrapping_add(w.j as usize * self.nx + w.i as usize);
+        [v, v.wrapping_add(self.nx)]
+    }
+}
+
+/// Mitsuba's `sample_reuse` rescaling of the variate `u` that chose interval `i` of `cdf`.
+#[inline(always)]
+fn reuse_variate(cdf: &[f32], i: usize, u: f32) -> f32 {
+    let lo = if i == 0 { 0.0 } else { cdf[i - 1] };
+    let width = cdf[i] - lo;
+    let r = if width > 0.0 { (u - lo) / width } else { 0.0 };
+    r.clamp(0.0, 1.0 - f32::EPSILON / 2.0)
+}
+
+/// One lane of [`Bilinear2D::sample_cell`] between its stages. A batch runs each stage over
+/// all its lanes before the next, prefetching what the next stage reads
+/// ([`Bilinear2D::guide_entry`], [`Bilinear2D::cdf_range`], [`Bilinear2D::cell_corners`]):
+/// a lane's three dependent reads (guide, CDF, vertices) then overlap with the other lanes'
+/// instead of stalling one after another (issue #15: an envmap sample waited on these
+/// misses, 26 % of `bunny_envmap`'s render).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct CellWalk {
+    u0: f32,
+    /// The strip and the re-used variate in y (stage 1).
+    pub j: u32,
+    ry: f32,
+    /// After stage 1, the guide entry's index; after stage 2, the CDF range.
+    lo: u32,
+    hi: u32,
+    /// The cell of the strip and the re-used variate in x (stage 3).
+    pub i: u32,
+    rx: f32,
 }
 
 #[cfg(test)]

@@ -24,10 +24,10 @@
 //! back to uv and searching the grid again (issue #15: eval, pdf and their lookups were
 //! ≈ 24 % of `bunny_envmap`'s render).
 
-use super::distribution::Bilinear2D;
+use super::distribution::{Bilinear2D, CellWalk};
 use super::{EmitterSample, Envmap};
 use crate::error::{Error, Result};
-use crate::math::{INV_PI, INV_TWO_PI, Mat3, Mat4, PI, Rgb, Vec2, Vec3, luminance};
+use crate::math::{INV_PI, INV_TWO_PI, Mat3, Mat4, PI, Rgb, Vec2, Vec3, luminance, prefetch};
 use crate::scene::plugins::Builder;
 use crate::scene::props::Props;
 use crate::warp::{atan2, sin_cos};
@@ -184,6 +184,61 @@ impl Envmap {
     #[inline]
     pub(super) fn sample(&self, u: [f32; 2]) -> Option<EmitterSample> {
         let (i, j, st) = self.tables.warp.sample_cell(u)?;
+        self.sample_at(i, j, st)
+    }
+
+    /// [`Envmap::sample`] of many variates (`out[k]` of `us[k]`, the same bits), staged over
+    /// the batch ([`CellWalk`]): each stage prefetches what the next one reads, so a
+    /// batch's table misses overlap. The texel rows of the chosen cell are prefetched with
+    /// the warp's vertices. `walks` is scratch of `us.len()` entries.
+    pub fn sample_many(
+        &self,
+        us: &[[f32; 2]],
+        walks: &mut [CellWalk],
+        out: &mut [Option<EmitterSample>],
+    ) {
+        let (walks, out) = (&mut walks[..us.len()], &mut out[..us.len()]);
+        let warp = &self.tables.warp;
+        if !warp.can_sample() {
+            out.fill(None);
+            return;
+        }
+        for (w, u) in walks.iter_mut().zip(us) {
+            *w = warp.walk_strip(*u);
+            prefetch(warp.guide_entry(w));
+        }
+        for w in walks.iter_mut() {
+            warp.walk_guide(w);
+            let [a, b] = warp.cdf_range(w);
+            prefetch(a);
+            prefetch(b);
+        }
+        let nx = self.width as usize + 1;
+        let texels = self.tables.texels.as_ptr();
+        for w in walks.iter_mut() {
+            warp.walk_cell(w);
+            let [a, b] = warp.cell_corners(w);
+            prefetch(a);
+            prefetch(b);
+            let t = texels.wrapping_add(w.j as usize * nx + w.i as usize);
+            for p in [
+                t,
+                t.wrapping_add(1),
+                t.wrapping_add(nx),
+                t.wrapping_add(nx + 1),
+            ] {
+                prefetch(p);
+            }
+        }
+        for (w, o) in walks.iter().zip(out) {
+            let st = warp.walk_in_cell(w);
+            *o = self.sample_at(w.i as usize, w.j as usize, st);
+        }
+    }
+
+    /// The sample at position `st` of cell `(i, j)` of the warp's grid.
+    #[inline(always)]
+    fn sample_at(&self, i: usize, j: usize, st: [f32; 2]) -> Option<EmitterSample> {
         let (cx, cy) = (self.width as f32, (self.height - 1) as f32);
         let uv = Vec2::new(
             ((i as f32 + st[0]) / cx).min(1.0) + self.half_texel(),
@@ -218,13 +273,53 @@ impl Envmap {
     /// escaped ray weighed by MIS needs both).
     #[inline]
     pub(super) fn eval_pdf(&self, d: Vec3) -> (Rgb, f32) {
+        self.eval_pdf_at(self.lookup(d))
+    }
+
+    /// [`Envmap::eval_pdf`] of many directions (`out[k]` of `ds[k]`, the same bits): every
+    /// direction's cell first, its four texels prefetched, then the blends, so that a
+    /// batch's misses overlap. `cells` is scratch of `ds.len()` entries.
+    pub fn eval_pdf_many(&self, ds: &[Vec3], cells: &mut [EnvLookup], out: &mut [(Rgb, f32)]) {
+        let (cells, out) = (&mut cells[..ds.len()], &mut out[..ds.len()]);
+        let nx = self.width as usize + 1;
+        let texels = self.tables.texels.as_ptr();
+        for (c, d) in cells.iter_mut().zip(ds) {
+            *c = self.lookup(*d);
+            let t = texels.wrapping_add(c.i as usize);
+            for p in [
+                t,
+                t.wrapping_add(1),
+                t.wrapping_add(nx),
+                t.wrapping_add(nx + 1),
+            ] {
+                prefetch(p);
+            }
+        }
+        for (c, o) in cells.iter().zip(out) {
+            *o = self.eval_pdf_at(*c);
+        }
+    }
+
+    /// The cell of a world direction ([`Envmap::eval_pdf`]'s first half).
+    #[inline(always)]
+    fn lookup(&self, d: Vec3) -> EnvLookup {
         let v = self.tables.to_local * d;
         // `sin θ` of the direction itself, `√(x² + z²)`, rather than `sin(acos(y))`; the
         // same root gives θ (`local_to_uv_sin`).
         let sin_theta = (v.x * v.x + v.z * v.z).sqrt();
         let (i, w) = self.cell(Self::local_to_uv_sin(v, sin_theta));
-        let c = self.blend(i, w);
-        let inv_sin_theta = 1.0 / sin_theta.max(DR_EPSILON);
+        EnvLookup {
+            i: i as u32,
+            w,
+            sin_theta,
+        }
+    }
+
+    /// Radiance and pdf from a looked-up cell ([`Envmap::eval_pdf`]'s second half).
+    #[inline(always)]
+    fn eval_pdf_at(&self, l: EnvLookup) -> (Rgb, f32) {
+        let c = self.blend(l.i as usize, l.w);
+        let inv_sin_theta = 1.0 / l.sin_theta.max(DR_EPSILON);
         (
             c.truncate() * self.scale,
             c.w * inv_sin_theta * INV_TWO_PI_SQ,
@@ -249,6 +344,17 @@ impl Envmap {
             atan2(sin_theta, v.y) * INV_PI,
         )
     }
+}
+
+/// An escaped direction's place in an [`Envmap`]'s grid, between the two halves of
+/// [`Envmap::eval_pdf`] (the batched form prefetches the cell's texels in between).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct EnvLookup {
+    /// The cell's first vertex (index into the padded grid).
+    i: u32,
+    /// The position in the cell.
+    w: Vec2,
+    sin_theta: f32,
 }
 
 /// `x − ⌊x⌋` (the same bits, up to the sign of a zero result), with the floor taken by comparisons on `[−1, 2)`
@@ -290,4 +396,88 @@ pub(crate) fn from_props(b: &mut Builder<'_>, p: &Props<'_>) -> crate::Result<su
     let env = Envmap::load(&path, scale, to_world)
         .map_err(|e| p.err(format!("cannot load \"{}\": {e}", path.display())))?;
     Ok(super::Emitter::Envmap(env))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::emitter::Emitter;
+    use rand::{RngExt, SeedableRng, rngs::SmallRng};
+
+    /// The batched lookups return, lane by lane, the bits of the single ones: the stream
+    /// kernel's image rests on it. A map with black rows and columns (empty strips and
+    /// cells, which the guided searches must skip) and a rotated frame; the batch of
+    /// variates includes 0, values next to 1 and the CDF's own steps, of every batch length
+    /// up to 70.
+    #[test]
+    fn batched_lookups_equal_single_lookups_bit_for_bit() {
+        let (w, h) = (37u32, 19u32);
+        let mut rng = SmallRng::seed_from_u64(7);
+        let pixels: Vec<Rgb> = (0..w * h)
+            .map(|i| {
+                let (x, y) = (i % w, i / w);
+                if x % 7 == 3 || y == 5 {
+                    Rgb::ZERO
+                } else {
+                    Rgb::new(rng.random(), rng.random::<f32>() * 4.0, rng.random())
+                }
+            })
+            .collect();
+        let to_world = Mat4::from_rotation_y(0.7) * Mat4::from_rotation_x(-0.3);
+        let env = Envmap::from_rgb(w, h, pixels, 1.5, to_world);
+        let em = Emitter::Envmap(env.clone());
+        let mut us: Vec<[f32; 2]> = (0..200).map(|_| [rng.random(), rng.random()]).collect();
+        us.extend([
+            [0.0, 0.0],
+            [1.0 - f32::EPSILON / 2.0; 2],
+            [0.5, 0.0],
+            [0.0, 0.999_999],
+        ]);
+        let ds: Vec<Vec3> = (0..200)
+            .map(|_| crate::warp::square_to_uniform_sphere([rng.random(), rng.random()]))
+            .chain([Vec3::Y, -Vec3::Y, Vec3::X, -Vec3::Z])
+            .collect();
+        let key = |s: &Option<EmitterSample>| {
+            s.map(|s| (s.d.to_array(), s.pdf, s.weight.to_array()).map_bits())
+        };
+        for n in (0..=70).chain([us.len()]) {
+            let (u, d) = (&us[..n.min(us.len())], &ds[..n.min(ds.len())]);
+            let mut walks = vec![CellWalk::default(); u.len()];
+            let mut out = vec![None; u.len()];
+            env.sample_many(u, &mut walks, &mut out);
+            for (k, uk) in u.iter().enumerate() {
+                assert_eq!(
+                    key(&out[k]),
+                    key(&em.sample_direction(Vec3::ZERO, *uk)),
+                    "u = {uk:?}"
+                );
+            }
+            let mut cells = vec![EnvLookup::default(); d.len()];
+            let mut looked = vec![(Rgb::ZERO, 0.0); d.len()];
+            env.eval_pdf_many(d, &mut cells, &mut looked);
+            for (k, dk) in d.iter().enumerate() {
+                let (le, pdf) = em.eval_pdf_environment(*dk);
+                assert_eq!(
+                    looked[k].0.to_array().map(f32::to_bits),
+                    le.to_array().map(f32::to_bits)
+                );
+                assert_eq!(looked[k].1.to_bits(), pdf.to_bits(), "d = {dk:?}");
+            }
+        }
+    }
+
+    trait MapBits {
+        type Out;
+        fn map_bits(self) -> Self::Out;
+    }
+    impl MapBits for ([f32; 3], f32, [f32; 3]) {
+        type Out = ([u32; 3], u32, [u32; 3]);
+        fn map_bits(self) -> Self::Out {
+            (
+                self.0.map(f32::to_bits),
+                self.1.to_bits(),
+                self.2.map(f32::to_bits),
+            )
+        }
+    }
 }

@@ -14,6 +14,7 @@
 use super::KernelStats;
 use super::capture::RayLog;
 use super::dims;
+use crate::emitter::{Emitter, EmitterSample};
 use crate::math::{Ray, Rgb, Vec3, mis_power};
 use crate::sampler::{SampleKey, Sampler};
 use crate::scene::{Scene, SurfaceHit};
@@ -56,8 +57,15 @@ fn trace<S: Sampler + ?Sized, L: RayLog, const MIS: bool>(
         stats.rays += 1;
         let hit = scene.intersect(&ray);
         log.closest(scene, &ray, hit.is_some());
-        let (next, value) =
-            vertex::<S, MIS>(scene, sampler, &mut p, &ray, hit.as_ref(), &mut shadow);
+        let (next, value) = vertex::<S, _, MIS>(
+            scene,
+            sampler,
+            &mut p,
+            &ray,
+            hit.as_ref(),
+            &mut shadow,
+            &mut AtOnce,
+        );
         if let Some(v) = value {
             stats.shadow_rays += 1;
             let occluded = scene.occluded(&shadow);
@@ -119,23 +127,97 @@ impl PathState {
     }
 }
 
+/// Where [`vertex`] gets its two emitter lookups, the next-event sample at a surface and
+/// the environment's radiance and pdf along an escaped ray: the scalar loop computes them
+/// as it goes ([`AtOnce`]); the stream kernel computes a bounce's in batches beforehand
+/// (table lookups whose cache misses then overlap across paths) and hands each path its
+/// own. Both are pure functions of the path's state, so where they are computed cannot
+/// change a bit.
+pub(super) trait EmitterQueries {
+    /// The emitter sample [`light_query`] asks for at `si` (`None`: no query, or the
+    /// emitter's sample is empty).
+    fn light<S: Sampler + ?Sized>(
+        &mut self,
+        scene: &Scene,
+        sampler: &S,
+        p: &PathState,
+        si: &SurfaceHit,
+    ) -> Option<EmitterSample>;
+    /// The environment's radiance along `d` and, with `pdf`, its solid-angle pdf
+    /// (`Emitter::eval_pdf_environment`; without `pdf`, the pdf is not read).
+    fn environment(&mut self, env: &Emitter, d: Vec3, pdf: bool) -> (Rgb, f32);
+}
+
+/// The scalar loop's [`EmitterQueries`]: each lookup when the vertex asks.
+pub(super) struct AtOnce;
+
+impl EmitterQueries for AtOnce {
+    #[inline(always)]
+    fn light<S: Sampler + ?Sized>(
+        &mut self,
+        scene: &Scene,
+        sampler: &S,
+        p: &PathState,
+        si: &SurfaceHit,
+    ) -> Option<EmitterSample> {
+        let (li, u) = light_query(scene, sampler, p, si)?;
+        scene.emitters()[li as usize].sample_direction(si.p, u)
+    }
+    #[inline(always)]
+    fn environment(&mut self, env: &Emitter, d: Vec3, pdf: bool) -> (Rgb, f32) {
+        if pdf {
+            env.eval_pdf_environment(d)
+        } else {
+            (env.eval_environment(d), 0.0)
+        }
+    }
+}
+
+/// The emitter and variates of path `p`'s next-event estimation at `si`, or `None` where the
+/// vertex samples no emitter: the path ends here by depth, there are no emitters, or the
+/// BSDF has no smooth lobe (Mitsuba's `path.cpp`). Lights are chosen uniformly.
+#[inline(always)]
+pub(super) fn light_query<S: Sampler + ?Sized>(
+    scene: &Scene,
+    sampler: &S,
+    p: &PathState,
+    si: &SurfaceHit,
+) -> Option<(u32, [f32; 2])> {
+    let max_depth = scene.integrator().max_depth;
+    let n_lights = scene.emitters().len() as u32;
+    if (max_depth >= 0 && p.depth as i64 + 1 >= max_depth as i64)
+        || n_lights == 0
+        || !scene.bsdf_has_smooth(si.bsdf)
+    {
+        return None;
+    }
+    let base = dims::bounce_base(p.depth);
+    let li = if n_lights == 1 {
+        0
+    } else {
+        let u_sel = sampler.sample_1d(p.key, base + dims::LIGHT_SELECT);
+        ((u_sel * n_lights as f32) as u32).min(n_lights - 1)
+    };
+    Some((li, sampler.sample_2d(p.key, base + dims::LIGHT_2D)))
+}
+
 /// One vertex of the path loop for path `p`, whose ray `ray` found `si`: adds
 /// the emission seen, writes the emitter-sampled shadow ray into `shadow` and returns the
 /// radiance it carries if unoccluded (`None`: no shadow ray), and returns the next ray
 /// (`None`: the path ends). Both kernels run it: [`trace`] traces the shadow ray at once,
 /// [`super::stream`] with the batch's other shadow rays.
 #[inline(always)]
-pub(super) fn vertex<S: Sampler + ?Sized, const MIS: bool>(
+pub(super) fn vertex<S: Sampler + ?Sized, Q: EmitterQueries, const MIS: bool>(
     scene: &Scene,
     sampler: &S,
     p: &mut PathState,
     ray: &Ray,
     si: Option<&SurfaceHit>,
     shadow: &mut Ray,
+    queries: &mut Q,
 ) -> (Option<Ray>, Option<Rgb>) {
     let integ = scene.integrator();
     let emitters = scene.emitters();
-    let n_lights = emitters.len() as u32;
     let sel_pdf = scene.light_selection_pdf();
     let key = p.key;
     let visible_emitter = !(p.depth == 0 && integ.hide_emitters);
@@ -143,9 +225,9 @@ pub(super) fn vertex<S: Sampler + ?Sized, const MIS: bool>(
     let Some(si) = si else {
         if let (true, Some((_, env))) = (visible_emitter, scene.environment()) {
             let (le, w) = if p.prev_delta || !MIS {
-                (env.eval_environment(ray.d), 1.0)
+                (queries.environment(env, ray.d, false).0, 1.0)
             } else {
-                let (le, pdf) = env.eval_pdf_environment(ray.d);
+                let (le, pdf) = queries.environment(env, ray.d, true);
                 (le, mis_power(p.prev_pdf, pdf * sel_pdf))
             };
             p.result += p.throughput * le * w;
@@ -179,29 +261,20 @@ pub(super) fn vertex<S: Sampler + ?Sized, const MIS: bool>(
     // Emitter sampling: as the scalar loop, with the shadow ray handed back instead of
     // traced here.
     let mut value = None;
-    if n_lights > 0 && scene.bsdf_has_smooth(si.bsdf) {
-        let li = if n_lights == 1 {
-            0
-        } else {
-            let u_sel = sampler.sample_1d(key, base + dims::LIGHT_SELECT);
-            ((u_sel * n_lights as f32) as u32).min(n_lights - 1)
-        };
-        let u_light = sampler.sample_2d(key, base + dims::LIGHT_2D);
-        if let Some(es) = emitters[li as usize].sample_direction(si.p, u_light)
-            && es.pdf > 0.0
-            && es.weight != Rgb::ZERO
-        {
-            let wo = si.frame.to_local(es.d);
-            let (f, bsdf_pdf) = bsdf.eval_pdf(sp, wi, wo);
-            if f != Rgb::ZERO {
-                *shadow = si.spawn_shadow_ray(es.d, es.dist);
-                let w = if es.delta || !MIS {
-                    1.0
-                } else {
-                    mis_power(es.pdf * sel_pdf, bsdf_pdf)
-                };
-                value = Some(p.throughput * f * es.weight * (w / sel_pdf));
-            }
+    if let Some(es) = queries.light(scene, sampler, p, si)
+        && es.pdf > 0.0
+        && es.weight != Rgb::ZERO
+    {
+        let wo = si.frame.to_local(es.d);
+        let (f, bsdf_pdf) = bsdf.eval_pdf(sp, wi, wo);
+        if f != Rgb::ZERO {
+            *shadow = si.spawn_shadow_ray(es.d, es.dist);
+            let w = if es.delta || !MIS {
+                1.0
+            } else {
+                mis_power(es.pdf * sel_pdf, bsdf_pdf)
+            };
+            value = Some(p.throughput * f * es.weight * (w / sel_pdf));
         }
     }
 

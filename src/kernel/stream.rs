@@ -23,6 +23,9 @@
 use super::KernelStats;
 use super::path::{self, PathState};
 use crate::accel::Hit;
+use crate::emitter::distribution::CellWalk;
+use crate::emitter::envmap::EnvLookup;
+use crate::emitter::{Emitter, EmitterSample};
 use crate::film::{PixelAccum, Rect};
 use crate::math::{Ray, Rgb, Vec3};
 use crate::sampler::{SampleKey, Sampler};
@@ -58,6 +61,53 @@ struct Batch {
     shadow_path: [u8; BATCH],
     shadow_value: [Rgb; BATCH],
     occluded: [bool; BATCH],
+    /// This bounce's emitter lookups, by live position ([`Precomputed`]).
+    looked_up: Lookups,
+}
+
+/// A bounce's emitter lookups for its live paths, computed before their vertices
+/// ([`path::EmitterQueries`]): each path's next-event sample and, for escaped rays, the
+/// environment's radiance and pdf. The environment map's, the lookups that miss the cache
+/// (a 2k-texel-wide map's tables are megabytes), run batched over the bounce
+/// ([`crate::emitter::Envmap::sample_many`], [`crate::emitter::Envmap::eval_pdf_many`]); the rest per path.
+struct Lookups {
+    /// By live position: the next-event sample, and the environment's `(radiance, pdf)`.
+    light: [Option<EmitterSample>; BATCH],
+    env: [(Rgb, f32); BATCH],
+    /// The batched requests: live positions, their variates or directions, scratch and
+    /// results.
+    env_sample_lane: [u8; BATCH],
+    env_sample_u: [[f32; 2]; BATCH],
+    env_sample_walk: [CellWalk; BATCH],
+    env_sample_out: [Option<EmitterSample>; BATCH],
+    escaped_lane: [u8; BATCH],
+    escaped_d: [Vec3; BATCH],
+    escaped_cell: [EnvLookup; BATCH],
+    escaped_out: [(Rgb, f32); BATCH],
+}
+
+/// [`path::EmitterQueries`] from a bounce's [`Lookups`], for the path at live position
+/// `lane`.
+struct Precomputed<'a> {
+    lookups: &'a Lookups,
+    lane: usize,
+}
+
+impl path::EmitterQueries for Precomputed<'_> {
+    #[inline(always)]
+    fn light<S: Sampler + ?Sized>(
+        &mut self,
+        _: &Scene,
+        _: &S,
+        _: &PathState,
+        _: &SurfaceHit,
+    ) -> Option<EmitterSample> {
+        self.lookups.light[self.lane]
+    }
+    #[inline(always)]
+    fn environment(&mut self, _: &Emitter, _: Vec3, _: bool) -> (Rgb, f32) {
+        self.lookups.env[self.lane]
+    }
 }
 
 pub(super) const NO_RAY: Ray = Ray {
@@ -116,6 +166,18 @@ fn render_rect_mis<S: Sampler + ?Sized, const MIS: bool>(
         shadow_path: [0; BATCH],
         shadow_value: [Rgb::ZERO; BATCH],
         occluded: [false; BATCH],
+        looked_up: Lookups {
+            light: [None; BATCH],
+            env: [(Rgb::ZERO, 0.0); BATCH],
+            env_sample_lane: [0; BATCH],
+            env_sample_u: [[0.0; 2]; BATCH],
+            env_sample_walk: [CellWalk::default(); BATCH],
+            env_sample_out: [None; BATCH],
+            escaped_lane: [0; BATCH],
+            escaped_d: [Vec3::ZERO; BATCH],
+            escaped_cell: [EnvLookup::default(); BATCH],
+            escaped_out: [(Rgb::ZERO, 0.0); BATCH],
+        },
     };
     let w = rect.width();
     let mut n = 0usize;
@@ -170,6 +232,7 @@ fn run_batch<S: Sampler + ?Sized, const MIS: bool>(
             &mut b.records[..n_live],
         );
         stats.rays += n_live as u64;
+        look_up_emitters(scene, sampler, b, n_live);
 
         let mut n_shadow = 0usize;
         let mut n_next = 0usize;
@@ -179,8 +242,19 @@ fn run_batch<S: Sampler + ?Sized, const MIS: bool>(
             // SAFETY: `surface_hits` wrote the record of every hit.
             let si = b.hits[j].map(|_| unsafe { b.records[j].assume_init_ref() });
             let shadow = &mut b.shadow_rays[n_shadow];
-            let (next, value) =
-                path::vertex::<S, MIS>(scene, sampler, &mut b.paths[i], &ray, si, shadow);
+            let mut queries = Precomputed {
+                lookups: &b.looked_up,
+                lane: j,
+            };
+            let (next, value) = path::vertex::<S, _, MIS>(
+                scene,
+                sampler,
+                &mut b.paths[i],
+                &ray,
+                si,
+                shadow,
+                &mut queries,
+            );
             if let Some(v) = value {
                 b.shadow_path[n_shadow] = i as u8;
                 b.shadow_value[n_shadow] = v;
@@ -213,5 +287,69 @@ fn run_batch<S: Sampler + ?Sized, const MIS: bool>(
             stats.nonfinite += 1;
         }
         out[p.slot as usize].add(l);
+    }
+}
+
+/// The emitter lookups of the live paths' vertices this bounce ([`Lookups`]): every
+/// lookup [`path::vertex`] will ask for, and no other (the same [`path::light_query`]
+/// decides), so that a vertex's [`Precomputed`] answer is the one [`path::AtOnce`] would
+/// compute.
+fn look_up_emitters<S: Sampler + ?Sized>(scene: &Scene, sampler: &S, b: &mut Batch, n_live: usize) {
+    let emitters = scene.emitters();
+    let env = scene.environment();
+    let envmap = match env {
+        Some((i, Emitter::Envmap(e))) => Some((i, e)),
+        _ => None,
+    };
+    let l = &mut b.looked_up;
+    let (mut n_env_sample, mut n_escaped) = (0usize, 0usize);
+    for j in 0..n_live {
+        let p = &b.paths[b.live[j] as usize];
+        if b.hits[j].is_some() {
+            // SAFETY: `surface_hits` wrote the record of every hit.
+            let si = unsafe { b.records[j].assume_init_ref() };
+            l.light[j] = None;
+            if let Some((li, u)) = path::light_query(scene, sampler, p, si) {
+                match envmap {
+                    Some((ei, _)) if ei == li => {
+                        l.env_sample_lane[n_env_sample] = j as u8;
+                        l.env_sample_u[n_env_sample] = u;
+                        n_env_sample += 1;
+                    }
+                    _ => l.light[j] = emitters[li as usize].sample_direction(si.p, u),
+                }
+            }
+        } else if let Some((_, e)) = env {
+            let d = b.trace_rays[j].d;
+            if envmap.is_some() {
+                l.escaped_lane[n_escaped] = j as u8;
+                l.escaped_d[n_escaped] = d;
+                n_escaped += 1;
+            } else {
+                l.env[j] = e.eval_pdf_environment(d);
+            }
+        }
+    }
+    if let Some((_, e)) = envmap {
+        if n_env_sample > 0 {
+            e.sample_many(
+                &l.env_sample_u[..n_env_sample],
+                &mut l.env_sample_walk,
+                &mut l.env_sample_out,
+            );
+            for k in 0..n_env_sample {
+                l.light[l.env_sample_lane[k] as usize] = l.env_sample_out[k];
+            }
+        }
+        if n_escaped > 0 {
+            e.eval_pdf_many(
+                &l.escaped_d[..n_escaped],
+                &mut l.escaped_cell,
+                &mut l.escaped_out,
+            );
+            for k in 0..n_escaped {
+                l.env[l.escaped_lane[k] as usize] = l.escaped_out[k];
+            }
+        }
     }
 }
