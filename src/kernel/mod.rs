@@ -259,16 +259,29 @@ pub(crate) fn camera_ray_from<S: Sampler + ?Sized>(
     key: SampleKey,
 ) -> crate::math::Ray {
     let camera = ray_gen.camera();
-    let u = sampler.sample_2d(key, dims::FILM);
-    let film = scene
-        .film_sampler()
-        .position(key.pixel, u, camera.width, camera.height);
+    let film = film_position(scene, sampler, ray_gen, key);
     let lens = if camera.has_lens() {
         sampler.sample_2d(key, dims::LENS)
     } else {
         [0.5; 2]
     };
     ray_gen.generate_ray(film, lens)
+}
+
+/// The film position of sample `key`'s camera ray: pixel plus the reconstruction filter's
+/// sample of dimensions [`dims::FILM`] (the first half of [`camera_ray_from`]).
+#[inline]
+pub(crate) fn film_position<S: Sampler + ?Sized>(
+    scene: &Scene,
+    sampler: &S,
+    ray_gen: &RayGen<'_>,
+    key: SampleKey,
+) -> crate::math::Vec2 {
+    let camera = ray_gen.camera();
+    let u = sampler.sample_2d(key, dims::FILM);
+    scene
+        .film_sampler()
+        .position(key.pixel, u, camera.width, camera.height)
 }
 
 /// The scene's integrator for one camera ray: the seam between the pixel loop and the

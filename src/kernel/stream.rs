@@ -27,9 +27,9 @@ use crate::emitter::distribution::CellWalk;
 use crate::emitter::envmap::EnvLookup;
 use crate::emitter::{Emitter, EmitterSample};
 use crate::film::{PixelAccum, Rect};
-use crate::math::{Ray, Rgb, Vec3};
+use crate::math::{Ray, Rgb, Vec2, Vec3};
 use crate::sampler::{SampleKey, Sampler};
-use crate::scene::camera::RayGen;
+use crate::scene::camera::{RAY_LANES, RayGen};
 use crate::scene::{HitScratch, Scene, SurfaceHit};
 use std::mem::MaybeUninit;
 use std::ops::Range;
@@ -45,6 +45,11 @@ const _: () = assert!(BATCH <= 256);
 /// Per-batch scratch, kept on the stack (no allocation per batch).
 struct Batch {
     paths: [PathState; BATCH],
+    /// The samples being filled in, and their camera rays' film positions (a pinhole's
+    /// rays are then generated 16 at a time, [`RayGen::pinhole_rays`]).
+    keys: [SampleKey; BATCH],
+    slots: [u32; BATCH],
+    films: [Vec2; BATCH],
     /// The next ray of each path (by path index).
     rays: [Ray; BATCH],
     /// Live paths, in fill order.
@@ -66,8 +71,8 @@ struct Batch {
 }
 
 /// A bounce's emitter lookups for its live paths, computed before their vertices
-/// ([`path::EmitterQueries`]): each path's next-event sample and, for escaped rays, the
-/// environment's radiance and pdf. The environment map's, the lookups that miss the cache
+/// ([`path::EmitterQueries`]) in scenes lit by an environment map: each path's next-event
+/// sample and, for escaped rays, the environment's radiance and pdf. The environment map's, the lookups that miss the cache
 /// (a 2k-texel-wide map's tables are megabytes), run batched over the bounce
 /// ([`crate::emitter::Envmap::sample_many`], [`crate::emitter::Envmap::eval_pdf_many`]); the rest per path.
 struct Lookups {
@@ -87,9 +92,10 @@ struct Lookups {
 }
 
 /// [`path::EmitterQueries`] from a bounce's [`Lookups`], for the path at live position
-/// `lane`.
+/// `lane`; without an environment map (`lookups` is `None`: nothing worth batching) the
+/// lookups are made as the vertex asks, as [`path::AtOnce`] does.
 struct Precomputed<'a> {
-    lookups: &'a Lookups,
+    lookups: Option<&'a Lookups>,
     lane: usize,
 }
 
@@ -97,16 +103,22 @@ impl path::EmitterQueries for Precomputed<'_> {
     #[inline(always)]
     fn light<S: Sampler + ?Sized>(
         &mut self,
-        _: &Scene,
-        _: &S,
-        _: &PathState,
-        _: &SurfaceHit,
+        scene: &Scene,
+        sampler: &S,
+        p: &PathState,
+        si: &SurfaceHit,
     ) -> Option<EmitterSample> {
-        self.lookups.light[self.lane]
+        match self.lookups {
+            Some(l) => l.light[self.lane],
+            None => path::AtOnce.light(scene, sampler, p, si),
+        }
     }
     #[inline(always)]
-    fn environment(&mut self, _: &Emitter, _: Vec3, _: bool) -> (Rgb, f32) {
-        self.lookups.env[self.lane]
+    fn environment(&mut self, env: &Emitter, d: Vec3, pdf: bool) -> (Rgb, f32) {
+        match self.lookups {
+            Some(l) => l.env[self.lane],
+            None => path::AtOnce.environment(env, d, pdf),
+        }
     }
 }
 
@@ -156,6 +168,9 @@ fn render_rect_mis<S: Sampler + ?Sized, const MIS: bool>(
     );
     let mut b = Batch {
         paths: [blank; BATCH],
+        keys: [blank.key; BATCH],
+        slots: [0; BATCH],
+        films: [Vec2::ZERO; BATCH],
         rays: [NO_RAY; BATCH],
         live: [0; BATCH],
         trace_rays: [NO_RAY; BATCH],
@@ -180,6 +195,7 @@ fn render_rect_mis<S: Sampler + ?Sized, const MIS: bool>(
         },
     };
     let w = rect.width();
+    let pinhole = ray_gen.is_pinhole();
     let mut n = 0usize;
     for y in rect.y0..rect.y1 {
         for x in rect.x0..rect.x1 {
@@ -189,11 +205,20 @@ fn render_rect_mis<S: Sampler + ?Sized, const MIS: bool>(
                     pixel: [x, y],
                     index,
                 };
-                let ray = super::camera_ray_from(scene, sampler, ray_gen, key);
-                b.paths[n] = PathState::new(key, slot, &ray);
-                b.rays[n] = ray;
+                if pinhole {
+                    b.keys[n] = key;
+                    b.slots[n] = slot;
+                    b.films[n] = super::film_position(scene, sampler, ray_gen, key);
+                } else {
+                    let ray = super::camera_ray_from(scene, sampler, ray_gen, key);
+                    b.paths[n] = PathState::new(key, slot, &ray);
+                    b.rays[n] = ray;
+                }
                 n += 1;
                 if n == BATCH {
+                    if pinhole {
+                        pinhole_camera_rays(ray_gen, &mut b, n);
+                    }
                     run_batch::<S, MIS>(scene, sampler, &mut b, n, out, stats);
                     n = 0;
                 }
@@ -201,7 +226,23 @@ fn render_rect_mis<S: Sampler + ?Sized, const MIS: bool>(
         }
     }
     if n > 0 {
+        if pinhole {
+            pinhole_camera_rays(ray_gen, &mut b, n);
+        }
         run_batch::<S, MIS>(scene, sampler, &mut b, n, out, stats);
+    }
+}
+
+/// The camera rays and fresh path states of the first `n` samples filled in (keys, slots,
+/// film positions), a pinhole's rays [`RAY_LANES`] at a time: the rays
+/// [`super::camera_ray_from`] gives, bit for bit.
+fn pinhole_camera_rays(ray_gen: &RayGen<'_>, b: &mut Batch, n: usize) {
+    for c in (0..n).step_by(RAY_LANES) {
+        let e = (c + RAY_LANES).min(n);
+        ray_gen.pinhole_rays(&b.films[c..e], &mut b.rays[c..e]);
+    }
+    for i in 0..n {
+        b.paths[i] = PathState::new(b.keys[i], b.slots[i], &b.rays[i]);
     }
 }
 
@@ -216,6 +257,7 @@ fn run_batch<S: Sampler + ?Sized, const MIS: bool>(
     stats: &mut KernelStats,
 ) {
     let accel = scene.accel();
+    let has_envmap = matches!(scene.environment(), Some((_, Emitter::Envmap(_))));
     for (i, l) in b.live[..n].iter_mut().enumerate() {
         *l = i as u8;
     }
@@ -232,7 +274,10 @@ fn run_batch<S: Sampler + ?Sized, const MIS: bool>(
             &mut b.records[..n_live],
         );
         stats.rays += n_live as u64;
-        look_up_emitters(scene, sampler, b, n_live);
+        let batched = has_envmap && {
+            look_up_emitters(scene, sampler, b, n_live);
+            true
+        };
 
         let mut n_shadow = 0usize;
         let mut n_next = 0usize;
@@ -243,7 +288,7 @@ fn run_batch<S: Sampler + ?Sized, const MIS: bool>(
             let si = b.hits[j].map(|_| unsafe { b.records[j].assume_init_ref() });
             let shadow = &mut b.shadow_rays[n_shadow];
             let mut queries = Precomputed {
-                lookups: &b.looked_up,
+                lookups: batched.then_some(&b.looked_up),
                 lane: j,
             };
             let (next, value) = path::vertex::<S, _, MIS>(

@@ -230,6 +230,49 @@ impl<'a> RayGen<'a> {
         Ray::new(o, d, c.far_clip - c.near_clip)
     }
 
+    /// Whether [`RayGen::generate_ray`] is the pinhole's, the case
+    /// [`RayGen::pinhole_rays`] computes in vector form.
+    #[inline]
+    pub fn is_pinhole(&self) -> bool {
+        !self.cam.orthographic && self.cam.lens.is_none()
+    }
+
+    /// [`RayGen::generate_ray`] of a pinhole camera for each of `film` (at most
+    /// [`RAY_LANES`]) into `out`, bit for bit, computed across the rays in vector form:
+    /// [`RayGen::pinhole_ray`]'s operations in its order, lane by lane (IEEE division and
+    /// square root are exact in every vector width; no FMA). Its six divisions a ray made
+    /// camera rays about a tenth of `bunny_envmap`'s render (issue #15); sixteen lanes
+    /// share each vector division.
+    pub fn pinhole_rays(&self, film: &[Vec2], out: &mut [Ray]) {
+        debug_assert!(self.is_pinhole() && film.len() <= RAY_LANES && out.len() >= film.len());
+        let mut v = PinholeLanes::default();
+        for (k, f) in film.iter().enumerate() {
+            (v.fx[k], v.fy[k]) = (f.x, f.y);
+        }
+        let c = PinholeConsts::of(self);
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the feature was detected just above.
+                unsafe { pinhole_lanes_avx512(&c, &mut v) };
+            } else if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: as above.
+                unsafe { pinhole_lanes_avx2(&c, &mut v) };
+            } else {
+                pinhole_lanes(&c, &mut v);
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        pinhole_lanes(&c, &mut v);
+        for (k, r) in out[..film.len()].iter_mut().enumerate() {
+            *r = Ray::new(
+                Vec3::new(v.ox[k], v.oy[k], v.oz[k]),
+                Vec3::new(v.dx[k], v.dy[k], v.dz[k]),
+                v.tmax[k],
+            );
+        }
+    }
+
     #[inline]
     fn pinhole_ray(&self, film: Vec2) -> Ray {
         let c = self.cam;
@@ -447,9 +490,152 @@ fn orthographic_from_props(p: &Props<'_>, base: SensorBase) -> crate::Result<Cam
     })
 }
 
+/// Rays per call of [`RayGen::pinhole_rays`].
+pub const RAY_LANES: usize = 16;
+
+/// [`RayGen::pinhole_ray`]'s inputs and outputs as structure-of-arrays lanes.
+#[derive(Default)]
+struct PinholeLanes {
+    fx: [f32; RAY_LANES],
+    fy: [f32; RAY_LANES],
+    ox: [f32; RAY_LANES],
+    oy: [f32; RAY_LANES],
+    oz: [f32; RAY_LANES],
+    dx: [f32; RAY_LANES],
+    dy: [f32; RAY_LANES],
+    dz: [f32; RAY_LANES],
+    tmax: [f32; RAY_LANES],
+}
+
+/// The per-camera values [`RayGen::pinhole_ray`] reads.
+struct PinholeConsts {
+    width: f32,
+    height: f32,
+    tan_half: f32,
+    aspect: f32,
+    /// `to_world`'s first three columns (x, y, z of each).
+    axes: [[f32; 3]; 3],
+    origin: [f32; 3],
+    near: f32,
+    far: f32,
+}
+
+impl PinholeConsts {
+    fn of(g: &RayGen<'_>) -> PinholeConsts {
+        let c = g.cam;
+        let m = &c.to_world;
+        PinholeConsts {
+            width: c.width as f32,
+            height: c.height as f32,
+            tan_half: g.tan_half,
+            aspect: g.aspect,
+            axes: [
+                m.x_axis.truncate().to_array(),
+                m.y_axis.truncate().to_array(),
+                m.z_axis.truncate().to_array(),
+            ],
+            origin: g.pinhole_origin.to_array(),
+            near: c.near_clip,
+            far: c.far_clip,
+        }
+    }
+}
+
+/// The lanes of [`RayGen::pinhole_rays`]: `film_to_plane`, `1 / |local|`, glam's
+/// `transform_vector3` (`x·X + y·Y + z·Z`, in that order) and `normalize` (`v · (1 / |v|)`,
+/// `|v| = √((x² + y²) + z²)`), the clip distances and the origin, as the scalar code.
+#[inline(always)]
+fn pinhole_lanes(c: &PinholeConsts, v: &mut PinholeLanes) {
+    for k in 0..RAY_LANES {
+        let sx = v.fx[k] / c.width;
+        let sy = v.fy[k] / c.height;
+        let lx = (1.0 - 2.0 * sx) * c.tan_half;
+        let ly = (1.0 - 2.0 * sy) * c.tan_half / c.aspect;
+        let lz = 1.0f32;
+        let inv_len = 1.0 / ((lx * lx + ly * ly) + lz * lz).sqrt();
+        let (ax, ay, az) = (lx * inv_len, ly * inv_len, lz * inv_len);
+        let [x, y, z] = c.axes;
+        let wx = (x[0] * ax + y[0] * ay) + z[0] * az;
+        let wy = (x[1] * ax + y[1] * ay) + z[1] * az;
+        let wz = (x[2] * ax + y[2] * ay) + z[2] * az;
+        let r = 1.0 / ((wx * wx + wy * wy) + wz * wz).sqrt();
+        let (dx, dy, dz) = (wx * r, wy * r, wz * r);
+        let t_near = c.near / inv_len;
+        let t_far = c.far / inv_len;
+        v.ox[k] = c.origin[0] + dx * t_near;
+        v.oy[k] = c.origin[1] + dy * t_near;
+        v.oz[k] = c.origin[2] + dz * t_near;
+        (v.dx[k], v.dy[k], v.dz[k]) = (dx, dy, dz);
+        v.tmax[k] = t_far - t_near;
+    }
+}
+
+/// [`pinhole_lanes`] compiled for AVX-512 (one vector per 16 lanes).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn pinhole_lanes_avx512(c: &PinholeConsts, v: &mut PinholeLanes) {
+    pinhole_lanes(c, v)
+}
+
+/// [`pinhole_lanes`] compiled for AVX2 (two vectors per 16 lanes).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn pinhole_lanes_avx2(c: &PinholeConsts, v: &mut PinholeLanes) {
+    pinhole_lanes(c, v)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The vector pinhole rays are the scalar ones bit for bit (the stream kernel's camera
+    /// rays rest on it): a rotated, translated, non-square camera with odd clip planes, film
+    /// positions over the whole film and its edges, every batch length up to 16.
+    #[test]
+    fn pinhole_rays_equal_scalar_rays_bit_for_bit() {
+        use rand::{RngExt, SeedableRng, rngs::SmallRng};
+        let cam = Camera {
+            to_world: Mat4::from_translation(Vec3::new(0.3, -2.0, 7.5))
+                * Mat4::from_rotation_y(2.1)
+                * Mat4::from_rotation_x(-0.4),
+            fov_x_deg: 37.3,
+            near_clip: 0.013,
+            far_clip: 977.0,
+            width: 301,
+            height: 173,
+            lens: None,
+            orthographic: false,
+            fov_spec: None,
+        };
+        let g = cam.ray_gen();
+        assert!(g.is_pinhole());
+        let mut rng = SmallRng::seed_from_u64(3);
+        let mut films: Vec<Vec2> = (0..400)
+            .map(|_| Vec2::new(rng.random::<f32>() * 301.0, rng.random::<f32>() * 173.0))
+            .collect();
+        films.extend([
+            Vec2::ZERO,
+            Vec2::new(300.999_98, 172.999_98),
+            Vec2::new(150.5, 86.5),
+        ]);
+        let bits = |r: &Ray| {
+            (
+                r.o.to_array().map(f32::to_bits),
+                r.d.to_array().map(f32::to_bits),
+                r.tmax.to_bits(),
+            )
+        };
+        for n in 0..=RAY_LANES {
+            for chunk in films.chunks(n.max(1)) {
+                let chunk = &chunk[..n.min(chunk.len())];
+                let mut out = [Ray::new(Vec3::ZERO, Vec3::Z, 0.0); RAY_LANES];
+                g.pinhole_rays(chunk, &mut out);
+                for (f, r) in chunk.iter().zip(&out) {
+                    assert_eq!(bits(r), bits(&g.generate_ray(*f, [0.5; 2])), "film {f:?}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn fov_axis_conversions_match_mitsuba() {

@@ -204,6 +204,9 @@ pub struct Scene {
     mesh_plain: Vec<bool>,
     /// The vector form of that batch arithmetic this CPU runs.
     hit_simd: hit_batch::HitSimd,
+    /// Whether the meshes' per-triangle and per-vertex arrays outgrow a core's L2, so that
+    /// [`Scene::surface_hits`] prefetches a batch's reads stage by stage.
+    prefetch_records: bool,
 }
 
 impl Scene {
@@ -345,6 +348,8 @@ impl Scene {
                 .map(|(m, a)| m.uvs.is_empty() && a.is_none())
                 .collect(),
             hit_simd: hit_batch::HitSimd::detect(),
+            prefetch_records: hit_batch::record_bytes(&desc.meshes)
+                > hit_batch::PREFETCH_FROM_BYTES,
             offset_floor,
             env: envs.first().copied(),
             film_sampler: FilmSampler::new(desc.film.filter),

@@ -17,11 +17,26 @@
 
 use super::{Scene, SurfaceHit};
 use crate::accel::{Hit, Prim};
-use crate::math::{Frame, RAY_EPSILON, Ray, Vec2, Vec3};
+use crate::math::{Frame, RAY_EPSILON, Ray, Vec2, Vec3, prefetch};
 use std::mem::MaybeUninit;
 
 /// Hits computed together.
 const LANES: usize = 16;
+
+/// Mesh data above which [`Scene::surface_hits`] prefetches its reads: a core's L2 on the
+/// machines measured (1 MiB, AMD EPYC); below it the reads hit cache and the prefetch
+/// passes would only be work (measured: cbox's instruction count rose, large-mesh's render
+/// time fell, `docs/accel.md`).
+pub(super) const PREFETCH_FROM_BYTES: usize = 1 << 20;
+
+/// The bytes of the arrays a triangle's record reads: the triangle → mesh map (4 bytes per
+/// triangle), vertex indices, positions and normals.
+pub(super) fn record_bytes(meshes: &[crate::scene::Mesh]) -> usize {
+    meshes
+        .iter()
+        .map(|m| m.indices.len() * (12 + 4) + (m.positions.len() + m.normals.len()) * 12)
+        .sum()
+}
 
 /// Scratch space of [`Scene::surface_hits`], made once per batch owner (about 5 KB, too
 /// much to clear per call): lanes past a group's count hold stale values, computed on and
@@ -263,6 +278,9 @@ impl Scene {
         out: &mut [MaybeUninit<SurfaceHit>],
     ) {
         debug_assert!(rays.len() == hits.len() && hits.len() == out.len());
+        if self.prefetch_records {
+            self.prefetch_record_reads(hits);
+        }
         let v = &mut scratch.0;
         let mut lane_of = [0usize; LANES];
         let mut mesh_of = [0u32; LANES];
@@ -316,6 +334,42 @@ impl Scene {
         }
         if k > 0 {
             self.finish_plain(v, k, &lane_of, &mesh_of, hits, out);
+        }
+    }
+
+    /// Brings into cache what the records of `hits` read, in the order the reads depend on
+    /// each other: every hit's mesh index, then its triangle's vertex indices, then its
+    /// vertices' positions and normals, each stage over the whole batch before the next.
+    /// On a mesh far larger than the caches, each hit's three reads are otherwise three
+    /// cache misses in a row; staged, a batch's misses overlap (issue #15: the records of
+    /// large-mesh's 1 M-triangle terrain waited on memory). Only a hint: no result depends
+    /// on it.
+    fn prefetch_record_reads(&self, hits: &[Option<Hit>]) {
+        let tri = |h: &Option<Hit>| match h {
+            Some(Hit {
+                prim: Prim::Triangle(g),
+                ..
+            }) => Some(*g as usize),
+            _ => None,
+        };
+        for g in hits.iter().filter_map(tri) {
+            prefetch(self.tri_mesh.as_ptr().wrapping_add(g));
+        }
+        for g in hits.iter().filter_map(tri) {
+            let mi = self.tri_mesh[g] as usize;
+            let local = g - self.mesh_first_tri[mi] as usize;
+            prefetch(self.desc.meshes[mi].indices.as_ptr().wrapping_add(local));
+        }
+        for g in hits.iter().filter_map(tri) {
+            let mi = self.tri_mesh[g] as usize;
+            let m = &self.desc.meshes[mi];
+            let local = g - self.mesh_first_tri[mi] as usize;
+            for i in m.indices[local] {
+                prefetch(m.positions.as_ptr().wrapping_add(i as usize));
+                if !m.normals.is_empty() {
+                    prefetch(m.normals.as_ptr().wrapping_add(i as usize));
+                }
+            }
         }
     }
 
