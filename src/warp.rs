@@ -58,12 +58,12 @@ pub fn sin_cos(x: f32) -> (f32, f32) {
     let k = (q + if q >= 0.0 { 0.5 } else { -0.5 }) as i32;
     let r = (xd - k as f64 * std::f64::consts::FRAC_PI_2) as f32;
     let (s, c) = sin_cos_quarter(r);
-    match k & 3 {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
-    }
+    // The quadrant `k mod 4` as selects, not a `match` (which compiles to a jump table and
+    // keeps a loop over lanes from vectorising): `(s, c), (c, −s), (−s, −c), (−c, s)`.
+    let (a, b) = if k & 1 != 0 { (c, s) } else { (s, c) };
+    let sin = if k & 2 != 0 { -a } else { a };
+    let cos = if k.wrapping_add(1) & 2 != 0 { -b } else { b };
+    (sin, cos)
 }
 
 /// `atan2(y, x)` with libm's conventions for signed zeros and the quadrants: the octant

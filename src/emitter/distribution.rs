@@ -144,7 +144,7 @@ pub struct Bilinear2D {
 /// Solves `a t² / 2 + b t = r` for `t ∈ [0, 1]` where `a` is the slope and `b` the start
 /// value of a non-negative linear density on the unit interval and `r` its partial
 /// integral (numerically stable root).
-#[inline]
+#[inline(always)]
 fn invert_linear(f0: f32, f1: f32, r: f32) -> f32 {
     let a = f1 - f0;
     let disc = (f0 * f0 + 2.0 * a * r).max(0.0);
@@ -156,8 +156,8 @@ fn invert_linear(f0: f32, f1: f32, r: f32) -> f32 {
 /// Mitsuba's `warp::square_to_bilinear` (`include/mitsuba/core/warp.h`): a point of the unit
 /// square with the density bilinear through corner values `v00, v10, v01, v11` (x then y),
 /// by inverting the marginal in y and then the conditional in x, each linear.
-#[inline]
-fn square_to_bilinear(v00: f32, v10: f32, v01: f32, v11: f32, u: [f32; 2]) -> [f32; 2] {
+#[inline(always)]
+pub(crate) fn square_to_bilinear(v00: f32, v10: f32, v01: f32, v11: f32, u: [f32; 2]) -> [f32; 2] {
     let (r0, r1) = (v00 + v10, v01 + v11);
     let y = invert_linear(r0, r1, u[1] * 0.5 * (r0 + r1));
     let c0 = v00 + (v01 - v00) * y;
@@ -336,6 +336,16 @@ impl Bilinear2D {
         square_to_bilinear(row0[0], row0[1], row1[0], row1[1], [w.rx, w.ry])
     }
 
+    /// The cell's corner values `v00, v10, v01, v11` that stage 4 warps with
+    /// ([`square_to_bilinear`]), for a caller that runs stage 4 itself across lanes.
+    #[inline(always)]
+    pub fn walk_corners(&self, w: &CellWalk) -> [f32; 4] {
+        let (i, j) = (w.i as usize, w.j as usize);
+        let row0 = &self.f[j * self.nx + i..j * self.nx + i + 2];
+        let row1 = &self.f[(j + 1) * self.nx + i..(j + 1) * self.nx + i + 2];
+        [row0[0], row0[1], row1[0], row1[1]]
+    }
+
     /// What stage 2 reads after stage 1: the guide entry of the walk's bucket.
     #[inline(always)]
     pub fn guide_entry(&self, w: &CellWalk) -> *const u32 {
@@ -393,6 +403,14 @@ pub struct CellWalk {
     /// The cell of the strip and the re-used variate in x (stage 3).
     pub i: u32,
     rx: f32,
+}
+
+impl CellWalk {
+    /// The re-used variates `(x, y)` that place the point in the cell (after stage 3).
+    #[inline(always)]
+    pub fn variates(&self) -> [f32; 2] {
+        [self.rx, self.ry]
+    }
 }
 
 #[cfg(test)]

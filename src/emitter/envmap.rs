@@ -24,7 +24,7 @@
 //! back to uv and searching the grid again (issue #15: eval, pdf and their lookups were
 //! ≈ 24 % of `bunny_envmap`'s render).
 
-use super::distribution::{Bilinear2D, CellWalk};
+use super::distribution::{Bilinear2D, CellWalk, square_to_bilinear};
 use super::{EmitterSample, Envmap};
 use crate::error::{Error, Result};
 use crate::math::{INV_PI, INV_TWO_PI, Mat3, Mat4, PI, Rgb, Vec2, Vec3, luminance, prefetch};
@@ -142,15 +142,21 @@ impl Envmap {
     /// cell `min(⌊·⌋, (W − 1, H − 2))`; returns the index of the cell's first vertex.
     #[inline]
     fn cell(&self, uv: Vec2) -> (usize, Vec2) {
-        let mut u = uv.x - self.half_texel();
+        Self::cell_of(uv, self.half_texel(), self.width, self.height)
+    }
+
+    /// [`Envmap::cell`] of a map of `width × height` texels (half texel `half_texel`).
+    #[inline(always)]
+    fn cell_of(uv: Vec2, half_texel: f32, width: u32, height: u32) -> (usize, Vec2) {
+        let mut u = uv.x - half_texel;
         let mut v = uv.y;
         u = frac(u);
         v = frac(v);
-        u *= self.width as f32;
-        v *= (self.height - 1) as f32;
-        let px = (u as u32).min(self.width - 1);
-        let py = (v as u32).min(self.height - 2);
-        let i = py as usize * (self.width as usize + 1) + px as usize;
+        u *= width as f32;
+        v *= (height - 1) as f32;
+        let px = (u as u32).min(width - 1);
+        let py = (v as u32).min(height - 2);
+        let i = py as usize * (width as usize + 1) + px as usize;
         (i, Vec2::new(u - px as f32, v - py as f32))
     }
 
@@ -230,9 +236,55 @@ impl Envmap {
                 prefetch(p);
             }
         }
-        for (w, o) in walks.iter().zip(out) {
-            let st = warp.walk_in_cell(w);
-            *o = self.sample_at(w.i as usize, w.j as usize, st);
+        for (ws, os) in walks.chunks(LANES).zip(out.chunks_mut(LANES)) {
+            self.sample_lanes(ws, os);
+        }
+    }
+
+    /// Stage 4 of [`Bilinear2D::sample_cell`] and [`Envmap::sample_at`] for up to
+    /// [`LANES`] walks past stage 3, computed across them in vector form
+    /// ([`sample_lanes_math`]): the corner values and texels gathered per lane, the
+    /// arithmetic — two `sin_cos`, two square roots and four divisions a sample — run a
+    /// vector at a time, the samples written per lane.
+    fn sample_lanes(&self, walks: &[CellWalk], out: &mut [Option<EmitterSample>]) {
+        let warp = &self.tables.warp;
+        let nx = self.width as usize + 1;
+        let mut v = SampleLanes::default();
+        for (k, w) in walks.iter().enumerate() {
+            let c = warp.walk_corners(w);
+            for (q, x) in c.into_iter().enumerate() {
+                v.f[q][k] = x;
+            }
+            let [rx, ry] = w.variates();
+            (v.rx[k], v.ry[k]) = (rx, ry);
+            (v.ci[k], v.cj[k]) = (w.i as f32, w.j as f32);
+            let t0 = w.j as usize * nx + w.i as usize;
+            let t = &self.tables.texels;
+            for (q, tv) in [t[t0], t[t0 + 1], t[t0 + nx], t[t0 + nx + 1]]
+                .iter()
+                .enumerate()
+            {
+                for (ch, x) in tv.to_array().into_iter().enumerate() {
+                    v.t[q][ch][k] = x;
+                }
+            }
+        }
+        let c = SampleConsts {
+            cx: self.width as f32,
+            cy: (self.height - 1) as f32,
+            half_texel: self.half_texel(),
+            m: self.tables.to_world3.to_cols_array(),
+            scale: self.scale,
+        };
+        sample_lanes_run(&c, &mut v);
+        for (k, o) in out.iter_mut().enumerate().take(walks.len()) {
+            *o = v.ok[k].then(|| EmitterSample {
+                d: Vec3::new(v.d[0][k], v.d[1][k], v.d[2][k]),
+                dist: f32::INFINITY,
+                pdf: v.pdf[k],
+                weight: Rgb::new(v.w[0][k], v.w[1][k], v.w[2][k]),
+                delta: false,
+            });
         }
     }
 
@@ -283,8 +335,10 @@ impl Envmap {
         let (cells, out) = (&mut cells[..ds.len()], &mut out[..ds.len()]);
         let nx = self.width as usize + 1;
         let texels = self.tables.texels.as_ptr();
-        for (c, d) in cells.iter_mut().zip(ds) {
-            *c = self.lookup(*d);
+        for (cs, dk) in cells.chunks_mut(LANES).zip(ds.chunks(LANES)) {
+            self.lookup_lanes(dk, cs);
+        }
+        for c in cells.iter() {
             let t = texels.wrapping_add(c.i as usize);
             for p in [
                 t,
@@ -297,6 +351,30 @@ impl Envmap {
         }
         for (c, o) in cells.iter().zip(out) {
             *o = self.eval_pdf_at(*c);
+        }
+    }
+
+    /// [`Envmap::lookup`] of up to [`LANES`] directions into `cells`, computed across them
+    /// in vector form ([`lookup_lanes_math`]: the frame change, the root and the two
+    /// `atan2` of each, a vector at a time).
+    fn lookup_lanes(&self, ds: &[Vec3], cells: &mut [EnvLookup]) {
+        let mut v = LookupLanes::default();
+        for (k, d) in ds.iter().enumerate() {
+            (v.d[0][k], v.d[1][k], v.d[2][k]) = (d.x, d.y, d.z);
+        }
+        let c = LookupConsts {
+            m: self.tables.to_local.to_cols_array(),
+            half_texel: self.half_texel(),
+            width: self.width,
+            height: self.height,
+        };
+        lookup_lanes_run(&c, &mut v);
+        for (k, cell) in cells.iter_mut().enumerate().take(ds.len()) {
+            *cell = EnvLookup {
+                i: v.i[k],
+                w: Vec2::new(v.wx[k], v.wy[k]),
+                sin_theta: v.sin_theta[k],
+            };
         }
     }
 
@@ -345,6 +423,162 @@ impl Envmap {
         )
     }
 }
+
+/// Lanes of the vector forms of [`Envmap::sample_many`]'s last stage and of
+/// [`Envmap::eval_pdf_many`]'s lookups.
+pub const LANES: usize = 16;
+
+/// Defines `$name(c, v)`: the lane kernel `$body` compiled for the widest vector extension
+/// this CPU has (AVX-512, AVX2, else the baseline build), detected per call (a cached
+/// flag). The kernels are plain per-lane `f32`/`f64` arithmetic without FMA, so every form
+/// gives the scalar code's bits.
+macro_rules! lane_kernel {
+    ($name:ident, $C:ty, $V:ty, $body:path) => {
+        fn $name(c: &$C, v: &mut $V) {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx512f")]
+                unsafe fn avx512(c: &$C, v: &mut $V) {
+                    $body(c, v)
+                }
+                #[target_feature(enable = "avx2")]
+                unsafe fn avx2(c: &$C, v: &mut $V) {
+                    $body(c, v)
+                }
+                if std::arch::is_x86_feature_detected!("avx512f") {
+                    // SAFETY: the feature was detected just above.
+                    return unsafe { avx512(c, v) };
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: as above.
+                    return unsafe { avx2(c, v) };
+                }
+            }
+            $body(c, v)
+        }
+    };
+}
+
+/// [`Envmap::sample_lanes`]' per-lane inputs (cell, variates, the warp's corner values,
+/// the four texels' RGB + density) and outputs (direction, pdf, weight, validity).
+#[derive(Default)]
+struct SampleLanes {
+    ci: [f32; LANES],
+    cj: [f32; LANES],
+    rx: [f32; LANES],
+    ry: [f32; LANES],
+    /// `v00, v10, v01, v11`.
+    f: [[f32; LANES]; 4],
+    /// Texels `(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)`, four channels each.
+    t: [[[f32; LANES]; 4]; 4],
+    d: [[f32; LANES]; 3],
+    pdf: [f32; LANES],
+    w: [[f32; LANES]; 3],
+    ok: [bool; LANES],
+}
+
+struct SampleConsts {
+    cx: f32,
+    cy: f32,
+    half_texel: f32,
+    /// `to_world3`, column-major.
+    m: [f32; 9],
+    scale: f32,
+}
+
+/// Glam's `Mat3 * Vec3` (`(x·X + y·Y) + z·Z`) on a column-major array.
+#[inline(always)]
+fn mat3_mul(m: &[f32; 9], x: f32, y: f32, z: f32) -> [f32; 3] {
+    [0, 1, 2].map(|r| (m[r] * x + m[3 + r] * y) + m[6 + r] * z)
+}
+
+/// Glam's `Vec3::normalize` (`v · (1 / √((x² + y²) + z²))`).
+#[inline(always)]
+fn normalize3([x, y, z]: [f32; 3]) -> [f32; 3] {
+    let r = 1.0 / ((x * x + y * y) + z * z).sqrt();
+    [x * r, y * r, z * r]
+}
+
+/// [`square_to_bilinear`] then [`Envmap::sample_at`], lane by lane, in their operations
+/// and order (the blend as `Vec4`'s per-channel `a·(1 − w) + b·w`).
+#[inline(always)]
+fn sample_lanes_math(c: &SampleConsts, v: &mut SampleLanes) {
+    for k in 0..LANES {
+        let [s, t] = square_to_bilinear(
+            v.f[0][k],
+            v.f[1][k],
+            v.f[2][k],
+            v.f[3][k],
+            [v.rx[k], v.ry[k]],
+        );
+        let uvx = ((v.ci[k] + s) / c.cx).min(1.0) + c.half_texel;
+        let uvy = ((v.cj[k] + t) / c.cy).min(1.0);
+        let (sin_theta, cos_theta) = sin_cos(uvy * PI);
+        let (sin_phi, cos_phi) = sin_cos(uvx * 2.0 * PI);
+        let inv_sin_theta = 1.0 / sin_theta.max(DR_EPSILON);
+        let world = mat3_mul(&c.m, sin_phi * sin_theta, cos_theta, -cos_phi * sin_theta);
+        let d = normalize3(world);
+        let blend = |ch: usize| {
+            let v0 = v.t[0][ch][k] * (1.0 - s) + v.t[1][ch][k] * s;
+            let v1 = v.t[2][ch][k] * (1.0 - s) + v.t[3][ch][k] * s;
+            v0 * (1.0 - t) + v1 * t
+        };
+        let pdf = blend(3) * inv_sin_theta * INV_TWO_PI_SQ;
+        let inv = c.scale / pdf;
+        for (ch, dc) in d.into_iter().enumerate() {
+            v.d[ch][k] = dc;
+            v.w[ch][k] = blend(ch) * inv;
+        }
+        v.pdf[k] = pdf;
+        v.ok[k] = pdf > 0.0 && pdf.is_finite();
+    }
+}
+
+lane_kernel!(
+    sample_lanes_run,
+    SampleConsts,
+    SampleLanes,
+    sample_lanes_math
+);
+
+/// [`Envmap::lookup_lanes`]' directions in and cells out.
+#[derive(Default)]
+struct LookupLanes {
+    d: [[f32; LANES]; 3],
+    i: [u32; LANES],
+    wx: [f32; LANES],
+    wy: [f32; LANES],
+    sin_theta: [f32; LANES],
+}
+
+struct LookupConsts {
+    /// `to_local`, column-major.
+    m: [f32; 9],
+    half_texel: f32,
+    width: u32,
+    height: u32,
+}
+
+/// [`Envmap::lookup`] lane by lane, in its operations and order.
+#[inline(always)]
+fn lookup_lanes_math(c: &LookupConsts, v: &mut LookupLanes) {
+    for k in 0..LANES {
+        let [x, y, z] = mat3_mul(&c.m, v.d[0][k], v.d[1][k], v.d[2][k]);
+        let sin_theta = (x * x + z * z).sqrt();
+        let uv = Envmap::local_to_uv_sin(Vec3::new(x, y, z), sin_theta);
+        let (i, w) = Envmap::cell_of(uv, c.half_texel, c.width, c.height);
+        v.i[k] = i as u32;
+        (v.wx[k], v.wy[k]) = (w.x, w.y);
+        v.sin_theta[k] = sin_theta;
+    }
+}
+
+lane_kernel!(
+    lookup_lanes_run,
+    LookupConsts,
+    LookupLanes,
+    lookup_lanes_math
+);
 
 /// An escaped direction's place in an [`Envmap`]'s grid, between the two halves of
 /// [`Envmap::eval_pdf`] (the batched form prefetches the cell's texels in between).
