@@ -428,37 +428,6 @@ impl Envmap {
 /// [`Envmap::eval_pdf_many`]'s lookups.
 pub const LANES: usize = 16;
 
-/// Defines `$name(c, v)`: the lane kernel `$body` compiled for the widest vector extension
-/// this CPU has (AVX-512, AVX2, else the baseline build), detected per call (a cached
-/// flag). The kernels are plain per-lane `f32`/`f64` arithmetic without FMA, so every form
-/// gives the scalar code's bits.
-macro_rules! lane_kernel {
-    ($name:ident, $C:ty, $V:ty, $body:path) => {
-        fn $name(c: &$C, v: &mut $V) {
-            #[cfg(target_arch = "x86_64")]
-            {
-                #[target_feature(enable = "avx512f")]
-                unsafe fn avx512(c: &$C, v: &mut $V) {
-                    $body(c, v)
-                }
-                #[target_feature(enable = "avx2")]
-                unsafe fn avx2(c: &$C, v: &mut $V) {
-                    $body(c, v)
-                }
-                if std::arch::is_x86_feature_detected!("avx512f") {
-                    // SAFETY: the feature was detected just above.
-                    return unsafe { avx512(c, v) };
-                }
-                if std::arch::is_x86_feature_detected!("avx2") {
-                    // SAFETY: as above.
-                    return unsafe { avx2(c, v) };
-                }
-            }
-            $body(c, v)
-        }
-    };
-}
-
 /// [`Envmap::sample_lanes`]' per-lane inputs (cell, variates, the warp's corner values,
 /// the four texels' RGB + density) and outputs (direction, pdf, weight, validity).
 #[derive(Default)]
