@@ -517,11 +517,91 @@ fn batch_rays(rng: &mut SmallRng, lo: Vec3, hi: Vec3, n: usize) -> Vec<ptlab::ma
     out
 }
 
+/// A closed-looking, watertight-meshed terrain: an `n`×`n` grid of quads over `[0, 1]²`,
+/// each split into two triangles along an alternating diagonal, heights from a few sines
+/// (so neighbouring triangles are not coplanar), with every vertex shared by up to six
+/// triangles — and a fan of tiny triangles (1e-5 to 1e-3 across) around one vertex.
+fn terrain(n: usize) -> Vec<[Vec3; 3]> {
+    let h = |i: usize, j: usize| {
+        let (x, y) = (i as f32 / n as f32, j as f32 / n as f32);
+        Vec3::new(
+            x,
+            y,
+            0.1 * (7.0 * x).sin() * (5.0 * y).cos() + 0.05 * (19.0 * x * y).sin(),
+        )
+    };
+    let mut out = Vec::with_capacity(2 * n * n + 64);
+    for i in 0..n {
+        for j in 0..n {
+            let (a, b, c, d) = (h(i, j), h(i + 1, j), h(i + 1, j + 1), h(i, j + 1));
+            if (i + j) % 2 == 0 {
+                out.extend([[a, b, c], [a, c, d]]);
+            } else {
+                out.extend([[a, b, d], [b, c, d]]);
+            }
+        }
+    }
+    let c = h(n / 2, n / 2) + Vec3::new(0.0, 0.0, 0.02);
+    for k in 0..64 {
+        let s = 10f32.powf(-5.0 + 2.0 * (k % 8) as f32 / 7.0);
+        let (a0, a1) = (k as f32 * 0.098, (k + 1) as f32 * 0.098);
+        let p = |a: f32| c + Vec3::new(a.cos(), a.sin(), 0.3) * s;
+        out.push([c, p(a0), p(a1)]);
+    }
+    out
+}
+
+/// Rays aimed exactly at the triangles' shared features, as a stream kernel batches them:
+/// runs of up to 32 rays from one origin (a camera, or a point on the surface above it) at
+/// vertices, edge midpoints and points along edges of random triangles (the rays a
+/// watertight test splits between neighbours, where two triangles tie), the target's
+/// neighbours in the run, some with a `tmax` ending at or just before the target.
+fn edge_rays(rng: &mut SmallRng, tris: &[[Vec3; 3]], n: usize) -> Vec<ptlab::math::Ray> {
+    let (lo, hi) = bounds(tris);
+    let ext = hi - lo;
+    let mut out = Vec::with_capacity(n);
+    while out.len() < n {
+        let o = if rng.random::<bool>() {
+            rand_vec(rng, lo - ext * 0.3, hi + ext * 0.3) + Vec3::new(0.0, 0.0, ext.max_element())
+        } else {
+            let t = tris[rng.random_range(0..tris.len())];
+            (t[0] + t[1] + t[2]) / 3.0 + Vec3::new(0.0, 0.0, 1e-3)
+        };
+        let first = rng.random_range(0..tris.len());
+        for k in 0..rng.random_range(1..=32) {
+            let t = tris[(first + k * rng.random_range(1..4)) % tris.len()];
+            let (a, b) = (t[k % 3], t[(k + 1) % 3]);
+            let target = match rng.random_range(0..4) {
+                0 => a,
+                1 => (a + b) * 0.5,
+                2 => a + (b - a) * rng.random::<f32>(),
+                _ => a + (b - a) * 0.25,
+            };
+            let d = (target - o).normalize();
+            if !d.is_finite() {
+                continue;
+            }
+            let dist = (target - o).length();
+            let tmax = match rng.random_range(0..6) {
+                0 => dist,
+                1 => dist * 0.999,
+                _ => f32::INFINITY,
+            };
+            out.push(ptlab::math::Ray::new(o, d, tmax));
+        }
+    }
+    out.truncate(n);
+    out
+}
+
 /// The batch seams give the per-ray answers bit for bit (distance bits, primitive,
 /// barycentric bits; occlusion) for every backend, every `wide` SIMD path, batches of any
-/// length (0 to 70, so full packets, remainders and single rays), on a triangle soup with
-/// spheres and cylinders (which shorten and block rays before the packet) and on the
-/// Cornell box's geometry.
+/// length (0 to 70, so full packets, remainders and single rays; and 256, the stream
+/// kernel's batch), on a triangle soup with spheres and cylinders (which shorten and block
+/// rays before the packet), on a terrain mesh with rays aimed at its shared vertices and
+/// edges and at tiny triangles (where Embree's packet and single-ray kernels could pick
+/// different neighbours), and on the Cornell box's geometry. Each ray is queried in two
+/// different batch partitions, so with different packet mates.
 #[test]
 fn batch_queries_equal_single_queries_bit_for_bit() {
     use ptlab::accel::Hit;
@@ -547,16 +627,22 @@ fn batch_queries_equal_single_queries_bit_for_bit() {
         })
         .collect();
     let mut sets = vec![
-        (soup_tris.clone(), spheres, cylinders),
-        (soup_tris, vec![], vec![]),
+        (soup_tris.clone(), spheres, cylinders, false),
+        (soup_tris, vec![], vec![], false),
+        (terrain(48), vec![], vec![], true),
     ];
     if let Some(t) = scene_triangles("data/scenes/cornell-box/scene.xml") {
-        sets.push((t, vec![], vec![]));
+        sets.push((t.clone(), vec![], vec![], false));
+        sets.push((t, vec![], vec![], true));
     }
     let key = |h: &Option<Hit>| h.map(|h| (h.t.to_bits(), h.prim, h.bary.map(f32::to_bits)));
-    for (tris, sph, cyl) in sets {
+    for (tris, sph, cyl, at_edges) in sets {
         let (lo, hi) = bounds(&tris);
-        let rays = batch_rays(&mut rng, lo, hi, 3000);
+        let rays = if at_edges {
+            edge_rays(&mut rng, &tris, 6000)
+        } else {
+            batch_rays(&mut rng, lo, hi, 3000)
+        };
         for backend in Backend::available() {
             let mut a =
                 Accel::build_with_cylinders(tris.clone(), sph.clone(), cyl.clone(), backend)
@@ -570,9 +656,16 @@ fn batch_queries_equal_single_queries_bit_for_bit() {
                 if let Some(w) = a.wide_mut() {
                     w.set_simd_path(path).unwrap();
                 }
-                let (mut i, mut hits) = (0, 0);
-                while i < rays.len() {
-                    let n = rng.random_range(0..=70).min(rays.len() - i);
+                let (mut done, mut hits) = (0, 0);
+                while done < 2 * rays.len() {
+                    // First pass: consecutive batches of 0..=70 rays; second: up to 256 (the
+                    // stream kernel's batch) from random starts, so other packet mates.
+                    let (i, n) = if done < rays.len() {
+                        (done, rng.random_range(0..=70).min(rays.len() - done))
+                    } else {
+                        let i = rng.random_range(0..rays.len());
+                        (i, (rays.len() - i).min(256))
+                    };
                     let batch = &rays[i..i + n];
                     let mut got = vec![None; n];
                     let mut occ = vec![false; n];
@@ -584,7 +677,7 @@ fn batch_queries_equal_single_queries_bit_for_bit() {
                         assert_eq!(occ[k], a.occluded(r), "{backend} {path:?} {r:?}");
                         hits += usize::from(want.is_some());
                     }
-                    i += n.max(1);
+                    done += n.max(1);
                 }
                 assert!(hits > 300, "{backend} {path:?}: {hits} hits");
             }

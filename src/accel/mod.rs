@@ -392,12 +392,14 @@ impl Accel {
         self.backend
     }
 
-    /// The backend and, for `wide`, the SIMD path its node test runs: `wide (avx2)`.
+    /// The backend and, for `wide`, the SIMD path its node test runs (`wide (avx2)`); for
+    /// `embree`, its version and whether it traces 16-ray packets (`embree (3.13.5, ray16)`)
+    /// or single rays (`ray1`).
     pub fn describe(&self) -> String {
         match &self.tris {
             Tris::Wide(w) => format!("wide ({})", w.simd_path().name()),
             #[cfg(feature = "embree")]
-            Tris::Embree(e) => format!("embree ({})", e.version()),
+            Tris::Embree(e) => format!("embree ({}, {})", e.version(), e.query_name()),
             _ => self.backend.name().to_string(),
         }
     }
@@ -561,6 +563,28 @@ impl Accel {
             }
             return;
         }
+        #[cfg(feature = "embree")]
+        if let Tris::Embree(e) = &self.tris
+            && e.packets()
+        {
+            let lanes = embree::LANES;
+            for (rs, os) in rays.chunks(lanes).zip(out.chunks_mut(lanes)) {
+                let mut p = embree::Packet::new();
+                for (i, (r, o)) in rs.iter().zip(os.iter_mut()).enumerate() {
+                    let (best, tmax) = self.analytic_closest(r);
+                    *o = best;
+                    p.set(i, (r.o * self.scale).into(), r.d.into(), tmax * self.scale);
+                }
+                let active = (1u32 << rs.len()) - 1;
+                let hits = e.closest_packet(&mut p, active);
+                for (o, h) in os.iter_mut().zip(hits) {
+                    if let Some((t, id, bary)) = h {
+                        *o = Some(self.triangle_hit(t, id, bary));
+                    }
+                }
+            }
+            return;
+        }
         for (r, o) in rays.iter().zip(out.iter_mut()) {
             *o = self.intersect(r);
         }
@@ -595,6 +619,29 @@ impl Accel {
                     );
                 }
                 let blocked = w.occluded_packet(&p, active);
+                for (i, o) in os.iter_mut().enumerate() {
+                    *o = active >> i & 1 == 0 || blocked >> i & 1 != 0;
+                }
+            }
+            return;
+        }
+        #[cfg(feature = "embree")]
+        if let Tris::Embree(e) = &self.tris
+            && e.packets()
+        {
+            let lanes = embree::LANES;
+            for (rs, os) in rays.chunks(lanes).zip(out.chunks_mut(lanes)) {
+                let mut p = embree::Packet::new();
+                let mut active = 0u32;
+                for (i, r) in rs.iter().enumerate() {
+                    if self.analytic && (self.spheres.occluded(r) || self.cylinders.occluded(r)) {
+                        continue;
+                    }
+                    active |= 1 << i;
+                    let (o, tmax) = (r.o * self.scale, r.tmax * self.scale);
+                    p.set(i, o.into(), r.d.into(), tmax);
+                }
+                let blocked = e.occluded_packet(&mut p, active);
                 for (i, o) in os.iter_mut().enumerate() {
                     *o = active >> i & 1 == 0 || blocked >> i & 1 != 0;
                 }

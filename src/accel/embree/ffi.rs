@@ -1,6 +1,6 @@
 //! The part of Embree 3's C API (`embree3/rtcore*.h`, 3.13.5 as Debian bookworm ships it)
 //! that the `embree` backend calls, declared by hand: a dozen functions, four enums' worth
-//! of constants and three structs, so the feature needs no bindgen/libclang step at build
+//! of constants and the single-ray and 16-ray structs, so the feature needs no bindgen/libclang step at build
 //! time. Every declaration mirrors the header line it names; the struct layouts are
 //! checked by size and alignment below (`RTC_MAX_INSTANCE_LEVEL_COUNT` is 1 and
 //! `RTC_MIN_WIDTH` 0 in that build's `rtcore_config.h`).
@@ -33,6 +33,10 @@ pub const RTC_BUILD_QUALITY_HIGH: c_uint = 2;
 pub const RTC_SCENE_FLAG_ROBUST: c_uint = 1 << 2;
 /// `enum RTCIntersectContextFlags`.
 pub const RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT: c_uint = 0;
+pub const RTC_INTERSECT_CONTEXT_FLAG_COHERENT: c_uint = 1;
+/// `enum RTCDeviceProperty` (rtcore_device.h).
+pub const RTC_DEVICE_PROPERTY_VERSION: c_uint = 0;
+pub const RTC_DEVICE_PROPERTY_NATIVE_RAY16_SUPPORTED: c_uint = 34;
 /// `RTC_INVALID_GEOMETRY_ID` (`(unsigned int)-1`).
 pub const RTC_INVALID_GEOMETRY_ID: c_uint = u32::MAX;
 
@@ -76,6 +80,55 @@ pub struct RTCRayHit {
     pub hit: RTCHit,
 }
 
+/// `struct RTC_ALIGN(64) RTCRay16` (rtcore_ray.h): [`RTCRay`]'s fields, one 16-lane array
+/// each (SoA).
+#[repr(C, align(64))]
+#[derive(Clone, Copy, Debug)]
+pub struct RTCRay16 {
+    pub org_x: [f32; 16],
+    pub org_y: [f32; 16],
+    pub org_z: [f32; 16],
+    pub tnear: [f32; 16],
+    pub dir_x: [f32; 16],
+    pub dir_y: [f32; 16],
+    pub dir_z: [f32; 16],
+    pub time: [f32; 16],
+    pub tfar: [f32; 16],
+    pub mask: [c_uint; 16],
+    pub id: [c_uint; 16],
+    pub flags: [c_uint; 16],
+}
+
+/// `struct RTC_ALIGN(64) RTCHit16` (rtcore_ray.h), one instance level
+/// (`instID[RTC_MAX_INSTANCE_LEVEL_COUNT][16]`).
+#[repr(C, align(64))]
+#[derive(Clone, Copy, Debug)]
+pub struct RTCHit16 {
+    pub Ng_x: [f32; 16],
+    pub Ng_y: [f32; 16],
+    pub Ng_z: [f32; 16],
+    pub u: [f32; 16],
+    pub v: [f32; 16],
+    pub primID: [c_uint; 16],
+    pub geomID: [c_uint; 16],
+    pub instID: [[c_uint; 16]; 1],
+}
+
+/// `struct RTCRayHit16` (rtcore_ray.h).
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct RTCRayHit16 {
+    pub ray: RTCRay16,
+    pub hit: RTCHit16,
+}
+
+/// The `valid` argument of `rtcIntersect16` / `rtcOccluded16`: −1 for an active lane, 0 for
+/// an inactive one. Embree 3.13 rejects a mask not aligned to 64 bytes
+/// (`RTC_ERROR_INVALID_ARGUMENT`, api/rtcore.cpp), hence the wrapper.
+#[repr(C, align(64))]
+#[derive(Clone, Copy, Debug)]
+pub struct Valid16(pub [i32; 16]);
+
 /// `struct RTCIntersectContext` (rtcore_common.h) with one instance level and no
 /// `minWidthDistanceFactor`; [`RTCIntersectContext::new`] is `rtcInitIntersectContext`
 /// (a header inline, so not in the library).
@@ -102,6 +155,18 @@ const _: () = assert!(size_of::<RTCRay>() == 48 && align_of::<RTCRay>() == 16);
 const _: () = assert!(size_of::<RTCHit>() == 32 && align_of::<RTCHit>() == 16);
 const _: () = assert!(size_of::<RTCRayHit>() == 80);
 const _: () = assert!(size_of::<RTCIntersectContext>() == 24);
+const _: () = assert!(size_of::<RTCRay16>() == 12 * 64 && align_of::<RTCRay16>() == 64);
+const _: () = assert!(size_of::<RTCHit16>() == 8 * 64 && align_of::<RTCHit16>() == 64);
+const _: () = assert!(size_of::<RTCRayHit16>() == 20 * 64 && align_of::<RTCRayHit16>() == 64);
+const _: () = assert!(size_of::<Valid16>() == 64 && align_of::<Valid16>() == 64);
+// Field offsets the C compiler gives (each field is a 64-byte array, in header order).
+const _: () = assert!(std::mem::offset_of!(RTCRay16, tnear) == 3 * 64);
+const _: () = assert!(std::mem::offset_of!(RTCRay16, tfar) == 8 * 64);
+const _: () = assert!(std::mem::offset_of!(RTCRay16, flags) == 11 * 64);
+const _: () = assert!(std::mem::offset_of!(RTCHit16, primID) == 5 * 64);
+const _: () = assert!(std::mem::offset_of!(RTCHit16, geomID) == 6 * 64);
+const _: () = assert!(std::mem::offset_of!(RTCHit16, instID) == 7 * 64);
+const _: () = assert!(std::mem::offset_of!(RTCRayHit16, hit) == 12 * 64);
 
 #[link(name = "embree3")]
 unsafe extern "C" {
@@ -122,6 +187,18 @@ unsafe extern "C" {
         rayhit: *mut RTCRayHit,
     );
     pub fn rtcOccluded1(scene: RTCScene, context: *mut RTCIntersectContext, ray: *mut RTCRay);
+    pub fn rtcIntersect16(
+        valid: *const i32,
+        scene: RTCScene,
+        context: *mut RTCIntersectContext,
+        rayhit: *mut RTCRayHit16,
+    );
+    pub fn rtcOccluded16(
+        valid: *const i32,
+        scene: RTCScene,
+        context: *mut RTCIntersectContext,
+        ray: *mut RTCRay16,
+    );
     /// rtcore_geometry.h
     pub fn rtcNewGeometry(device: RTCDevice, kind: c_uint) -> RTCGeometry;
     pub fn rtcReleaseGeometry(geometry: RTCGeometry);
