@@ -532,7 +532,10 @@ impl Accel {
     /// `wide` traces the batch in packets of [`wide::packet::LANES`] consecutive rays
     /// ([`wide::WideBvh::closest_packet`], bit-identical to its single-ray traversal),
     /// spheres and cylinders per ray first as in [`Accel::intersect`]; a remainder of
-    /// fewer than [`PACKET_FROM`] rays, and the other backends, go ray by ray. (Packets
+    /// fewer than [`PACKET_FROM`] rays goes ray by ray. `embree`, where the device has
+    /// native 16-ray packets, traces every chunk of 16 (remainders too) as one
+    /// `rtcIntersect16` ([`embree::EmbreeAccel::closest_packet`], whose lanes are traced
+    /// independently, as its single queries are); `cwbvh` goes ray by ray. (Packets
     /// of diverging rays lose a little on a large tree, but a direction-octant test to
     /// send them ray by ray lost more on coherent ones: `docs/accel.md`.)
     pub fn intersect_many(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
@@ -673,9 +676,11 @@ impl Accel {
     #[inline]
     pub fn closest_raw(&self, r: &TraversalRay) -> Option<(f32, u32)> {
         let hit = match &self.tris {
-            // Embree's traversal and triangle test alone, without the re-measured distance.
+            // Embree's traversal and triangle test alone, without the re-measured distance:
+            // its single-ray `rtcIntersect1`, the fastest way it answers one ray (the render
+            // goes through its packet entry point, `embree` module doc).
             #[cfg(feature = "embree")]
-            Tris::Embree(e) => e.closest_embree(r.o.into(), r.d.into(), r.tmax),
+            Tris::Embree(e) => e.closest_embree1(r.o.into(), r.d.into(), r.tmax),
             _ => self.tri_closest(r.o, r.d, r.tmax).map(|(t, id, _)| (t, id)),
         };
         hit.map(|(t, id)| (t, self.tri_ids[id as usize]))

@@ -27,15 +27,16 @@
 //! by test alone. `RTC_INTERSECT_CONTEXT_FLAG_COHERENT` (Embree's frustum packet traversal)
 //! breaks this: it picked the other triangle of a shared edge, and hit where the lone ray
 //! missed at `t = tmax`, on the rays of `tests/accel.rs` and of the test below — so it is
-//! not used (it also cost 1–10 % more instructions per sample on the render's rays).
+//! not used (it also cost more instructions per sample: +1 % on bunny_envmap, +10 % on
+//! large-mesh; `docs/accel.md`).
 //!
 //! Embree's triangle test is its own Möller–Trumbore variant, so its `t` differs from the
 //! other backends' in the last bits. [`EmbreeAccel::closest`] therefore re-measures the
 //! triangle Embree found with ptlab's shared arithmetic ([`super::wide::triangle::Tri`],
 //! obvhs' `RtTriangle` term for term): where `embree` and `wide` pick the same triangle they
 //! report the same bits, and images differ between them only where they pick different
-//! triangles (rays through edges). [`EmbreeAccel::closest_embree`] is Embree alone (the
-//! raw rate the `rays` experiment measures).
+//! triangles (rays through edges). [`EmbreeAccel::closest_embree1`] (`rtcIntersect1`) is
+//! Embree alone (the raw rate the `rays` experiment measures).
 
 mod ffi;
 
