@@ -392,12 +392,14 @@ impl Accel {
         self.backend
     }
 
-    /// The backend and, for `wide`, the SIMD path its node test runs: `wide (avx2)`.
+    /// The backend and, for `wide`, the SIMD path its node test runs (`wide (avx2)`); for
+    /// `embree`, its version and whether it traces 16-ray packets (`embree (3.13.5, ray16)`)
+    /// or single rays (`ray1`).
     pub fn describe(&self) -> String {
         match &self.tris {
             Tris::Wide(w) => format!("wide ({})", w.simd_path().name()),
             #[cfg(feature = "embree")]
-            Tris::Embree(e) => format!("embree ({})", e.version()),
+            Tris::Embree(e) => format!("embree ({}, {})", e.version(), e.query_name()),
             _ => self.backend.name().to_string(),
         }
     }
@@ -530,7 +532,10 @@ impl Accel {
     /// `wide` traces the batch in packets of [`wide::packet::LANES`] consecutive rays
     /// ([`wide::WideBvh::closest_packet`], bit-identical to its single-ray traversal),
     /// spheres and cylinders per ray first as in [`Accel::intersect`]; a remainder of
-    /// fewer than [`PACKET_FROM`] rays, and the other backends, go ray by ray. (Packets
+    /// fewer than [`PACKET_FROM`] rays goes ray by ray. `embree`, where the device has
+    /// native 16-ray packets, traces every chunk of 16 (remainders too) as one
+    /// `rtcIntersect16` ([`embree::EmbreeAccel::closest_packet`], whose lanes are traced
+    /// independently, as its single queries are); `cwbvh` goes ray by ray. (Packets
     /// of diverging rays lose a little on a large tree, but a direction-octant test to
     /// send them ray by ray lost more on coherent ones: `docs/accel.md`.)
     pub fn intersect_many(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
@@ -557,6 +562,28 @@ impl Accel {
                     let i = m.trailing_zeros() as usize;
                     m &= m - 1;
                     os[i] = Some(self.triangle_hit(h.t[i], h.id[i], [h.u[i], h.v[i]]));
+                }
+            }
+            return;
+        }
+        #[cfg(feature = "embree")]
+        if let Tris::Embree(e) = &self.tris
+            && e.packets()
+        {
+            let lanes = embree::LANES;
+            for (rs, os) in rays.chunks(lanes).zip(out.chunks_mut(lanes)) {
+                let mut p = embree::Packet::new();
+                for (i, (r, o)) in rs.iter().zip(os.iter_mut()).enumerate() {
+                    let (best, tmax) = self.analytic_closest(r);
+                    *o = best;
+                    p.set(i, (r.o * self.scale).into(), r.d.into(), tmax * self.scale);
+                }
+                let active = (1u32 << rs.len()) - 1;
+                let hits = e.closest_packet(&mut p, active);
+                for (o, h) in os.iter_mut().zip(hits) {
+                    if let Some((t, id, bary)) = h {
+                        *o = Some(self.triangle_hit(t, id, bary));
+                    }
                 }
             }
             return;
@@ -601,6 +628,29 @@ impl Accel {
             }
             return;
         }
+        #[cfg(feature = "embree")]
+        if let Tris::Embree(e) = &self.tris
+            && e.packets()
+        {
+            let lanes = embree::LANES;
+            for (rs, os) in rays.chunks(lanes).zip(out.chunks_mut(lanes)) {
+                let mut p = embree::Packet::new();
+                let mut active = 0u32;
+                for (i, r) in rs.iter().enumerate() {
+                    if self.analytic && (self.spheres.occluded(r) || self.cylinders.occluded(r)) {
+                        continue;
+                    }
+                    active |= 1 << i;
+                    let (o, tmax) = (r.o * self.scale, r.tmax * self.scale);
+                    p.set(i, o.into(), r.d.into(), tmax);
+                }
+                let blocked = e.occluded_packet(&mut p, active);
+                for (i, o) in os.iter_mut().enumerate() {
+                    *o = active >> i & 1 == 0 || blocked >> i & 1 != 0;
+                }
+            }
+            return;
+        }
         for (r, o) in rays.iter().zip(out.iter_mut()) {
             *o = self.occluded(r);
         }
@@ -626,9 +676,11 @@ impl Accel {
     #[inline]
     pub fn closest_raw(&self, r: &TraversalRay) -> Option<(f32, u32)> {
         let hit = match &self.tris {
-            // Embree's traversal and triangle test alone, without the re-measured distance.
+            // Embree's traversal and triangle test alone, without the re-measured distance:
+            // its single-ray `rtcIntersect1`, the fastest way it answers one ray (the render
+            // goes through its packet entry point, `embree` module doc).
             #[cfg(feature = "embree")]
-            Tris::Embree(e) => e.closest_embree(r.o.into(), r.d.into(), r.tmax),
+            Tris::Embree(e) => e.closest_embree1(r.o.into(), r.d.into(), r.tmax),
             _ => self.tri_closest(r.o, r.d, r.tmax).map(|(t, id, _)| (t, id)),
         };
         hit.map(|(t, id)| (t, self.tri_ids[id as usize]))
