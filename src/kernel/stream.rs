@@ -25,7 +25,7 @@ use super::path::{self, PathState};
 use crate::accel::Hit;
 use crate::emitter::distribution::CellWalk;
 use crate::emitter::envmap::EnvLookup;
-use crate::emitter::{Emitter, EmitterSample};
+use crate::emitter::{Emitter, EmitterSample, Envmap};
 use crate::film::{PixelAccum, Rect};
 use crate::math::{Ray, Rgb, Vec2, Vec3};
 use crate::sampler::{SampleKey, Sampler};
@@ -72,9 +72,9 @@ struct Batch {
 
 /// A bounce's emitter lookups for its live paths, computed before their vertices
 /// ([`path::EmitterQueries`]) in scenes lit by an environment map: each path's next-event
-/// sample and, for escaped rays, the environment's radiance and pdf. The environment map's, the lookups that miss the cache
-/// (a 2k-texel-wide map's tables are megabytes), run batched over the bounce
-/// ([`crate::emitter::Envmap::sample_many`], [`crate::emitter::Envmap::eval_pdf_many`]); the rest per path.
+/// sample and, for escaped rays, the map's radiance and pdf. The map's lookups, which miss
+/// the cache (its tables are megabytes), run batched over the bounce
+/// ([`Envmap::sample_many`], [`Envmap::eval_pdf_many`]); other emitters' samples per path.
 struct Lookups {
     /// By live position: the next-event sample, and the environment's `(radiance, pdf)`.
     light: [Option<EmitterSample>; BATCH],
@@ -257,7 +257,10 @@ fn run_batch<S: Sampler + ?Sized, const MIS: bool>(
     stats: &mut KernelStats,
 ) {
     let accel = scene.accel();
-    let has_envmap = matches!(scene.environment(), Some((_, Emitter::Envmap(_))));
+    let envmap = match scene.environment() {
+        Some((i, Emitter::Envmap(e))) => Some((i, e)),
+        _ => None,
+    };
     for (i, l) in b.live[..n].iter_mut().enumerate() {
         *l = i as u8;
     }
@@ -274,10 +277,9 @@ fn run_batch<S: Sampler + ?Sized, const MIS: bool>(
             &mut b.records[..n_live],
         );
         stats.rays += n_live as u64;
-        let batched = has_envmap && {
-            look_up_emitters(scene, sampler, b, n_live);
-            true
-        };
+        if let Some((ei, e)) = envmap {
+            look_up_emitters(scene, sampler, b, n_live, ei, e);
+        }
 
         let mut n_shadow = 0usize;
         let mut n_next = 0usize;
@@ -288,7 +290,7 @@ fn run_batch<S: Sampler + ?Sized, const MIS: bool>(
             let si = b.hits[j].map(|_| unsafe { b.records[j].assume_init_ref() });
             let shadow = &mut b.shadow_rays[n_shadow];
             let mut queries = Precomputed {
-                lookups: batched.then_some(&b.looked_up),
+                lookups: envmap.is_some().then_some(&b.looked_up),
                 lane: j,
             };
             let (next, value) = path::vertex::<S, _, MIS>(
@@ -335,66 +337,60 @@ fn run_batch<S: Sampler + ?Sized, const MIS: bool>(
     }
 }
 
-/// The emitter lookups of the live paths' vertices this bounce ([`Lookups`]): every
-/// lookup [`path::vertex`] will ask for, and no other (the same [`path::light_query`]
-/// decides), so that a vertex's [`Precomputed`] answer is the one [`path::AtOnce`] would
-/// compute.
-fn look_up_emitters<S: Sampler + ?Sized>(scene: &Scene, sampler: &S, b: &mut Batch, n_live: usize) {
+/// The emitter lookups of the live paths' vertices this bounce ([`Lookups`]) in a scene
+/// whose environment is the map `env` (emitter `env_index`): every lookup [`path::vertex`]
+/// will ask for, and no other (the same [`path::light_query`] decides), so that a vertex's
+/// [`Precomputed`] answer is the one [`path::AtOnce`] would compute.
+fn look_up_emitters<S: Sampler + ?Sized>(
+    scene: &Scene,
+    sampler: &S,
+    b: &mut Batch,
+    n_live: usize,
+    env_index: u32,
+    env: &Envmap,
+) {
     let emitters = scene.emitters();
-    let env = scene.environment();
-    let envmap = match env {
-        Some((i, Emitter::Envmap(e))) => Some((i, e)),
-        _ => None,
-    };
     let l = &mut b.looked_up;
     let (mut n_env_sample, mut n_escaped) = (0usize, 0usize);
     for j in 0..n_live {
-        let p = &b.paths[b.live[j] as usize];
         if b.hits[j].is_some() {
             // SAFETY: `surface_hits` wrote the record of every hit.
             let si = unsafe { b.records[j].assume_init_ref() };
+            let p = &b.paths[b.live[j] as usize];
             l.light[j] = None;
-            if let Some((li, u)) = path::light_query(scene, sampler, p, si) {
-                match envmap {
-                    Some((ei, _)) if ei == li => {
-                        l.env_sample_lane[n_env_sample] = j as u8;
-                        l.env_sample_u[n_env_sample] = u;
-                        n_env_sample += 1;
-                    }
-                    _ => l.light[j] = emitters[li as usize].sample_direction(si.p, u),
+            match path::light_query(scene, sampler, p, si) {
+                Some((li, u)) if li == env_index => {
+                    l.env_sample_lane[n_env_sample] = j as u8;
+                    l.env_sample_u[n_env_sample] = u;
+                    n_env_sample += 1;
                 }
+                Some((li, u)) => l.light[j] = emitters[li as usize].sample_direction(si.p, u),
+                None => {}
             }
-        } else if let Some((_, e)) = env {
-            let d = b.trace_rays[j].d;
-            if envmap.is_some() {
-                l.escaped_lane[n_escaped] = j as u8;
-                l.escaped_d[n_escaped] = d;
-                n_escaped += 1;
-            } else {
-                l.env[j] = e.eval_pdf_environment(d);
-            }
+        } else {
+            l.escaped_lane[n_escaped] = j as u8;
+            l.escaped_d[n_escaped] = b.trace_rays[j].d;
+            n_escaped += 1;
         }
     }
-    if let Some((_, e)) = envmap {
-        if n_env_sample > 0 {
-            e.sample_many(
-                &l.env_sample_u[..n_env_sample],
-                &mut l.env_sample_walk,
-                &mut l.env_sample_out,
-            );
-            for k in 0..n_env_sample {
-                l.light[l.env_sample_lane[k] as usize] = l.env_sample_out[k];
-            }
+    if n_env_sample > 0 {
+        env.sample_many(
+            &l.env_sample_u[..n_env_sample],
+            &mut l.env_sample_walk,
+            &mut l.env_sample_out,
+        );
+        for k in 0..n_env_sample {
+            l.light[l.env_sample_lane[k] as usize] = l.env_sample_out[k];
         }
-        if n_escaped > 0 {
-            e.eval_pdf_many(
-                &l.escaped_d[..n_escaped],
-                &mut l.escaped_cell,
-                &mut l.escaped_out,
-            );
-            for k in 0..n_escaped {
-                l.env[l.escaped_lane[k] as usize] = l.escaped_out[k];
-            }
+    }
+    if n_escaped > 0 {
+        env.eval_pdf_many(
+            &l.escaped_d[..n_escaped],
+            &mut l.escaped_cell,
+            &mut l.escaped_out,
+        );
+        for k in 0..n_escaped {
+            l.env[l.escaped_lane[k] as usize] = l.escaped_out[k];
         }
     }
 }
