@@ -220,21 +220,12 @@ impl Envmap {
             prefetch(b);
         }
         let nx = self.width as usize + 1;
-        let texels = self.tables.texels.as_ptr();
         for w in walks.iter_mut() {
             warp.walk_cell(w);
             let [a, b] = warp.cell_corners(w);
             prefetch(a);
             prefetch(b);
-            let t = texels.wrapping_add(w.j as usize * nx + w.i as usize);
-            for p in [
-                t,
-                t.wrapping_add(1),
-                t.wrapping_add(nx),
-                t.wrapping_add(nx + 1),
-            ] {
-                prefetch(p);
-            }
+            self.prefetch_cell(w.j as usize * nx + w.i as usize);
         }
         for (ws, os) in walks.chunks(LANES).zip(out.chunks_mut(LANES)) {
             self.sample_lanes(ws, os);
@@ -288,6 +279,22 @@ impl Envmap {
         }
     }
 
+    /// Prefetches the four texels of the cell whose first vertex is `i` (what
+    /// [`Envmap::blend`] reads; a hint only).
+    #[inline(always)]
+    fn prefetch_cell(&self, i: usize) {
+        let nx = self.width as usize + 1;
+        let t = self.tables.texels.as_ptr().wrapping_add(i);
+        for p in [
+            t,
+            t.wrapping_add(1),
+            t.wrapping_add(nx),
+            t.wrapping_add(nx + 1),
+        ] {
+            prefetch(p);
+        }
+    }
+
     /// The sample at position `st` of cell `(i, j)` of the warp's grid.
     #[inline(always)]
     fn sample_at(&self, i: usize, j: usize, st: [f32; 2]) -> Option<EmitterSample> {
@@ -333,21 +340,11 @@ impl Envmap {
     /// batch's misses overlap. `cells` is scratch of `ds.len()` entries.
     pub fn eval_pdf_many(&self, ds: &[Vec3], cells: &mut [EnvLookup], out: &mut [(Rgb, f32)]) {
         let (cells, out) = (&mut cells[..ds.len()], &mut out[..ds.len()]);
-        let nx = self.width as usize + 1;
-        let texels = self.tables.texels.as_ptr();
         for (cs, dk) in cells.chunks_mut(LANES).zip(ds.chunks(LANES)) {
             self.lookup_lanes(dk, cs);
         }
         for c in cells.iter() {
-            let t = texels.wrapping_add(c.i as usize);
-            for p in [
-                t,
-                t.wrapping_add(1),
-                t.wrapping_add(nx),
-                t.wrapping_add(nx + 1),
-            ] {
-                prefetch(p);
-            }
+            self.prefetch_cell(c.i as usize);
         }
         for (c, o) in cells.iter().zip(out) {
             *o = self.eval_pdf_at(*c);
