@@ -40,8 +40,8 @@ pub struct WideBvh {
     tris: Vec<Tri4>,
     depth: u32,
     path: SimdPath,
-    /// Whether the AVX-512 traversal prefetches the hit children (`traverse`): only for
-    /// trees larger than [`PREFETCH_ABOVE`].
+    /// Whether the AVX-512 and AVX2 traversals (single rays and packets) prefetch the hit
+    /// children (`traverse`): only for trees larger than [`PREFETCH_ABOVE`].
     prefetch: bool,
     /// Rays at or below which a packet's subtree is handed to the single-ray traversal,
     /// one ray at a time ([`packet`]; [`PACKET_SWITCH`] unless set for a measurement).
@@ -51,7 +51,7 @@ pub struct WideBvh {
 /// Default of [`WideBvh::set_packet_switch`] (`docs/accel.md`, "Packet traversal").
 pub const PACKET_SWITCH: u32 = 8;
 
-/// Tree size (nodes and packets) above which the AVX-512 traversal prefetches children:
+/// Tree size (nodes and packets) above which the AVX traversals prefetch children:
 /// 1 MiB, the L2 of one Zen 4 / Zen 5 core (Intel's server cores have 1–2 MiB). Measured
 /// on the 38-triangle cbox (4 KiB) dropping the prefetch loop gains about 3–7 % rays/s,
 /// on the 1 M-triangle large-mesh (73 MiB) it costs 2–6 %, on bunny_envmap (5 MiB) it is
@@ -164,7 +164,9 @@ impl WideBvh {
                 #[cfg(target_arch = "x86_64")]
                 SimdPath::Avx512 => closest_avx512::<false>(n, t, o, d, tmax, stack),
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Avx2 => closest_avx2::<true>(n, t, o, d, tmax, stack),
+                SimdPath::Avx2 if self.prefetch => closest_avx2::<true>(n, t, o, d, tmax, stack),
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx2 => closest_avx2::<false>(n, t, o, d, tmax, stack),
                 #[cfg(target_arch = "x86_64")]
                 SimdPath::Sse2 => closest_sse2::<true>(n, t, o, d, tmax, stack),
                 _ => closest_scalar::<true>(n, t, o, d, tmax, stack),
@@ -204,7 +206,9 @@ impl WideBvh {
                 #[cfg(target_arch = "x86_64")]
                 SimdPath::Avx512 => occluded_avx512::<false>(n, t, o, d, tmax, stack),
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Avx2 => occluded_avx2::<true>(n, t, o, d, tmax, stack),
+                SimdPath::Avx2 if self.prefetch => occluded_avx2::<true>(n, t, o, d, tmax, stack),
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx2 => occluded_avx2::<false>(n, t, o, d, tmax, stack),
                 #[cfg(target_arch = "x86_64")]
                 SimdPath::Sse2 => occluded_sse2::<true>(n, t, o, d, tmax, stack),
                 _ => occluded_scalar::<true>(n, t, o, d, tmax, stack),
@@ -249,12 +253,20 @@ impl WideBvh {
         unsafe {
             match self.path {
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Avx512 => packet_closest_avx512(n, t, p, active, s, tn, cm, one),
+                SimdPath::Avx512 if self.prefetch => {
+                    packet_closest_avx512::<true>(n, t, p, active, s, tn, cm, one)
+                }
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Avx2 => packet_closest_avx2(n, t, p, active, s, tn, cm, one),
+                SimdPath::Avx512 => packet_closest_avx512::<false>(n, t, p, active, s, tn, cm, one),
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Sse2 => packet_closest_sse2(n, t, p, active, s, tn, cm, one),
-                _ => packet_closest_scalar(n, t, p, active, s, tn, cm, one),
+                SimdPath::Avx2 if self.prefetch => {
+                    packet_closest_avx2::<true>(n, t, p, active, s, tn, cm, one)
+                }
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx2 => packet_closest_avx2::<false>(n, t, p, active, s, tn, cm, one),
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Sse2 => packet_closest_sse2::<false>(n, t, p, active, s, tn, cm, one),
+                _ => packet_closest_scalar::<false>(n, t, p, active, s, tn, cm, one),
             }
         }
     }
@@ -290,12 +302,20 @@ impl WideBvh {
         unsafe {
             match self.path {
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Avx512 => packet_occluded_avx512(n, t, p, active, s, cm, one),
+                SimdPath::Avx512 if self.prefetch => {
+                    packet_occluded_avx512::<true>(n, t, p, active, s, cm, one)
+                }
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Avx2 => packet_occluded_avx2(n, t, p, active, s, cm, one),
+                SimdPath::Avx512 => packet_occluded_avx512::<false>(n, t, p, active, s, cm, one),
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Sse2 => packet_occluded_sse2(n, t, p, active, s, cm, one),
-                _ => packet_occluded_scalar(n, t, p, active, s, cm, one),
+                SimdPath::Avx2 if self.prefetch => {
+                    packet_occluded_avx2::<true>(n, t, p, active, s, cm, one)
+                }
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx2 => packet_occluded_avx2::<false>(n, t, p, active, s, cm, one),
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Sse2 => packet_occluded_sse2::<false>(n, t, p, active, s, cm, one),
+                _ => packet_occluded_scalar::<false>(n, t, p, active, s, cm, one),
             }
         }
     }
@@ -308,7 +328,7 @@ macro_rules! instantiate_packet {
     ($(#[$attr:meta])* $closest:ident, $occluded:ident, $lanes:ty, $test:ty) => {
         $(#[$attr])*
         #[allow(clippy::too_many_arguments)]
-        unsafe fn $closest(
+        unsafe fn $closest<const PREFETCH: bool>(
             n: &[Node8],
             t: &[Tri4],
             p: &Packet,
@@ -319,11 +339,11 @@ macro_rules! instantiate_packet {
             one: &mut [MaybeUninit<Entry>],
         ) -> PacketHits {
             // SAFETY: forwarded.
-            unsafe { packet::closest::<$lanes, $test>(n, t, p, active, switch, tn, cm, one) }
+            unsafe { packet::closest::<$lanes, $test, PREFETCH>(n, t, p, active, switch, tn, cm, one) }
         }
 
         $(#[$attr])*
-        unsafe fn $occluded(
+        unsafe fn $occluded<const PREFETCH: bool>(
             n: &[Node8],
             t: &[Tri4],
             p: &Packet,
@@ -333,7 +353,7 @@ macro_rules! instantiate_packet {
             one: &mut [MaybeUninit<u32>],
         ) -> u32 {
             // SAFETY: forwarded.
-            unsafe { packet::occluded::<$lanes, $test>(n, t, p, active, switch, cm, one) }
+            unsafe { packet::occluded::<$lanes, $test, PREFETCH>(n, t, p, active, switch, cm, one) }
         }
     };
 }
@@ -358,7 +378,7 @@ instantiate_packet!(
     #[target_feature(enable = "avx2")]
     packet_closest_avx2,
     packet_occluded_avx2,
-    packet::Portable,
+    packet::Avx2,
     simd::Avx2
 );
 instantiate_packet!(
@@ -375,7 +395,7 @@ instantiate_packet!(
 /// tests inline into the loop (no FMA: see [`simd`]); SSE2 and scalar out of line like them
 /// (inlined, their loops made every caller of [`WideBvh::closest`], `Scene::intersect`, tens of
 /// kilobytes long for paths that run only on CPUs without AVX2). `PREFETCH` as [`WideBvh`]'s
-/// `prefetch` (only the AVX-512 path reads it).
+/// `prefetch` (the AVX-512 and AVX2 paths read it).
 macro_rules! instantiate {
     ($(#[$attr:meta])* $closest:ident, $occluded:ident, $test:ty) => {
         $(#[$attr])*

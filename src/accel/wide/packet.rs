@@ -10,7 +10,9 @@
 //! mask of the rays that hit them, nearest first by the entry distance of the first ray
 //! that hits them; a popped entry drops the rays whose closest hit so far lies before
 //! their own entry distance (kept per lane on the stack). At a leaf each triangle is
-//! tested against the entry's rays in one pass.
+//! tested against the entry's rays in one pass. On trees over 1 MiB the hit children's
+//! lines are prefetched as in the single-ray traversal (`PREFETCH`), and the rays handed to
+//! the single-ray traversal take the same choice.
 //!
 //! **Bit for bit the single-ray answer.** Per lane the box test is [`NodeTest`]'s slab
 //! arithmetic (the near plane picked by the lane's direction sign, then subtract,
@@ -340,6 +342,210 @@ mod avx512 {
     }
 }
 
+/// Two AVX2 registers per 16 lanes (lanes 0–7 and 8–15): the portable lanes' operations
+/// spelled as intrinsics, since the compiler turns the portable `u32` masks into lane-by-lane
+/// code (`vmovmskpd` of single lanes, shuffles). `maxps`/`minps` and the ordered compares are
+/// the portable ones' semantics, so the same bits; no FMA.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+pub(super) struct Avx2(std::arch::x86_64::__m256, std::arch::x86_64::__m256);
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{Avx2, LANES, Lanes};
+    use std::arch::x86_64::*;
+
+    /// `m`'s low and high eight bits as all-ones / all-zero 32-bit lanes.
+    #[inline(always)]
+    unsafe fn expand(m: u32) -> (__m256, __m256) {
+        unsafe {
+            let v = _mm256_set1_epi32(m as i32);
+            let lo = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+            let hi = _mm256_setr_epi32(256, 512, 1024, 2048, 4096, 8192, 16384, 32768);
+            (
+                _mm256_castsi256_ps(_mm256_cmpeq_epi32(_mm256_and_si256(v, lo), lo)),
+                _mm256_castsi256_ps(_mm256_cmpeq_epi32(_mm256_and_si256(v, hi), hi)),
+            )
+        }
+    }
+
+    /// The sign bits of two halves as one 16-bit mask.
+    #[inline(always)]
+    unsafe fn bits(lo: __m256, hi: __m256) -> u32 {
+        unsafe { (_mm256_movemask_ps(lo) as u32) | (_mm256_movemask_ps(hi) as u32) << 8 }
+    }
+
+    macro_rules! both {
+        ($f:ident, $a:expr, $b:expr) => {
+            Avx2($f($a.0, $b.0), $f($a.1, $b.1))
+        };
+    }
+
+    // SAFETY (every method): the caller runs with AVX2 (the `Lanes` contract of this type:
+    // only the AVX2 instantiation uses it); loads and stores are unaligned ones of whole
+    // 16-lane arrays.
+    impl Lanes for Avx2 {
+        type I = (__m256i, __m256i);
+        #[inline(always)]
+        unsafe fn splat(x: f32) -> Self {
+            unsafe { Avx2(_mm256_set1_ps(x), _mm256_set1_ps(x)) }
+        }
+        #[inline(always)]
+        unsafe fn load(a: &[f32; LANES]) -> Self {
+            unsafe {
+                Avx2(
+                    _mm256_loadu_ps(a.as_ptr()),
+                    _mm256_loadu_ps(a.as_ptr().add(8)),
+                )
+            }
+        }
+        #[inline(always)]
+        unsafe fn store(self, a: &mut [f32; LANES]) {
+            unsafe {
+                _mm256_storeu_ps(a.as_mut_ptr(), self.0);
+                _mm256_storeu_ps(a.as_mut_ptr().add(8), self.1);
+            }
+        }
+        #[inline(always)]
+        unsafe fn add(self, b: Self) -> Self {
+            unsafe { both!(_mm256_add_ps, self, b) }
+        }
+        #[inline(always)]
+        unsafe fn sub(self, b: Self) -> Self {
+            unsafe { both!(_mm256_sub_ps, self, b) }
+        }
+        #[inline(always)]
+        unsafe fn mul(self, b: Self) -> Self {
+            unsafe { both!(_mm256_mul_ps, self, b) }
+        }
+        #[inline(always)]
+        unsafe fn div(self, b: Self) -> Self {
+            unsafe { both!(_mm256_div_ps, self, b) }
+        }
+        #[inline(always)]
+        unsafe fn max(self, b: Self) -> Self {
+            unsafe { both!(_mm256_max_ps, self, b) }
+        }
+        #[inline(always)]
+        unsafe fn min(self, b: Self) -> Self {
+            unsafe { both!(_mm256_min_ps, self, b) }
+        }
+        #[inline(always)]
+        unsafe fn le(self, b: Self) -> u32 {
+            unsafe {
+                bits(
+                    _mm256_cmp_ps::<_CMP_LE_OQ>(self.0, b.0),
+                    _mm256_cmp_ps::<_CMP_LE_OQ>(self.1, b.1),
+                )
+            }
+        }
+        #[inline(always)]
+        unsafe fn lt(self, b: Self) -> u32 {
+            unsafe {
+                bits(
+                    _mm256_cmp_ps::<_CMP_LT_OQ>(self.0, b.0),
+                    _mm256_cmp_ps::<_CMP_LT_OQ>(self.1, b.1),
+                )
+            }
+        }
+        #[inline(always)]
+        unsafe fn ge(self, b: Self) -> u32 {
+            unsafe {
+                bits(
+                    _mm256_cmp_ps::<_CMP_GE_OQ>(self.0, b.0),
+                    _mm256_cmp_ps::<_CMP_GE_OQ>(self.1, b.1),
+                )
+            }
+        }
+        #[inline(always)]
+        unsafe fn eq(self, b: Self) -> u32 {
+            unsafe {
+                bits(
+                    _mm256_cmp_ps::<_CMP_EQ_OQ>(self.0, b.0),
+                    _mm256_cmp_ps::<_CMP_EQ_OQ>(self.1, b.1),
+                )
+            }
+        }
+        #[inline(always)]
+        unsafe fn ne_zero(self) -> u32 {
+            unsafe {
+                let z = _mm256_setzero_ps();
+                bits(
+                    _mm256_cmp_ps::<_CMP_NEQ_UQ>(self.0, z),
+                    _mm256_cmp_ps::<_CMP_NEQ_UQ>(self.1, z),
+                )
+            }
+        }
+        #[inline(always)]
+        unsafe fn sign3(a: Self, b: Self, c: Self) -> u32 {
+            unsafe {
+                bits(
+                    _mm256_or_ps(_mm256_or_ps(a.0, b.0), c.0),
+                    _mm256_or_ps(_mm256_or_ps(a.1, b.1), c.1),
+                )
+            }
+        }
+        #[inline(always)]
+        unsafe fn select(m: u32, a: Self, b: Self) -> Self {
+            unsafe {
+                let (lo, hi) = expand(m);
+                Avx2(
+                    _mm256_blendv_ps(b.0, a.0, lo),
+                    _mm256_blendv_ps(b.1, a.1, hi),
+                )
+            }
+        }
+        #[inline(always)]
+        unsafe fn isplat(x: u32) -> Self::I {
+            unsafe { (_mm256_set1_epi32(x as i32), _mm256_set1_epi32(x as i32)) }
+        }
+        #[inline(always)]
+        unsafe fn ilt(a: Self::I, b: Self::I) -> u32 {
+            unsafe {
+                // Unsigned `<` as signed `>` with the sign bits flipped.
+                let s = _mm256_set1_epi32(i32::MIN);
+                let lt = |x: __m256i, y: __m256i| {
+                    _mm256_castsi256_ps(_mm256_cmpgt_epi32(
+                        _mm256_xor_si256(y, s),
+                        _mm256_xor_si256(x, s),
+                    ))
+                };
+                bits(lt(a.0, b.0), lt(a.1, b.1))
+            }
+        }
+        #[inline(always)]
+        unsafe fn iselect(m: u32, a: Self::I, b: Self::I) -> Self::I {
+            unsafe {
+                let (lo, hi) = expand(m);
+                let sel = |x: __m256i, y: __m256i, k: __m256| {
+                    _mm256_castps_si256(_mm256_blendv_ps(
+                        _mm256_castsi256_ps(y),
+                        _mm256_castsi256_ps(x),
+                        k,
+                    ))
+                };
+                (sel(a.0, b.0, lo), sel(a.1, b.1, hi))
+            }
+        }
+        #[inline(always)]
+        unsafe fn istore(a: Self::I, out: &mut [u32; LANES]) {
+            unsafe {
+                _mm256_storeu_si256(out.as_mut_ptr() as *mut __m256i, a.0);
+                _mm256_storeu_si256(out.as_mut_ptr().add(8) as *mut __m256i, a.1);
+            }
+        }
+        #[inline(always)]
+        unsafe fn iload(a: &[u32; LANES]) -> Self::I {
+            unsafe {
+                (
+                    _mm256_loadu_si256(a.as_ptr() as *const __m256i),
+                    _mm256_loadu_si256(a.as_ptr().add(8) as *const __m256i),
+                )
+            }
+        }
+    }
+}
+
 /// The rays of a packet prepared for the box and triangle tests.
 struct Rays<L: Lanes> {
     o: [L; 3],
@@ -448,7 +654,7 @@ impl<L: Lanes> Rays<L> {
 /// entries; `nodes` and `tris` come from one build.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(super) unsafe fn closest<L: Lanes, T: NodeTest>(
+pub(super) unsafe fn closest<L: Lanes, T: NodeTest, const PREFETCH: bool>(
     nodes: &[Node8],
     tris: &[Tri4],
     p: &Packet,
@@ -488,7 +694,7 @@ pub(super) unsafe fn closest<L: Lanes, T: NodeTest>(
                 while m != 0 {
                     let i = m.trailing_zeros() as usize;
                     m &= m - 1;
-                    let b = traverse::closest_from::<T, false>(
+                    let b = traverse::closest_from::<T, PREFETCH>(
                         nodes,
                         tris,
                         cur,
@@ -517,6 +723,7 @@ pub(super) unsafe fn closest<L: Lanes, T: NodeTest>(
                 let mut keys = [0.0f32; WIDTH];
                 let mut order = [0usize; WIDTH];
                 let mut n = 0;
+                let mut hit = 0u32;
                 for j in 0..WIDTH {
                     // Empty lanes (lower +∞, upper −∞) never hit: skip their test.
                     if node.bounds[0][j] > node.bounds[1][j] {
@@ -528,6 +735,7 @@ pub(super) unsafe fn closest<L: Lanes, T: NodeTest>(
                     }
                     tn.store(&mut tns[j]);
                     masks[j] = m;
+                    hit |= 1 << j;
                     // Near to far by the first active ray's entry distance (the lowest
                     // lane hitting the box where that ray misses it).
                     let k = if m >> lead & 1 != 0 {
@@ -544,6 +752,9 @@ pub(super) unsafe fn closest<L: Lanes, T: NodeTest>(
                     }
                     order[q] = j;
                     n += 1;
+                }
+                if PREFETCH {
+                    traverse::prefetch_children(nodes, tris, node, hit);
                 }
                 if n == 0 {
                     // Fall through to the pop.
@@ -614,7 +825,7 @@ pub(super) unsafe fn closest<L: Lanes, T: NodeTest>(
 /// # Safety
 /// As [`closest`] (one stack of `(node, mask)`).
 #[inline(always)]
-pub(super) unsafe fn occluded<L: Lanes, T: NodeTest>(
+pub(super) unsafe fn occluded<L: Lanes, T: NodeTest, const PREFETCH: bool>(
     nodes: &[Node8],
     tris: &[Tri4],
     p: &Packet,
@@ -636,7 +847,7 @@ pub(super) unsafe fn occluded<L: Lanes, T: NodeTest>(
                 while m != 0 {
                     let i = m.trailing_zeros() as usize;
                     m &= m - 1;
-                    if traverse::occluded_from::<T, false>(
+                    if traverse::occluded_from::<T, PREFETCH>(
                         nodes,
                         tris,
                         cur,
@@ -651,6 +862,7 @@ pub(super) unsafe fn occluded<L: Lanes, T: NodeTest>(
             } else if cur & LEAF_BIT == 0 {
                 let node = nodes.get_unchecked(cur as usize);
                 let mut next = None;
+                let mut hit = 0u32;
                 for j in 0..WIDTH {
                     if node.bounds[0][j] > node.bounds[1][j] {
                         continue;
@@ -659,6 +871,7 @@ pub(super) unsafe fn occluded<L: Lanes, T: NodeTest>(
                     if m == 0 {
                         continue;
                     }
+                    hit |= 1 << j;
                     // Any order finds the same answer; lane order, as single-ray.
                     if next.is_none() {
                         next = Some((node.child[j], m));
@@ -666,6 +879,9 @@ pub(super) unsafe fn occluded<L: Lanes, T: NodeTest>(
                         cm_stack.get_unchecked_mut(sp).write((node.child[j], m));
                         sp += 1;
                     }
+                }
+                if PREFETCH {
+                    traverse::prefetch_children(nodes, tris, node, hit);
                 }
                 if let Some(n) = next {
                     (cur, cmask) = n;

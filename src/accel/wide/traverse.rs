@@ -27,7 +27,7 @@ use std::mem::MaybeUninit;
 /// for, and there the prefetch loop is only work: traversal takes it as the `PREFETCH`
 /// parameter (see [`WideBvh`](super::WideBvh)'s `prefetch`).
 #[inline(always)]
-fn prefetch_children(nodes: &[Node8], tris: &[Tri4], node: &Node8, mut mask: u32) {
+pub(super) fn prefetch_children(nodes: &[Node8], tris: &[Tri4], node: &Node8, mut mask: u32) {
     #[cfg(target_arch = "x86_64")]
     while mask != 0 {
         use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
