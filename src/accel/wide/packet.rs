@@ -546,6 +546,17 @@ mod avx2 {
     }
 }
 
+/// `a·b[0] + a·b[1] + a·b[2]` per lane, summed left to right (the single-ray test's order).
+#[inline(always)]
+unsafe fn dot3<L: Lanes>(ax: L, ay: L, az: L, b: [f32; 3]) -> L {
+    // SAFETY: the caller's `Lanes` contract.
+    unsafe {
+        ax.mul(L::splat(b[0]))
+            .add(ay.mul(L::splat(b[1])))
+            .add(az.mul(L::splat(b[2])))
+    }
+}
+
 /// The rays of a packet prepared for the box and triangle tests.
 struct Rays<L: Lanes> {
     o: [L; 3],
@@ -615,33 +626,28 @@ impl<L: Lanes> Rays<L> {
     #[inline(always)]
     unsafe fn test_tri<const STRICT: bool>(&self, p: &Tri4, k: usize, tmax: L) -> (u32, L, L, L) {
         let tri = p.get(k);
-        // SAFETY: the caller's `Lanes` contract.
+        // SAFETY: the caller's `Lanes` contract. No closures here: a closure does not
+        // inherit the caller's target features, so the AVX instantiations would call it
+        // (and the intrinsics in it) out of line.
         unsafe {
-            let s = |x: f32| L::splat(x);
             let [dx, dy, dz] = self.d;
-            let cx = s(tri.v0[0]).sub(self.o[0]);
-            let cy = s(tri.v0[1]).sub(self.o[1]);
-            let cz = s(tri.v0[2]).sub(self.o[2]);
+            let cx = L::splat(tri.v0[0]).sub(self.o[0]);
+            let cy = L::splat(tri.v0[1]).sub(self.o[1]);
+            let cz = L::splat(tri.v0[2]).sub(self.o[2]);
             // r = d × c
             let rx = dy.mul(cz).sub(dz.mul(cy));
             let ry = dz.mul(cx).sub(dx.mul(cz));
             let rz = dx.mul(cy).sub(dy.mul(cx));
-            let dot = |ax: L, ay: L, az: L, b: [f32; 3]| {
-                ax.mul(s(b[0])).add(ay.mul(s(b[1]))).add(az.mul(s(b[2])))
-            };
             let ng = tri.ng;
-            let det = s(ng[0]).mul(dx).add(s(ng[1]).mul(dy)).add(s(ng[2]).mul(dz));
-            let inv_det = s(1.0).div(det);
-            let u = dot(rx, ry, rz, tri.e2).mul(inv_det);
-            let v = dot(rx, ry, rz, tri.e1).mul(inv_det);
-            let w = s(1.0).sub(u).sub(v);
-            let t = s(ng[0])
-                .mul(cx)
-                .add(s(ng[1]).mul(cy))
-                .add(s(ng[2]).mul(cz))
-                .mul(inv_det);
+            let det = dot3(dx, dy, dz, ng);
+            let inv_det = L::splat(1.0).div(det);
+            let u = dot3(rx, ry, rz, tri.e2).mul(inv_det);
+            let v = dot3(rx, ry, rz, tri.e1).mul(inv_det);
+            let w = L::splat(1.0).sub(u).sub(v);
+            let t = dot3(cx, cy, cz, ng).mul(inv_det);
             let range = if STRICT { t.lt(tmax) } else { t.le(tmax) };
-            let m = inv_det.ne_zero() & !L::sign3(u, v, w) & t.ge(s(0.0)) & range;
+            let m = inv_det.ne_zero() & !L::sign3(u, v, w) & t.ge(L::splat(0.0));
+            let m = m & range;
             (m, t, u, v)
         }
     }
