@@ -28,7 +28,7 @@
 //! [`Tri::hit`]: super::triangle::Tri::hit
 
 use super::node::{LEAF_BIT, Node8, WIDTH, leaf_range};
-use super::simd::{BoxRay, EXIT_SCALE, NodeTest};
+use super::simd::{EXIT_SCALE, NodeTest, rcp_dir};
 use super::traverse::{self, Best, CULL_SCALE, Entry};
 use super::triangle::Tri4;
 use std::mem::MaybeUninit;
@@ -563,34 +563,32 @@ struct Rays<L: Lanes> {
     d: [L; 3],
     inv: [L; 3],
     /// Per axis, the lanes whose direction is negative (near plane = upper bound), as
-    /// [`BoxRay::near`].
+    /// [`BoxRay::near`](super::simd::BoxRay::near).
     neg: [u32; 3],
 }
 
 impl<L: Lanes> Rays<L> {
-    #[allow(clippy::needless_range_loop)] // lane `i` of six arrays at once
+    /// Each lane's [`BoxRay`](super::simd::BoxRay): the reciprocal directions in one loop over the lanes (the
+    /// compiler vectorizes it in the instantiation: the same IEEE division per lane as
+    /// [`rcp_dir`]), the near-plane masks from one compare per axis.
     #[inline(always)]
     unsafe fn new(p: &Packet) -> Self {
         let mut inv = [[0.0f32; LANES]; 3];
-        let mut neg = [0u32; 3];
-        for i in 0..LANES {
-            let r = BoxRay::new(
-                [p.o[0][i], p.o[1][i], p.o[2][i]],
-                [p.d[0][i], p.d[1][i], p.d[2][i]],
-            );
-            for a in 0..3 {
-                inv[a][i] = r.inv[a];
-                neg[a] |= u32::from(r.near[a] & 1 == 1) << i;
+        for (ia, da) in inv.iter_mut().zip(&p.d) {
+            for (i, d) in ia.iter_mut().zip(da) {
+                *i = rcp_dir(*d);
             }
         }
         // SAFETY: the caller's `Lanes` contract.
         unsafe {
+            let inv = [L::load(&inv[0]), L::load(&inv[1]), L::load(&inv[2])];
+            let zero = L::splat(0.0);
             Rays {
                 // Spelled out: `array::map` with these closures stays an out-of-line call.
                 o: [L::load(&p.o[0]), L::load(&p.o[1]), L::load(&p.o[2])],
                 d: [L::load(&p.d[0]), L::load(&p.d[1]), L::load(&p.d[2])],
-                inv: [L::load(&inv[0]), L::load(&inv[1]), L::load(&inv[2])],
-                neg,
+                neg: [inv[0].lt(zero), inv[1].lt(zero), inv[2].lt(zero)],
+                inv,
             }
         }
     }

@@ -98,7 +98,7 @@ pub const EXIT_SCALE: f32 =
 /// Smallest direction component magnitude whose reciprocal is taken as is; smaller ones
 /// (zero included) are replaced by this with their sign, as Embree's `rcp_safe`, so the
 /// reciprocal is finite and `(plane − o) · inv` is never `0 · ∞ = NaN`.
-const MIN_RCP_INPUT: f32 = 1e-18;
+pub(super) const MIN_RCP_INPUT: f32 = 1e-18;
 
 /// A ray prepared for box tests.
 #[derive(Clone, Copy, Debug)]
@@ -115,16 +115,23 @@ impl BoxRay {
         let mut inv = [0.0; 3];
         let mut near = [0; 3];
         for a in 0..3 {
-            let da = if d[a].abs() < MIN_RCP_INPUT {
-                MIN_RCP_INPUT.copysign(d[a])
-            } else {
-                d[a]
-            };
-            inv[a] = 1.0 / da;
+            inv[a] = rcp_dir(d[a]);
             near[a] = 2 * a + usize::from(inv[a] < 0.0);
         }
         BoxRay { o, inv, near }
     }
+}
+
+/// `1 / d` of one direction component, with `|d|` raised to [`MIN_RCP_INPUT`] (sign kept)
+/// so that the reciprocal is finite.
+#[inline(always)]
+pub(super) fn rcp_dir(d: f32) -> f32 {
+    let da = if d.abs() < MIN_RCP_INPUT {
+        MIN_RCP_INPUT.copysign(d)
+    } else {
+        d
+    };
+    1.0 / da
 }
 
 /// One implementation of the eight-box test.
