@@ -99,7 +99,7 @@ pub fn build_chunked(tris: &[Triangle], chunk: usize) -> Result<Collapsed, Strin
         ));
     }
     if tris.len() <= chunk {
-        return Ok(collapse(&build_bvh2(tris), &COLLAPSE_COST));
+        return Ok(collapse(&build_bvh2(tris, WHOLE_BUILD), &COLLAPSE_COST));
     }
     let mut ids: Vec<u32> = (0..tris.len() as u32).collect();
     let mut out = Collapsed {
@@ -113,15 +113,33 @@ pub fn build_chunked(tris: &[Triangle], chunk: usize) -> Result<Collapsed, Strin
     Ok(out)
 }
 
-/// obvhs' binary BVH over `tris` (PLOC, medium quality), one triangle per leaf: with
+/// obvhs' settings for a scene built in one piece (at most [`CHUNK_TRIS`] triangles): its
+/// highest-quality preset, `very_slow_build` (PLOC, then reinsertion over every node),
+/// without the spatial pre-splits, which put one triangle in several leaves where
+/// [`collapse`] gives each triangle one position. Measured against `medium_build` (`rays`
+/// quick, wide raw single-ray rate, AVX2, two alternating runs each): cbox 2.27 / 2.24 →
+/// 2.55 / 2.52 × cwbvh, bunny_envmap 2.26 / 2.29 → 2.37 / 2.37, at ≈ 3 µs of build per
+/// triangle on 2 threads (bunny_envmap 0.06 → 0.26 s; the largest one-piece scene ≈ 0.8 s).
+/// The trees differ, the images do not (the canonical tie-break, [`super::traverse`]).
+const WHOLE_BUILD: BvhBuildParams = BvhBuildParams {
+    pre_split: false,
+    max_prims_per_leaf: 1,
+    ..BvhBuildParams::very_slow_build()
+};
+
+/// obvhs' settings for the parts of a scene over [`CHUNK_TRIS`] triangles: `medium_build`,
+/// which keeps the build of a million triangles under issue #15's 1.5 s on 2 threads
+/// (large-mesh 0.75 s; `very_slow_build` takes 2.98 s and `slow_build` 1.47 s).
+const PART_BUILD: BvhBuildParams = BvhBuildParams {
+    max_prims_per_leaf: 1,
+    ..BvhBuildParams::medium_build()
+};
+
+/// obvhs' binary BVH over `tris` (PLOC with reinsertion), one triangle per leaf: with
 /// `max_prims_per_leaf` 1 obvhs' SAH leaf collapser does nothing, so [`collapse`] is free
 /// to form leaves by ptlab's own costs. (Leaves pre-collapsed by obvhs at its cost 3 and
 /// then collapsed here gave the old trees' cost: cbox 47.4 M traversal instructions.)
-fn build_bvh2(tris: &[Triangle]) -> Bvh2 {
-    let params = BvhBuildParams {
-        max_prims_per_leaf: 1,
-        ..BvhBuildParams::medium_build()
-    };
+fn build_bvh2(tris: &[Triangle], params: BvhBuildParams) -> Bvh2 {
     obvhs::bvh2::builder::build_bvh2_from_tris(tris, params, &mut Duration::default())
 }
 
@@ -135,7 +153,7 @@ fn build_split(
 ) -> (u32, u32) {
     if ids.len() <= chunk {
         let part: Vec<Triangle> = ids.iter().map(|&i| tris[i as usize]).collect();
-        let c = collapse(&build_bvh2(&part), &COLLAPSE_COST);
+        let c = collapse(&build_bvh2(&part, PART_BUILD), &COLLAPSE_COST);
         drop(part);
         let (node_off, leaf_off, order_off) =
             (out.nodes.len() as u32, out.packets, out.order.len() as u32);
@@ -496,7 +514,7 @@ mod tests {
     #[test]
     fn collapse_emits_the_tree_the_table_prices() {
         let tris = soup(3000);
-        let b = build_bvh2(&tris);
+        let b = build_bvh2(&tris, WHOLE_BUILD);
         let c = COLLAPSE_COST;
         let dp = solve(&b, &c);
         let w = collapse(&b, &c);
