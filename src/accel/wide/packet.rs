@@ -375,6 +375,12 @@ mod avx2 {
         unsafe { (_mm256_movemask_ps(lo) as u32) | (_mm256_movemask_ps(hi) as u32) << 8 }
     }
 
+    /// Compare `P` of both halves as a 16-bit mask.
+    #[inline(always)]
+    unsafe fn cmp<const P: i32>(a: Avx2, b: Avx2) -> u32 {
+        unsafe { bits(_mm256_cmp_ps::<P>(a.0, b.0), _mm256_cmp_ps::<P>(a.1, b.1)) }
+    }
+
     macro_rules! both {
         ($f:ident, $a:expr, $b:expr) => {
             Avx2($f($a.0, $b.0), $f($a.1, $b.1))
@@ -432,49 +438,23 @@ mod avx2 {
         }
         #[inline(always)]
         unsafe fn le(self, b: Self) -> u32 {
-            unsafe {
-                bits(
-                    _mm256_cmp_ps::<_CMP_LE_OQ>(self.0, b.0),
-                    _mm256_cmp_ps::<_CMP_LE_OQ>(self.1, b.1),
-                )
-            }
+            unsafe { cmp::<_CMP_LE_OQ>(self, b) }
         }
         #[inline(always)]
         unsafe fn lt(self, b: Self) -> u32 {
-            unsafe {
-                bits(
-                    _mm256_cmp_ps::<_CMP_LT_OQ>(self.0, b.0),
-                    _mm256_cmp_ps::<_CMP_LT_OQ>(self.1, b.1),
-                )
-            }
+            unsafe { cmp::<_CMP_LT_OQ>(self, b) }
         }
         #[inline(always)]
         unsafe fn ge(self, b: Self) -> u32 {
-            unsafe {
-                bits(
-                    _mm256_cmp_ps::<_CMP_GE_OQ>(self.0, b.0),
-                    _mm256_cmp_ps::<_CMP_GE_OQ>(self.1, b.1),
-                )
-            }
+            unsafe { cmp::<_CMP_GE_OQ>(self, b) }
         }
         #[inline(always)]
         unsafe fn eq(self, b: Self) -> u32 {
-            unsafe {
-                bits(
-                    _mm256_cmp_ps::<_CMP_EQ_OQ>(self.0, b.0),
-                    _mm256_cmp_ps::<_CMP_EQ_OQ>(self.1, b.1),
-                )
-            }
+            unsafe { cmp::<_CMP_EQ_OQ>(self, b) }
         }
         #[inline(always)]
         unsafe fn ne_zero(self) -> u32 {
-            unsafe {
-                let z = _mm256_setzero_ps();
-                bits(
-                    _mm256_cmp_ps::<_CMP_NEQ_UQ>(self.0, z),
-                    _mm256_cmp_ps::<_CMP_NEQ_UQ>(self.1, z),
-                )
-            }
+            unsafe { cmp::<_CMP_NEQ_UQ>(self, Self::splat(0.0)) }
         }
         #[inline(always)]
         unsafe fn sign3(a: Self, b: Self, c: Self) -> u32 {
