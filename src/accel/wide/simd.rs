@@ -98,7 +98,7 @@ pub const EXIT_SCALE: f32 =
 /// Smallest direction component magnitude whose reciprocal is taken as is; smaller ones
 /// (zero included) are replaced by this with their sign, as Embree's `rcp_safe`, so the
 /// reciprocal is finite and `(plane − o) · inv` is never `0 · ∞ = NaN`.
-pub(super) const MIN_RCP_INPUT: f32 = 1e-18;
+const MIN_RCP_INPUT: f32 = 1e-18;
 
 /// A ray prepared for box tests.
 #[derive(Clone, Copy, Debug)]
