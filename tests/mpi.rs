@@ -111,6 +111,20 @@ fn master_worker_is_bit_identical_to_single_process() {
         (3, "async", "guided", &["--task-px", "1", "--prefetch"]),
         (3, "blocking-rounds", "rows:2", &["--task-px", "5"]),
         (2, "cyclesphi", "", &["--task-px", "16"]),
+        // Every task through the stream kernel (by default these small tasks run the
+        // scalar loop): tasks that cut rows, and whole tiles.
+        (
+            3,
+            "async",
+            "guided",
+            &["--task-px", "7", "--stream-min-samples", "1"],
+        ),
+        (
+            2,
+            "blocking-rounds",
+            "tile:8x8",
+            &["--stream-min-samples", "1"],
+        ),
     ];
     for (i, (n, proto, job, extra)) in cases.iter().enumerate() {
         let out = d.join(format!("mw{i}.exr"));

@@ -14,7 +14,7 @@ mod common;
 use common::sched_scenes::{box_scene, spheres_scene};
 use ptlab::accel::Backend;
 use ptlab::film::{Film, Rect};
-use ptlab::kernel::{KernelMode, KernelStats, render_rect};
+use ptlab::kernel::{KernelMode, KernelStats, STREAM_MIN_SAMPLES, render_rect};
 use ptlab::sampler::Sampler;
 use ptlab::sampler::registry::{self as sampler_registry, AnySampler, SamplerConfig};
 use ptlab::scene::{Scene, SceneDesc};
@@ -37,6 +37,9 @@ fn render(
     samples: std::ops::Range<u32>,
 ) -> (Film, KernelStats) {
     scene.set_kernel_mode(mode);
+    // Every call streams, however small (by default calls under
+    // `STREAM_MIN_SAMPLES` run the scalar loop, and the comparison would be vacuous).
+    scene.set_stream_min_samples(1);
     let mut film = Film::new(rect.width(), rect.height());
     let mut ks = KernelStats::default();
     render_rect(scene, sampler, rect, samples, &mut film.pixels, &mut ks);
@@ -70,6 +73,7 @@ fn assert_same(scene: &mut Scene, what: &str) -> u64 {
         }
     }
     scene.set_kernel_mode(KernelMode::default());
+    scene.set_stream_min_samples(STREAM_MIN_SAMPLES);
     rays
 }
 
@@ -186,31 +190,36 @@ fn stream_kernel_is_deterministic_under_every_scheduler_family() {
     let (reference, _) = render(scene, KernelMode::Scalar, &s, Rect::new(0, 0, w, h), 0..3);
     scene.set_kernel_mode(KernelMode::Stream);
     let mut tested = 0;
-    for (name, set) in [
-        ("static-tiles", Some("7x5")),
-        ("tile-stack", Some("8x8")),
-        ("static-rows", None),
-        ("dynamic-rows", None),
-        ("dynamic-pixels", None),
-        ("work-stealing", None),
-        ("balanced-rows", None),
-    ] {
-        let mut a = SchedulerArgs::named(name);
-        if let Some(t) = set {
-            a.tile = Some(t.parse().unwrap());
-        }
-        let sched = build(&a).unwrap();
-        for threads in [1, 2, 3] {
-            let mut film = Film::new(w, h);
-            let job = RenderJob::new(scene, &s as &dyn Sampler, 0..3, threads);
-            sched.render(&job, &mut film).unwrap();
-            assert_eq!(
-                film.hash(),
-                reference.hash(),
-                "{name} with {threads} threads (stream) differs from the scalar reference"
-            );
-            tested += 1;
+    // Every unit streamed, and the default, where units under `STREAM_MIN_SAMPLES`
+    // (a 7 × 5 tile at 3 spp, a dynamic-pixels segment) run the scalar loop.
+    for min in [1, STREAM_MIN_SAMPLES] {
+        scene.set_stream_min_samples(min);
+        for (name, set) in [
+            ("static-tiles", Some("7x5")),
+            ("tile-stack", Some("8x8")),
+            ("static-rows", None),
+            ("dynamic-rows", None),
+            ("dynamic-pixels", None),
+            ("work-stealing", None),
+            ("balanced-rows", None),
+        ] {
+            let mut a = SchedulerArgs::named(name);
+            if let Some(t) = set {
+                a.tile = Some(t.parse().unwrap());
+            }
+            let sched = build(&a).unwrap();
+            for threads in [1, 2, 3] {
+                let mut film = Film::new(w, h);
+                let job = RenderJob::new(scene, &s as &dyn Sampler, 0..3, threads);
+                sched.render(&job, &mut film).unwrap();
+                assert_eq!(
+                    film.hash(),
+                    reference.hash(),
+                    "{name} with {threads} threads (stream, min {min}) differs from the scalar reference"
+                );
+                tested += 1;
+            }
         }
     }
-    assert_eq!(tested, 21);
+    assert_eq!(tested, 42);
 }

@@ -52,6 +52,7 @@ pub fn mpi_render(args: RenderArgs) -> Result<()> {
     let mut scene =
         Scene::build_with(desc, args.accel).unwrap_or_else(|e| mpi.fail(&e.to_string()));
     scene.set_kernel_mode(args.kernel);
+    scene.set_stream_min_samples(args.stream_min_samples);
     let frames = args.frames.unwrap_or(spp);
     let total_spp = if args.sched.scheduler == "mpi-static-rows" {
         frames

@@ -53,6 +53,11 @@ pub struct RenderArgs {
     /// the same bit for bit.
     #[arg(long, default_value_t = ptlab::kernel::KernelMode::default())]
     pub kernel: ptlab::kernel::KernelMode,
+    /// With `--kernel stream`: the fewest samples (pixels × samples per pixel) one kernel
+    /// call streams; a scheduler's smaller work units run the scalar loop, which has no
+    /// per-call set-up. Same image for every value.
+    #[arg(long, default_value_t = ptlab::kernel::STREAM_MIN_SAMPLES, value_name = "N")]
+    pub stream_min_samples: u64,
     /// Sampler: independent, sobol, burley, stratified, halton, multijitter, orthogonal,
     /// ldsampler (`ptlab sampler list`). Default: the scene's `<sampler>` with its `seed`,
     /// `jitter` and `strength`, as Mitsuba renders it (provenance records which was used).
@@ -352,6 +357,7 @@ pub fn render(args: RenderArgs) -> Result<()> {
     let scene_sampler = (desc.sampler.clone(), desc.sampler_params.clone());
     let mut scene = Scene::build_with(desc, args.accel)?;
     scene.set_kernel_mode(args.kernel);
+    scene.set_stream_min_samples(args.stream_min_samples);
     let total_spp = if args.interactive { frames } else { spp };
     let sampler = args.build_sampler(
         (&scene_sampler.0, &scene_sampler.1),

@@ -328,14 +328,13 @@ pub fn render_rect_with_camera<S: Sampler + ?Sized>(
     stats: &mut KernelStats,
 ) {
     debug_assert_eq!(out.len() as u64, rect.area());
-    if scene.kernel_mode() == KernelMode::Stream && scene.integrator().kind == IntegratorKind::Path
-    {
+    if streams(scene, rect.area(), &samples) {
         return with_concrete_sampler(
             sampler,
-            StreamRect {
+            StreamJob {
                 scene,
                 camera,
-                rect,
+                pixels: rect_pixels(rect),
                 samples,
                 out,
                 stats,
@@ -356,25 +355,94 @@ pub fn render_rect_with_camera<S: Sampler + ?Sized>(
     );
 }
 
-/// [`RectSamples`] for the stream form of the `path` integrator ([`stream`]).
-struct StreamRect<'a> {
+/// [`render_rect_with_camera`] into film rows in place: row `i` of `rows` holds the pixels
+/// of `rect`'s row `rect.y0 + i` (a scheduler's work unit, its rows slices of the film).
+/// One kernel call for the whole unit, so the stream kernel fills its batches across rows:
+/// called row by row, a 4 × 4 tile at 4 spp ran 16-path batches, each paying the batch's
+/// set-up (≈ 140 KB of stack initialised), and cbox rendered 2.0× slower with 4 × 4 tiles
+/// than with 32 × 32 (`docs/accel.md`, stop 30).
+pub fn render_rows_with_camera<S: Sampler + ?Sized>(
+    scene: &Scene,
+    sampler: &S,
+    camera: &Camera,
+    rect: Rect,
+    rows: &mut [&mut [PixelAccum]],
+    samples: Range<u32>,
+    stats: &mut KernelStats,
+) {
+    debug_assert_eq!(rows.len() as u32, rect.height());
+    debug_assert!(rows.iter().all(|r| r.len() as u32 == rect.width()));
+    if streams(scene, rect.area(), &samples) {
+        return with_concrete_sampler(
+            sampler,
+            StreamJob {
+                scene,
+                camera,
+                pixels: rect_pixels(rect),
+                samples,
+                out: &mut stream::RowsSink::new(rows, rect.width()),
+                stats,
+            },
+        );
+    }
+    for (y, row) in (rect.y0..rect.y1).zip(rows.iter_mut()) {
+        with_concrete_sampler(
+            sampler,
+            RectSamples {
+                scene,
+                camera,
+                rect: Rect::new(rect.x0, y, rect.x1, y + 1),
+                samples: samples.clone(),
+                out: row,
+                stats,
+                log: &mut capture::NoLog,
+            },
+        );
+    }
+}
+
+/// Fewest samples a call hands the stream kernel by default
+/// ([`Scene::set_stream_min_samples`]); smaller calls run the scalar loop, which has no
+/// per-call set-up (the two give the same bits, [`stream`]). Measured on cbox, 256²,
+/// one thread, 4 × 4 tiles (16 pixels a call): the scalar loop took 0.89 / 0.90 / 0.88 of
+/// the stream kernel's CPU time at 16 / 32 / 64 samples a call, and 1.00 at 128.
+pub const STREAM_MIN_SAMPLES: u64 = 128;
+
+/// Whether a call of `area` pixels × `samples` runs the stream kernel: the `path`
+/// integrator in stream mode, with at least [`Scene::stream_min_samples`] samples.
+fn streams(scene: &Scene, area: u64, samples: &Range<u32>) -> bool {
+    scene.kernel_mode() == KernelMode::Stream
+        && scene.integrator().kind == IntegratorKind::Path
+        && area * samples.len() as u64 >= scene.stream_min_samples()
+}
+
+/// The pixels of `rect`, row-major.
+fn rect_pixels(rect: Rect) -> impl Iterator<Item = [u32; 2]> + Clone {
+    (rect.y0..rect.y1).flat_map(move |y| (rect.x0..rect.x1).map(move |x| [x, y]))
+}
+
+/// [`RectSamples`] for the stream form of the `path` integrator ([`stream`]): samples of
+/// `pixels`, the `i`-th pixel's into slot `i` of `out`.
+struct StreamJob<'a, P, O: ?Sized> {
     scene: &'a Scene,
     camera: &'a Camera,
-    rect: Rect,
+    pixels: P,
     samples: Range<u32>,
-    out: &'a mut [PixelAccum],
+    out: &'a mut O,
     stats: &'a mut KernelStats,
 }
 
-impl SampledJob for StreamRect<'_> {
+impl<P: Iterator<Item = [u32; 2]>, O: stream::SampleSink + ?Sized> SampledJob
+    for StreamJob<'_, P, O>
+{
     type Output = ();
     fn run<S: Sampler + ?Sized>(self, sampler: &S) {
         let ray_gen = self.camera.ray_gen();
-        stream::render_rect(
+        stream::render_pixels(
             self.scene,
             sampler,
             &ray_gen,
-            self.rect,
+            self.pixels,
             self.samples,
             self.out,
             self.stats,

@@ -26,7 +26,7 @@ use crate::accel::Hit;
 use crate::emitter::distribution::CellWalk;
 use crate::emitter::envmap::EnvLookup;
 use crate::emitter::{Emitter, EmitterSample, Envmap};
-use crate::film::{PixelAccum, Rect};
+use crate::film::PixelAccum;
 use crate::math::{Ray, Rgb, Vec2, Vec3};
 use crate::sampler::{SampleKey, Sampler};
 use crate::scene::camera::{RAY_LANES, RayGen};
@@ -128,34 +128,71 @@ pub(super) const NO_RAY: Ray = Ray {
     tmax: 0.0,
 };
 
-/// The pixels of `rect`, samples `samples` each, into `out` (row-major, `rect.area()`
-/// accumulators): [`super::render_rect_with_camera`]'s work for the `path` integrator in
-/// stream form.
+/// Where the stream kernel adds each sample's radiance: the accumulator of the pixel filled
+/// in `slot`-th (slots count the pixels of a call in fill order). Each pixel's samples
+/// arrive in index order.
+pub(crate) trait SampleSink {
+    fn add(&mut self, slot: u32, l: Rgb);
+}
+
+/// A rect's accumulators, row-major (`slot` is the index).
+impl SampleSink for [PixelAccum] {
+    #[inline]
+    fn add(&mut self, slot: u32, l: Rgb) {
+        self[slot as usize].add(l);
+    }
+}
+
+/// A rect's rows rendered in place (a scheduler's work unit): slot `i` is pixel
+/// `i mod width` of row `i / width`.
+pub(crate) struct RowsSink<'a, 'b> {
+    rows: &'a mut [&'b mut [PixelAccum]],
+    width: u32,
+}
+
+impl<'a, 'b> RowsSink<'a, 'b> {
+    pub(crate) fn new(rows: &'a mut [&'b mut [PixelAccum]], width: u32) -> Self {
+        RowsSink { rows, width }
+    }
+}
+
+impl SampleSink for RowsSink<'_, '_> {
+    #[inline]
+    fn add(&mut self, slot: u32, l: Rgb) {
+        self.rows[(slot / self.width) as usize][(slot % self.width) as usize].add(l);
+    }
+}
+
+/// Samples `samples` of each pixel of `pixels`, in that order, into `out` (slot `i` for
+/// the `i`-th pixel): [`super::render_rect_with_camera`]'s work for the `path` integrator
+/// in stream form. One call fills its batches across all its pixels, so a scheduler's
+/// whole work unit (a tile's rows, a task's pixels) shares one batch set-up and fills
+/// full packets.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn render_rect<S: Sampler + ?Sized>(
+pub(crate) fn render_pixels<S: Sampler + ?Sized, O: SampleSink + ?Sized>(
     scene: &Scene,
     sampler: &S,
     ray_gen: &RayGen<'_>,
-    rect: Rect,
+    pixels: impl Iterator<Item = [u32; 2]>,
     samples: Range<u32>,
-    out: &mut [PixelAccum],
+    out: &mut O,
     stats: &mut KernelStats,
 ) {
     if scene.integrator().disable_mis {
-        render_rect_mis::<S, false>(scene, sampler, ray_gen, rect, samples, out, stats)
+        render_pixels_mis::<S, O, false>(scene, sampler, ray_gen, pixels, samples, out, stats)
     } else {
-        render_rect_mis::<S, true>(scene, sampler, ray_gen, rect, samples, out, stats)
+        render_pixels_mis::<S, O, true>(scene, sampler, ray_gen, pixels, samples, out, stats)
     }
 }
 
 #[allow(clippy::too_many_arguments)]
-fn render_rect_mis<S: Sampler + ?Sized, const MIS: bool>(
+fn render_pixels_mis<S: Sampler + ?Sized, O: SampleSink + ?Sized, const MIS: bool>(
     scene: &Scene,
     sampler: &S,
     ray_gen: &RayGen<'_>,
-    rect: Rect,
+    pixels: impl Iterator<Item = [u32; 2]>,
     samples: Range<u32>,
-    out: &mut [PixelAccum],
+    out: &mut O,
     stats: &mut KernelStats,
 ) {
     let blank = PathState::new(
@@ -194,34 +231,28 @@ fn render_rect_mis<S: Sampler + ?Sized, const MIS: bool>(
             escaped_out: [(Rgb::ZERO, 0.0); BATCH],
         },
     };
-    let w = rect.width();
     let pinhole = ray_gen.is_pinhole();
     let mut n = 0usize;
-    for y in rect.y0..rect.y1 {
-        for x in rect.x0..rect.x1 {
-            let slot = (y - rect.y0) * w + (x - rect.x0);
-            for index in samples.clone() {
-                let key = SampleKey {
-                    pixel: [x, y],
-                    index,
-                };
+    for (slot, pixel) in pixels.enumerate() {
+        let slot = slot as u32;
+        for index in samples.clone() {
+            let key = SampleKey { pixel, index };
+            if pinhole {
+                b.keys[n] = key;
+                b.slots[n] = slot;
+                b.films[n] = super::film_position(scene, sampler, ray_gen, key);
+            } else {
+                let ray = super::camera_ray_from(scene, sampler, ray_gen, key);
+                b.paths[n] = PathState::new(key, slot, &ray);
+                b.rays[n] = ray;
+            }
+            n += 1;
+            if n == BATCH {
                 if pinhole {
-                    b.keys[n] = key;
-                    b.slots[n] = slot;
-                    b.films[n] = super::film_position(scene, sampler, ray_gen, key);
-                } else {
-                    let ray = super::camera_ray_from(scene, sampler, ray_gen, key);
-                    b.paths[n] = PathState::new(key, slot, &ray);
-                    b.rays[n] = ray;
+                    pinhole_camera_rays(ray_gen, &mut b, n);
                 }
-                n += 1;
-                if n == BATCH {
-                    if pinhole {
-                        pinhole_camera_rays(ray_gen, &mut b, n);
-                    }
-                    run_batch::<S, MIS>(scene, sampler, &mut b, n, out, stats);
-                    n = 0;
-                }
+                run_batch::<S, O, MIS>(scene, sampler, &mut b, n, out, stats);
+                n = 0;
             }
         }
     }
@@ -229,7 +260,7 @@ fn render_rect_mis<S: Sampler + ?Sized, const MIS: bool>(
         if pinhole {
             pinhole_camera_rays(ray_gen, &mut b, n);
         }
-        run_batch::<S, MIS>(scene, sampler, &mut b, n, out, stats);
+        run_batch::<S, O, MIS>(scene, sampler, &mut b, n, out, stats);
     }
 }
 
@@ -248,12 +279,12 @@ fn pinhole_camera_rays(ray_gen: &RayGen<'_>, b: &mut Batch, n: usize) {
 
 /// Traces the first `n` paths of `b` to the end and adds their radiance to the film in
 /// fill order.
-fn run_batch<S: Sampler + ?Sized, const MIS: bool>(
+fn run_batch<S: Sampler + ?Sized, O: SampleSink + ?Sized, const MIS: bool>(
     scene: &Scene,
     sampler: &S,
     b: &mut Batch,
     n: usize,
-    out: &mut [PixelAccum],
+    out: &mut O,
     stats: &mut KernelStats,
 ) {
     let accel = scene.accel();
@@ -333,7 +364,7 @@ fn run_batch<S: Sampler + ?Sized, const MIS: bool>(
         if !l.is_finite() {
             stats.nonfinite += 1;
         }
-        out[p.slot as usize].add(l);
+        out.add(p.slot, l);
     }
 }
 

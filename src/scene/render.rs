@@ -199,6 +199,8 @@ pub struct Scene {
     bsdf_smooth: Vec<bool>,
     /// How the kernel traces this scene's `path` samples (same image either way).
     kernel_mode: crate::kernel::KernelMode,
+    /// Fewest samples a kernel call streams ([`crate::kernel::STREAM_MIN_SAMPLES`]).
+    stream_min_samples: u64,
     /// Per mesh: no uvs and no texture-read attributes, the case [`Scene::surface_hits`]
     /// computes across a batch.
     mesh_plain: Vec<bool>,
@@ -341,6 +343,7 @@ impl Scene {
         Ok(Scene {
             bsdf_smooth: desc.bsdfs.iter().map(Bsdf::has_smooth).collect(),
             kernel_mode: crate::kernel::KernelMode::default(),
+            stream_min_samples: crate::kernel::STREAM_MIN_SAMPLES,
             mesh_plain: desc
                 .meshes
                 .iter()
@@ -509,6 +512,18 @@ impl Scene {
     /// Picks the kernel's form; the image does not change with it.
     pub fn set_kernel_mode(&mut self, mode: crate::kernel::KernelMode) {
         self.kernel_mode = mode;
+    }
+
+    /// Fewest samples (pixels × samples per pixel) a kernel call hands the stream kernel
+    /// in [`crate::kernel::KernelMode::Stream`]; smaller calls run the scalar loop.
+    pub fn stream_min_samples(&self) -> u64 {
+        self.stream_min_samples
+    }
+
+    /// Sets [`Scene::stream_min_samples`] (1: every call streams, as the tests that hold
+    /// the two forms equal need); the image does not change with it.
+    pub fn set_stream_min_samples(&mut self, samples: u64) {
+        self.stream_min_samples = samples;
     }
 
     pub fn integrator(&self) -> &IntegratorDesc {

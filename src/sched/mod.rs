@@ -224,8 +224,9 @@ pub fn thread_pool(threads: usize) -> crate::Result<rayon::ThreadPool> {
 
 /// Renders one work unit given as the row slices of `rect` (`rows[i]` is film row
 /// `rect.y0 + i`, columns `x0..x1`): the one place schedulers call the kernel. Each row
-/// is a contiguous slice of the film, rendered in place as a one-row rectangle, so no
-/// scratch copy is needed and nothing is allocated.
+/// is a contiguous slice of the film, rendered in place by one kernel call for the whole
+/// unit ([`crate::kernel::render_rows_with_camera`]), so no scratch copy is needed and
+/// nothing is allocated.
 #[inline]
 pub fn render_unit<S: Sampler + ?Sized>(
     job: &RenderJob<'_, S>,
@@ -234,10 +235,15 @@ pub fn render_unit<S: Sampler + ?Sized>(
     stats: &mut KernelStats,
 ) {
     debug_assert_eq!(rows.len() as u32, rect.height());
-    let camera = job.camera();
-    for (y, row) in (rect.y0..rect.y1).zip(rows.iter_mut()) {
-        render_row(job, camera, y, rect.x0, row, stats);
-    }
+    crate::kernel::render_rows_with_camera(
+        job.scene,
+        job.sampler,
+        job.camera(),
+        rect,
+        rows,
+        job.samples.clone(),
+        stats,
+    );
 }
 
 /// Renders pixels `x0..x0 + row.len()` of film row `y` in place.

@@ -44,7 +44,7 @@ use super::wire::{WORDS_PER_PIXEL, decode_pixels, encode_pixels};
 use super::{CommStats, Mpi, gather_comm_stats};
 use crate::checkpoint::JobIdentity;
 use crate::film::{Film, PixelAccum, Rect};
-use crate::kernel::{KernelStats, render_pixel};
+use crate::kernel::{KernelStats, render_rect};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
 use crate::sched::UnitRecord;
@@ -205,10 +205,25 @@ fn render_job<S: Sampler + ?Sized>(
             .enumerate()
             .map(|(ci, chunk_px)| {
                 let mut ks = KernelStats::default();
-                for (k, acc) in chunk_px.iter_mut().enumerate() {
+                // The task's pixels (row-major in the job) as runs along rows, one kernel
+                // call each: the same samples into the same accumulators as pixel by
+                // pixel, with the stream kernel's batches filled across a run.
+                let mut k = 0;
+                while k < chunk_px.len() {
                     let i = ci * chunk + k;
-                    let (x, y) = (rect.x0 + (i % w) as u32, rect.y0 + (i / w) as u32);
-                    render_pixel(scene, sampler, [x, y], samples.clone(), acc, &mut ks);
+                    let (col, row) = (i % w, i / w);
+                    let run = (w - col).min(chunk_px.len() - k);
+                    let x = rect.x0 + col as u32;
+                    let y = rect.y0 + row as u32;
+                    render_rect(
+                        scene,
+                        sampler,
+                        Rect::new(x, y, x + run as u32, y + 1),
+                        samples.clone(),
+                        &mut chunk_px[k..k + run],
+                        &mut ks,
+                    );
+                    k += run;
                 }
                 ks
             })
