@@ -191,7 +191,7 @@ fn stream_kernel_is_deterministic_under_every_scheduler_family() {
     scene.set_kernel_mode(KernelMode::Stream);
     let mut tested = 0;
     // Every unit streamed, and the default, where units under `STREAM_MIN_SAMPLES`
-    // (a 7 × 5 tile at 3 spp, a dynamic-pixels segment) run the scalar loop.
+    // (the 7 × 5 tiling's edge tiles, dynamic-pixels' one-pixel units) run the scalar loop.
     for min in [1, STREAM_MIN_SAMPLES] {
         scene.set_stream_min_samples(min);
         for (name, set) in [

@@ -359,8 +359,8 @@ pub fn render_rect_with_camera<S: Sampler + ?Sized>(
 /// of `rect`'s row `rect.y0 + i` (a scheduler's work unit, its rows slices of the film).
 /// One kernel call for the whole unit, so the stream kernel fills its batches across rows:
 /// called row by row, a 4 × 4 tile at 4 spp ran 16-path batches, each paying the batch's
-/// set-up (≈ 140 KB of stack initialised), and cbox rendered 2.0× slower with 4 × 4 tiles
-/// than with 32 × 32 (`docs/accel.md`, stop 30).
+/// set-up (then ≈ 140 KB of stack initialised), and cbox rendered 2.0× slower with 4 × 4
+/// tiles than with 32 × 32 (`docs/accel.md`, stop 30).
 pub fn render_rows_with_camera<S: Sampler + ?Sized>(
     scene: &Scene,
     sampler: &S,
@@ -403,10 +403,10 @@ pub fn render_rows_with_camera<S: Sampler + ?Sized>(
 
 /// Fewest samples a call hands the stream kernel by default
 /// ([`Scene::set_stream_min_samples`]); smaller calls run the scalar loop, which has no
-/// per-call set-up (the two give the same bits, [`stream`]). Measured on cbox, 256²,
-/// one thread, 4 × 4 tiles (16 pixels a call): the scalar loop took 0.89 / 0.90 / 0.88 of
-/// the stream kernel's CPU time at 16 / 32 / 64 samples a call, and 1.00 at 128.
-pub const STREAM_MIN_SAMPLES: u64 = 128;
+/// per-call set-up (the two give the same bits, [`stream`]). Measured on 4 × 4 tiles (16
+/// pixels a call, 256², one thread), scalar ÷ stream CPU time at 16 / 32 / 64 samples a
+/// call: cbox 0.88 / 0.91 / 1.14, bunny_envmap 1.23 / 1.06 / 1.10.
+pub const STREAM_MIN_SAMPLES: u64 = 64;
 
 /// Whether a call of `area` pixels × `samples` runs the stream kernel: the `path`
 /// integrator in stream mode, with at least [`Scene::stream_min_samples`] samples.

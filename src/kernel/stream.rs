@@ -37,25 +37,67 @@ use std::ops::Range;
 /// Paths per batch: sixteen 16-ray packets at the first bounce, so that the live paths of
 /// later bounces still fill packets. Measured against 64 (balanced A/B, 256², 32 spp, 2
 /// threads): 64 ÷ 256 CPU time 1.01 / 1.03 / 1.03 on cbox / bunny_envmap / large-mesh,
-/// inside the noise; the batch (≈ 90 KB) lives on the calling thread's stack.
+/// inside the noise; the batch (≈ 140 KB) lives on the calling thread's stack.
 pub const BATCH: usize = 256;
 // Paths are indexed by `u8` in the live and shadow lists.
 const _: () = assert!(BATCH <= 256);
 
-/// Per-batch scratch, kept on the stack (no allocation per batch).
+/// Per-lane batch storage that every batch writes before it reads it, so that it is not
+/// initialised per kernel call: initialising the whole batch (≈ 140 KB, paths, rays and
+/// lookups) was what a call of a few pixels cost (`docs/accel.md`, stop 30).
+struct Lanes<T>([MaybeUninit<T>; BATCH]);
+
+impl<T: Copy> Lanes<T> {
+    fn new() -> Self {
+        Lanes([const { MaybeUninit::uninit() }; BATCH])
+    }
+    #[inline(always)]
+    fn set(&mut self, i: usize, v: T) {
+        self.0[i].write(v);
+    }
+    /// # Safety
+    /// Lane `i` was [`Lanes::set`] in this batch.
+    #[inline(always)]
+    unsafe fn get(&self, i: usize) -> T {
+        // SAFETY: the caller's.
+        unsafe { self.0[i].assume_init() }
+    }
+    /// # Safety
+    /// As [`Lanes::get`].
+    #[inline(always)]
+    unsafe fn get_mut(&mut self, i: usize) -> &mut T {
+        // SAFETY: the caller's.
+        unsafe { self.0[i].assume_init_mut() }
+    }
+    /// The first `n` lanes.
+    ///
+    /// # Safety
+    /// Lanes `..n` were set in this batch.
+    #[inline(always)]
+    unsafe fn prefix(&self, n: usize) -> &[T] {
+        assert!(n <= BATCH);
+        // SAFETY: `MaybeUninit<T>` has `T`'s layout; the caller's for initialisation.
+        unsafe { std::slice::from_raw_parts(self.0.as_ptr().cast::<T>(), n) }
+    }
+}
+
+/// Per-batch scratch, kept on the stack (no allocation per batch). Fields in [`Lanes`] are
+/// written before they are read in every batch (samples at fill, each bounce's lists before
+/// their use); the rest are passed to the accelerator and hit-record calls as initialised
+/// slices.
 struct Batch {
-    paths: [PathState; BATCH],
+    paths: Lanes<PathState>,
     /// The samples being filled in, and their camera rays' film positions (a pinhole's
     /// rays are then generated 16 at a time, [`RayGen::pinhole_rays`]).
-    keys: [SampleKey; BATCH],
-    slots: [u32; BATCH],
-    films: [Vec2; BATCH],
+    keys: Lanes<SampleKey>,
+    slots: Lanes<u32>,
+    films: Lanes<Vec2>,
     /// The next ray of each path (by path index).
-    rays: [Ray; BATCH],
+    rays: Lanes<Ray>,
     /// Live paths, in fill order.
     live: [u8; BATCH],
     /// The live paths' rays, gathered, and their hits.
-    trace_rays: [Ray; BATCH],
+    trace_rays: Lanes<Ray>,
     hits: [Option<Hit>; BATCH],
     /// Their surface records, written where `hits` is `Some` ([`Scene::surface_hits`]).
     records: [MaybeUninit<SurfaceHit>; BATCH],
@@ -64,10 +106,11 @@ struct Batch {
     /// if unoccluded (the scalar loop's `throughput · f · weight · w / sel_pdf`).
     shadow_rays: [Ray; BATCH],
     shadow_path: [u8; BATCH],
-    shadow_value: [Rgb; BATCH],
+    shadow_value: Lanes<Rgb>,
     occluded: [bool; BATCH],
-    /// This bounce's emitter lookups, by live position ([`Precomputed`]).
-    looked_up: Lookups,
+    /// This bounce's emitter lookups, by live position ([`Precomputed`]); made at the
+    /// first bounce of a scene with an environment map.
+    looked_up: Option<Lookups>,
 }
 
 /// A bounce's emitter lookups for its live paths, computed before their vertices
@@ -89,6 +132,23 @@ struct Lookups {
     escaped_d: [Vec3; BATCH],
     escaped_cell: [EnvLookup; BATCH],
     escaped_out: [(Rgb, f32); BATCH],
+}
+
+impl Lookups {
+    fn new() -> Lookups {
+        Lookups {
+            light: [None; BATCH],
+            env: [(Rgb::ZERO, 0.0); BATCH],
+            env_sample_lane: [0; BATCH],
+            env_sample_u: [[0.0; 2]; BATCH],
+            env_sample_walk: [CellWalk::default(); BATCH],
+            env_sample_out: [None; BATCH],
+            escaped_lane: [0; BATCH],
+            escaped_d: [Vec3::ZERO; BATCH],
+            escaped_cell: [EnvLookup::default(); BATCH],
+            escaped_out: [(Rgb::ZERO, 0.0); BATCH],
+        }
+    }
 }
 
 /// [`path::EmitterQueries`] from a bounce's [`Lookups`], for the path at live position
@@ -195,41 +255,22 @@ fn render_pixels_mis<S: Sampler + ?Sized, O: SampleSink + ?Sized, const MIS: boo
     out: &mut O,
     stats: &mut KernelStats,
 ) {
-    let blank = PathState::new(
-        SampleKey {
-            pixel: [0, 0],
-            index: 0,
-        },
-        0,
-        &NO_RAY,
-    );
     let mut b = Batch {
-        paths: [blank; BATCH],
-        keys: [blank.key; BATCH],
-        slots: [0; BATCH],
-        films: [Vec2::ZERO; BATCH],
-        rays: [NO_RAY; BATCH],
+        paths: Lanes::new(),
+        keys: Lanes::new(),
+        slots: Lanes::new(),
+        films: Lanes::new(),
+        rays: Lanes::new(),
         live: [0; BATCH],
-        trace_rays: [NO_RAY; BATCH],
+        trace_rays: Lanes::new(),
         hits: [None; BATCH],
         records: [const { MaybeUninit::uninit() }; BATCH],
         scratch: HitScratch::default(),
         shadow_rays: [NO_RAY; BATCH],
         shadow_path: [0; BATCH],
-        shadow_value: [Rgb::ZERO; BATCH],
+        shadow_value: Lanes::new(),
         occluded: [false; BATCH],
-        looked_up: Lookups {
-            light: [None; BATCH],
-            env: [(Rgb::ZERO, 0.0); BATCH],
-            env_sample_lane: [0; BATCH],
-            env_sample_u: [[0.0; 2]; BATCH],
-            env_sample_walk: [CellWalk::default(); BATCH],
-            env_sample_out: [None; BATCH],
-            escaped_lane: [0; BATCH],
-            escaped_d: [Vec3::ZERO; BATCH],
-            escaped_cell: [EnvLookup::default(); BATCH],
-            escaped_out: [(Rgb::ZERO, 0.0); BATCH],
-        },
+        looked_up: None,
     };
     let pinhole = ray_gen.is_pinhole();
     let mut n = 0usize;
@@ -238,13 +279,14 @@ fn render_pixels_mis<S: Sampler + ?Sized, O: SampleSink + ?Sized, const MIS: boo
         for index in samples.clone() {
             let key = SampleKey { pixel, index };
             if pinhole {
-                b.keys[n] = key;
-                b.slots[n] = slot;
-                b.films[n] = super::film_position(scene, sampler, ray_gen, key);
+                b.keys.set(n, key);
+                b.slots.set(n, slot);
+                b.films
+                    .set(n, super::film_position(scene, sampler, ray_gen, key));
             } else {
                 let ray = super::camera_ray_from(scene, sampler, ray_gen, key);
-                b.paths[n] = PathState::new(key, slot, &ray);
-                b.rays[n] = ray;
+                b.paths.set(n, PathState::new(key, slot, &ray));
+                b.rays.set(n, ray);
             }
             n += 1;
             if n == BATCH {
@@ -268,12 +310,20 @@ fn render_pixels_mis<S: Sampler + ?Sized, O: SampleSink + ?Sized, const MIS: boo
 /// film positions), a pinhole's rays [`RAY_LANES`] at a time: the rays
 /// [`super::camera_ray_from`] gives, bit for bit.
 fn pinhole_camera_rays(ray_gen: &RayGen<'_>, b: &mut Batch, n: usize) {
+    // SAFETY: the fill set the first `n` keys, slots and film positions.
+    let films = unsafe { b.films.prefix(n) };
+    let mut rays = [NO_RAY; RAY_LANES];
     for c in (0..n).step_by(RAY_LANES) {
         let e = (c + RAY_LANES).min(n);
-        ray_gen.pinhole_rays(&b.films[c..e], &mut b.rays[c..e]);
+        ray_gen.pinhole_rays(&films[c..e], &mut rays[..e - c]);
+        for (k, r) in rays[..e - c].iter().enumerate() {
+            b.rays.set(c + k, *r);
+        }
     }
     for i in 0..n {
-        b.paths[i] = PathState::new(b.keys[i], b.slots[i], &b.rays[i]);
+        // SAFETY: as above, and the rays were set just now.
+        let (key, slot, ray) = unsafe { (b.keys.get(i), b.slots.get(i), b.rays.get(i)) };
+        b.paths.set(i, PathState::new(key, slot, &ray));
     }
 }
 
@@ -298,12 +348,16 @@ fn run_batch<S: Sampler + ?Sized, O: SampleSink + ?Sized, const MIS: bool>(
     let mut n_live = n;
     while n_live > 0 {
         for j in 0..n_live {
-            b.trace_rays[j] = b.rays[b.live[j] as usize];
+            // SAFETY: a live path's ray was set at fill or by its last vertex.
+            let r = unsafe { b.rays.get(b.live[j] as usize) };
+            b.trace_rays.set(j, r);
         }
-        accel.intersect_many(&b.trace_rays[..n_live], &mut b.hits[..n_live]);
+        // SAFETY: set just now.
+        let trace_rays = unsafe { b.trace_rays.prefix(n_live) };
+        accel.intersect_many(trace_rays, &mut b.hits[..n_live]);
         scene.surface_hits(
             &mut b.scratch,
-            &b.trace_rays[..n_live],
+            trace_rays,
             &b.hits[..n_live],
             &mut b.records[..n_live],
         );
@@ -311,23 +365,25 @@ fn run_batch<S: Sampler + ?Sized, O: SampleSink + ?Sized, const MIS: bool>(
         if let Some((ei, e)) = envmap {
             look_up_emitters(scene, sampler, b, n_live, ei, e);
         }
+        // SAFETY: gathered above.
+        let trace_rays = unsafe { b.trace_rays.prefix(n_live) };
 
         let mut n_shadow = 0usize;
         let mut n_next = 0usize;
-        for j in 0..n_live {
+        for (j, &ray) in trace_rays.iter().enumerate() {
             let i = b.live[j] as usize;
-            let ray = b.trace_rays[j];
             // SAFETY: `surface_hits` wrote the record of every hit.
             let si = b.hits[j].map(|_| unsafe { b.records[j].assume_init_ref() });
             let shadow = &mut b.shadow_rays[n_shadow];
             let mut queries = Precomputed {
-                lookups: envmap.is_some().then_some(&b.looked_up),
+                lookups: b.looked_up.as_ref().filter(|_| envmap.is_some()),
                 lane: j,
             };
             let (next, value) = path::vertex::<S, _, MIS>(
                 scene,
                 sampler,
-                &mut b.paths[i],
+                // SAFETY: every path of the batch was set at fill.
+                unsafe { b.paths.get_mut(i) },
                 &ray,
                 si,
                 shadow,
@@ -335,11 +391,11 @@ fn run_batch<S: Sampler + ?Sized, O: SampleSink + ?Sized, const MIS: bool>(
             );
             if let Some(v) = value {
                 b.shadow_path[n_shadow] = i as u8;
-                b.shadow_value[n_shadow] = v;
+                b.shadow_value.set(n_shadow, v);
                 n_shadow += 1;
             }
             if let Some(r) = next {
-                b.rays[i] = r;
+                b.rays.set(i, r);
                 b.live[n_next] = i as u8;
                 n_next += 1;
             }
@@ -350,15 +406,19 @@ fn run_batch<S: Sampler + ?Sized, O: SampleSink + ?Sized, const MIS: bool>(
             stats.shadow_rays += n_shadow as u64;
             for k in 0..n_shadow {
                 if !b.occluded[k] {
-                    let p = &mut b.paths[b.shadow_path[k] as usize];
-                    p.result += b.shadow_value[k];
+                    // SAFETY: paths set at fill; the first `n_shadow` values this bounce.
+                    unsafe {
+                        let v = b.shadow_value.get(k);
+                        b.paths.get_mut(b.shadow_path[k] as usize).result += v;
+                    }
                 }
             }
         }
         n_live = n_next;
     }
 
-    for p in &b.paths[..n] {
+    // SAFETY: the first `n` paths were set at fill.
+    for p in unsafe { b.paths.prefix(n) } {
         let l = p.radiance();
         stats.samples += 1;
         if !l.is_finite() {
@@ -381,13 +441,14 @@ fn look_up_emitters<S: Sampler + ?Sized>(
     env: &Envmap,
 ) {
     let emitters = scene.emitters();
-    let l = &mut b.looked_up;
+    let l = b.looked_up.get_or_insert_with(Lookups::new);
     let (mut n_env_sample, mut n_escaped) = (0usize, 0usize);
     for j in 0..n_live {
         if b.hits[j].is_some() {
             // SAFETY: `surface_hits` wrote the record of every hit.
             let si = unsafe { b.records[j].assume_init_ref() };
-            let p = &b.paths[b.live[j] as usize];
+            // SAFETY: every path of the batch was set at fill.
+            let p = &unsafe { b.paths.get(b.live[j] as usize) };
             l.light[j] = None;
             match path::light_query(scene, sampler, p, si) {
                 Some((li, u)) if li == env_index => {
@@ -400,7 +461,8 @@ fn look_up_emitters<S: Sampler + ?Sized>(
             }
         } else {
             l.escaped_lane[n_escaped] = j as u8;
-            l.escaped_d[n_escaped] = b.trace_rays[j].d;
+            // SAFETY: the live paths' rays were gathered this bounce.
+            l.escaped_d[n_escaped] = unsafe { b.trace_rays.get(j) }.d;
             n_escaped += 1;
         }
     }
@@ -422,6 +484,38 @@ fn look_up_emitters<S: Sampler + ?Sized>(
         );
         for k in 0..n_escaped {
             l.env[l.escaped_lane[k] as usize] = l.escaped_out[k];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A batch's lanes read back what was set, through `get`, `get_mut` and `prefix`
+    /// (the slice view over `MaybeUninit` lanes the accelerator calls take).
+    #[test]
+    fn lanes_read_back_what_was_set() {
+        let mut l: Lanes<Ray> = Lanes::new();
+        for i in 0..BATCH {
+            l.set(
+                i,
+                Ray {
+                    o: Vec3::splat(i as f32),
+                    d: Vec3::X,
+                    tmax: i as f32 + 0.5,
+                },
+            );
+        }
+        // SAFETY: every lane was set above.
+        unsafe {
+            l.get_mut(7).tmax = -1.0;
+            assert_eq!(l.get(7).tmax, -1.0);
+            let p = l.prefix(BATCH);
+            assert_eq!(p.len(), BATCH);
+            for (i, r) in p.iter().enumerate().filter(|(i, _)| *i != 7) {
+                assert_eq!((r.o.x, r.tmax), (i as f32, i as f32 + 0.5));
+            }
         }
     }
 }
