@@ -329,17 +329,7 @@ pub fn render_rect_with_camera<S: Sampler + ?Sized>(
 ) {
     debug_assert_eq!(out.len() as u64, rect.area());
     if streams(scene, rect.area(), &samples) {
-        return with_concrete_sampler(
-            sampler,
-            StreamJob {
-                scene,
-                camera,
-                pixels: rect_pixels(rect),
-                samples,
-                out,
-                stats,
-            },
-        );
+        return stream_rect(scene, sampler, camera, rect, samples, out, stats);
     }
     with_concrete_sampler(
         sampler,
@@ -373,30 +363,19 @@ pub fn render_rows_with_camera<S: Sampler + ?Sized>(
     debug_assert_eq!(rows.len() as u32, rect.height());
     debug_assert!(rows.iter().all(|r| r.len() as u32 == rect.width()));
     if streams(scene, rect.area(), &samples) {
-        return with_concrete_sampler(
-            sampler,
-            StreamJob {
-                scene,
-                camera,
-                pixels: rect_pixels(rect),
-                samples,
-                out: &mut stream::RowsSink::new(rows, rect.width()),
-                stats,
-            },
-        );
+        let out = &mut stream::RowsSink::new(rows, rect.width());
+        return stream_rect(scene, sampler, camera, rect, samples, out, stats);
     }
     for (y, row) in (rect.y0..rect.y1).zip(rows.iter_mut()) {
-        with_concrete_sampler(
+        let row_rect = Rect::new(rect.x0, y, rect.x1, y + 1);
+        render_rect_with_camera(
+            scene,
             sampler,
-            RectSamples {
-                scene,
-                camera,
-                rect: Rect::new(rect.x0, y, rect.x1, y + 1),
-                samples: samples.clone(),
-                out: row,
-                stats,
-                log: &mut capture::NoLog,
-            },
+            camera,
+            row_rect,
+            samples.clone(),
+            row,
+            stats,
         );
     }
 }
@@ -416,9 +395,30 @@ fn streams(scene: &Scene, area: u64, samples: &Range<u32>) -> bool {
         && area * samples.len() as u64 >= scene.stream_min_samples()
 }
 
-/// The pixels of `rect`, row-major.
-fn rect_pixels(rect: Rect) -> impl Iterator<Item = [u32; 2]> + Clone {
-    (rect.y0..rect.y1).flat_map(move |y| (rect.x0..rect.x1).map(move |x| [x, y]))
+/// The stream kernel over `rect`'s pixels, row-major, the `i`-th pixel's samples into
+/// slot `i` of `out`.
+#[allow(clippy::too_many_arguments)]
+fn stream_rect<S: Sampler + ?Sized, O: stream::SampleSink + ?Sized>(
+    scene: &Scene,
+    sampler: &S,
+    camera: &Camera,
+    rect: Rect,
+    samples: Range<u32>,
+    out: &mut O,
+    stats: &mut KernelStats,
+) {
+    let pixels = (rect.y0..rect.y1).flat_map(move |y| (rect.x0..rect.x1).map(move |x| [x, y]));
+    with_concrete_sampler(
+        sampler,
+        StreamJob {
+            scene,
+            camera,
+            pixels,
+            samples,
+            out,
+            stats,
+        },
+    );
 }
 
 /// [`RectSamples`] for the stream form of the `path` integrator ([`stream`]): samples of
