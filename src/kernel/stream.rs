@@ -376,7 +376,7 @@ fn run_batch<S: Sampler + ?Sized, O: SampleSink + ?Sized, const MIS: bool>(
             let si = b.hits[j].map(|_| unsafe { b.records[j].assume_init_ref() });
             let shadow = &mut b.shadow_rays[n_shadow];
             let mut queries = Precomputed {
-                lookups: b.looked_up.as_ref().filter(|_| envmap.is_some()),
+                lookups: b.looked_up.as_ref(),
                 lane: j,
             };
             let (next, value) = path::vertex::<S, _, MIS>(
