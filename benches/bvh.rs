@@ -1,8 +1,9 @@
 //! The acceleration structure's two costs.
 //!
-//! * `bvh_build/large-mesh/{cwbvh,wide}`: building each backend's BVH (obvhs PLOC,
-//!   `medium_build`, rayon; `wide` then collapses to 8-wide nodes) over the `large-mesh`
-//!   terrain's 1 005 362 triangles, as [`Scene::build_with`] does.
+//! * `bvh_build/large-mesh/{cwbvh,wide}`: building each backend's BVH (`cwbvh`: obvhs PLOC,
+//!   `medium_build`, rayon; `wide`: eight parts, each a binned SAH binary BVH collapsed to
+//!   8-wide nodes) over the `large-mesh` terrain's 1 005 362 triangles, as
+//!   [`Scene::build_with`] does.
 //! * `render_vs_triangles/N`: rendering one fixed view of one smooth height field tessellated
 //!   into N = 10 k … 4 M triangles (same camera, pixel count, lighting, sample count). With a
 //!   BVH a ray visits O(log N) nodes, so the time per sample should grow about linearly in

@@ -1,6 +1,6 @@
-//! Building the wide BVH: obvhs' binary BVH (PLOC, Meister & Bittner 2018, with
-//! reinsertion optimisation — the binary tree obvhs' CWBVH is made from, here with one
-//! triangle per leaf) collapsed into 8-wide nodes by SAH dynamic programming.
+//! Building the wide BVH: a binned SAH binary BVH with one triangle per leaf ([`sah`],
+//! Wald 2007; for a scene built in one piece followed by obvhs' reinsertion optimisation,
+//! Meister & Bittner 2018) collapsed into 8-wide nodes by SAH dynamic programming.
 //!
 //! The collapse is Ylitie, Karras & Laine 2017 ("Efficient Incoherent Ray Traversal on
 //! GPUs Using Compressed Wide BVHs", §3): bottom-up, for every binary node and every
@@ -16,8 +16,9 @@
 //! first, which bounds the build's memory ([`build`]).
 
 use super::node::{LEAF_BIT, MAX_FIRST, MAX_LEAF, Node8, WIDTH, leaf, leaf_range};
-use obvhs::{BvhBuildParams, bvh2::Bvh2, triangle::Triangle};
-use std::time::Duration;
+use super::sah;
+use obvhs::bvh2::{Bvh2, reinsertion::ReinsertionOptimizer};
+use obvhs::triangle::Triangle;
 
 /// Most triangles the collapse puts in one leaf: two four-lane packets
 /// ([`super::triangle::Tri4`]), what the traversal's prefetch covers. Measured: a cap of 4
@@ -67,15 +68,17 @@ pub struct Collapsed {
     pub depth: u32,
 }
 
-/// Largest triangle count built as one obvhs binary BVH. Larger inputs are cut into
-/// eight parts first (see [`build`]), so the binary build's temporaries — 2n of obvhs'
-/// 48-byte `Bvh2Node`s plus two n-node PLOC buffers, about 200 bytes per triangle, the
-/// peak of the whole render on a large mesh — scale with a part, not with the scene.
+/// Largest triangle count built as one binary BVH. Larger inputs are cut into eight parts
+/// first (see [`build`]), so the binary build's temporaries — 2n of obvhs' 48-byte
+/// `Bvh2Node`s and n 32-byte references, about 130 bytes per triangle, the peak of the
+/// whole render on a large mesh — scale with a part, not with the scene (large-mesh in one
+/// piece: peak RSS 302 MiB per million triangles, over issue #15's 250; in eight parts 171).
 pub const CHUNK_TRIS: usize = 1 << 18;
 
 /// Builds over non-empty `tris`; `Err` names the limit a scene exceeds.
 ///
-/// Up to [`CHUNK_TRIS`] triangles: obvhs' PLOC binary BVH collapsed into 8-wide nodes.
+/// Up to [`CHUNK_TRIS`] triangles: the binary BVH of [`whole_bvh2`] collapsed into 8-wide
+/// nodes.
 /// Beyond: the triangles are split into eight parts by three levels of object-median
 /// splits along the longest axis of the centroids' bounds (the top of a median-split
 /// BVH, pbrt-v4's `SplitMethod::Middle`/`EqualCounts` family; the parts are disjoint
@@ -99,7 +102,7 @@ pub fn build_chunked(tris: &[Triangle], chunk: usize) -> Result<Collapsed, Strin
         ));
     }
     if tris.len() <= chunk {
-        return Ok(collapse(&build_bvh2(tris, WHOLE_BUILD), &COLLAPSE_COST));
+        return Ok(collapse(&whole_bvh2(tris), &COLLAPSE_COST));
     }
     let mut ids: Vec<u32> = (0..tris.len() as u32).collect();
     let mut out = Collapsed {
@@ -113,34 +116,28 @@ pub fn build_chunked(tris: &[Triangle], chunk: usize) -> Result<Collapsed, Strin
     Ok(out)
 }
 
-/// obvhs' settings for a scene built in one piece (at most [`CHUNK_TRIS`] triangles): its
-/// highest-quality preset, `very_slow_build` (PLOC, then reinsertion over every node),
-/// without the spatial pre-splits, which put one triangle in several leaves where
-/// [`collapse`] gives each triangle one position. Measured against `medium_build` (`rays`
-/// quick, wide raw single-ray rate, AVX2, two alternating runs each): cbox 2.27 / 2.24 →
-/// 2.55 / 2.52 × cwbvh, bunny_envmap 2.26 / 2.29 → 2.37 / 2.37, at ≈ 3 µs of build per
-/// triangle on 2 threads (bunny_envmap 0.06 → 0.26 s; the largest one-piece scene ≈ 0.8 s).
-/// The trees differ, the images do not (the canonical tie-break, [`super::traverse`]).
-const WHOLE_BUILD: BvhBuildParams = BvhBuildParams {
-    pre_split: false,
-    max_prims_per_leaf: 1,
-    ..BvhBuildParams::very_slow_build()
-};
+/// The binary BVH of a scene built in one piece (at most [`CHUNK_TRIS`] triangles): the
+/// binned SAH build ([`sah::build`]), then obvhs' reinsertion optimisation over every node
+/// (Meister & Bittner 2018's reinsertion pass, batch ratio 1: what obvhs'
+/// `very_slow_build` runs after its PLOC). Measured against that PLOC `very_slow_build`
+/// (without its spatial pre-splits, which put a triangle in several leaves where [`collapse`]
+/// gives each one position), `wide` raw single-ray rate on the render's own rays (AVX2,
+/// `examples/ab_tree.rs`, 20–30 alternating passes): cbox 1.00 (the same collapsed SAH cost,
+/// 2.81 M), bunny_envmap 1.057 (cost 144.82 → 144.09); binned SAH alone: 0.92 / 1.04.
+fn whole_bvh2(tris: &[Triangle]) -> Bvh2 {
+    let mut b = sah::build(tris);
+    ReinsertionOptimizer::default().run(&mut b, 1.0, None);
+    b
+}
 
-/// obvhs' settings for the parts of a scene over [`CHUNK_TRIS`] triangles: `medium_build`,
-/// which keeps the build of a million triangles under issue #15's 1.5 s on 2 threads
-/// (large-mesh 0.75 s; `very_slow_build` takes 2.98 s and `slow_build` 1.47 s).
-const PART_BUILD: BvhBuildParams = BvhBuildParams {
-    max_prims_per_leaf: 1,
-    ..BvhBuildParams::medium_build()
-};
-
-/// obvhs' binary BVH over `tris` (PLOC with reinsertion), one triangle per leaf: with
-/// `max_prims_per_leaf` 1 obvhs' SAH leaf collapser does nothing, so [`collapse`] is free
-/// to form leaves by ptlab's own costs. (Leaves pre-collapsed by obvhs at its cost 3 and
-/// then collapsed here gave the old trees' cost: cbox 47.4 M traversal instructions.)
-fn build_bvh2(tris: &[Triangle], params: BvhBuildParams) -> Bvh2 {
-    obvhs::bvh2::builder::build_bvh2_from_tris(tris, params, &mut Duration::default())
+/// The binary BVH of one part of a scene over [`CHUNK_TRIS`] triangles: the binned SAH
+/// build alone, which keeps a million triangles under issue #15's 1.5 s of build on 2
+/// threads. Against obvhs' PLOC `medium_build`, which the parts took before: large-mesh's
+/// collapsed SAH cost (summed over the parts) 1103 → 990, raw rate 1.14–1.17×, peak RSS
+/// 209 → 171 MiB per million triangles (the SAH build's temporaries are 32-byte references
+/// and 2n binary nodes; PLOC's were twice that).
+fn part_bvh2(tris: &[Triangle]) -> Bvh2 {
+    sah::build(tris)
 }
 
 /// Appends the wide tree over the triangles `ids` (input indices) to `out`; returns its
@@ -153,7 +150,7 @@ fn build_split(
 ) -> (u32, u32) {
     if ids.len() <= chunk {
         let part: Vec<Triangle> = ids.iter().map(|&i| tris[i as usize]).collect();
-        let c = collapse(&build_bvh2(&part, PART_BUILD), &COLLAPSE_COST);
+        let c = collapse(&part_bvh2(&part), &COLLAPSE_COST);
         drop(part);
         let (node_off, leaf_off, order_off) =
             (out.nodes.len() as u32, out.packets, out.order.len() as u32);
@@ -514,7 +511,7 @@ mod tests {
     #[test]
     fn collapse_emits_the_tree_the_table_prices() {
         let tris = soup(3000);
-        let b = build_bvh2(&tris, WHOLE_BUILD);
+        let b = whole_bvh2(&tris);
         let c = COLLAPSE_COST;
         let dp = solve(&b, &c);
         let w = collapse(&b, &c);

@@ -18,6 +18,7 @@
 pub mod build;
 pub mod node;
 pub mod packet;
+pub mod sah;
 pub mod simd;
 pub mod traverse;
 pub mod triangle;
