@@ -5,8 +5,11 @@
 //!
 //! 224 bytes per node (six planes × 8 lanes × 4 bytes + 8 child words), 32-byte aligned:
 //! seven cache-line halves, read once per visited node. Quantizing the boxes to 8 bits
-//! (Ylitie et al. 2017, what obvhs' CWBVH does) would halve that, but decoding costs more
-//! than the bandwidth saves on a CPU whose caches hold the top of the tree.
+//! (Ylitie et al. 2017, what obvhs' CWBVH does) would halve that, but traversal here waits
+//! on the latency of each dependent node fetch, not on bandwidth: padding the node to 256
+//! bytes (14 % more bytes per visit) left the raw rate unchanged on large-mesh and
+//! bunny_envmap (`docs/accel.md`, stop 31), so fewer bytes would buy little against the
+//! decoding's extra instructions per plane.
 
 /// Children per node.
 pub const WIDTH: usize = 8;
