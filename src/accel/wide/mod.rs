@@ -1,6 +1,8 @@
 //! `wide`: ptlab's own 8-wide BVH in pure Rust.
 //!
-//! * [`build`]: obvhs' PLOC binary BVH collapsed into 8-wide nodes (SAH dynamic programme);
+//! * [`sah`]: the binned SAH binary BVH (one triangle per leaf) the collapse starts from;
+//! * [`build`]: that binary BVH collapsed into 8-wide nodes (SAH dynamic programme), and
+//!   the eight-part split of large scenes;
 //! * [`node`]: the node layout (f32 SoA child boxes, 224 bytes);
 //! * [`simd`]: ray vs eight boxes — AVX-512 / AVX2 / SSE2 / scalar, picked at run time,
 //!   bit-identical;
