@@ -196,19 +196,20 @@ fn split(refs: &mut [PrimRef]) -> (usize, Bounds, Bounds) {
             boxes[a][b].grow(p);
         }
     }
-    // Best plane: after bin `k` on axis `a` (left = bins 0..=k).
-    let mut best: Option<(f32, usize, usize)> = None;
+    // Best plane: after bin `k` on axis `a` (left = bins 0..=k), with the two sides' boxes
+    // (the unions of their bins' boxes, so exactly those of their references).
+    let mut best: Option<(f32, usize, usize, Bounds, Bounds)> = None;
     for a in 0..3 {
         if scale[a] == 0.0 {
             continue;
         }
-        let mut right_area = [0.0f32; BINS];
+        let mut right = [(0.0f32, Bounds::EMPTY); BINS];
         let mut right_box = Bounds::EMPTY;
         let mut right_n = 0u32;
         for k in (1..BINS).rev() {
             right_box = right_box.union(&boxes[a][k]);
             right_n += counts[a][k];
-            right_area[k] = right_box.half_area() * right_n as f32;
+            right[k] = (right_box.half_area() * right_n as f32, right_box);
         }
         let mut left_box = Bounds::EMPTY;
         let mut left_n = 0u32;
@@ -218,14 +219,14 @@ fn split(refs: &mut [PrimRef]) -> (usize, Bounds, Bounds) {
             if left_n == 0 || left_n as usize == n {
                 continue;
             }
-            let cost = left_box.half_area() * left_n as f32 + right_area[k + 1];
-            if best.is_none_or(|(c, _, _)| cost < c) {
-                best = Some((cost, a, k));
+            let cost = left_box.half_area() * left_n as f32 + right[k + 1].0;
+            if best.is_none_or(|(c, ..)| cost < c) {
+                best = Some((cost, a, k, left_box, right[k + 1].1));
             }
         }
     }
-    let mid = match best {
-        Some((_, a, k)) => {
+    match best {
+        Some((_, a, k, lb, rb)) => {
             // Partition: references in bins 0..=k first (Hoare-style, in place).
             let (mut i, mut j) = (0usize, n);
             while i < j {
@@ -236,12 +237,16 @@ fn split(refs: &mut [PrimRef]) -> (usize, Bounds, Bounds) {
                     refs.swap(i, j);
                 }
             }
-            i
+            debug_assert!(i > 0 && i < n);
+            (i, lb, rb)
         }
         // Every centroid in one point: any split is as good; halve the range.
-        None => n / 2,
-    };
-    debug_assert!(mid > 0 && mid < n);
+        None => halves(refs, n / 2),
+    }
+}
+
+/// The sides' boxes of `refs` split at `mid`.
+fn halves(refs: &[PrimRef], mid: usize) -> (usize, Bounds, Bounds) {
     let (mut lb, mut rb) = (Bounds::EMPTY, Bounds::EMPTY);
     refs[..mid].iter().for_each(|p| lb.grow(p));
     refs[mid..].iter().for_each(|p| rb.grow(p));
@@ -276,10 +281,7 @@ fn sweep(refs: &mut [PrimRef]) -> (usize, Bounds, Bounds) {
     if a != 2 {
         refs.sort_unstable_by(key(a));
     }
-    let (mut lb, mut rb) = (Bounds::EMPTY, Bounds::EMPTY);
-    refs[..mid].iter().for_each(|p| lb.grow(p));
-    refs[mid..].iter().for_each(|p| rb.grow(p));
-    (mid, lb, rb)
+    halves(refs, mid)
 }
 
 #[cfg(test)]
