@@ -122,7 +122,8 @@ pub fn build_chunked(tris: &[Triangle], chunk: usize) -> Result<Collapsed, Strin
 /// `very_slow_build` runs after its PLOC). Measured against that PLOC `very_slow_build`
 /// (without its spatial pre-splits, which put a triangle in several leaves where [`collapse`]
 /// gives each one position), `wide` raw single-ray rate on the render's own rays (AVX2,
-/// `examples/ab_tree.rs`, 20–30 alternating passes): cbox 1.00 (the same collapsed SAH cost,
+/// `examples/wide_simd.rs`'s set-up with both trees in one process, 20–30 alternating
+/// passes; `docs/accel.md`, stop 31): cbox 1.00 (the same collapsed SAH cost,
 /// 2.81 M), bunny_envmap 1.057 (cost 144.82 → 144.09); binned SAH alone: 0.92 / 1.04.
 fn whole_bvh2(tris: &[Triangle]) -> Bvh2 {
     let mut b = sah::build(tris);
