@@ -77,7 +77,7 @@ pub const CHUNK_TRIS: usize = 1 << 18;
 
 /// Builds over non-empty `tris`; `Err` names the limit a scene exceeds.
 ///
-/// Up to [`CHUNK_TRIS`] triangles: the binary BVH of [`whole_bvh2`] collapsed into 8-wide
+/// Up to [`CHUNK_TRIS`] triangles: the binary BVH of `whole_bvh2` collapsed into 8-wide
 /// nodes.
 /// Beyond: the triangles are split into eight parts by three levels of object-median
 /// splits along the longest axis of the centroids' bounds (the top of a median-split
