@@ -24,6 +24,7 @@ pub mod cwbvh;
 pub mod cylinder;
 #[cfg(feature = "embree")]
 pub mod embree;
+pub mod hugepages;
 pub mod sphere;
 pub mod wide;
 

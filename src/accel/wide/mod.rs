@@ -25,6 +25,7 @@ pub mod simd;
 pub mod traverse;
 pub mod triangle;
 
+use super::hugepages::HugeArray;
 use node::Node8;
 use packet::{LANES, Packet, PacketHits};
 pub use simd::SimdPath;
@@ -38,9 +39,10 @@ const INLINE_STACK: usize = 256;
 
 /// The wide BVH over triangles given in BVH space.
 pub struct WideBvh {
-    nodes: Vec<Node8>,
+    /// Nodes and packets in huge-page-advised memory when large (`accel::hugepages`).
+    nodes: HugeArray<Node8>,
     /// Four-lane triangle packets; a leaf is one or two consecutive ones.
-    tris: Vec<Tri4>,
+    tris: HugeArray<Tri4>,
     depth: u32,
     path: SimdPath,
     /// Whether the AVX-512 and AVX2 traversals (single rays and packets) prefetch the hit
@@ -75,7 +77,9 @@ impl WideBvh {
         input: &[obvhs::triangle::Triangle],
         c: build::Collapsed,
     ) -> (WideBvh, Vec<u32>) {
-        let mut tris = vec![Tri4::EMPTY; c.packets as usize];
+        // Both arrays are read at random by every traversal step: huge pages where they
+        // are large (`accel::hugepages`).
+        let mut tris = HugeArray::filled(c.packets as usize, Tri4::EMPTY);
         let mut ids = vec![u32::MAX; 4 * c.packets as usize];
         let mut p = 0;
         for &(first, count) in &c.leaves {
@@ -90,7 +94,7 @@ impl WideBvh {
         let bytes = c.nodes.len() * size_of::<Node8>() + tris.len() * size_of::<Tri4>();
         (
             WideBvh {
-                nodes: c.nodes,
+                nodes: HugeArray::from_vec(c.nodes),
                 tris,
                 depth: c.depth,
                 path: SimdPath::detect(),

@@ -28,7 +28,7 @@
 //! [`Tri::hit`]: super::triangle::Tri::hit
 
 use super::node::{LEAF_BIT, Node8, WIDTH, leaf_range};
-use super::simd::{EXIT_SCALE, NodeTest, rcp_dir};
+use super::simd::{FAR_SCALE, NodeTest, rcp_dir};
 use super::traverse::{self, Best, CULL_SCALE, Entry};
 use super::triangle::Tri4;
 use std::mem::MaybeUninit;
@@ -542,6 +542,8 @@ struct Rays<L: Lanes> {
     o: [L; 3],
     d: [L; 3],
     inv: [L; 3],
+    /// `inv · FAR_SCALE`, as [`BoxRay::inv_far`](super::simd::BoxRay::inv_far).
+    inv_far: [L; 3],
     /// Per axis, the lanes whose direction is negative (near plane = upper bound), as
     /// [`BoxRay::near`](super::simd::BoxRay::near).
     neg: [u32; 3],
@@ -562,12 +564,14 @@ impl<L: Lanes> Rays<L> {
         // SAFETY: the caller's `Lanes` contract.
         unsafe {
             let inv = [L::load(&inv[0]), L::load(&inv[1]), L::load(&inv[2])];
+            let s = L::splat(FAR_SCALE);
             let zero = L::splat(0.0);
             Rays {
                 // Spelled out: `array::map` with these closures stays an out-of-line call.
                 o: [L::load(&p.o[0]), L::load(&p.o[1]), L::load(&p.o[2])],
                 d: [L::load(&p.d[0]), L::load(&p.d[1]), L::load(&p.d[2])],
                 neg: [inv[0].lt(zero), inv[1].lt(zero), inv[2].lt(zero)],
+                inv_far: [inv[0].mul(s), inv[1].mul(s), inv[2].mul(s)],
                 inv,
             }
         }
@@ -579,19 +583,18 @@ impl<L: Lanes> Rays<L> {
     unsafe fn test_box(&self, node: &Node8, j: usize, tmax: L, mask: u32) -> (u32, L) {
         // SAFETY: the caller's `Lanes` contract.
         unsafe {
-            let mut tn = L::splat(0.0);
-            let mut tf = L::splat(f32::INFINITY);
+            let mut n = [L::splat(0.0); 3];
+            let mut f = [L::splat(0.0); 3];
             for a in 0..3 {
                 let lo = L::splat(node.bounds[2 * a][j]);
                 let hi = L::splat(node.bounds[2 * a + 1][j]);
                 let near = L::select(self.neg[a], hi, lo);
                 let far = L::select(self.neg[a], lo, hi);
-                let n = near.sub(self.o[a]).mul(self.inv[a]);
-                let f = far.sub(self.o[a]).mul(self.inv[a]);
-                tn = n.max(tn);
-                tf = f.min(tf);
+                n[a] = near.sub(self.o[a]).mul(self.inv[a]);
+                f[a] = far.sub(self.o[a]).mul(self.inv_far[a]);
             }
-            let tf = tf.mul(L::splat(EXIT_SCALE)).min(tmax);
+            let tn = n[0].max(n[1]).max(n[2].max(L::splat(0.0)));
+            let tf = f[0].min(f[1]).min(f[2].min(tmax));
             (tn.le(tf) & mask, tn)
         }
     }

@@ -11,8 +11,12 @@
 //!
 //! The slab test is Williams et al. 2005 ("An Efficient and Robust Ray–Box Intersection
 //! Algorithm") with the near plane chosen per axis by the direction's sign, and the exit
-//! distance enlarged by `1 + 2γ₃` as pbrt-v4 does (`Bounds3::IntersectP`, after Ize 2013,
-//! "Robust BVH Ray Traversal") so rounding never culls a box the ray touches.
+//! distance enlarged as pbrt-v4 does (`Bounds3::IntersectP`, after Ize 2013, "Robust BVH
+//! Ray Traversal") so rounding never culls a box the ray touches. pbrt multiplies each
+//! node's exit distance by `1 + 2γ₃`; here the enlargement is folded into the far planes'
+//! reciprocal once per ray ([`BoxRay::inv_far`], [`FAR_SCALE`]), which takes a multiply
+//! off every node test's dependency chain, and the three axes are reduced as a tree
+//! (`max(max(x, y), max(z, 0))`, `min(min(x, y), min(z, tmax))`) rather than a chain.
 
 use super::node::{Node8, WIDTH};
 
@@ -91,9 +95,18 @@ impl SimdPath {
     }
 }
 
-/// `1 + 2γ₃`, γₙ = nε/(1 − nε), ε = 2⁻²⁴ (pbrt-v4's `gamma`).
-pub const EXIT_SCALE: f32 =
-    1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
+/// `1 + 2γ₄`, γₙ = nu/(1 − nu), u = 2⁻²⁴ (pbrt-v4's `gamma`): what the far planes'
+/// reciprocal is scaled by ([`BoxRay::inv_far`]).
+///
+/// Why γ₄ where pbrt has γ₃: the computed exit distance `fl(fl(P − o) · fl(fl(1/d) · s))`
+/// is at least `t_far · s · (1 − u)⁴` (four roundings: the reciprocal, its scaling, the
+/// subtraction, the product), and the computed entry distance at most
+/// `t_near · (1 + u)³`; a ray that touches the box (`t_near ≤ t_far`) keeps it when
+/// `s ≥ (1 + u)³ / (1 − u)⁴ ≈ 1 + 7u`. `1 + 2γ₄` rounds to `1 + 8u` exactly, and
+/// `(1 + 8u)(1 − u)⁴ > (1 + u)³`. The test `far_scale_covers_the_roundings` checks the
+/// constant against that bound.
+pub const FAR_SCALE: f32 =
+    1.0 + 2.0 * (4.0 * f32::EPSILON * 0.5) / (1.0 - 4.0 * f32::EPSILON * 0.5);
 
 /// Smallest direction component magnitude whose reciprocal is taken as is; smaller ones
 /// (zero included) are replaced by this with their sign, as Embree's `rcp_safe`, so the
@@ -104,21 +117,88 @@ const MIN_RCP_INPUT: f32 = 1e-18;
 #[derive(Clone, Copy, Debug)]
 pub struct BoxRay {
     pub o: [f32; 3],
+    /// `1 / d` per axis ([`rcp_dir`]): scales the near planes.
     pub inv: [f32; 3],
+    /// `inv · FAR_SCALE` per axis: scales the far planes, so the exit distance comes out
+    /// enlarged without a multiply per node.
+    pub inv_far: [f32; 3],
     /// Per axis, the index into [`Node8::bounds`] of the near plane (`2a` for a
     /// non-negative direction, `2a + 1` for a negative one); the far plane is the other.
     pub near: [usize; 3],
 }
 
 impl BoxRay {
+    #[inline(always)]
     pub fn new(o: [f32; 3], d: [f32; 3]) -> BoxRay {
         let mut inv = [0.0; 3];
         let mut near = [0; 3];
         for a in 0..3 {
             inv[a] = rcp_dir(d[a]);
-            near[a] = 2 * a + usize::from(inv[a] < 0.0);
+            near[a] = 2 * a + usize::from(d[a].is_sign_negative());
         }
-        BoxRay { o, inv, near }
+        BoxRay {
+            o,
+            inv,
+            inv_far: inv.map(|i| i * FAR_SCALE),
+            near,
+        }
+    }
+}
+
+/// A ray prepared for the AVX node tests: [`BoxRay`]'s values, broadcast once per ray, and
+/// the near and far rows addressed by byte offset, as Embree's `TravRay` keeps
+/// `nearX`/`farX`, so a node test scales no index.
+///
+/// Why a type of its own rather than broadcasts of [`BoxRay`]'s fields: read from a
+/// `BoxRay`, the compiler kept the struct in memory and re-read its scalars with loads that
+/// straddle the stores that wrote them (no store-to-load forwarding) at every ray's start:
+/// 5–7 % of the raw rate on cbox, whose rays visit few nodes (`docs/accel.md`, stop 32).
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy, Debug)]
+pub struct Ray8 {
+    o: [std::arch::x86_64::__m256; 3],
+    inv: [std::arch::x86_64::__m256; 3],
+    inv_far: [std::arch::x86_64::__m256; 3],
+    near_off: [usize; 3],
+    far_off: [usize; 3],
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Ray8 {
+    /// The same reciprocals and products as [`BoxRay::new`], bit for bit.
+    ///
+    /// # Safety
+    /// The CPU must support AVX; inlined into AVX code only.
+    #[inline(always)]
+    unsafe fn new(o: [f32; 3], d: [f32; 3]) -> Ray8 {
+        use std::arch::x86_64::*;
+        let row = std::mem::size_of::<[f32; WIDTH]>();
+        let (i0, i1, i2) = (rcp_dir(d[0]), rcp_dir(d[1]), rcp_dir(d[2]));
+        // The reciprocal's sign is the direction's sign bit (`rcp_dir` keeps it, −0
+        // included): read from `d`, the row offsets and so the first node's loads do not
+        // wait for the divisions.
+        let near = |a: usize| 2 * a + usize::from(d[a].is_sign_negative());
+        let (n0, n1, n2) = (near(0), near(1), near(2));
+        // SAFETY: the caller's AVX contract.
+        unsafe {
+            let s = _mm256_set1_ps(FAR_SCALE);
+            let inv = [_mm256_set1_ps(i0), _mm256_set1_ps(i1), _mm256_set1_ps(i2)];
+            Ray8 {
+                o: [
+                    _mm256_set1_ps(o[0]),
+                    _mm256_set1_ps(o[1]),
+                    _mm256_set1_ps(o[2]),
+                ],
+                inv_far: [
+                    _mm256_mul_ps(inv[0], s),
+                    _mm256_mul_ps(inv[1], s),
+                    _mm256_mul_ps(inv[2], s),
+                ],
+                inv,
+                near_off: [n0 * row, n1 * row, n2 * row],
+                far_off: [(n0 ^ 1) * row, (n1 ^ 1) * row, (n2 ^ 1) * row],
+            }
+        }
     }
 }
 
@@ -136,6 +216,15 @@ pub(super) fn rcp_dir(d: f32) -> f32 {
 
 /// One implementation of the eight-box test.
 pub(super) trait NodeTest {
+    /// The ray as this implementation's test reads it.
+    type Ray: Copy;
+
+    /// Prepares a ray (origin, direction) for [`NodeTest::test`].
+    ///
+    /// # Safety
+    /// As [`NodeTest::test`].
+    unsafe fn prepare(o: [f32; 3], d: [f32; 3]) -> Self::Ray;
+
     /// Whether leaves of two packets are tested in one eight-lane pass
     /// ([`Tri4::hits8`](super::triangle::Tri4::hits8), AVX2) rather than two four-lane
     /// ones: the same bits either way, so this only picks the faster instructions.
@@ -146,7 +235,7 @@ pub(super) trait NodeTest {
     ///
     /// # Safety
     /// The CPU must support the implementation's instructions ([`SimdPath::is_supported`]).
-    unsafe fn test(node: &Node8, ray: &BoxRay, tmax: f32, tnear: &mut [f32; WIDTH]) -> u32;
+    unsafe fn test(node: &Node8, ray: &Self::Ray, tmax: f32, tnear: &mut [f32; WIDTH]) -> u32;
 }
 
 /// x86 `maxps` semantics.
@@ -164,19 +253,23 @@ fn min_x86(a: f32, b: f32) -> f32 {
 pub(super) struct Scalar;
 
 impl NodeTest for Scalar {
+    type Ray = BoxRay;
+    #[inline(always)]
+    unsafe fn prepare(o: [f32; 3], d: [f32; 3]) -> BoxRay {
+        BoxRay::new(o, d)
+    }
     #[inline(always)]
     unsafe fn test(node: &Node8, ray: &BoxRay, tmax: f32, tnear: &mut [f32; WIDTH]) -> u32 {
         let mut mask = 0;
         for (i, out) in tnear.iter_mut().enumerate() {
-            let mut tn = 0.0f32;
-            let mut tf = f32::INFINITY;
+            let mut n = [0.0f32; 3];
+            let mut f = [0.0f32; 3];
             for a in 0..3 {
-                let n = (node.bounds[ray.near[a]][i] - ray.o[a]) * ray.inv[a];
-                let f = (node.bounds[ray.near[a] ^ 1][i] - ray.o[a]) * ray.inv[a];
-                tn = max_x86(n, tn);
-                tf = min_x86(f, tf);
+                n[a] = (node.bounds[ray.near[a]][i] - ray.o[a]) * ray.inv[a];
+                f[a] = (node.bounds[ray.near[a] ^ 1][i] - ray.o[a]) * ray.inv_far[a];
             }
-            let tf = min_x86(tf * EXIT_SCALE, tmax);
+            let tn = max_x86(max_x86(n[0], n[1]), max_x86(n[2], 0.0));
+            let tf = min_x86(min_x86(f[0], f[1]), min_x86(f[2], tmax));
             *out = tn;
             mask |= u32::from(tn <= tf) << i;
         }
@@ -189,6 +282,11 @@ pub(super) struct Sse2;
 
 #[cfg(target_arch = "x86_64")]
 impl NodeTest for Sse2 {
+    type Ray = BoxRay;
+    #[inline(always)]
+    unsafe fn prepare(o: [f32; 3], d: [f32; 3]) -> BoxRay {
+        BoxRay::new(o, d)
+    }
     #[inline(always)]
     unsafe fn test(node: &Node8, ray: &BoxRay, tmax: f32, tnear: &mut [f32; WIDTH]) -> u32 {
         use std::arch::x86_64::*;
@@ -197,19 +295,17 @@ impl NodeTest for Sse2 {
             let mut mask = 0u32;
             for half in 0..2 {
                 let off = half * 4;
-                let mut tn = _mm_setzero_ps();
-                let mut tf = _mm_set1_ps(f32::INFINITY);
+                let mut n = [_mm_setzero_ps(); 3];
+                let mut f = [_mm_setzero_ps(); 3];
                 for a in 0..3 {
                     let o = _mm_set1_ps(ray.o[a]);
-                    let inv = _mm_set1_ps(ray.inv[a]);
                     let np = _mm_loadu_ps(node.bounds[ray.near[a]].as_ptr().add(off));
                     let fp = _mm_loadu_ps(node.bounds[ray.near[a] ^ 1].as_ptr().add(off));
-                    let n = _mm_mul_ps(_mm_sub_ps(np, o), inv);
-                    let f = _mm_mul_ps(_mm_sub_ps(fp, o), inv);
-                    tn = _mm_max_ps(n, tn);
-                    tf = _mm_min_ps(f, tf);
+                    n[a] = _mm_mul_ps(_mm_sub_ps(np, o), _mm_set1_ps(ray.inv[a]));
+                    f[a] = _mm_mul_ps(_mm_sub_ps(fp, o), _mm_set1_ps(ray.inv_far[a]));
                 }
-                let tf = _mm_min_ps(_mm_mul_ps(tf, _mm_set1_ps(EXIT_SCALE)), _mm_set1_ps(tmax));
+                let tn = _mm_max_ps(_mm_max_ps(n[0], n[1]), _mm_max_ps(n[2], _mm_setzero_ps()));
+                let tf = _mm_min_ps(_mm_min_ps(f[0], f[1]), _mm_min_ps(f[2], _mm_set1_ps(tmax)));
                 _mm_storeu_ps(tnear.as_mut_ptr().add(off), tn);
                 mask |= (_mm_movemask_ps(_mm_cmple_ps(tn, tf)) as u32) << off;
             }
@@ -229,28 +325,30 @@ impl NodeTest for Sse2 {
 #[inline(always)]
 unsafe fn slabs8(
     node: &Node8,
-    ray: &BoxRay,
+    ray: &Ray8,
     tmax: f32,
     tnear: &mut [f32; WIDTH],
 ) -> (std::arch::x86_64::__m256, std::arch::x86_64::__m256) {
     use std::arch::x86_64::*;
-    // SAFETY: the caller checked AVX; `Node8` rows are 32-byte aligned arrays of 8.
+    // SAFETY: the caller checked AVX; `Node8` rows are 32-byte aligned arrays of 8, and
+    // `near_off`/`far_off` are offsets of rows (`Ray8::new`).
     unsafe {
-        let mut tn = _mm256_setzero_ps();
-        let mut tf = _mm256_set1_ps(f32::INFINITY);
+        let mut n = [_mm256_setzero_ps(); 3];
+        let mut f = [_mm256_setzero_ps(); 3];
+        let base = (node as *const Node8).cast::<u8>();
         for a in 0..3 {
-            let o = _mm256_set1_ps(ray.o[a]);
-            let inv = _mm256_set1_ps(ray.inv[a]);
-            let np = _mm256_load_ps(node.bounds[ray.near[a]].as_ptr());
-            let fp = _mm256_load_ps(node.bounds[ray.near[a] ^ 1].as_ptr());
-            let n = _mm256_mul_ps(_mm256_sub_ps(np, o), inv);
-            let f = _mm256_mul_ps(_mm256_sub_ps(fp, o), inv);
-            tn = _mm256_max_ps(n, tn);
-            tf = _mm256_min_ps(f, tf);
+            let np = _mm256_load_ps(base.add(ray.near_off[a]).cast::<f32>());
+            let fp = _mm256_load_ps(base.add(ray.far_off[a]).cast::<f32>());
+            n[a] = _mm256_mul_ps(_mm256_sub_ps(np, ray.o[a]), ray.inv[a]);
+            f[a] = _mm256_mul_ps(_mm256_sub_ps(fp, ray.o[a]), ray.inv_far[a]);
         }
+        let tn = _mm256_max_ps(
+            _mm256_max_ps(n[0], n[1]),
+            _mm256_max_ps(n[2], _mm256_setzero_ps()),
+        );
         let tf = _mm256_min_ps(
-            _mm256_mul_ps(tf, _mm256_set1_ps(EXIT_SCALE)),
-            _mm256_set1_ps(tmax),
+            _mm256_min_ps(f[0], f[1]),
+            _mm256_min_ps(f[2], _mm256_set1_ps(tmax)),
         );
         _mm256_storeu_ps(tnear.as_mut_ptr(), tn);
         (tn, tf)
@@ -264,7 +362,7 @@ pub(super) struct Avx2;
 impl Avx2 {
     #[target_feature(enable = "avx2")]
     #[inline]
-    unsafe fn test_avx2(node: &Node8, ray: &BoxRay, tmax: f32, tnear: &mut [f32; WIDTH]) -> u32 {
+    unsafe fn test_avx2(node: &Node8, ray: &Ray8, tmax: f32, tnear: &mut [f32; WIDTH]) -> u32 {
         use std::arch::x86_64::*;
         // SAFETY: the caller checked AVX2.
         unsafe {
@@ -276,10 +374,17 @@ impl Avx2 {
 
 #[cfg(target_arch = "x86_64")]
 impl NodeTest for Avx2 {
+    type Ray = Ray8;
     const LEAF8: bool = true;
 
     #[inline(always)]
-    unsafe fn test(node: &Node8, ray: &BoxRay, tmax: f32, tnear: &mut [f32; WIDTH]) -> u32 {
+    unsafe fn prepare(o: [f32; 3], d: [f32; 3]) -> Ray8 {
+        // SAFETY: forwarded contract (AVX2 present).
+        unsafe { Ray8::new(o, d) }
+    }
+
+    #[inline(always)]
+    unsafe fn test(node: &Node8, ray: &Ray8, tmax: f32, tnear: &mut [f32; WIDTH]) -> u32 {
         // SAFETY: forwarded contract (AVX2 present).
         unsafe { Avx2::test_avx2(node, ray, tmax, tnear) }
     }
@@ -297,7 +402,7 @@ impl Avx512 {
     /// The CPU must support AVX-512 F and VL.
     #[target_feature(enable = "avx512f,avx512vl")]
     #[inline]
-    unsafe fn test_avx512(node: &Node8, ray: &BoxRay, tmax: f32, tnear: &mut [f32; WIDTH]) -> u32 {
+    unsafe fn test_avx512(node: &Node8, ray: &Ray8, tmax: f32, tnear: &mut [f32; WIDTH]) -> u32 {
         use std::arch::x86_64::*;
         // SAFETY: the caller checked AVX-512 F + VL.
         unsafe {
@@ -312,9 +417,16 @@ impl NodeTest for Avx512 {
     /// [`Tri4::hits8`](super::triangle::Tri4::hits8) inlined into the AVX-512 loop (the
     /// features include AVX2).
     const LEAF8: bool = true;
+    type Ray = Ray8;
 
     #[inline(always)]
-    unsafe fn test(node: &Node8, ray: &BoxRay, tmax: f32, tnear: &mut [f32; WIDTH]) -> u32 {
+    unsafe fn prepare(o: [f32; 3], d: [f32; 3]) -> Ray8 {
+        // SAFETY: forwarded contract (AVX-512 F + VL present).
+        unsafe { Ray8::new(o, d) }
+    }
+
+    #[inline(always)]
+    unsafe fn test(node: &Node8, ray: &Ray8, tmax: f32, tnear: &mut [f32; WIDTH]) -> u32 {
         // SAFETY: forwarded contract (AVX-512 F + VL present).
         unsafe { Avx512::test_avx512(node, ray, tmax, tnear) }
     }
@@ -324,6 +436,30 @@ impl NodeTest for Avx512 {
 mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng, rngs::SmallRng};
+
+    /// Node test of `path` on the ray `(o, d)`, prepared by that path.
+    fn test_path(
+        path: SimdPath,
+        node: &Node8,
+        o: [f32; 3],
+        d: [f32; 3],
+        tmax: f32,
+        tn: &mut [f32; WIDTH],
+    ) -> u32 {
+        assert!(path.is_supported());
+        // SAFETY: `path` is supported (asserted).
+        unsafe {
+            match path {
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx512 => Avx512::test(node, &Avx512::prepare(o, d), tmax, tn),
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx2 => Avx2::test(node, &Avx2::prepare(o, d), tmax, tn),
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Sse2 => Sse2::test(node, &Sse2::prepare(o, d), tmax, tn),
+                _ => Scalar::test(node, &BoxRay::new(o, d), tmax, tn),
+            }
+        }
+    }
 
     /// Every available path gives the scalar path's entry distances and masks bit for bit,
     /// on random boxes (some empty, some degenerate, some containing the origin) and rays
@@ -361,30 +497,17 @@ mod tests {
                 };
             }
             let o = [0, 1, 2].map(|_| rng.random_range(-3.0f32..3.0));
-            let ray = BoxRay::new(o, d);
             let tmax = if rng.random::<f32>() < 0.5 {
                 f32::INFINITY
             } else {
                 rng.random_range(0.0f32..4.0)
             };
             let mut want = [0.0; WIDTH];
-            // SAFETY: scalar runs anywhere.
-            let m0 = unsafe { Scalar::test(&node, &ray, tmax, &mut want) };
+            let m0 = test_path(SimdPath::Scalar, &node, o, d, tmax, &mut want);
             hits += m0.count_ones();
             for path in SimdPath::available() {
                 let mut got = [0.0; WIDTH];
-                // SAFETY: `available` lists only supported paths.
-                let m = unsafe {
-                    match path {
-                        #[cfg(target_arch = "x86_64")]
-                        SimdPath::Avx512 => Avx512::test(&node, &ray, tmax, &mut got),
-                        #[cfg(target_arch = "x86_64")]
-                        SimdPath::Avx2 => Avx2::test(&node, &ray, tmax, &mut got),
-                        #[cfg(target_arch = "x86_64")]
-                        SimdPath::Sse2 => Sse2::test(&node, &ray, tmax, &mut got),
-                        _ => Scalar::test(&node, &ray, tmax, &mut got),
-                    }
-                };
+                let m = test_path(path, &node, o, d, tmax, &mut got);
                 assert_eq!(m, m0, "{path:?}");
                 for i in 0..WIDTH {
                     if m0 & (1 << i) != 0 {
@@ -394,6 +517,72 @@ mod tests {
             }
         }
         assert!(hits > 1_000, "too few box hits ({hits}) to mean anything");
+    }
+
+    /// `FAR_SCALE` covers the roundings named in its doc: `s · (1 − u)⁴ ≥ (1 + u)³`, in
+    /// f64 (exact enough: the terms differ at u², far above f64's rounding), and it is the
+    /// f32 `1 + 8u` the derivation uses.
+    #[test]
+    fn far_scale_covers_the_roundings() {
+        let u = f64::from(f32::EPSILON) * 0.5;
+        let s = f64::from(FAR_SCALE);
+        assert_eq!(s, 1.0 + 8.0 * u);
+        assert!(s * (1.0 - u).powi(4) > (1.0 + u).powi(3));
+        // pbrt's γ₃ factor, with its rounding counted, would not be enough here.
+        let pbrt = 1.0 + 2.0 * (3.0 * u) / (1.0 - 3.0 * u);
+        assert!(f64::from(pbrt as f32) * (1.0 - u).powi(4) < (1.0 + u).powi(3));
+    }
+
+    /// Boxes that a ray only grazes (entry equal to exit: the ray runs along a face or
+    /// through an edge or corner, or the box is flat) are kept on every path: the
+    /// enlargement of the exit distance covers the roundings of both distances.
+    #[test]
+    fn grazing_boxes_are_kept() {
+        let mut rng = SmallRng::seed_from_u64(11);
+        let mut kept = 0;
+        for _ in 0..50_000 {
+            // A box, a point on its boundary, and a ray through that point from outside.
+            let lo = [0, 1, 2].map(|_| rng.random_range(-100.0f32..100.0));
+            let ext = [0, 1, 2].map(|_| {
+                if rng.random::<f32>() < 0.3 {
+                    0.0
+                } else {
+                    rng.random_range(0.0f32..10.0)
+                }
+            });
+            let hi = [0, 1, 2].map(|a| lo[a] + ext[a]);
+            // A corner: the ray touches the box at one point (entry = exit exactly).
+            let corner = [0, 1, 2].map(|a| if rng.random::<bool>() { lo[a] } else { hi[a] });
+            let d = [0, 1, 2].map(|_| rng.random_range(-1.0f32..1.0));
+            let back = rng.random_range(0.01f32..50.0);
+            let o = [0, 1, 2].map(|a| corner[a] - back * d[a]);
+            let mut node = Node8::EMPTY;
+            node.set_box(0, lo, hi);
+            for path in SimdPath::available() {
+                let mut tn = [0.0; WIDTH];
+                let m = test_path(path, &node, o, d, f32::INFINITY, &mut tn);
+                // The origin was rounded when formed, so the exact ray may miss the corner
+                // by that rounding; count only rays whose exact (f64) interval is
+                // non-empty.
+                let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+                for a in 0..3 {
+                    let (p, q) = (
+                        (f64::from(lo[a]) - f64::from(o[a])) / f64::from(d[a]),
+                        (f64::from(hi[a]) - f64::from(o[a])) / f64::from(d[a]),
+                    );
+                    t0 = t0.max(p.min(q));
+                    t1 = t1.min(p.max(q));
+                }
+                if t0 <= t1 {
+                    assert_eq!(m & 1, 1, "{path:?}: grazing box culled, o {o:?} d {d:?}");
+                    kept += 1;
+                }
+            }
+        }
+        assert!(
+            kept > 5_000,
+            "too few grazing rays ({kept}) to mean anything"
+        );
     }
 
     /// The slab test against a direct computation: a box is reported iff the ray's

@@ -16,7 +16,7 @@
 //! in its own order, report the same triangle bit for bit.
 
 use super::node::{LEAF_BIT, Node8, WIDTH, leaf_range};
-use super::simd::{BoxRay, NodeTest};
+use super::simd::NodeTest;
 use super::triangle::Tri4;
 use std::mem::MaybeUninit;
 
@@ -133,7 +133,8 @@ pub(super) unsafe fn closest_from<T: NodeTest, const PREFETCH: bool>(
     best: Best,
     stack: &mut [MaybeUninit<Entry>],
 ) -> Best {
-    let ray = BoxRay::new(o, d);
+    // SAFETY: forwarded (`T`'s instructions are supported).
+    let ray = unsafe { T::prepare(o, d) };
     let Best {
         t: mut tmax,
         id: mut best,
@@ -284,7 +285,8 @@ pub(super) unsafe fn occluded_from<T: NodeTest, const PREFETCH: bool>(
     tmax: f32,
     stack: &mut [MaybeUninit<u32>],
 ) -> bool {
-    let ray = BoxRay::new(o, d);
+    // SAFETY: forwarded (`T`'s instructions are supported).
+    let ray = unsafe { T::prepare(o, d) };
     let mut sp = 0usize;
     let mut cur = root;
     let mut tnear = [0.0f32; WIDTH];
