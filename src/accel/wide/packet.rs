@@ -16,7 +16,8 @@
 //!
 //! **Bit for bit the single-ray answer.** Per lane the box test is [`NodeTest`]'s slab
 //! arithmetic (the near plane picked by the lane's direction sign, then subtract,
-//! multiply, x86 `max`/`min`, the `1 + 2γ₃` exit scale, an ordered `≤`) and the triangle
+//! multiply, the far planes by the reciprocal scaled by [`FAR_SCALE`], x86 `max`/`min`
+//! reduced as a tree, an ordered `≤`) and the triangle
 //! test is [`Tri::hit`]'s (same operations in the same order, no fused multiply-add), so
 //! a lane sees the same candidate triangles with the same distances and barycentrics as
 //! [`closest`](super::traverse::closest) does; with the canonical tie-break

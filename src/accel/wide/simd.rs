@@ -117,7 +117,7 @@ const MIN_RCP_INPUT: f32 = 1e-18;
 #[derive(Clone, Copy, Debug)]
 pub struct BoxRay {
     pub o: [f32; 3],
-    /// `1 / d` per axis ([`rcp_dir`]): scales the near planes.
+    /// `1 / d` per axis (`rcp_dir`): scales the near planes.
     pub inv: [f32; 3],
     /// `inv · FAR_SCALE` per axis: scales the far planes, so the exit distance comes out
     /// enlarged without a multiply per node.
