@@ -56,9 +56,13 @@ impl<T: Copy> HugeArray<T> {
     /// `n` copies of `fill`.
     pub fn filled(n: usize, fill: T) -> HugeArray<T> {
         match Self::map(n) {
-            Some(mut a) => {
-                a.fill(fill);
-                a
+            Some((ptr, bytes)) => {
+                for i in 0..n {
+                    // SAFETY: the mapping holds `n` slots of `T`; written through the raw
+                    // pointer, so no slice over its not-yet-valid bytes is ever formed.
+                    unsafe { ptr.as_ptr().add(i).write(fill) };
+                }
+                Self::mapped(ptr, n, bytes)
             }
             None => HugeArray {
                 store: Store::Vec(vec![fill; n]),
@@ -70,9 +74,10 @@ impl<T: Copy> HugeArray<T> {
     /// (peak: the array twice, for the moment of the copy); small ones keep `src`'s buffer.
     pub fn from_vec(src: Vec<T>) -> HugeArray<T> {
         match Self::map(src.len()) {
-            Some(mut a) => {
-                a.copy_from_slice(&src);
-                a
+            Some((ptr, bytes)) => {
+                // SAFETY: the mapping holds `src.len()` slots of `T`, disjoint from `src`.
+                unsafe { std::ptr::copy_nonoverlapping(src.as_ptr(), ptr.as_ptr(), src.len()) };
+                Self::mapped(ptr, src.len(), bytes)
             }
             None => HugeArray {
                 store: Store::Vec(src),
@@ -86,10 +91,23 @@ impl<T: Copy> HugeArray<T> {
         !matches!(self.store, Store::Vec(_))
     }
 
-    /// A zero-filled advised mapping for `n` elements (zero bytes are only ever
-    /// overwritten before a read: both constructors write every element), or `None` when
-    /// the array is small, `T` is zero-sized or over-aligned, or the kernel refuses.
-    fn map(n: usize) -> Option<HugeArray<T>> {
+    /// The array over a mapping from [`HugeArray::map`] whose `len` slots were written.
+    #[cfg(target_os = "linux")]
+    fn mapped(ptr: std::ptr::NonNull<T>, len: usize, bytes: usize) -> HugeArray<T> {
+        HugeArray {
+            store: Store::Mapped { ptr, len, bytes },
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    fn mapped(_: std::ptr::NonNull<T>, _: usize, _: usize) -> HugeArray<T> {
+        unreachable!("`map` maps nothing off Linux")
+    }
+
+    /// An advised mapping with room for `n` elements (its start and its length in bytes),
+    /// not yet valid as `T`s: both constructors write every slot before they wrap it (so
+    /// `Deref` never forms a slice over unwritten slots). `None` when the array is small,
+    /// `T` is over-aligned, or the kernel refuses.
+    fn map(n: usize) -> Option<(std::ptr::NonNull<T>, usize)> {
         let bytes = n.checked_mul(size_of::<T>())?;
         if bytes < ADVISE_ABOVE || align_of::<T>() > 4096 {
             return None;
@@ -131,13 +149,7 @@ impl<T: Copy> HugeArray<T> {
                 }
                 libc::madvise(start as *mut libc::c_void, bytes, libc::MADV_HUGEPAGE);
             }
-            Some(HugeArray {
-                store: Store::Mapped {
-                    ptr: std::ptr::NonNull::new(start as *mut T)?,
-                    len: n,
-                    bytes,
-                },
-            })
+            Some((std::ptr::NonNull::new(start as *mut T)?, bytes))
         }
         #[cfg(not(target_os = "linux"))]
         None
@@ -149,8 +161,8 @@ impl<T: Copy> Deref for HugeArray<T> {
     fn deref(&self) -> &[T] {
         match &self.store {
             Store::Vec(v) => v,
-            // SAFETY: the mapping holds `len` initialised elements (zero-filled by the
-            // kernel, then written by the constructor) and lives as long as `self`.
+            // SAFETY: the mapping holds `len` elements, every one written by the
+            // constructor, and lives as long as `self`.
             #[cfg(target_os = "linux")]
             Store::Mapped { ptr, len, .. } => unsafe {
                 std::slice::from_raw_parts(ptr.as_ptr(), *len)
