@@ -134,7 +134,7 @@ impl BoxRay {
         let mut near = [0; 3];
         for a in 0..3 {
             inv[a] = rcp_dir(d[a]);
-            near[a] = 2 * a + usize::from(d[a].is_sign_negative());
+            near[a] = near_row(a, d[a]);
         }
         BoxRay {
             o,
@@ -174,11 +174,7 @@ impl Ray8 {
         use std::arch::x86_64::*;
         let row = std::mem::size_of::<[f32; WIDTH]>();
         let (i0, i1, i2) = (rcp_dir(d[0]), rcp_dir(d[1]), rcp_dir(d[2]));
-        // The reciprocal's sign is the direction's sign bit (`rcp_dir` keeps it, −0
-        // included): read from `d`, the row offsets and so the first node's loads do not
-        // wait for the divisions.
-        let near = |a: usize| 2 * a + usize::from(d[a].is_sign_negative());
-        let (n0, n1, n2) = (near(0), near(1), near(2));
+        let (n0, n1, n2) = (near_row(0, d[0]), near_row(1, d[1]), near_row(2, d[2]));
         // SAFETY: the caller's AVX contract.
         unsafe {
             let s = _mm256_set1_ps(FAR_SCALE);
@@ -200,6 +196,16 @@ impl Ray8 {
             }
         }
     }
+}
+
+/// The index into [`Node8::bounds`] of axis `a`'s near plane for direction component `d`:
+/// the upper plane (`2a + 1`) where `d`'s sign bit is set, else the lower (`2a`). The
+/// reciprocal's sign is the direction's sign bit (`rcp_dir` keeps it, −0 included), and
+/// read from `d` the row choice, and so the first node's loads, do not wait for the
+/// divisions (`docs/accel.md`, stop 32).
+#[inline(always)]
+fn near_row(a: usize, d: f32) -> usize {
+    2 * a + usize::from(d.is_sign_negative())
 }
 
 /// `1 / d` of one direction component, with `|d|` raised to [`MIN_RCP_INPUT`] (sign kept)
