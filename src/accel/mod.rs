@@ -368,6 +368,8 @@ impl Accel {
                 Backend::Embree => return Err(Self::embree_missing()),
             }
         };
+        // Read once a hit, at the hit's leaf index: as random as the tree's own arrays.
+        hugepages::collapse(&tri_ids);
         Ok(Accel {
             tris,
             backend,

@@ -1,7 +1,7 @@
 //! The render-ready scene: immutable, `Send + Sync`, built once from a [`SceneDesc`].
 
 use super::{Camera, IntegratorDesc, SceneDesc};
-use crate::accel::{Accel, Backend, Prim, sphere::SphereGeom};
+use crate::accel::{Accel, Backend, Prim, hugepages, sphere::SphereGeom};
 use crate::bsdf::Bsdf;
 use crate::emitter::Emitter;
 use crate::film::filter::FilmSampler;
@@ -340,6 +340,17 @@ impl Scene {
             mesh_attr_slots.push(slots.iter().any(Option::is_some).then_some(slots));
         }
         let accel = Accel::build_with_cylinders(tris, spheres, cylinders, backend)?;
+        // Hit reconstruction reads each hit's indices, positions and normals at random
+        // (`surface_hits`): for a million-triangle mesh, tens of MiB that 4 KiB pages map
+        // with a TLB miss a read. The arrays were filled by the loader, so they are
+        // collapsed in place rather than allocated huge (same bytes either way).
+        for m in &desc.meshes {
+            hugepages::collapse(&m.indices);
+            hugepages::collapse(&m.positions);
+            hugepages::collapse(&m.normals);
+            hugepages::collapse(&m.uvs);
+        }
+        hugepages::collapse(&tri_mesh);
         Ok(Scene {
             bsdf_smooth: desc.bsdfs.iter().map(Bsdf::has_smooth).collect(),
             kernel_mode: crate::kernel::KernelMode::default(),
