@@ -102,6 +102,8 @@ pub(super) trait Lanes: Copy {
     unsafe fn ne_zero(self) -> u32;
     /// Lanes where the sign bit of `a | b | c` is set.
     unsafe fn sign3(a: Self, b: Self, c: Self) -> u32;
+    /// Lanes whose sign bit is set (−0 included).
+    unsafe fn sign(self) -> u32;
     /// `m ? a : b` per lane.
     unsafe fn select(m: u32, a: Self, b: Self) -> Self;
     unsafe fn isplat(x: u32) -> Self::I;
@@ -199,6 +201,10 @@ impl Lanes for Portable {
     #[inline(always)]
     unsafe fn sign3(a: Self, b: Self, c: Self) -> u32 {
         mask_of(|i| (a.0[i].to_bits() | b.0[i].to_bits() | c.0[i].to_bits()) >> 31 != 0)
+    }
+    #[inline(always)]
+    unsafe fn sign(self) -> u32 {
+        mask_of(|i| self.0[i].is_sign_negative())
     }
     #[inline(always)]
     unsafe fn select(m: u32, a: Self, b: Self) -> Self {
@@ -314,6 +320,15 @@ mod avx512 {
                     _mm512_castps_si512(c.0),
                 );
                 u32::from(_mm512_cmplt_epi32_mask(bits, _mm512_setzero_si512()))
+            }
+        }
+        #[inline(always)]
+        unsafe fn sign(self) -> u32 {
+            unsafe {
+                u32::from(_mm512_cmplt_epi32_mask(
+                    _mm512_castps_si512(self.0),
+                    _mm512_setzero_si512(),
+                ))
             }
         }
         #[inline(always)]
@@ -467,6 +482,10 @@ mod avx2 {
             }
         }
         #[inline(always)]
+        unsafe fn sign(self) -> u32 {
+            unsafe { bits(self.0, self.1) }
+        }
+        #[inline(always)]
         unsafe fn select(m: u32, a: Self, b: Self) -> Self {
             unsafe {
                 let (lo, hi) = expand(m);
@@ -545,15 +564,16 @@ struct Rays<L: Lanes> {
     inv: [L; 3],
     /// `inv · FAR_SCALE`, as [`BoxRay::inv_far`](super::simd::BoxRay::inv_far).
     inv_far: [L; 3],
-    /// Per axis, the lanes whose direction is negative (near plane = upper bound), as
-    /// [`BoxRay::near`](super::simd::BoxRay::near).
+    /// Per axis, the lanes whose direction has its sign bit set (near plane = upper
+    /// bound): the single-ray rule ([`BoxRay::near`](super::simd::BoxRay::near)), read
+    /// from the direction rather than its reciprocal, so it waits on no division.
     neg: [u32; 3],
 }
 
 impl<L: Lanes> Rays<L> {
     /// Each lane's [`BoxRay`](super::simd::BoxRay): the reciprocal directions in one loop over the lanes (the
     /// compiler vectorizes it in the instantiation: the same IEEE division per lane as
-    /// [`rcp_dir`]), the near-plane masks from one compare per axis.
+    /// [`rcp_dir`]), the near-plane masks from the directions' sign bits.
     #[inline(always)]
     unsafe fn new(p: &Packet) -> Self {
         let mut inv = [[0.0f32; LANES]; 3];
@@ -566,12 +586,12 @@ impl<L: Lanes> Rays<L> {
         unsafe {
             let inv = [L::load(&inv[0]), L::load(&inv[1]), L::load(&inv[2])];
             let s = L::splat(FAR_SCALE);
-            let zero = L::splat(0.0);
+            // Spelled out: `array::map` with these closures stays an out-of-line call.
+            let d = [L::load(&p.d[0]), L::load(&p.d[1]), L::load(&p.d[2])];
             Rays {
-                // Spelled out: `array::map` with these closures stays an out-of-line call.
                 o: [L::load(&p.o[0]), L::load(&p.o[1]), L::load(&p.o[2])],
-                d: [L::load(&p.d[0]), L::load(&p.d[1]), L::load(&p.d[2])],
-                neg: [inv[0].lt(zero), inv[1].lt(zero), inv[2].lt(zero)],
+                neg: [d[0].sign(), d[1].sign(), d[2].sign()],
+                d,
                 inv_far: [inv[0].mul(s), inv[1].mul(s), inv[2].mul(s)],
                 inv,
             }
