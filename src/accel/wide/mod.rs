@@ -819,4 +819,147 @@ mod tests {
         let rays = ray_classes(&mut rng, &bvh);
         assert!(check_packets(&mut bvh, &rays, &mut rng) > 1000);
     }
+
+    /// Every (leaf, triangle) hit of a ray, with the boxes on the way to its leaf: for
+    /// each hit the triangle's own `t` and the path's `(node, lane)` pairs.
+    fn hits_with_paths(bvh: &WideBvh, o: [f32; 3], d: [f32; 3]) -> Vec<(f32, Vec<(u32, usize)>)> {
+        let mut out = Vec::new();
+        let mut todo = vec![(0u32, Vec::new())];
+        while let Some((n, path)) = todo.pop() {
+            let node = &bvh.nodes[n as usize];
+            for lane in 0..node::WIDTH {
+                let c = node.child[lane];
+                let mut p = path.clone();
+                p.push((n, lane));
+                if c & node::LEAF_BIT == 0 {
+                    todo.push((c, p));
+                    continue;
+                }
+                let (first, count) = node::leaf_range(c);
+                for k in 0..count.div_ceil(4) {
+                    let l = bvh.tris[(first + k) as usize].hits(
+                        o,
+                        d,
+                        f32::INFINITY,
+                        (count - 4 * k).min(4),
+                    );
+                    for i in 0..4 {
+                        if l.mask >> i & 1 != 0 {
+                            out.push((l.t[i], p.clone()));
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Property (the canonical tie-break's premise, `traverse` module docs): a triangle the
+    /// leaf test hits at `t` sits in boxes that the node test keeps when the closest hit so
+    /// far is that same `t`, i.e. with the cull distance `t · CULL_SCALE` — on every box of
+    /// the way from the root. Where this failed, a leaf holding a hit at (or just under)
+    /// `t_best` could be culled in one visiting order and entered in another, and the
+    /// packet and single-ray traversals (and so the stream and scalar kernels) could report
+    /// different triangles. Checked on the rays that stress the margin: the tie scene from
+    /// origins near and far (10³ scene sizes away), grazing rays (direction components of
+    /// 10⁻³–10⁻⁶ across the grid's normal), axis-parallel rays with ±0 components, and the
+    /// same scene moved to coordinates near 10⁴ (where an ulp is 10⁻³ of a cell).
+    #[test]
+    fn cull_margin_keeps_every_hit_leaf() {
+        let mut rng = SmallRng::seed_from_u64(77);
+        let base = tie_scene(&mut rng);
+        let shifted: Vec<_> = base
+            .iter()
+            .map(|t| {
+                tri(
+                    (t.v0 + glam::Vec3A::splat(1.0e4)).into(),
+                    (t.v1 + glam::Vec3A::splat(1.0e4)).into(),
+                    (t.v2 + glam::Vec3A::splat(1.0e4)).into(),
+                )
+            })
+            .collect();
+        let (mut checked, mut missed, mut worst) = (0usize, 0usize, 0.0f64);
+        for (input, offset) in [(&base, 0.0f32), (&shifted, 1.0e4)] {
+            let (bvh, _) = WideBvh::build(input).unwrap();
+            let mut rays: Vec<([f32; 3], [f32; 3])> = Vec::new();
+            for _ in 0..3000 {
+                let target = [0; 3].map(|_| rng.random_range(0.0f32..1.0) + offset);
+                let (o, d) = match rng.random_range(0..4) {
+                    0 => {
+                        let o = [0; 3].map(|_| rng.random_range(-0.3f32..1.3) + offset);
+                        (o, [0, 1, 2].map(|a| target[a] - o[a]))
+                    }
+                    1 => {
+                        let dir = [0; 3].map(|_| rng.random_range(-1.0f32..1.0));
+                        let o = [0, 1, 2].map(|a| target[a] - 1.0e3 * dir[a]);
+                        (o, dir)
+                    }
+                    2 => {
+                        let dz = 10f32.powf(rng.random_range(-6.0f32..-3.0))
+                            * if rng.random::<bool>() { 1.0 } else { -1.0 };
+                        let dir = [
+                            rng.random_range(-1.0f32..1.0),
+                            rng.random_range(-1.0f32..1.0),
+                            dz,
+                        ];
+                        let o = [0, 1, 2].map(|a| target[a] - 0.7 * dir[a]);
+                        (o, dir)
+                    }
+                    _ => {
+                        let mut dir = [0.0f32; 3];
+                        let a = rng.random_range(0..3);
+                        dir[a] = if rng.random::<bool>() { 1.0 } else { -1.0 };
+                        dir[(a + 1) % 3] = if rng.random::<bool>() { 0.0 } else { -0.0 };
+                        let mut o = target;
+                        o[a] -= 2.0 * dir[a];
+                        (o, dir)
+                    }
+                };
+                rays.push((o, d));
+            }
+            for (o, d) in rays {
+                let ray = simd::BoxRay::new(o, d);
+                for (t, path) in hits_with_paths(&bvh, o, d) {
+                    let tcull = t * traverse::CULL_SCALE;
+                    for &(n, lane) in &path {
+                        let node = &bvh.nodes[n as usize];
+                        let mut tnear = [0.0f32; node::WIDTH];
+                        // SAFETY: the scalar test needs no CPU feature.
+                        let test = |tmax: f32, tnear: &mut [f32; node::WIDTH]| unsafe {
+                            <simd::Scalar as simd::NodeTest>::test(node, &ray, tmax, tnear) >> lane
+                                & 1
+                        };
+                        if test(f32::INFINITY, &mut tnear) == 0 {
+                            // Missed whatever the closest hit so far (a ray in the plane of
+                            // the box's face with a zero direction component there): the
+                            // same in every visiting order.
+                            missed += 1;
+                            continue;
+                        }
+                        assert!(
+                            test(tcull, &mut tnear) != 0,
+                            "ray {o:?} {d:?}: a hit at t = {t:e} lies in node {n} lane {lane}, \
+                             entered at {:e}, culled at {tcull:e}",
+                            tnear[lane]
+                        );
+                        if t > 0.0 {
+                            worst = worst.max(tnear[lane] as f64 / t as f64 - 1.0);
+                        }
+                    }
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 5000, "{checked} hits checked");
+        // Headroom, not only a pass: a change to the node or triangle test that ate most of
+        // the margin should show here before it shows as a culled leaf.
+        assert!(
+            worst < f64::from(traverse::CULL_SCALE - 1.0) / 8.0,
+            "entry exceeds t by {worst:e}, over an eighth of the cull margin"
+        );
+        eprintln!(
+            "cull margin: {checked} hits, {missed} boxes missed at any distance, \
+             largest entry ÷ t − 1 = {worst:e}"
+        );
+    }
 }

@@ -59,6 +59,12 @@ pub(super) fn prefetch_children(nodes: &[Node8], tris: &[Tri4], node: &Node8, mu
 /// not depending on the visiting order, and the canonical tie-break would not be
 /// order-independent; 2⁻¹⁶ relative (about 128 ulps) covers the rounding of both, and
 /// costs only the boxes entered within that sliver.
+///
+/// Measured, not proven: Möller–Trumbore's `t` has no relative error bound (grazing rays,
+/// far origins), so no margin can be derived as [`FAR_SCALE`](super::simd::FAR_SCALE) is.
+/// `cull_margin_keeps_every_hit_leaf` checks every hit's boxes on stress rays (far origins,
+/// grazing and axis-parallel rays, coordinates near 10⁴): the largest entry distance is
+/// `t · (1 + 2.1·10⁻⁷)`, 75× inside the margin, and the test fails if it reaches an eighth.
 pub const CULL_SCALE: f32 = 1.0 + 1.0 / 65536.0;
 
 /// A pushed child and the distance at which the ray enters its box.
