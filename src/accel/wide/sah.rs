@@ -47,6 +47,10 @@ impl PrimRef {
     }
 }
 
+/// A box as the binning sweeps it: obvhs' [`Aabb`] (the form the finished nodes take, in
+/// [`aabb`](Bounds::aabb)) holds two `Vec3A`s, 32 bytes with padding lanes; this is
+/// the 24-byte `[f32; 3]` pair of [`PrimRef`], so a bin's box and a reference's box grow
+/// with the same scalar `min`/`max` per axis and no conversion in the inner loop.
 #[derive(Clone, Copy, Debug)]
 struct Bounds {
     lo: [f32; 3],
