@@ -343,7 +343,8 @@ impl Scene {
         // Hit reconstruction reads each hit's indices, positions and normals at random
         // (`surface_hits`): for a million-triangle mesh, tens of MiB that 4 KiB pages map
         // with a TLB miss a read. The arrays were filled by the loader, so they are
-        // collapsed in place rather than allocated huge (same bytes either way).
+        // collapsed in place rather than allocated huge (same bytes either way). No gain
+        // measured on the AVX2 EPYC of `docs/accel.md` stop 33, whose TLB covers it.
         for m in &desc.meshes {
             hugepages::collapse(&m.indices);
             hugepages::collapse(&m.positions);

@@ -102,8 +102,12 @@ pub(super) trait Lanes: Copy {
     unsafe fn ne_zero(self) -> u32;
     /// Lanes where the sign bit of `a | b | c` is set.
     unsafe fn sign3(a: Self, b: Self, c: Self) -> u32;
-    /// Lanes whose sign bit is set (−0 included).
-    unsafe fn sign(self) -> u32;
+    /// Lanes whose sign bit is set (−0 included): [`Lanes::sign3`] of the one value.
+    #[inline(always)]
+    unsafe fn sign(self) -> u32 {
+        // SAFETY: the caller's.
+        unsafe { Self::sign3(self, self, self) }
+    }
     /// `m ? a : b` per lane.
     unsafe fn select(m: u32, a: Self, b: Self) -> Self;
     unsafe fn isplat(x: u32) -> Self::I;
@@ -201,10 +205,6 @@ impl Lanes for Portable {
     #[inline(always)]
     unsafe fn sign3(a: Self, b: Self, c: Self) -> u32 {
         mask_of(|i| (a.0[i].to_bits() | b.0[i].to_bits() | c.0[i].to_bits()) >> 31 != 0)
-    }
-    #[inline(always)]
-    unsafe fn sign(self) -> u32 {
-        mask_of(|i| self.0[i].is_sign_negative())
     }
     #[inline(always)]
     unsafe fn select(m: u32, a: Self, b: Self) -> Self {
@@ -320,15 +320,6 @@ mod avx512 {
                     _mm512_castps_si512(c.0),
                 );
                 u32::from(_mm512_cmplt_epi32_mask(bits, _mm512_setzero_si512()))
-            }
-        }
-        #[inline(always)]
-        unsafe fn sign(self) -> u32 {
-            unsafe {
-                u32::from(_mm512_cmplt_epi32_mask(
-                    _mm512_castps_si512(self.0),
-                    _mm512_setzero_si512(),
-                ))
             }
         }
         #[inline(always)]
@@ -480,10 +471,6 @@ mod avx2 {
                     _mm256_or_ps(_mm256_or_ps(a.1, b.1), c.1),
                 )
             }
-        }
-        #[inline(always)]
-        unsafe fn sign(self) -> u32 {
-            unsafe { bits(self.0, self.1) }
         }
         #[inline(always)]
         unsafe fn select(m: u32, a: Self, b: Self) -> Self {
