@@ -20,6 +20,10 @@
 //!      closest-hit and shadow rays separately for the breakdown. The raw rate is rays
 //!      over CPU seconds.
 //!
+//! `skipped_shadow_rays` counts the capture render's emitter samples whose BSDF value was
+//! zero, for which ptlab traces no shadow ray and Mitsuba 3's `path` traces one: the
+//! report scales its estimate of Mitsuba's own in-render ÷ raw by it.
+//!
 //! Ratios are formed within each run (in-render ÷ raw of one backend; raw ÷ cwbvh's raw;
 //! raw ÷ embree's raw, when this build has `--features embree`),
 //! then min/median/max over runs; in-render ÷ raw is the share of the render that would
@@ -94,7 +98,7 @@ struct Profile {
     speedup_target: Option<f64>,
 }
 
-pub const HEADER: [&str; 25] = [
+pub const HEADER: [&str; 26] = [
     "scene",
     "run",
     "backend",
@@ -105,6 +109,7 @@ pub const HEADER: [&str; 25] = [
     "triangles",
     "closest_rays",
     "shadow_rays",
+    "skipped_shadow_rays",
     "captured_rays",
     "render_cpu_s",
     "render_wall_s",
@@ -322,6 +327,9 @@ struct Measured {
     simd: String,
     triangles: usize,
     stats: KernelStats,
+    /// The capture render's emitter samples with a zero BSDF value, for which no shadow
+    /// ray was traced (`RayLog::skipped_shadows`; Mitsuba 3's `path` traces them).
+    skipped_shadows: u64,
     captured: usize,
     render_cpu_s: f64,
     render_wall_s: f64,
@@ -361,6 +369,7 @@ impl Measured {
             self.triangles.to_string(),
             self.stats.rays.to_string(),
             self.stats.shadow_rays.to_string(),
+            self.skipped_shadows.to_string(),
             self.captured.to_string(),
             fmt(self.render_cpu_s),
             fmt(self.render_wall_s),
@@ -427,6 +436,7 @@ fn measure_scene(name: &str, file: &Path, p: &Profile) -> Result<Vec<Measured>> 
         &mut cap_stats,
         &mut capture,
     );
+    let skipped_shadows = capture.skipped_shadows;
     let rays = capture.rays;
     let (closest, shadow): (Vec<&CapturedRay>, Vec<&CapturedRay>) =
         rays.iter().partition(|r| !r.shadow);
@@ -507,6 +517,7 @@ fn measure_scene(name: &str, file: &Path, p: &Profile) -> Result<Vec<Measured>> 
                 simd: simd_of(scene),
                 triangles: tris,
                 stats,
+                skipped_shadows,
                 captured: rays.len(),
                 render_cpu_s,
                 render_wall_s,

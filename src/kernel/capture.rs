@@ -22,6 +22,13 @@ pub trait RayLog {
     fn closest(&mut self, scene: &Scene, ray: &Ray, hit: bool);
     /// A shadow ray and whether it was occluded.
     fn shadow(&mut self, scene: &Scene, ray: &Ray, occluded: bool);
+    /// At a path's end: `n` of its emitter samples had a nonzero pdf but a zero BSDF
+    /// value (the light below a one-sided surface, say), so no shadow ray was traced for
+    /// them. Mitsuba 3's `path` traces one for each (`Scene::sample_emitter_direction`
+    /// tests visibility before the integrator evaluates the BSDF): the same estimator
+    /// there traces `shadow + n` shadow rays, which is what a per-ray comparison with it
+    /// needs (`experiments/rays.rs`).
+    fn skipped_shadows(&mut self, n: u32);
 }
 
 /// The production kernel's log: records nothing.
@@ -32,6 +39,8 @@ impl RayLog for NoLog {
     fn closest(&mut self, _: &Scene, _: &Ray, _: bool) {}
     #[inline(always)]
     fn shadow(&mut self, _: &Scene, _: &Ray, _: bool) {}
+    #[inline(always)]
+    fn skipped_shadows(&mut self, _: u32) {}
 }
 
 /// A recorded ray in the form the BVH traverses it, its kind and its in-render outcome.
@@ -51,6 +60,9 @@ pub struct RayCapture {
     limit: usize,
     /// Rays seen past the limit.
     pub dropped: u64,
+    /// Shadow rays not traced because the BSDF's value was zero ([`RayLog::skipped_shadows`]),
+    /// over the whole render (not limited).
+    pub skipped_shadows: u64,
 }
 
 impl RayCapture {
@@ -59,6 +71,7 @@ impl RayCapture {
             rays: Vec::with_capacity(limit.min(1 << 22)),
             limit,
             dropped: 0,
+            skipped_shadows: 0,
         }
     }
 
@@ -81,6 +94,9 @@ impl RayLog for RayCapture {
     }
     fn shadow(&mut self, scene: &Scene, ray: &Ray, occluded: bool) {
         self.push(scene, ray, true, occluded);
+    }
+    fn skipped_shadows(&mut self, n: u32) {
+        self.skipped_shadows += n as u64;
     }
 }
 
@@ -164,6 +180,63 @@ mod tests {
         assert!(cap.rays.iter().any(|r| r.shadow && !r.hit));
         assert!(cap.rays.iter().any(|r| !r.shadow && r.hit));
         assert!(cap.rays.iter().any(|r| !r.shadow && !r.hit));
+    }
+
+    /// A one-sided diffuse floor seen from above, lit by a point light at `light_z`.
+    fn floor_lit_from(light_z: f32) -> Scene {
+        let xml = format!(
+            r#"<scene version="3.0.0">
+                 <integrator type="path"><integer name="max_depth" value="4"/></integrator>
+                 <sensor type="perspective">
+                   <float name="fov" value="60"/>
+                   <transform name="to_world">
+                     <lookat origin="0, 0, 2" target="0, 0, 0" up="0, 1, 0"/>
+                   </transform>
+                   <film type="hdrfilm">
+                     <integer name="width" value="8"/><integer name="height" value="8"/>
+                   </film>
+                 </sensor>
+                 <shape type="rectangle"><bsdf type="diffuse"/></shape>
+                 <emitter type="point">
+                   <point name="position" x="0.1" y="0.2" z="{light_z}"/>
+                   <rgb name="intensity" value="1"/>
+                 </emitter>
+               </scene>"#
+        );
+        Scene::build(crate::scene::load_str(&xml, std::path::Path::new("."), &[]).unwrap()).unwrap()
+    }
+
+    /// Property: an emitter sample whose BSDF value is zero is counted as a skipped shadow
+    /// ray, and only such a sample. Lit from below, every floor hit's light sample lies
+    /// under the one-sided diffuse floor: no shadow ray is traced and each first hit counts
+    /// one skip (the bounce leaves upwards and escapes, so there is no second hit). Lit
+    /// from above, each first hit traces its shadow ray and nothing is skipped.
+    #[test]
+    fn skipped_shadows_count_zero_bsdf_light_samples() {
+        let sampler = build(&SamplerConfig::named("independent")).unwrap();
+        let rect = Rect::new(0, 0, 8, 8);
+        for (light_z, below) in [(-1.0, true), (1.0, false)] {
+            let scene = floor_lit_from(light_z);
+            let mut film = vec![PixelAccum::default(); rect.area() as usize];
+            let mut stats = KernelStats::default();
+            let mut cap = RayCapture::new(usize::MAX);
+            render_rect_captured(
+                &scene,
+                &sampler,
+                rect,
+                0..4,
+                &mut film,
+                &mut stats,
+                &mut cap,
+            );
+            let hits = cap.rays.iter().filter(|r| !r.shadow && r.hit).count() as u64;
+            assert!(hits > 100, "the camera sees the floor: {hits} hits");
+            if below {
+                assert_eq!((stats.shadow_rays, cap.skipped_shadows), (0, hits));
+            } else {
+                assert_eq!((stats.shadow_rays, cap.skipped_shadows), (hits, 0));
+            }
+        }
     }
 
     /// Past its limit the capture stores nothing more and counts what it drops.

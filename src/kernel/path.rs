@@ -76,7 +76,10 @@ fn trace<S: Sampler + ?Sized, L: RayLog, const MIS: bool>(
         }
         match next {
             Some(r) => ray = r,
-            None => return p.radiance(),
+            None => {
+                log.skipped_shadows(p.skipped_shadows);
+                return p.radiance();
+            }
         }
     }
 }
@@ -98,6 +101,9 @@ pub(super) struct PathState {
     prev_delta: bool,
     /// A non-finite throughput: the sample is reported as NaN (and dropped by the film).
     nonfinite: bool,
+    /// Emitter samples of this path with a nonzero pdf whose BSDF value was zero, so that
+    /// no shadow ray was traced ([`RayLog::skipped_shadows`]).
+    pub(super) skipped_shadows: u32,
 }
 
 impl PathState {
@@ -114,6 +120,7 @@ impl PathState {
             prev_pdf: 1.0,
             prev_delta: true,
             nonfinite: false,
+            skipped_shadows: 0,
         }
     }
 
@@ -267,7 +274,9 @@ pub(super) fn vertex<S: Sampler + ?Sized, Q: EmitterQueries, const MIS: bool>(
     {
         let wo = si.frame.to_local(es.d);
         let (f, bsdf_pdf) = bsdf.eval_pdf(sp, wi, wo);
-        if f != Rgb::ZERO {
+        if f == Rgb::ZERO {
+            p.skipped_shadows += 1;
+        } else {
             *shadow = si.spawn_shadow_ray(es.d, es.dist);
             let w = if es.delta || !MIS {
                 1.0
