@@ -4,7 +4,7 @@
 //! `results/rays/<profile>_summary.csv` and `<profile>.csv`, and, for the same ratio of
 //! Mitsuba 3's kernel, the peers experiment's `results/peers/<profile>_ratios.csv`.
 
-use crate::common::read_rows;
+use crate::common::{min_med_max, read_rows};
 use crate::stats::Interval;
 use crate::{Section, pick_profile, profile_note, provenance, provenance_line};
 use anyhow::Result;
@@ -42,15 +42,11 @@ fn field(r: &Row, k: &str) -> Option<f64> {
     r.get(k)?.parse::<f64>().ok().filter(|x| x.is_finite())
 }
 
-/// Min, median (upper of the two middle values) and max of `v`.
-fn spread(mut v: Vec<f64>) -> Option<Interval> {
-    v.retain(|x| x.is_finite());
-    v.sort_by(f64::total_cmp);
-    Some(Interval {
-        value: *v.get(v.len() / 2)?,
-        lo: v[0],
-        hi: v[v.len() - 1],
-    })
+/// Min, median and max of the finite values of `v` ([`min_med_max`]); `None` if there are
+/// none.
+fn spread(v: Vec<f64>) -> Option<Interval> {
+    let (lo, value, hi) = min_med_max(v);
+    value.is_finite().then_some(Interval { value, lo, hi })
 }
 
 /// The in-render ÷ raw ratio asked of the reference: Mitsuba 3 `llvm_ad_rgb` traces with
