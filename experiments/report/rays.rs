@@ -42,6 +42,16 @@ fn field(r: &Row, k: &str) -> Option<f64> {
     r.get(k)?.parse::<f64>().ok().filter(|x| x.is_finite())
 }
 
+/// The interval a results row gives as `<k>_median`, `<k>_min` and `<k>_max`.
+fn interval(r: &Row, k: &str) -> Option<Interval> {
+    let g = |x: &str| r.get(&format!("{k}_{x}"))?.parse::<f64>().ok();
+    Some(Interval {
+        value: g("median")?,
+        lo: g("min")?,
+        hi: g("max")?,
+    })
+}
+
 /// Min, median and max of the finite values of `v` ([`min_med_max`]); `None` if there are
 /// none.
 fn spread(v: Vec<f64>) -> Option<Interval> {
@@ -146,13 +156,7 @@ fn mitsuba_estimate(
                     && r["peer"] == "mitsuba-llvm_ad_rgb"
                     && r["metric"] == "samples_per_cpu_s"
             })
-            .and_then(|r| {
-                Some(Interval {
-                    value: field(r, "ratio_median")?,
-                    lo: field(r, "ratio_min")?,
-                    hi: field(r, "ratio_max")?,
-                })
-            });
+            .and_then(|r| interval(r, "ratio"));
         let (Some(e), Some(q)) = (embree, q) else {
             continue;
         };
@@ -241,18 +245,10 @@ pub fn section(results: &Path) -> Result<Option<Section>> {
     )?;
     let summary = read_rows(&summary_path)?;
     let mut findings = Vec::new();
-    let iv = |r: &std::collections::BTreeMap<String, String>, k: &str| -> Option<Interval> {
-        let g = |x: &str| r[&format!("{k}_{x}")].parse::<f64>().ok();
-        Some(Interval {
-            value: g("median")?,
-            lo: g("min")?,
-            hi: g("max")?,
-        })
-    };
     for r in &summary {
         let target = |k: &str| r[k].parse::<f64>().ok();
         if r["backend"] == "wide"
-            && let (Some(i), Some(t)) = (iv(r, "raw_speedup"), target("speedup_target"))
+            && let (Some(i), Some(t)) = (interval(r, "raw_speedup"), target("speedup_target"))
         {
             findings.push(format!(
                 "`{}` ({} triangles): `wide` raw ÷ `cwbvh` raw {} (median [min–max] over \
@@ -268,7 +264,7 @@ pub fn section(results: &Path) -> Result<Option<Section>> {
                 }
             ));
         }
-        if let (Some(i), Some(t)) = (iv(r, "ratio"), target("target"))
+        if let (Some(i), Some(t)) = (interval(r, "ratio"), target("target"))
             && r["backend"] == "wide"
         {
             findings.push(format!(
